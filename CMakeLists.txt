@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.18)
+# HDF5's CMake module needs the C language enabled.
+project(metro VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(METRO_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(METRO_BUILD_BENCH "Build the benchmark programs of bench/" ON)
+option(METRO_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# OpenVDB ships a find module, not a config package; Debian installs it here.
+file(GLOB _openvdb_module_dirs
+  /usr/lib/*/cmake/OpenVDB /usr/lib/cmake/OpenVDB /usr/local/lib/cmake/OpenVDB)
+list(APPEND CMAKE_MODULE_PATH ${_openvdb_module_dirs})
+
+find_package(Threads REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenVDB REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Boost REQUIRED COMPONENTS program_options)
+find_package(TBB REQUIRED)
+find_package(PNG REQUIRED)
+
+set(METRO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                   -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wconversion
+                   -Wno-sign-conversion)
+
+add_subdirectory(src)
+add_subdirectory(datasets)
+if(METRO_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(METRO_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

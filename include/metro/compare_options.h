@@ -1,0 +1,45 @@
+#pragma once
+// The options of a comparison (`metro A B`), as SPEC.md lists them. Units: `step` is a
+// percentage of the pivot's bounding-box diagonal; `max_error` is in model units.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace metro {
+
+enum class ColorMode { vertex, texture, signed_texture };
+enum class SignFrom { pivot, reference };
+enum class Verbosity { quiet, normal, verbose };
+
+struct CompareOptions {
+  std::string mesh_a;  // the pivot: sampled
+  std::string mesh_b;  // distances to it
+  double step = 0.1;                     // -l, % of A's bbox diagonal
+  std::optional<std::uint64_t> samples;  // -n: target count (sets the step)
+  bool montecarlo = false;               // -r
+  bool symmetric = false;                // -s
+  double crease_angle = 30;              // -a, degrees
+  std::optional<double> max_error;       // -e
+  ColorMode color_mode = ColorMode::vertex;  // -b, -bs
+  bool color_mode_given = false;
+  bool text_only = false;                // -t
+  Verbosity verbosity = Verbosity::normal;  // -q, -v
+  std::string output;                    // -o RUN.h5
+  bool resume = false;                   // --resume
+  std::uint64_t memory_limit = 0;        // --memory-limit (0: the default)
+  unsigned threads = 0;                  // --threads (0: all cores)
+  std::uint64_t seed = 0;                // --seed
+  std::uint64_t verify = 0;              // --verify N
+  std::string json;                      // --json PATH, "-" = stdout
+  std::string color;                     // --color PATH.ply (or .obj in the texture modes)
+  SignFrom sign_from = SignFrom::pivot;  // --sign-from
+  std::string tmp_dir;                   // --tmp-dir
+  bool progress = true;                  // --no-progress turns the bar off
+
+  // The command line as typed, for the run file.
+  std::vector<std::string> argv;
+};
+
+}  // namespace metro

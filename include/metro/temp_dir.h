@@ -1,0 +1,53 @@
+#pragma once
+// Directories for the temporary files of out-of-core work (sort runs, triangle stores,
+// bricks), and the low-level file I/O that every spilled structure shares.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace metro {
+
+class TempDir {
+public:
+  // A fresh, private directory "<parent>/<prefix>.XXXXXX", removed with its contents by the
+  // destructor. `parent` empty means $TMPDIR, else /tmp. Throws IoError.
+  TempDir(const std::string& parent, const std::string& prefix);
+  // A named directory that outlives the process (the tmp dir of a run file, reused on
+  // --resume): created if absent; removed by the destructor only after release(true).
+  explicit TempDir(const std::string& path);
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  const std::string& path() const { return path_; }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+  // A new file name in the directory, unique within this process: "<stem>.<n>".
+  std::string unique(const std::string& stem);
+  // Whether the destructor removes the directory.
+  void set_remove(bool remove) { remove_ = remove; }
+
+private:
+  std::string path_;
+  bool remove_ = true;
+  std::uint64_t counter_ = 0;
+};
+
+// $TMPDIR, or /tmp.
+std::string default_temp_parent();
+
+// Removes a file or a directory tree; errors are ignored.
+void remove_tree(const std::string& path);
+
+// Thin wrappers over POSIX I/O that throw IoError (exit 3) naming the file.
+int open_for_write(const std::string& path, bool truncate);
+int open_for_read(const std::string& path);
+void write_all(int fd, const void* data, std::size_t n, const std::string& path);
+void pwrite_all(int fd, const void* data, std::size_t n, std::uint64_t offset, const std::string& path);
+void pread_all(int fd, void* data, std::size_t n, std::uint64_t offset, const std::string& path);
+std::uint64_t file_size(const std::string& path);  // 0 if absent
+bool file_exists(const std::string& path);
+void rename_file(const std::string& from, const std::string& to);
+void close_fd(int fd, const std::string& path);
+
+}  // namespace metro

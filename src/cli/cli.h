@@ -1,0 +1,62 @@
+#pragma once
+// The command-line front: parsing of `metro A B`, `metro stats` and `metro query` into the
+// library's option structs. Every value is typed and range-checked; a bad option or value
+// throws UsageError (exit 1). --help and --version throw Exit with the text to print.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "metro/compare_options.h"
+
+namespace metro::cli {
+
+// Thrown for --help / --version: print `text` on stdout and exit 0.
+struct Exit {
+  std::string text;
+};
+
+CompareOptions parse_compare(const std::vector<std::string>& args);
+
+struct StatsArgs {
+  std::string file;
+  std::string json;  // "" none, "-" stdout
+  double crease_angle = 30;
+  std::uint64_t memory_limit = 0;
+  std::string tmp_dir;
+  bool progress = true;
+};
+StatsArgs parse_stats(const std::vector<std::string>& args);
+
+struct QueryArgs {
+  std::string run_file;
+  std::string what;  // summary, histogram, colorize, region, above
+  std::string side = "forward";
+  std::string json;
+  bool partial = false;
+  // histogram
+  unsigned bins = 256;
+  std::optional<double> max_error;
+  bool signed_histogram = false;
+  std::string png, csv;
+  // colorize / above
+  std::string out;
+  std::string mode = "vertex";
+  std::string mesh;
+  // region
+  double box[6] = {0, 0, 0, 0, 0, 0};
+  // above
+  double threshold = 0;
+  std::uint64_t memory_limit = 0;
+  std::string tmp_dir;
+  bool progress = true;
+};
+QueryArgs parse_query(const std::vector<std::string>& args);
+
+std::string compare_help();
+std::string stats_help();
+std::string query_help();
+std::string version_text();
+
+}  // namespace metro::cli

@@ -1,0 +1,29 @@
+// metro stats FILE: Metro's "Mesh info" table, or the MESH JSON object.
+
+#include <cstdio>
+
+#include "cli.h"
+#include "commands.h"
+#include "metro/ingest.h"
+#include "metro/memory_budget.h"
+#include "progress_bar.h"
+
+namespace metro::cli {
+
+int run_stats(const std::vector<std::string>& args, Context& ctx) {
+  StatsArgs a = parse_stats(args);
+  std::uint64_t budget = a.memory_limit ? a.memory_limit : default_memory_limit();
+  ProgressBar bar(a.progress);
+  Control control{&bar, ctx.cancel};
+  TempDir scratch(a.tmp_dir, "metro-stats");
+  IngestOptions o;
+  o.memory_bytes = static_cast<std::size_t>(budget / 5 * 4);
+  o.crease_angle = a.crease_angle;
+  IngestResult r = ingest_mesh(a.file, o, scratch, control);
+  bar.end();
+  if (!a.json.empty()) write_text_output(a.json, r.stats.to_json() + "\n");
+  if (a.json != "-") std::fputs(stats_table(&r.stats, nullptr).c_str(), stdout);
+  return 0;
+}
+
+}  // namespace metro::cli

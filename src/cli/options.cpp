@@ -1,0 +1,415 @@
+#include <boost/program_options.hpp>
+#include <cmath>
+#include <sstream>
+#include <thread>
+
+#include "cli.h"
+#include "metro/error.h"
+#include "metro/input_file.h"
+#include "metro/memory_budget.h"
+#include "metro/version.h"
+
+namespace po = boost::program_options;
+
+namespace metro::cli {
+
+namespace {
+
+// Metro's style: short options take glued values (-l0.5, -a45, -e0.01) or the next
+// argument; short flags are never grouped, so that -bs is the signed texture (SPEC.md);
+// long options are never abbreviated.
+constexpr int kStyle = (po::command_line_style::default_style & ~po::command_line_style::allow_sticky &
+                        ~po::command_line_style::allow_guessing);
+
+std::uint64_t parse_count(const std::string& text, const std::string& option, std::uint64_t min) {
+  std::uint64_t v = 0;
+  double d = 0;
+  if (!parse_uint64(text, v)) {
+    // 8.7e6 and the like, when they are whole numbers.
+    if (!parse_double(text, d) || !(d >= 0) || d != std::floor(d) || d > 1.8e19)
+      throw UsageError("invalid value '" + text + "' for " + option + " (expected a whole number)");
+    v = static_cast<std::uint64_t>(d);
+  }
+  if (v < min) throw UsageError(option + " must be at least " + std::to_string(min) + " (got " + text + ")");
+  return v;
+}
+
+double checked(double v, const std::string& option, double lo, double hi, bool lo_open) {
+  if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
+    std::ostringstream m;
+    m << option << " must be " << (lo_open ? "> " : ">= ") << lo;
+    if (std::isfinite(hi)) m << " and <= " << hi;
+    m << " (got " << v << ")";
+    throw UsageError(m.str());
+  }
+  return v;
+}
+
+po::variables_map run_parser(const std::vector<std::string>& args, const po::options_description& desc,
+                             const po::positional_options_description& pos) {
+  po::variables_map vm;
+  try {
+    po::store(po::command_line_parser(args).options(desc).positional(pos).style(kStyle).run(), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    throw UsageError(e.what());
+  }
+  return vm;
+}
+
+std::string mib(std::uint64_t b) { return format_size(b); }
+
+}  // namespace
+
+std::string compare_help() {
+  std::ostringstream h;
+  h << "Usage: metro A B [options]        (also: metro compare A B [options])\n"
+       "       metro stats FILE [--json PATH|-]\n"
+       "       metro query RUN.h5 summary|histogram|colorize|region|above [options]\n"
+       "\n"
+       "Measures the distance from mesh A (the pivot, which is sampled) to mesh B, the way\n"
+       "Metro (Cignoni, Rocchini, Scopigno 1998) defines it: maximal, mean and RMS error,\n"
+       "signed (E+ for B outside A, E- inside) and unsigned, the volumes of difference and\n"
+       "both meshes' statistics. Inputs: PLY, OFF, OBJ, STL, OpenInventor 2.x, raw.\n"
+       "\n"
+       "Sampling:\n"
+       "  -l#, --step PCT           scan-conversion step, % of A's bbox diagonal [0.1]\n"
+       "  -n#, --samples N          target sample count on A (sets the step; with -s, per side)\n"
+       "  -r,  --montecarlo         area-proportional random sampling instead of scan conversion\n"
+       "  -s,  --symmetric          also sample B against A and report the Hausdorff distance\n"
+       "       --seed N             seed of every random choice [0]\n"
+       "       --sign-from pivot|reference\n"
+       "                            sign by A's normal (Metro) or B's pseudo-normal [pivot]\n"
+       "Report:\n"
+       "  -a#, --crease-angle DEG   feature-edge angle of the edge-length statistic [30]\n"
+       "  -q,  --quiet              terse report\n"
+       "  -v,  --verbose            adds seconds, samples/s and faces tested per sample\n"
+       "       --json PATH          machine-readable report (- = stdout)\n"
+       "       --verify N           recheck N random samples a side with Embree [0]\n"
+       "Visual outputs:\n"
+       "       --color PATH         A coloured by the error: PLY per vertex, or with -b/-bs\n"
+       "                            a textured OBJ (+MTL+PNG) or PLY\n"
+       "  -b,  --texture            error texture, one texel per raster sample\n"
+       "  -bs, --signed-texture     signed error texture: 0 green, negative red, positive blue\n"
+       "  -e#, --max-error E        top of the colour scale and histogram [the data's max]\n"
+       "  -t,  --text-only          no visual outputs\n"
+       "Large inputs and run files:\n"
+       "  -o,  --output RUN.h5      keep every sample in an HDF5 run file (metro query reads it)\n"
+       "       --resume             continue an interrupted run on RUN.h5 (none yet: start it)\n"
+       "       --memory-limit SIZE  working-set budget, e.g. 512M, 4G ["
+    << mib(default_memory_limit())
+    << ", half of RAM]\n"
+       "       --tmp-dir DIR        temporary files [beside RUN.h5, else $TMPDIR or /tmp]\n"
+       "       --threads N          worker threads [all cores: "
+    << std::max(1u, std::thread::hardware_concurrency())
+    << "]\n"
+       "       --no-progress        no progress bar (it is drawn only when stderr is a terminal)\n"
+       "  -h,  --help               this text\n"
+       "       --version            metro's version and its libraries'\n"
+       "\n"
+       "Examples:\n"
+       "  metro bunny.ply bunny_res3.ply -s                 both directions, Hausdorff distance\n"
+       "  metro -v mesh.iv meshcomp.iv -l0.5 -a45           the paper's example\n"
+       "  metro scan.ply simplified.ply -n1000000 --json report.json --color err.ply -e0.01\n"
+       "  metro huge.ply coarse.ply -s -o run.h5 --memory-limit 1G   (resume with --resume)\n"
+       "\n"
+       "Exit codes: 0 done, 1 usage, 2 bad input mesh, 3 cannot write output,\n"
+       "4 --resume mismatch, 130 interrupted (resumable).\n";
+  return h.str();
+}
+
+std::string version_text() { return std::string("metro ") + version() + "\n" + library_versions(); }
+
+CompareOptions parse_compare(const std::vector<std::string>& raw) {
+  // -bs is one option (the signed texture), not -b -s.
+  std::vector<std::string> args;
+  for (const auto& a : raw) args.push_back(a == "-bs" ? "--signed-texture" : a);
+
+  po::options_description desc;
+  // clang-format off
+  desc.add_options()
+    ("help,h", "")
+    ("version", "")
+    ("step,l", po::value<double>(), "")
+    ("samples,n", po::value<std::string>(), "")
+    ("montecarlo,r", "")
+    ("symmetric,s", "")
+    ("crease-angle,a", po::value<double>(), "")
+    ("max-error,e", po::value<double>(), "")
+    ("texture,b", "")
+    ("signed-texture", "")
+    ("text-only,t", "")
+    ("quiet,q", "")
+    ("verbose,v", "")
+    ("output,o", po::value<std::string>(), "")
+    ("resume", "")
+    ("memory-limit", po::value<std::string>(), "")
+    ("threads", po::value<std::string>(), "")
+    ("seed", po::value<std::string>(), "")
+    ("verify", po::value<std::string>(), "")
+    ("json", po::value<std::string>(), "")
+    ("color", po::value<std::string>(), "")
+    ("sign-from", po::value<std::string>(), "")
+    ("tmp-dir", po::value<std::string>(), "")
+    ("no-progress", "")
+    ("meshes", po::value<std::vector<std::string>>(), "");
+  // clang-format on
+  po::positional_options_description pos;
+  pos.add("meshes", -1);
+  po::variables_map vm = run_parser(args, desc, pos);
+
+  if (vm.count("help")) throw Exit{compare_help()};
+  if (vm.count("version")) throw Exit{version_text()};
+
+  CompareOptions o;
+  o.argv = raw;
+  auto meshes = vm.count("meshes") ? vm["meshes"].as<std::vector<std::string>>() : std::vector<std::string>{};
+  if (meshes.size() != 2)
+    throw UsageError(meshes.size() < 2 ? "two meshes are needed: metro A B [options] (see metro --help)"
+                                       : "too many arguments: '" + meshes[2] + "' (metro A B [options])");
+  o.mesh_a = meshes[0];
+  o.mesh_b = meshes[1];
+
+  if (vm.count("step")) o.step = checked(vm["step"].as<double>(), "-l/--step", 0, 100, true);
+  if (vm.count("samples")) o.samples = parse_count(vm["samples"].as<std::string>(), "-n/--samples", 1);
+  if (vm.count("step") && vm.count("samples")) throw UsageError("give either -l/--step or -n/--samples, not both");
+  o.montecarlo = vm.count("montecarlo");
+  o.symmetric = vm.count("symmetric");
+  if (vm.count("crease-angle")) o.crease_angle = checked(vm["crease-angle"].as<double>(), "-a/--crease-angle", 0, 180, false);
+  if (vm.count("max-error"))
+    o.max_error = checked(vm["max-error"].as<double>(), "-e/--max-error", 0, INFINITY, true);
+  if (vm.count("texture") && vm.count("signed-texture")) throw UsageError("give either -b or -bs, not both");
+  if (vm.count("texture")) o.color_mode = ColorMode::texture;
+  if (vm.count("signed-texture")) o.color_mode = ColorMode::signed_texture;
+  o.color_mode_given = vm.count("texture") || vm.count("signed-texture");
+  o.text_only = vm.count("text-only");
+  if (vm.count("quiet") && vm.count("verbose")) throw UsageError("give either -q or -v, not both");
+  if (vm.count("quiet")) o.verbosity = Verbosity::quiet;
+  if (vm.count("verbose")) o.verbosity = Verbosity::verbose;
+  if (vm.count("output")) {
+    o.output = vm["output"].as<std::string>();
+    if (o.output.empty()) throw UsageError("-o/--output needs a file name");
+  }
+  o.resume = vm.count("resume");
+  if (o.resume && o.output.empty()) throw UsageError("--resume needs the run file: -o RUN.h5 --resume");
+  if (vm.count("memory-limit")) {
+    o.memory_limit = parse_size(vm["memory-limit"].as<std::string>(), "--memory-limit");
+    if (o.memory_limit < kMinMemoryLimit)
+      throw UsageError("--memory-limit must be at least " + format_size(kMinMemoryLimit) + " (got " +
+                       vm["memory-limit"].as<std::string>() + ")");
+  }
+  if (vm.count("threads")) {
+    std::uint64_t t = parse_count(vm["threads"].as<std::string>(), "--threads", 1);
+    if (t > 1024) throw UsageError("--threads must be at most 1024");
+    o.threads = static_cast<unsigned>(t);
+  }
+  if (vm.count("seed")) o.seed = parse_count(vm["seed"].as<std::string>(), "--seed", 0);
+  if (vm.count("verify")) o.verify = parse_count(vm["verify"].as<std::string>(), "--verify", 0);
+  if (vm.count("json")) {
+    o.json = vm["json"].as<std::string>();
+    if (o.json.empty()) throw UsageError("--json needs a path (or - for stdout)");
+  }
+  if (vm.count("color")) {
+    o.color = vm["color"].as<std::string>();
+    if (o.color.empty()) throw UsageError("--color needs a path");
+  }
+  if (vm.count("sign-from")) {
+    std::string s = vm["sign-from"].as<std::string>();
+    if (s == "pivot") o.sign_from = SignFrom::pivot;
+    else if (s == "reference") o.sign_from = SignFrom::reference;
+    else throw UsageError("--sign-from must be 'pivot' or 'reference' (got '" + s + "')");
+  }
+  if (vm.count("tmp-dir")) o.tmp_dir = vm["tmp-dir"].as<std::string>();
+  o.progress = !vm.count("no-progress");
+
+  if (o.text_only && (!o.color.empty() || o.color_mode_given))
+    throw UsageError("-t/--text-only asks for no visual outputs: drop --color, -b and -bs, or -t");
+  if (o.montecarlo && o.color_mode != ColorMode::vertex)
+    throw UsageError("error textures need the raster of scan conversion: -b/-bs cannot go with -r/--montecarlo");
+  if (!o.color.empty()) {
+    auto ends = [&](const char* e) {
+      std::string s = o.color;
+      std::string x = e;
+      return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;
+    };
+    bool ply = ends(".ply") || ends(".PLY"), obj = ends(".obj") || ends(".OBJ");
+    if (o.color_mode == ColorMode::vertex && !ply) throw UsageError("--color writes a PLY: give a path ending in .ply");
+    if (o.color_mode != ColorMode::vertex && !ply && !obj)
+      throw UsageError("a textured --color output is an .obj (with .mtl and .png) or a .ply");
+  }
+  return o;
+}
+
+std::string stats_help() {
+  return "Usage: metro stats FILE [--json PATH|-] [-a DEG] [--memory-limit SIZE] [--tmp-dir DIR]\n"
+         "\n"
+         "Prints Metro's \"Mesh info\" of FILE: vertices, triangles, unreferenced vertices,\n"
+         "degenerate and duplicate faces, area, volume (closed and oriented meshes only),\n"
+         "bounding box and its diagonal, approximate diameter, connected components,\n"
+         "orientable, 2-manifold, closed, boundary and non-manifold edges, total length of\n"
+         "the feature edges. Works in bounded memory on files larger than RAM.\n"
+         "\n"
+         "  --json PATH               the MESH object of SPEC.md (- = stdout, then no table)\n"
+         "  -a#, --crease-angle DEG   feature-edge angle [30]\n"
+         "  --memory-limit SIZE       working-set budget [half of RAM]\n"
+         "  --tmp-dir DIR             temporary files [$TMPDIR or /tmp]\n"
+         "  --no-progress             no progress bar\n"
+         "\n"
+         "Example:\n"
+         "  metro stats bun_zipper.ply --json -\n";
+}
+
+StatsArgs parse_stats(const std::vector<std::string>& args) {
+  po::options_description desc;
+  // clang-format off
+  desc.add_options()
+    ("help,h", "")
+    ("json", po::value<std::string>(), "")
+    ("crease-angle,a", po::value<double>(), "")
+    ("memory-limit", po::value<std::string>(), "")
+    ("tmp-dir", po::value<std::string>(), "")
+    ("no-progress", "")
+    ("file", po::value<std::vector<std::string>>(), "");
+  // clang-format on
+  po::positional_options_description pos;
+  pos.add("file", -1);
+  po::variables_map vm = run_parser(args, desc, pos);
+  if (vm.count("help")) throw Exit{stats_help()};
+  StatsArgs s;
+  auto files = vm.count("file") ? vm["file"].as<std::vector<std::string>>() : std::vector<std::string>{};
+  if (files.size() != 1) throw UsageError("metro stats takes one mesh file (see metro stats --help)");
+  s.file = files[0];
+  if (vm.count("json")) {
+    s.json = vm["json"].as<std::string>();
+    if (s.json.empty()) throw UsageError("--json needs a path (or - for stdout)");
+  }
+  if (vm.count("crease-angle")) s.crease_angle = checked(vm["crease-angle"].as<double>(), "-a/--crease-angle", 0, 180, false);
+  if (vm.count("memory-limit")) {
+    s.memory_limit = parse_size(vm["memory-limit"].as<std::string>(), "--memory-limit");
+    if (s.memory_limit < kMinMemoryLimit)
+      throw UsageError("--memory-limit must be at least " + format_size(kMinMemoryLimit));
+  }
+  if (vm.count("tmp-dir")) s.tmp_dir = vm["tmp-dir"].as<std::string>();
+  s.progress = !vm.count("no-progress");
+  return s;
+}
+
+std::string query_help() {
+  return "Usage: metro query RUN.h5 WHAT [options]\n"
+         "\n"
+         "Answers questions about a finished run (metro A B -o RUN.h5) from the file alone;\n"
+         "colorize and above --out also read the pivot mesh named in the file (or --mesh).\n"
+         "\n"
+         "  summary                           the report again (text, or --json)\n"
+         "  histogram [--bins N] [--max-error E] [--signed] [--csv P] [--png P]\n"
+         "                                    error distribution: N bins over [0, max] (or\n"
+         "                                    [-max, max] with --signed) [256]\n"
+         "  colorize --out P.ply|P.obj [--mode vertex|texture|signed-texture] [--max-error E]\n"
+         "                                    the pivot coloured by the error\n"
+         "  region --box X0 Y0 Z0 X1 Y1 Z1    statistics of the samples inside a box\n"
+         "  above E [--out P.ply]             samples with |error| > E, their area and faces\n"
+         "\n"
+         "Common options:\n"
+         "  --side forward|backward           which side [forward]; backward needs a -s run\n"
+         "  --json PATH                       numbers as JSON (- = stdout)\n"
+         "  --partial                         answer for the committed part of an unfinished run\n"
+         "  --mesh PATH                       the pivot, if it moved since the run\n"
+         "  --memory-limit SIZE, --tmp-dir DIR, --no-progress\n"
+         "\n"
+         "Examples:\n"
+         "  metro query run.h5 summary --json -\n"
+         "  metro query run.h5 histogram --bins 64 --csv h.csv --png h.png\n"
+         "  metro query run.h5 colorize --mode signed-texture --out err.obj\n"
+         "  metro query run.h5 region --box -0.1 0 -0.05 0 0.1 0.05\n"
+         "  metro query run.h5 above 0.001 --out bad_faces.ply\n";
+}
+
+QueryArgs parse_query(const std::vector<std::string>& args) {
+  // Hand-parsed: --box takes six numbers that may be negative, which a generic parser
+  // would read as options.
+  QueryArgs q;
+  std::vector<std::string> pos;
+  auto need = [&](std::size_t& i, const std::string& opt) -> const std::string& {
+    if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
+    return args[++i];
+  };
+  auto number = [](const std::string& t, const std::string& opt) {
+    double v;
+    if (!parse_double(t, v) || !std::isfinite(v)) throw UsageError("invalid number '" + t + "' for " + opt);
+    return v;
+  };
+  bool have_box = false, have_threshold = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") throw Exit{query_help()};
+    if (a == "--side") {
+      q.side = need(i, a);
+      if (q.side != "forward" && q.side != "backward")
+        throw UsageError("--side must be 'forward' or 'backward' (got '" + q.side + "')");
+    } else if (a == "--json") {
+      q.json = need(i, a);
+    } else if (a == "--partial") {
+      q.partial = true;
+    } else if (a == "--bins") {
+      q.bins = static_cast<unsigned>(parse_count(need(i, a), "--bins", 1));
+      if (q.bins > 1000000) throw UsageError("--bins must be at most 1000000");
+    } else if (a == "--max-error" || a == "-e") {
+      q.max_error = checked(number(need(i, a), a), a, 0, INFINITY, true);
+    } else if (a == "--signed") {
+      q.signed_histogram = true;
+    } else if (a == "--png") {
+      q.png = need(i, a);
+    } else if (a == "--csv") {
+      q.csv = need(i, a);
+    } else if (a == "--out") {
+      q.out = need(i, a);
+    } else if (a == "--mode") {
+      q.mode = need(i, a);
+      if (q.mode != "vertex" && q.mode != "texture" && q.mode != "signed-texture")
+        throw UsageError("--mode must be vertex, texture or signed-texture (got '" + q.mode + "')");
+    } else if (a == "--mesh") {
+      q.mesh = need(i, a);
+    } else if (a == "--box") {
+      for (int k = 0; k < 6; ++k) q.box[k] = number(need(i, a), "--box");
+      have_box = true;
+    } else if (a == "--memory-limit") {
+      q.memory_limit = parse_size(need(i, a), a);
+      if (q.memory_limit < kMinMemoryLimit) throw UsageError("--memory-limit must be at least " + format_size(kMinMemoryLimit));
+    } else if (a == "--tmp-dir") {
+      q.tmp_dir = need(i, a);
+    } else if (a == "--no-progress") {
+      q.progress = false;
+    } else if (a.size() > 1 && a[0] == '-' && !(pos.size() == 2 && pos[1] == "above")) {
+      throw UsageError("unrecognised option '" + a + "' (see metro query --help)");
+    } else {
+      pos.push_back(a);
+    }
+  }
+  if (pos.size() < 2) throw UsageError("metro query RUN.h5 WHAT: give the run file and what to ask (see metro query --help)");
+  q.run_file = pos[0];
+  q.what = pos[1];
+  static const char* const verbs[] = {"summary", "histogram", "colorize", "region", "above"};
+  bool known = false;
+  for (const char* v : verbs) known = known || q.what == v;
+  if (!known) throw UsageError("unknown query '" + q.what + "' (summary, histogram, colorize, region or above)");
+  if (q.what == "above") {
+    if (pos.size() != 3) throw UsageError("above needs the error threshold: metro query RUN.h5 above E");
+    q.threshold = checked(number(pos[2], "above"), "above E", 0, INFINITY, false);
+    have_threshold = true;
+  } else if (pos.size() > 2) {
+    throw UsageError("too many arguments: '" + pos[2] + "'");
+  }
+  if (q.what == "region") {
+    if (!have_box) throw UsageError("region needs --box X0 Y0 Z0 X1 Y1 Z1");
+    for (int k = 0; k < 3; ++k) {
+      if (q.box[k] > q.box[k + 3])
+        throw UsageError("--box: the minimum corner must not exceed the maximum (" + std::string(1, "xyz"[k]) + ": " +
+                         std::to_string(q.box[k]) + " > " + std::to_string(q.box[k + 3]) + ")");
+    }
+  }
+  if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
+  (void)have_threshold;
+  return q;
+}
+
+}  // namespace metro::cli

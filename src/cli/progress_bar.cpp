@@ -1,0 +1,82 @@
+#include "progress_bar.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+
+namespace metro::cli {
+
+namespace {
+std::string human(double v) {
+  char b[32];
+  if (v >= 1e9) std::snprintf(b, sizeof b, "%.1fG", v / 1e9);
+  else if (v >= 1e6) std::snprintf(b, sizeof b, "%.1fM", v / 1e6);
+  else if (v >= 1e3) std::snprintf(b, sizeof b, "%.1fk", v / 1e3);
+  else std::snprintf(b, sizeof b, "%.0f", v);
+  return b;
+}
+std::string clock_text(double s) {
+  char b[32];
+  int t = static_cast<int>(s + 0.5);
+  if (t >= 3600) std::snprintf(b, sizeof b, "%dh%02dm", t / 3600, t / 60 % 60);
+  else std::snprintf(b, sizeof b, "%dm%02ds", t / 60, t % 60);
+  return b;
+}
+}  // namespace
+
+ProgressBar::ProgressBar(bool enabled) : active_(enabled && ::isatty(STDERR_FILENO)) {}
+
+ProgressBar::~ProgressBar() {
+  if (drawn_) std::fputs("\r\033[K", stderr);
+}
+
+void ProgressBar::begin(const std::string& phase, std::uint64_t total, const char* unit) {
+  phase_ = phase;
+  total_ = total;
+  unit_ = unit;
+  done_ = 0;
+  start_ = last_ = std::chrono::steady_clock::now();
+}
+
+void ProgressBar::update(std::uint64_t done) {
+  done_ = done;
+  if (!active_) return;
+  auto now = std::chrono::steady_clock::now();
+  if (now - last_ < std::chrono::milliseconds(100)) return;
+  last_ = now;
+  draw(false);
+}
+
+void ProgressBar::end() {
+  if (drawn_) {
+    std::fputs("\r\033[K", stderr);
+    std::fflush(stderr);
+    drawn_ = false;
+  }
+}
+
+void ProgressBar::draw(bool) {
+  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (secs < 0.5) return;  // quick phases leave no trace
+  double rate = secs > 0 ? static_cast<double>(done_) / secs : 0;
+  std::string phase = phase_.size() > 40 ? "..." + phase_.substr(phase_.size() - 37) : phase_;
+  char line[256];
+  if (total_ > 0) {
+    double f = std::min(1.0, static_cast<double>(done_) / static_cast<double>(total_));
+    int w = 24, fill = static_cast<int>(f * w);
+    std::string bar(static_cast<std::size_t>(fill), '#');
+    bar.resize(static_cast<std::size_t>(w), '.');
+    double left = rate > 0 ? static_cast<double>(total_ - std::min(done_, total_)) / rate : 0;
+    std::snprintf(line, sizeof line, "\r%s [%s] %3.0f%% %s %s/s, %s left\033[K", phase.c_str(), bar.c_str(), 100 * f,
+                  human(static_cast<double>(done_)).c_str(), (human(rate) + " " + unit_).c_str(), clock_text(left).c_str());
+  } else {
+    std::snprintf(line, sizeof line, "\r%s %s %s, %s/s\033[K", phase.c_str(), human(static_cast<double>(done_)).c_str(),
+                  unit_, human(rate).c_str());
+  }
+  std::fputs(line, stderr);
+  std::fflush(stderr);
+  drawn_ = true;
+}
+
+}  // namespace metro::cli

@@ -1,0 +1,34 @@
+#pragma once
+// The terminal progress bar: phase, percent, rate and time left, redrawn at most ten
+// times a second on stderr, and only when stderr is a terminal.
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+#include "metro/control.h"
+
+namespace metro::cli {
+
+class ProgressBar final : public Progress {
+public:
+  // enabled: the user did not ask --no-progress; the bar still stays silent unless
+  // stderr is a terminal.
+  explicit ProgressBar(bool enabled);
+  ~ProgressBar() override;
+  void begin(const std::string& phase, std::uint64_t total, const char* unit) override;
+  void update(std::uint64_t done) override;
+  void end() override;
+  bool active() const { return active_; }
+
+private:
+  void draw(bool final);
+  bool active_;
+  std::string phase_;
+  const char* unit_ = "";
+  std::uint64_t total_ = 0, done_ = 0;
+  std::chrono::steady_clock::time_point start_, last_;
+  bool drawn_ = false;
+};
+
+}  // namespace metro::cli
