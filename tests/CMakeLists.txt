@@ -1,1 +1,25 @@
+# One GoogleTest executable; each test_*.cpp mirrors a module of src/.
+add_executable(metro_tests
+  test_exact_sum.cpp
+  test_readers.cpp
+  test_external_sort.cpp
+  test_union_find.cpp
+  test_ingest.cpp
+  test_options.cpp
+  test_cli.cpp
+)
+target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
+target_compile_definitions(metro_tests PRIVATE
+  METRO_EXE="$<TARGET_FILE:metro>"
+  METRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  METRO_GEN_EXE="$<TARGET_FILE:metro_gen>"
+  METRO_PYTHON="/usr/bin/python3")
+target_include_directories(metro_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(metro_tests PRIVATE metro_cli GTest::gtest GTest::gtest_main)
+add_dependencies(metro_tests metro metro_gen)
 
+include(GoogleTest)
+gtest_discover_tests(metro_tests
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 600)

@@ -88,6 +88,7 @@ public:
     std::swap(fd_, o.fd_);
     std::swap(buf_, o.buf_);
     std::swap(pos_, o.pos_);
+    std::swap(buf_len_, o.buf_len_);
     std::swap(next_, o.next_);
     std::swap(end_, o.end_);
     return *this;

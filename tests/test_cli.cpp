@@ -1,0 +1,104 @@
+// End-to-end checks of the metro binary: exit codes and one-line messages.
+
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "helpers.h"
+
+using namespace metro::test;
+
+namespace {
+
+TEST(Cli, HelpListsEveryOptionWithAnExample) {
+  RunResult r = run_metro("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* opt : {"-l#", "--step", "-n#", "--samples", "-r", "--montecarlo", "-s", "--symmetric", "-a#",
+                          "--crease-angle", "-e#", "--max-error", "-b", "--texture", "-bs", "--signed-texture", "-t",
+                          "--text-only", "-q", "--quiet", "-v", "--verbose", "-o", "--output", "--resume",
+                          "--memory-limit", "--threads", "--seed", "--verify", "--json", "--color", "-h", "--help",
+                          "--version", "--sign-from", "--tmp-dir", "Example"})
+    EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
+  EXPECT_EQ(run_metro("stats --help").code, 0);
+  EXPECT_NE(run_metro("query --help").out.find("histogram"), std::string::npos);
+}
+
+TEST(Cli, VersionNamesTheLibraries) {
+  RunResult r = run_metro("--version");
+  EXPECT_EQ(r.code, 0);
+  for (const char* lib : {"metro 0.", "Embree 3.", "OpenVDB 10.", "HDF5 1.10.", "Boost 1.", "TBB 20"})
+    EXPECT_NE(r.out.find(lib), std::string::npos) << lib << " in " << r.out;
+}
+
+TEST(Cli, UsageErrorsExitOneWithOneLine) {
+  for (const char* args : {"a.ply", "a.ply b.ply -x", "a.ply b.ply -l0", "a.ply b.ply --threads 0", "stats",
+                           "stats a b", "query", "query r.h5 frobnicate"}) {
+    RunResult r = run_metro(args);
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+\n"))) << args << ": " << r.err;
+  }
+}
+
+// Every bad-input fixture: exit 2 and "metro: error: FILE: line L: ..." (or byte B).
+TEST(Cli, BadInputExitsTwoNamingFileAndPosition) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"empty.ply", ": empty file"},
+      {"garbage.bin", ": unrecognised format"},
+      {"no_end_header.ply", ": line 9: unknown PLY header line"},
+      {"unknown_format.ply", ": line 2: unknown PLY format"},
+      {"truncated_ascii.ply", ": line 15: truncated"},
+      {"truncated_binary.ply", ": byte \\d+: truncated"},
+      {"index_out_of_range.ply", ": line 14: face 1: vertex index 3 out of range"},
+      {"bad_index_binary.ply", ": byte \\d+: face 0: vertex index 7 out of range"},
+      {"negative_index.ply", ": line 13: .*negative"},
+      {"huge_count.ply", ": byte \\d+: the header declares"},
+      {"nan_coordinate.ply", ": line 11: vertex 1 has a non-finite coordinate"},
+      {"nan_binary.ply", ": byte \\d+: vertex 1 has a non-finite coordinate"},
+      {"text_for_number.ply", ": line 11: expected a number"},
+      {"two_vertex_face.ply", ": line 13: face 0 has 2 vertices"},
+      {"trailing_data.ply", ": line 14: unexpected data"},
+      {"index_out_of_range.off", ": line 8: face 1: vertex index 4 out of range"},
+      {"inf_coordinate.off", ": line 5: vertex 1 has a non-finite coordinate"},
+      {"truncated.off", ": line 2: the counts"},
+      {"index_zero.obj", ": line 5: vertex index 0 out of range"},
+      {"unknown_statement.obj", ": line 3: unknown OBJ statement"},
+      {"truncated_binary.stl", ": byte 184: truncated"},
+      {"bad_vertex.stl", ": line \\d+: expected a number"},
+      {"index_out_of_range.iv", ": line 4: vertex index 3 out of range"},
+      {"unclosed.iv", ": line 5: truncated"},
+      {"index_out_of_range.raw", ": line 5: triangle 0: vertex index 5 out of range"},
+      {"truncated.raw", ": byte 68: truncated"},
+      {"missing.ply", ": cannot open: No such file or directory"},
+  };
+  for (const auto& [file, message] : cases) {
+    std::string path = fixture(std::string("bad/") + file);
+    RunResult r = run_metro("stats " + path);
+    EXPECT_EQ(r.code, 2) << file;
+    std::regex expected("metro: error: " + std::regex_replace(path, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)") +
+                        message + "[^\n]*\n");
+    EXPECT_TRUE(std::regex_match(r.err, expected)) << file << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << file;
+  }
+  // The comparison reads the same way: a bad second mesh is named.
+  RunResult r = run_metro(fixture("bad/truncated.off") + " " + fixture("bad/nan_coordinate.ply"));
+  EXPECT_EQ(r.code, 2);
+}
+
+TEST(Cli, StatsJsonHasEveryMeshKey) {
+  Scratch s;
+  std::string path = s.write("cube.ply", ply_ascii(cube()));
+  RunResult r = run_metro("stats " + path + " --json -");
+  EXPECT_EQ(r.code, 0);
+  for (const char* k : {"\"file\"", "\"vertices\"", "\"faces\"", "\"area\"", "\"volume\"", "\"bbox_diagonal\"",
+                        "\"diameter\"", "\"components\"", "\"orientable\"", "\"manifold\"", "\"closed\"",
+                        "\"boundary_edges\"", "\"feature_edge_length\"", "\"crease_angle\"",
+                        "\"unreferenced_vertices\"", "\"degenerate_faces\""})
+    EXPECT_NE(r.out.find(k), std::string::npos) << k;
+  EXPECT_NE(r.out.find("\"volume\": 1"), std::string::npos);
+  // The text table, Figure 4 style.
+  r = run_metro("stats " + path);
+  EXPECT_NE(r.out.find("| Orientable"), std::string::npos);
+  EXPECT_NE(r.out.find("| Volume"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "helpers.h"
+#include "metro/external_sort.h"
+
+using namespace metro;
+
+namespace {
+
+struct Rec {
+  std::uint64_t key;
+  std::uint32_t id;
+  float payload;
+  bool operator<(const Rec& o) const { return key != o.key ? key < o.key : id < o.id; }
+};
+
+std::vector<Rec> sorted_with(std::size_t memory, const std::vector<Rec>& in, TempDir& tmp, bool& spilled,
+                             std::size_t merge = 0) {
+  ExternalSorter<Rec> s(memory, tmp, "t");
+  for (const Rec& r : in) s.push(r);
+  s.finish(merge);
+  spilled = s.spilled();
+  std::vector<Rec> out;
+  Rec r;
+  while (s.next(r)) out.push_back(r);
+  return out;
+}
+
+TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
+  test::Scratch scratch;
+  std::mt19937_64 rng(1);
+  std::vector<Rec> in(300000);
+  for (std::uint32_t i = 0; i < in.size(); ++i) in[i] = {rng() % 5000, i, float(i)};
+  std::vector<Rec> ref = in;
+  std::sort(ref.begin(), ref.end());
+  bool spilled = false;
+  auto big = sorted_with(std::size_t(64) << 20, in, scratch.dir(), spilled);
+  EXPECT_FALSE(spilled);
+  // 1 MiB buffers: 300k x 16 B = 4.6 MB in about five runs.
+  auto small = sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled);
+  EXPECT_TRUE(spilled);
+  // A merge budget for only two read buffers at a time forces multi-pass merging.
+  auto multipass = sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 2 * ExternalSorter<Rec>::kMinReadBuffer);
+  ASSERT_EQ(big.size(), ref.size());
+  ASSERT_EQ(small.size(), ref.size());
+  ASSERT_EQ(multipass.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    ASSERT_EQ(big[i].id, ref[i].id);
+    ASSERT_EQ(small[i].id, ref[i].id);
+    ASSERT_EQ(multipass[i].id, ref[i].id);
+  }
+}
+
+TEST(ExternalSort, RunFilesAreRemoved) {
+  test::Scratch scratch;
+  {
+    ExternalSorter<Rec> s(std::size_t(1) << 20, scratch.dir(), "t");
+    for (std::uint32_t i = 0; i < 200000; ++i) s.push({200000u - i, i, 0});
+    s.finish();
+    Rec r;
+    ASSERT_TRUE(s.next(r));
+    EXPECT_EQ(r.key, 1u);
+    EXPECT_TRUE(s.spilled());
+  }
+  std::string ls = "ls " + scratch.dir().path() + " | wc -l";
+  FILE* p = popen(ls.c_str(), "r");
+  int n = -1;
+  ASSERT_EQ(fscanf(p, "%d", &n), 1);
+  pclose(p);
+  EXPECT_EQ(n, 0);
+}
+
+TEST(ExternalSort, TakesTheBufferWhenItNeverSpilled) {
+  test::Scratch scratch;
+  ExternalSorter<Rec> s(std::size_t(8) << 20, scratch.dir(), "t");
+  for (std::uint32_t i = 0; i < 1000; ++i) s.push({1000u - i, i, 0});
+  s.finish();
+  std::vector<Rec> v;
+  ASSERT_TRUE(s.take_in_memory(v));
+  ASSERT_EQ(v.size(), 1000u);
+  EXPECT_TRUE(std::is_sorted(v.begin(), v.end()));
+}
+
+}  // namespace

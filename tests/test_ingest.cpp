@@ -1,0 +1,236 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <set>
+
+#include "helpers.h"
+#include "metro/ingest.h"
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+MeshStats stats_of(const std::string& path, std::size_t memory = std::size_t(256) << 20, double crease = 30) {
+  TempDir tmp("", "metro-ingest");
+  IngestOptions o;
+  o.memory_bytes = memory;
+  o.crease_angle = crease;
+  return ingest_mesh(path, o, tmp).stats;
+}
+
+TEST(Ingest, UnitCube) {
+  Scratch s;
+  MeshStats m = stats_of(s.write("cube.ply", ply_ascii(cube())));
+  EXPECT_EQ(m.vertices, 8u);
+  EXPECT_EQ(m.faces, 12u);
+  EXPECT_DOUBLE_EQ(m.area, 6.0);
+  ASSERT_TRUE(m.volume.has_value());
+  EXPECT_DOUBLE_EQ(*m.volume, 1.0);
+  EXPECT_TRUE(m.closed);
+  EXPECT_TRUE(m.manifold);
+  EXPECT_TRUE(m.orientable);
+  EXPECT_EQ(m.components, 1u);
+  EXPECT_EQ(m.edges, 18u);
+  EXPECT_EQ(m.boundary_edges, 0u);
+  EXPECT_DOUBLE_EQ(m.bbox_diagonal, std::sqrt(3.0));
+  EXPECT_NEAR(m.diameter, std::sqrt(3.0), 1e-12);      // the minimal sphere is found here
+  EXPECT_DOUBLE_EQ(m.feature_edge_length, 12.0);       // the face diagonals are flat
+  EXPECT_DOUBLE_EQ(stats_of(s.path("cube.ply"), 1 << 26, 0).feature_edge_length, 12.0 + 6 * std::sqrt(2.0));
+  EXPECT_EQ(stats_of(s.path("cube.ply"), 1 << 26, 91).feature_edge_length, 0.0);
+}
+
+TEST(Ingest, ScaledAndInvertedCubes) {
+  Scratch s;
+  MeshStats big = stats_of(s.write("c2.off", off(cube(2.0))));
+  EXPECT_DOUBLE_EQ(big.area, 24.0);
+  EXPECT_DOUBLE_EQ(*big.volume, 8.0);
+  PolyMesh inv = cube(1.0);
+  for (auto& f : inv.faces) std::swap(f[1], f[2]);
+  MeshStats in = stats_of(s.write("inv.ply", ply_ascii(inv)));
+  ASSERT_TRUE(in.volume.has_value());
+  EXPECT_DOUBLE_EQ(*in.volume, -1.0);  // inward-facing: the volume is negative
+  // One face flipped: still closed, no longer consistently oriented -> no volume.
+  PolyMesh one = cube(1.0);
+  std::swap(one.faces[0][1], one.faces[0][2]);
+  MeshStats o = stats_of(s.write("one.ply", ply_ascii(one)));
+  EXPECT_FALSE(o.volume.has_value());
+  EXPECT_TRUE(o.closed);
+  EXPECT_TRUE(o.orientable);  // it could be oriented, it just is not
+  EXPECT_EQ(o.misoriented_edges, 3u);
+}
+
+TEST(Ingest, SphereHasTheAnalyticAreaAndVolume) {
+  Scratch s;
+  const double r = 2.5;
+  MeshStats m = stats_of(s.write("sphere.ply", ply_big_endian_double(icosphere(5, r))));
+  EXPECT_EQ(m.faces, 20480u);
+  EXPECT_NEAR(m.area, 4 * M_PI * r * r, 2e-3 * 4 * M_PI * r * r);
+  ASSERT_TRUE(m.volume.has_value());
+  EXPECT_NEAR(*m.volume, 4.0 / 3.0 * M_PI * r * r * r, 3e-3 * 4.0 / 3.0 * M_PI * r * r * r);
+  EXPECT_TRUE(m.closed && m.manifold && m.orientable);
+  EXPECT_NEAR(m.diameter, 2 * r, 0.02 * r);  // an approximate minimal sphere, never smaller
+  EXPECT_GE(m.diameter, 2 * r * (1 - 1e-9));
+}
+
+TEST(Ingest, NonOrientableAndNonManifold) {
+  Scratch s;
+  // A Moebius strip of 12 quads.
+  PolyMesh mob;
+  const int n = 12;
+  for (int i = 0; i < n; ++i) {
+    double a = 2 * M_PI * i / n;
+    for (int side : {-1, 1}) {
+      double w = 0.3 * side;
+      mob.vertices.push_back({(1 + w * std::cos(a / 2)) * std::cos(a), (1 + w * std::cos(a / 2)) * std::sin(a), w * std::sin(a / 2)});
+    }
+  }
+  for (std::uint32_t i = 0; i < n; ++i) {
+    std::uint32_t a0 = 2 * i, a1 = 2 * i + 1;
+    std::uint32_t b0 = i + 1 < n ? 2 * (i + 1) : 1, b1 = i + 1 < n ? 2 * (i + 1) + 1 : 0;  // the twist
+    mob.faces.push_back({a0, b0, b1});
+    mob.faces.push_back({a0, b1, a1});
+  }
+  MeshStats m = stats_of(s.write("moebius.obj", obj(mob)));
+  EXPECT_FALSE(m.orientable);
+  EXPECT_EQ(m.components, 1u);
+  EXPECT_FALSE(m.closed);
+  // Three triangles on one edge, and a bowtie vertex.
+  PolyMesh nm;
+  nm.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {2, 1, 0}, {2, -1, 0}};
+  nm.faces = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {1, 5, 6}};
+  MeshStats k = stats_of(s.write("nm.ply", ply_ascii(nm)));
+  EXPECT_EQ(k.non_manifold_edges, 1u);
+  EXPECT_FALSE(k.edge_manifold);
+  EXPECT_FALSE(k.vertex_manifold);
+  EXPECT_EQ(k.components, 2u);  // {0,1,2} joined through the shared edge; {3} only shares a vertex
+  EXPECT_FALSE(k.manifold);
+}
+
+TEST(Ingest, SoupsAreWelded) {
+  Scratch s;
+  MeshStats m = stats_of(s.write("cube.stl", stl_binary(cube())));
+  EXPECT_EQ(m.vertices, 8u);
+  EXPECT_TRUE(m.closed && m.manifold && m.orientable);
+  EXPECT_DOUBLE_EQ(*m.volume, 1.0);
+  EXPECT_EQ(m.unreferenced_vertices, 0u);
+}
+
+TEST(Ingest, DegenerateAndDuplicateFaces) {
+  Scratch s;
+  PolyMesh m = triangulated(grid(2, 1));
+  m.faces.push_back({0, 1, 1});             // repeated index
+  m.vertices.push_back({0.5, 0, 0});        // collinear with 0 and 1
+  m.faces.push_back({0, 1, static_cast<std::uint32_t>(m.vertices.size() - 1)});
+  m.faces.push_back(m.faces[0]);            // a duplicate
+  m.vertices.push_back({9, 9, 9});          // unreferenced
+  MeshStats r = stats_of(s.write("d.ply", ply_ascii(m)));
+  EXPECT_EQ(r.degenerate_faces, 2u);
+  EXPECT_EQ(r.duplicate_faces, 1u);
+  EXPECT_EQ(r.unreferenced_vertices, 1u);
+  EXPECT_EQ(r.bbox.hi.x, 1.0);  // over referenced vertices only
+}
+
+// The statistics do not depend on the memory budget: a budget that makes every sort spill
+// and the union-find page to disk gives the same bits as an in-memory run.
+TEST(Ingest, SameStatisticsForAnyBudget) {
+  if (!have_datasets()) GTEST_SKIP();
+  for (const char* f : {"/stanford_bunny/reconstruction/bun_zipper.ply", "/stanford_dragon/dragon_vrip_res2.ply"}) {
+    SCOPED_TRACE(f);
+    std::string path = datasets() + f;
+    MeshStats big = stats_of(path, std::size_t(1) << 30);
+    MeshStats tiny = stats_of(path, std::size_t(2) << 20);
+    EXPECT_EQ(big.to_json(), tiny.to_json());
+  }
+}
+
+TEST(Ingest, StoreHoldsEveryFaceOnceInMortonOrder) {
+  Scratch s;
+  std::string path = s.write("g.ply", ply_little_endian_camera_zyx(grid(30, 20, 0, true)));
+  for (bool to_file : {false, true}) {
+    TempDir tmp("", "metro-store");
+    IngestOptions o;
+    o.build_store = true;
+    o.force_store_file = to_file;
+    IngestResult r = ingest_mesh(path, o, tmp);
+    ASSERT_TRUE(r.store);
+    EXPECT_EQ(r.store->in_memory(), !to_file);
+    EXPECT_TRUE(r.store->float_coords());
+    ASSERT_EQ(r.store->size(), r.stats.faces);
+    std::vector<StoredTriangle> t;
+    r.store->read(0, r.store->size(), t);
+    std::set<std::uint32_t> ids;
+    std::uint64_t last = 0;
+    for (const auto& tri : t) {
+      ids.insert(tri.face);
+      std::uint64_t k = morton_key((tri.v[0] + tri.v[1] + tri.v[2]) / 3.0, r.stats.bbox);
+      EXPECT_GE(k, last);
+      last = k;
+    }
+    EXPECT_EQ(ids.size(), r.stats.faces);
+  }
+}
+
+// Every mesh of ../shared/datasets: the counts of its README, and the properties the
+// issue names.
+TEST(Ingest, RealScansMatchTheirReadme) {
+  if (!have_datasets()) GTEST_SKIP();
+  std::ifstream readme(datasets() + "/README.md");
+  std::string line;
+  int checked = 0;
+  while (std::getline(readme, line)) {
+    // Table rows: "| path.ply | V | F | ..." (split by hand: std::regex recurses on long lines).
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, '|')) cells.push_back(cell);
+    if (cells.size() < 5 || cells[1].size() < 6) continue;
+    auto trim = [](std::string t) {
+      t.erase(0, t.find_first_not_of(' '));
+      t.erase(t.find_last_not_of(' ') + 1);
+      return t;
+    };
+    std::string file = trim(cells[1]), v = trim(cells[2]), f = trim(cells[3]);
+    if (file.size() < 4 || file.compare(file.size() - 4, 4, ".ply") != 0 || v.empty() ||
+        v.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    SCOPED_TRACE(file);
+    MeshStats st = stats_of(datasets() + "/" + file);
+    EXPECT_EQ(st.vertices, std::stoull(v));
+    EXPECT_EQ(st.faces, std::stoull(f));
+    std::smatch x;
+    const std::string notes = cells.back();  // "unref V 25; dup F 87; ..."
+    if (std::regex_search(notes, x, std::regex(R"(unref V (\d+))"))) {
+      EXPECT_EQ(st.unreferenced_vertices, std::stoull(x[1]));
+    }
+    if (std::regex_search(notes, x, std::regex(R"(dup F (\d+))"))) {
+      EXPECT_EQ(st.duplicate_faces, std::stoull(x[1]));
+    }
+    if (std::regex_search(notes, x, std::regex(R"(boundary E (\d+))"))) {
+      EXPECT_EQ(st.boundary_edges, std::stoull(x[1]));
+    }
+    if (std::regex_search(notes, x, std::regex(R"(non-manifold E (\d+))"))) {
+      EXPECT_EQ(st.non_manifold_edges, std::stoull(x[1]));
+    }
+    if (std::regex_search(notes, x, std::regex(R"(mis-oriented E (\d+))"))) {
+      EXPECT_EQ(st.misoriented_edges, std::stoull(x[1]));
+    }
+    if (std::regex_search(notes, x, std::regex(R"(zero-area F (\d+))"))) {
+      EXPECT_EQ(st.degenerate_faces, std::stoull(x[1]));
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 40);
+  MeshStats bun = stats_of(datasets() + "/stanford_bunny/reconstruction/bun_zipper.ply");
+  EXPECT_EQ(bun.boundary_edges, 223u);
+  EXPECT_FALSE(bun.closed);
+  EXPECT_FALSE(bun.volume.has_value());
+  EXPECT_FALSE(stats_of(datasets() + "/stanford_bunny/reconstruction/bun_zipper_res2.ply").manifold);
+  MeshStats dragon = stats_of(datasets() + "/stanford_dragon/dragon_vrip.ply");
+  EXPECT_EQ(dragon.degenerate_faces, 108u);
+  EXPECT_EQ(dragon.boundary_edges, 4270u);
+}
+
+}  // namespace

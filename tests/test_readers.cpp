@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+
+#include "helpers.h"
+#include "metro/error.h"
+#include "metro/ingest.h"
+#include "metro/mesh_reader.h"
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+double area_of(const IndexedMesh& m) {
+  double a = 0;
+  for (const Face& f : m.faces)
+    a += 0.5 * norm(cross(m.vertices[f[1]] - m.vertices[f[0]], m.vertices[f[2]] - m.vertices[f[0]]));
+  return a;
+}
+
+struct Encoding {
+  const char* name;
+  std::string data;
+  MeshFormat format;
+};
+
+TEST(Readers, OneMeshInThirteenEncodingsGivesTheSameTriangles) {
+  const PolyMesh quads = grid(12, 9, 0.0, true);
+  const PolyMesh tris = triangulated(quads);
+  const double ref_area = tris.area();
+  const std::size_t ref_faces = tris.faces.size();
+  std::vector<Encoding> encodings = {
+      {"crlf.ply", ply_ascii(tris, "\r\n"), MeshFormat::ply_ascii},
+      {"be_double.ply", ply_big_endian_double(tris), MeshFormat::ply_binary_big_endian},
+      {"le_camera_zyx.ply", ply_little_endian_camera_zyx(tris), MeshFormat::ply_binary_little_endian},
+      {"quads.ply", ply_ascii(quads), MeshFormat::ply_ascii},
+      {"quads_le.ply", ply_little_endian_camera_zyx(quads), MeshFormat::ply_binary_little_endian},
+      {"quads.off", off(quads), MeshFormat::off},
+      {"quads.obj", obj(quads), MeshFormat::obj},
+      {"ascii.stl", stl_ascii(tris), MeshFormat::stl_ascii},
+      {"binary.stl", stl_binary(tris), MeshFormat::stl_binary},
+      {"quads.iv", inventor(quads), MeshFormat::inventor},
+      {"mesh.raw", raw_text(tris), MeshFormat::raw_text},
+      {"float.rawb", raw_binary(tris, false), MeshFormat::raw_binary},
+      {"double.rawb", raw_binary(tris, true), MeshFormat::raw_binary},
+  };
+  Scratch s;
+  for (const auto& e : encodings) {
+    SCOPED_TRACE(e.name);
+    std::string path = s.write(e.name, e.data);
+    EXPECT_EQ(detect_format(path), e.format);
+    IndexedMesh m = read_mesh(path);
+    EXPECT_EQ(m.faces.size(), ref_faces);
+    EXPECT_EQ(m.vertices.size(), tris.vertices.size());
+    EXPECT_NEAR(area_of(m), ref_area, 1e-9 * ref_area);
+    // The whole pipeline agrees too.
+    IngestOptions o;
+    IngestResult r = ingest_mesh(path, o, s.dir());
+    EXPECT_EQ(r.stats.faces, ref_faces);
+    EXPECT_NEAR(r.stats.area, ref_area, 1e-9 * ref_area);
+    EXPECT_EQ(r.stats.boundary_edges, 2u * (12 + 9));
+    EXPECT_EQ(r.stats.components, 1u);
+  }
+}
+
+TEST(Readers, ContentWinsOverTheExtension) {
+  Scratch s;
+  const PolyMesh m = triangulated(grid(2, 2));
+  std::string p = s.write("actually_ply.obj", ply_ascii(m));
+  EXPECT_EQ(detect_format(p), MeshFormat::ply_ascii);
+  EXPECT_EQ(read_mesh(p).faces.size(), 8u);
+  p = s.write("actually_off.stl", off(m));
+  EXPECT_EQ(detect_format(p), MeshFormat::off);
+}
+
+TEST(Readers, ChunkSizeDoesNotChangeWhatIsRead) {
+  Scratch s;
+  const PolyMesh quads = grid(7, 5, 0.0, true);
+  for (std::string name : {"a.ply", "a.off", "a.obj", "a.iv", "a.stl"}) {
+    std::string data = name == "a.ply" ? ply_little_endian_camera_zyx(quads)
+                       : name == "a.off" ? off(quads)
+                       : name == "a.obj" ? obj(quads)
+                       : name == "a.iv"  ? inventor(quads)
+                                         : stl_binary(quads);
+    std::string path = s.write(name, data);
+    auto collect = [&](std::size_t max) {
+      auto r = open_mesh(path);
+      MeshChunk c;
+      std::vector<Vec3> v;
+      std::vector<Face> f;
+      std::vector<Triangle> t;
+      std::size_t chunks = 0;
+      while (r->next(c, max)) {
+        ++chunks;
+        EXPECT_LE(c.items(), max + 8);  // a polygon is never split
+        v.insert(v.end(), c.vertices.begin(), c.vertices.end());
+        f.insert(f.end(), c.faces.begin(), c.faces.end());
+        t.insert(t.end(), c.soup.begin(), c.soup.end());
+      }
+      return std::make_tuple(v, f, t.size(), chunks);
+    };
+    auto [v1, f1, t1, c1] = collect(3);
+    auto [v2, f2, t2, c2] = collect(1 << 20);
+    EXPECT_EQ(v1, v2) << name;
+    EXPECT_EQ(f1, f2) << name;
+    EXPECT_EQ(t1, t2) << name;
+    EXPECT_GT(c1, c2) << name;
+  }
+}
+
+TEST(Readers, FloatPropertiesAreRoundedToFloat) {
+  // An ascii PLY that declares float gives the same coordinates as a binary one would.
+  Scratch s;
+  std::string p = s.write("f.ply",
+                          "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                          "element face 1\nproperty list uchar int vertex_indices\nend_header\n0.1 0 0\n1 0.2 0\n0 1 0.3\n3 0 1 2\n");
+  IndexedMesh m = read_mesh(p);
+  EXPECT_EQ(m.vertices[0].x, double(0.1f));
+  EXPECT_EQ(m.vertices[2].z, double(0.3f));
+  EXPECT_TRUE(open_mesh(p)->declared_float());
+}
+
+TEST(Readers, TriangleStripsArePlyFacesToo) {
+  Scratch s;
+  std::string p = s.write("strip.ply",
+                          "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
+                          "element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+                          "0 0 0\n1 0 0\n0 1 0\n1 1 0\n2 1 0\n6 0 1 2 3 -1 4\n");
+  IndexedMesh m = read_mesh(p);
+  ASSERT_EQ(m.faces.size(), 2u);
+  EXPECT_EQ(m.faces[0], (Face{0, 1, 2}));
+  EXPECT_EQ(m.faces[1], (Face{2, 1, 3}));  // odd triangles keep the winding
+}
+
+TEST(Readers, RealScansWithTheirQuirks) {
+  if (!have_datasets()) GTEST_SKIP() << "../shared/datasets not present";
+  // lucy_15k: the first byte of the binary body is 0x0a.
+  EXPECT_EQ(read_mesh(datasets() + "/other_scans/lucy_15k.ply").faces.size(), 15000u);
+  // screwdriver: big-endian, "element vertex       6789".
+  IndexedMesh sd = read_mesh(datasets() + "/meshlab_samples/screwdriver.ply");
+  EXPECT_EQ(sd.vertices.size(), 6789u);
+  EXPECT_EQ(sd.faces.size(), 13574u);
+  // bun000: CRLF header, a range_grid element instead of faces.
+  IndexedMesh raw = read_mesh(datasets() + "/stanford_bunny/data/bun000.ply");
+  EXPECT_EQ(raw.vertices.size(), 40256u);
+  EXPECT_EQ(raw.faces.size(), 0u);
+  // lato000: a camera element first, extra vertex and face properties.
+  EXPECT_EQ(read_mesh(datasets() + "/meshlab_samples/rangemaps/lato000.ply").faces.size(), 86766u);
+}
+
+// Library-level checks of the bad-input fixtures: the error names the file and where.
+struct Bad {
+  const char* file;
+  ParseError::Where where;
+  std::uint64_t position;  // 0: do not check
+  const char* message;
+};
+
+TEST(Readers, BadInputNamesFileAndPosition) {
+  const Bad cases[] = {
+      {"empty.ply", ParseError::Where::none, 0, "empty file"},
+      {"garbage.bin", ParseError::Where::none, 0, "unrecognised format"},
+      {"words.txt", ParseError::Where::none, 0, "unrecognised format"},
+      {"no_end_header.ply", ParseError::Where::line, 9, "end_header"},
+      {"unknown_format.ply", ParseError::Where::line, 2, "unknown PLY format"},
+      {"truncated_ascii.ply", ParseError::Where::line, 15, "truncated"},
+      {"truncated_binary.ply", ParseError::Where::byte, 0, "truncated"},
+      {"index_out_of_range.ply", ParseError::Where::line, 14, "out of range"},
+      {"bad_index_binary.ply", ParseError::Where::byte, 0, "out of range"},
+      {"negative_index.ply", ParseError::Where::line, 13, "negative"},
+      {"huge_count.ply", ParseError::Where::byte, 0, "declares elements needing"},
+      {"nan_coordinate.ply", ParseError::Where::line, 11, "non-finite"},
+      {"nan_binary.ply", ParseError::Where::byte, 0, "non-finite"},
+      {"text_for_number.ply", ParseError::Where::line, 11, "expected a number"},
+      {"two_vertex_face.ply", ParseError::Where::line, 13, "at least 3"},
+      {"trailing_data.ply", ParseError::Where::line, 14, "after the last element"},
+      {"no_z.ply", ParseError::Where::line, 3, "x, y or z"},
+      {"index_out_of_range.off", ParseError::Where::line, 8, "out of range"},
+      {"inf_coordinate.off", ParseError::Where::line, 5, "non-finite"},
+      {"truncated.off", ParseError::Where::line, 2, "more bytes than the file holds"},
+      {"index_zero.obj", ParseError::Where::line, 5, "out of range"},
+      {"negative_out_of_range.obj", ParseError::Where::line, 4, "out of range"},
+      {"unknown_statement.obj", ParseError::Where::line, 3, "unknown OBJ statement"},
+      {"bad_vertex.stl", ParseError::Where::line, 0, "expected a number"},
+      {"truncated_ascii.stl", ParseError::Where::line, 0, "truncated"},
+      {"truncated_binary.stl", ParseError::Where::byte, 184, "truncated"},
+      {"index_out_of_range.iv", ParseError::Where::line, 4, "out of range"},
+      {"unclosed.iv", ParseError::Where::line, 0, "unclosed"},
+      {"index_out_of_range.raw", ParseError::Where::line, 5, "out of range"},
+      {"truncated.raw", ParseError::Where::byte, 68, "truncated"},
+      {"does_not_exist.ply", ParseError::Where::none, 0, "cannot open"},
+  };
+  for (const Bad& c : cases) {
+    SCOPED_TRACE(c.file);
+    std::string path = fixture(std::string("bad/") + c.file);
+    try {
+      read_mesh(path);
+      ADD_FAILURE() << "no error";
+    } catch (const ParseError& e) {
+      EXPECT_EQ(e.path(), path);
+      EXPECT_EQ(e.where(), c.where);
+      if (c.position) {
+        EXPECT_EQ(e.position(), c.position);
+      }
+      EXPECT_NE(e.detail().find(c.message), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
