@@ -1,1 +1,5 @@
-
+# Benchmark programs (docs/performance.md). Never timed assertions in tests.
+add_executable(bench_sides bench_sides.cpp)
+target_include_directories(bench_sides PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(bench_sides PRIVATE metro_core)
+set_target_properties(bench_sides PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

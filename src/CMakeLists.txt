@@ -17,6 +17,14 @@ add_library(metro_core STATIC
   ingest.cpp
   memory_budget.cpp
   version.cpp
+  sample_faces.cpp
+  face_grid.cpp
+  embree_index.cpp
+  side_stats.cpp
+  nearest_index.cpp
+  side_runner.cpp
+  compare.cpp
+  report.cpp
 )
 target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(metro_core PRIVATE ${METRO_WARNINGS})

@@ -37,6 +37,7 @@ struct CompareOptions {
   SignFrom sign_from = SignFrom::pivot;  // --sign-from
   std::string tmp_dir;                   // --tmp-dir
   bool progress = true;                  // --no-progress turns the bar off
+  double cell_factor = 2.0;              // --cell-factor: grid cell = factor x mean edge (tuning)
 
   // The command line as typed, for the run file.
   std::vector<std::string> argv;

@@ -44,12 +44,12 @@ inline constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 inline double norm2(const Vec3& a) { return dot(a, a); }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
-inline Vec3 min(const Vec3& a, const Vec3& b) {
-  return {std::fmin(a.x, b.x), std::fmin(a.y, b.y), std::fmin(a.z, b.z)};
-}
-inline Vec3 max(const Vec3& a, const Vec3& b) {
-  return {std::fmax(a.x, b.x), std::fmax(a.y, b.y), std::fmax(a.z, b.z)};
-}
+// Plain comparisons (one instruction each), not std::fmin/fmax, which the x86-64 baseline
+// calls into libm for; coordinates are finite by the time they get here.
+inline constexpr double min(double a, double b) { return b < a ? b : a; }
+inline constexpr double max(double a, double b) { return a < b ? b : a; }
+inline Vec3 min(const Vec3& a, const Vec3& b) { return {min(a.x, b.x), min(a.y, b.y), min(a.z, b.z)}; }
+inline Vec3 max(const Vec3& a, const Vec3& b) { return {max(a.x, b.x), max(a.y, b.y), max(a.z, b.z)}; }
 inline bool is_finite(const Vec3& a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
 
 // An axis-aligned box; empty() until something is added.
@@ -80,9 +80,9 @@ struct Box3 {
 
 // Squared distance from p to the box (0 inside).
 inline double box_distance2(const Box3& b, const Vec3& p) {
-  double dx = std::fmax(0.0, std::fmax(b.lo.x - p.x, p.x - b.hi.x));
-  double dy = std::fmax(0.0, std::fmax(b.lo.y - p.y, p.y - b.hi.y));
-  double dz = std::fmax(0.0, std::fmax(b.lo.z - p.z, p.z - b.hi.z));
+  double dx = max(0.0, max(b.lo.x - p.x, p.x - b.hi.x));
+  double dy = max(0.0, max(b.lo.y - p.y, p.y - b.hi.y));
+  double dz = max(0.0, max(b.lo.z - p.z, p.z - b.hi.z));
   return dx * dx + dy * dy + dz * dz;
 }
 

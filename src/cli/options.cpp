@@ -104,6 +104,7 @@ std::string compare_help() {
     << std::max(1u, std::thread::hardware_concurrency())
     << "]\n"
        "       --no-progress        no progress bar (it is drawn only when stderr is a terminal)\n"
+       "       --cell-factor F      grid cell size in mean edge lengths of the other mesh [2]\n"
        "  -h,  --help               this text\n"
        "       --version            metro's version and its libraries'\n"
        "\n"
@@ -152,6 +153,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
     ("sign-from", po::value<std::string>(), "")
     ("tmp-dir", po::value<std::string>(), "")
     ("no-progress", "")
+    ("cell-factor", po::value<double>(), "")
     ("meshes", po::value<std::vector<std::string>>(), "");
   // clang-format on
   po::positional_options_description pos;
@@ -221,6 +223,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   }
   if (vm.count("tmp-dir")) o.tmp_dir = vm["tmp-dir"].as<std::string>();
   o.progress = !vm.count("no-progress");
+  if (vm.count("cell-factor")) o.cell_factor = checked(vm["cell-factor"].as<double>(), "--cell-factor", 0.1, 16, false);
 
   if (o.text_only && (!o.color.empty() || o.color_mode_given))
     throw UsageError("-t/--text-only asks for no visual outputs: drop --color, -b and -bs, or -t");

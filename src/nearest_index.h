@@ -1,0 +1,53 @@
+#pragma once
+// NearestIndex: the non-pivot mesh as the comparison sees it — one FaceGrid in memory, or
+// bricks on disk (brick_index.cpp) when it is larger than its share of the budget.
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+
+#include "metro/face_grid.h"
+#include "metro/ingest.h"
+
+namespace metro {
+
+class NearestIndex {
+public:
+  // Where the previous answer was: queries start from it.
+  struct Hint {
+    std::uint32_t part = std::numeric_limits<std::uint32_t>::max();
+    std::uint32_t local = std::numeric_limits<std::uint32_t>::max();
+  };
+  class Scratch {
+  public:
+    virtual ~Scratch() = default;
+  };
+
+  // A face within a range of a point (within()).
+  struct Candidate {
+    double d2;  // squared distance to the range's centre c
+    double d;   // its square root
+    std::uint32_t part, local;
+    Vec3 point;  // the face's closest point to c
+    bool operator<(const Candidate& o) const { return d2 < o.d2; }
+  };
+
+  virtual ~NearestIndex() = default;
+  virtual std::unique_ptr<Scratch> make_scratch() const = 0;
+  // The nearest face (ties: lowest face id); updates `hint`.
+  virtual NearestHit nearest(const Vec3& p, Hint& hint, Scratch& s, std::uint64_t& tested) const = 0;
+  // Every face within sqrt(r2) of c, with its exact squared distance (unsorted).
+  virtual void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& s, std::uint64_t& tested) const = 0;
+  // Tests p against one candidate, updating best.
+  virtual void test(const Vec3& p, const Candidate& c, NearestHit& best) const = 0;
+  // The pseudo-normal at the last hit (for --sign-from reference).
+  virtual Vec3 pseudo_normal(const NearestHit& hit, const Hint& hint, Scratch& s) const = 0;
+  virtual double cell_size() const = 0;
+  virtual std::uint64_t parts() const = 0;
+  virtual std::uint64_t memory_bytes() const = 0;
+};
+
+// The whole store in one grid.
+std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor = 1.0);
+
+}  // namespace metro

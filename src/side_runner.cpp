@@ -1,0 +1,486 @@
+#include "side_runner.h"
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/enumerable_thread_specific.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <future>
+
+#include "metro/embree_index.h"
+#include "metro/error.h"
+#include "nearest_index.h"
+
+namespace metro {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr std::size_t kFacesPerBlock = 64;
+constexpr std::size_t kSampleBytes = 12 + 8 + 8 + 8 + 8;    // position, distance, face, weight, raster
+constexpr std::size_t kAggregateBytes = 8 + 8 + 8 + 8 + 4;  // face, sum, weight, max, count
+
+struct ThreadState {
+  std::unique_ptr<NearestIndex::Scratch> scratch;
+  SideAccumulator acc;
+  std::uint64_t tested = 0;
+  NearestIndex::Hint hint;
+  std::vector<Sample> samples;
+  std::vector<double> error;  // signed error of each sample
+  std::vector<std::uint32_t> face_begin;  // per face of the block, its first sample
+  std::vector<Vec3> normals;              // per face of the block
+  // Grouping scratch.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> bins;
+  std::vector<std::uint32_t> group;
+  std::vector<NearestIndex::Candidate> candidates;
+  std::vector<Vec3> planes;
+  double last_d0 = -1;  // the previous group's distance to the other mesh
+};
+
+struct BlockOut {
+  std::vector<float> position;
+  std::vector<double> distance, weight;
+  std::vector<std::uint64_t> face;
+  std::vector<std::int32_t> raster;
+  std::vector<std::uint64_t> agg_face;
+  std::vector<double> agg_sum, agg_weight, agg_max;
+  std::vector<std::uint32_t> agg_count;
+  Box3 bounds;
+};
+
+template <class T>
+void append(std::vector<T>& to, const std::vector<T>& from) {
+  to.insert(to.end(), from.begin(), from.end());
+}
+
+// The signed error of a sample (SPEC.md): the sign of N_p . (p' - p) with the pivot's face
+// normal, or of n(p') . (p - p') with the reference's pseudo-normal.
+inline double signed_error(const NearestIndex& index, const NearestHit& hit, const NearestIndex::Hint& hint,
+                           NearestIndex::Scratch& scratch, const Vec3& p, const Vec3& pivot_normal, SignFrom from) {
+  const double e = std::sqrt(hit.d2);
+  if (e == 0) return 0.0;
+  double s;
+  if (from == SignFrom::pivot) s = dot(pivot_normal, hit.point - p);
+  else s = dot(index.pseudo_normal(hit, hint, scratch), p - hit.point);
+  return s >= 0 ? e : -e;
+}
+
+// Settles the samples `group` of ts.samples at once. With c the group's centre and r its
+// radius, the nearest face T0 to c at d0 bounds every sample's distance by d0 + r, so only
+// faces within d0 + 2r of c can be nearest to any sample of the group
+// (d(p, T) >= d(c, T) - |p - c|). Those candidates are found once and sorted by d(c, T);
+// each sample tests them in that order, skipping those whose plane bound (below) already
+// exceeds its best, until d(c, T) - |p - c| does. Exact: the answer is the same as one
+// query per sample, since a face left out is strictly farther than the best.
+template <class Finish>
+void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<std::uint32_t>& group, double tile,
+                  Finish&& finish) {
+  auto per_sample = [&]() {
+    for (std::uint32_t k : group) finish(k, index.nearest(ts.samples[k].p, ts.hint, *ts.scratch, ts.tested));
+  };
+  if (group.size() == 1) return per_sample();
+  Vec3 c;
+  for (std::uint32_t k : group) c += ts.samples[k].p;
+  c = c / static_cast<double>(group.size());
+  double r = 0;
+  for (std::uint32_t k : group) r = std::max(r, norm2(ts.samples[k].p - c));
+  r = std::sqrt(r);
+  // The range: faces within d0 + 2r of c. Distances vary smoothly from group to group, so
+  // the last group's d0 is tried first: if the nearest candidate found proves the range
+  // wide enough, one query suffices.
+  ts.candidates.clear();
+  bool complete = false;
+  if (ts.last_d0 >= 0) {
+    const double guess = (ts.last_d0 + 2 * r) * 1.25 + 1e-300;
+    index.within(c, guess * guess, ts.candidates, *ts.scratch, ts.tested);
+    double dmin = std::numeric_limits<double>::infinity();
+    for (const auto& cand : ts.candidates) dmin = std::min(dmin, cand.d);
+    complete = (dmin + 2 * r) * (1 + 1e-9) <= guess;
+    if (complete) ts.last_d0 = dmin;
+  }
+  if (!complete) {
+    const double d0 = std::sqrt(index.nearest(c, ts.hint, *ts.scratch, ts.tested).d2);
+    // Far from the other mesh the candidate shell would be wide: query each sample.
+    if (!(d0 <= 4 * tile)) {
+      ts.last_d0 = -1;
+      return per_sample();
+    }
+    ts.last_d0 = d0;
+    const double R = (d0 + 2 * r) * (1 + 1e-9) + 1e-300;
+    ts.candidates.clear();
+    index.within(c, R * R, ts.candidates, *ts.scratch, ts.tested);
+  }
+  if (ts.candidates.size() > 128) return per_sample();
+  std::sort(ts.candidates.begin(), ts.candidates.end());
+  // Each candidate T lies behind the plane through its closest point q to c, normal to
+  // u = (c - q) / |c - q| (q is the nearest point of a convex set), so for any sample p,
+  // d(p, T) >= d(c, T) + (p - c) . u: a bound far tighter than d(c, T) - |p - c| when p
+  // spreads across the surface. Faces whose bound exceeds the best so far are skipped.
+  ts.planes.resize(ts.candidates.size());
+  for (std::size_t m = 0; m < ts.candidates.size(); ++m) {
+    const auto& cand = ts.candidates[m];
+    ts.planes[m] = cand.d > 0 ? (c - cand.point) / cand.d : Vec3{};
+  }
+  // Neighbouring samples mostly share their nearest face: each sample first tests the
+  // previous one's, which makes its best tight before the scan.
+  std::size_t last = 0;
+  for (std::uint32_t k : group) {
+    const Vec3& p = ts.samples[k].p;
+    const Vec3 pc = p - c;
+    const double delta = norm(pc);
+    NearestHit best;
+    index.test(p, ts.candidates[last], best);
+    ++ts.tested;
+    double best_d = std::sqrt(best.d2);
+    std::size_t winner = last;
+    for (std::size_t m = 0; m < ts.candidates.size(); ++m) {
+      const auto& cand = ts.candidates[m];
+      const double slack = best_d * (1 + 1e-12) + 1e-300;
+      if (cand.d - delta > slack) break;
+      if (m == last) continue;
+      if (cand.d > 0 && (cand.d + dot(pc, ts.planes[m])) * (1 - 1e-12) > slack) continue;
+      const double before = best.d2;
+      index.test(p, cand, best);
+      ++ts.tested;
+      if (best.d2 != before) {
+        best_d = std::sqrt(best.d2);
+        winner = m;
+      }
+    }
+    last = winner;
+    finish(k, best);
+  }
+}
+
+// Samples the faces [f0, f1) of `tris` and locates every sample, in coherent groups:
+// consecutive faces (the store is in Morton order, so they are neighbours) merged while
+// their samples fit in a box of side `tile`, and faces larger than that cut into tiles of
+// their lattice. Fills ts.samples, ts.face_begin (per face, its first sample) and
+// ts.error (signed, per sample).
+void locate_block(const NearestIndex& index, const std::vector<StoredTriangle>& tris, std::size_t f0, std::size_t f1,
+                  ThreadState& ts, double tile, const SamplingParams& sp, SignFrom sign) {
+  ts.samples.clear();
+  ts.face_begin.clear();
+  ts.normals.clear();
+  for (std::size_t f = f0; f < f1; ++f) {
+    ts.face_begin.push_back(static_cast<std::uint32_t>(ts.samples.size()));
+    sample_triangle(tris[f].v, tris[f].face, sp, ts.samples);
+    ts.normals.push_back(cross(tris[f].v[1] - tris[f].v[0], tris[f].v[2] - tris[f].v[0]));
+  }
+  ts.face_begin.push_back(static_cast<std::uint32_t>(ts.samples.size()));
+  ts.error.resize(ts.samples.size());
+  std::uint32_t face = 0;  // of the sample being finished (samples of a group may span faces)
+  auto finish = [&](std::uint32_t k, const NearestHit& hit) {
+    while (ts.face_begin[face + 1] <= k) ++face;
+    while (ts.face_begin[face] > k) --face;
+    ts.error[k] = signed_error(index, hit, ts.hint, *ts.scratch, ts.samples[k].p, ts.normals[face], sign);
+  };
+  Box3 open;  // the group being formed from small faces
+  auto flush = [&]() {
+    if (!ts.group.empty()) settle_group(index, ts, ts.group, tile, finish);
+    ts.group.clear();
+    open = Box3();
+  };
+  for (std::size_t f = 0; f + f0 < f1; ++f) {
+    const std::uint32_t s0 = ts.face_begin[f], s1 = ts.face_begin[f + 1];
+    if (s0 == s1) continue;
+    Box3 box;
+    for (std::uint32_t k = s0; k < s1; ++k) box.add(ts.samples[k].p);
+    const Vec3 ext = box.size();
+    if (std::max({ext.x, ext.y, ext.z}) <= tile) {
+      Box3 merged = open;
+      merged.add(box);
+      const Vec3 m = merged.size();
+      if (std::max({m.x, m.y, m.z}) > tile) flush();
+      open.add(box);
+      for (std::uint32_t k = s0; k < s1; ++k) ts.group.push_back(k);
+      continue;
+    }
+    flush();
+    // A large face: bins of side `tile` in its plane, each a group.
+    const FaceFrame fr = face_frame(tris[f0 + f].v);
+    ts.bins.clear();
+    for (std::uint32_t k = s0; k < s1; ++k) {
+      const Vec3 d = ts.samples[k].p - fr.o;
+      const auto bu = static_cast<std::uint64_t>(std::max(0.0, std::floor(dot(d, fr.U) / tile)));
+      const auto bv = static_cast<std::uint64_t>(std::max(0.0, std::floor(dot(d, fr.V) / tile)));
+      ts.bins.push_back({(bv << 32) | (bu & 0xffffffffu), k});
+    }
+    std::sort(ts.bins.begin(), ts.bins.end());
+    for (std::size_t i = 0; i < ts.bins.size();) {
+      std::size_t j = i;
+      ts.group.clear();
+      while (j < ts.bins.size() && ts.bins[j].first == ts.bins[i].first) ts.group.push_back(ts.bins[j++].second);
+      i = j;
+      settle_group(index, ts, ts.group, tile, finish);
+    }
+    ts.group.clear();
+  }
+  flush();
+}
+
+}  // namespace
+
+MemoryPlan plan_memory(std::uint64_t total) {
+  MemoryPlan m;
+  m.total = total;
+  const double t = static_cast<double>(total);
+  m.ingest = static_cast<std::size_t>(0.60 * t);
+  m.store_in_memory = static_cast<std::size_t>(0.15 * t);
+  m.index = static_cast<std::size_t>(0.45 * t);
+  m.chunk = static_cast<std::size_t>(0.10 * t);
+  m.verify = static_cast<std::size_t>(0.30 * t);
+  return m;
+}
+
+std::vector<ChunkRange> plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
+                                    bool keep_samples, const Control& ctl) {
+  std::vector<ChunkRange> plan;
+  const std::uint64_t n = pivot.size();
+  const std::size_t read_block = 1 << 16;
+  std::vector<StoredTriangle> tris;
+  ChunkRange cur;
+  std::uint64_t bytes = 0;
+  const std::uint64_t max_faces = std::uint64_t(1) << 22;
+  for (std::uint64_t first = 0; first < n; first += read_block) {
+    std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(read_block, n - first));
+    pivot.read(first, k, tris);
+    for (std::size_t i = 0; i < k; ++i) {
+      std::uint64_t s = max_samples(tris[i].v, sp);
+      std::uint64_t b = sizeof(StoredTriangle) + (keep_samples ? kAggregateBytes + s * kSampleBytes : 0);
+      if (cur.count > 0 && (bytes + b > chunk_bytes || cur.count >= max_faces)) {
+        plan.push_back(cur);
+        cur = ChunkRange{first + i, 0, 0};
+        bytes = 0;
+      }
+      if (cur.count == 0) cur.first = first + i;
+      ++cur.count;
+      cur.max_samples += s;
+      bytes += b;
+    }
+    ctl.check();
+  }
+  if (cur.count > 0) plan.push_back(cur);
+  return plan;
+}
+
+namespace {
+
+// --verify: the N samples of smallest priority (a hash of seed, face and sample index, so
+// the choice is independent of everything else) are regenerated, located with the grid
+// again and with Embree, piece by piece over the other mesh so that Embree never needs
+// more than the verify share of the budget.
+VerifyResult verify_side(const TriangleStore& pivot, const TriangleStore& other, const NearestIndex& index,
+                         const SamplingParams& sp, std::uint64_t n, const CompareOptions& o, int side,
+                         const MemoryPlan& plan, const Control& ctl) {
+  struct Candidate {
+    std::uint64_t priority, face, k;
+    Vec3 p;
+    bool operator<(const Candidate& c) const {
+      if (priority != c.priority) return priority < c.priority;
+      if (face != c.face) return face < c.face;
+      return k < c.k;
+    }
+  };
+  const CounterRng pick(o.seed, side == 0 ? RngStream::verify_forward : RngStream::verify_backward);
+  std::vector<Candidate> heap;  // max-heap of the n best
+  std::vector<StoredTriangle> tris;
+  std::vector<Sample> samples;
+  ctl.begin("verify: choosing samples", pivot.size(), "faces");
+  for (std::uint64_t first = 0; first < pivot.size(); first += 1 << 16) {
+    std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, pivot.size() - first));
+    pivot.read(first, k, tris);
+    for (const auto& t : tris) {
+      samples.clear();
+      sample_triangle(t.v, t.face, sp, samples);
+      for (std::size_t s = 0; s < samples.size(); ++s) {
+        Candidate c{pick.bits(t.face, static_cast<std::uint32_t>(s)), t.face, s, samples[s].p};
+        if (heap.size() < n) {
+          heap.push_back(c);
+          std::push_heap(heap.begin(), heap.end());
+        } else if (c < heap.front()) {
+          std::pop_heap(heap.begin(), heap.end());
+          heap.back() = c;
+          std::push_heap(heap.begin(), heap.end());
+        }
+      }
+    }
+    ctl.update(first + k);
+    ctl.check();
+  }
+  ctl.end();
+  const std::size_t m = heap.size();
+  std::vector<double> grid(m), oracle(m, std::numeric_limits<double>::infinity());
+  tbb::enumerable_thread_specific<std::unique_ptr<NearestIndex::Scratch>> scratch([&] { return index.make_scratch(); });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& r) {
+    auto& s = scratch.local();
+    NearestIndex::Hint hint;
+    std::uint64_t tested = 0;
+    for (std::size_t i = r.begin(); i != r.end(); ++i) grid[i] = index.nearest(heap[i].p, hint, *s, tested).d2;
+  });
+  // Embree over pieces of the other mesh: about 160 bytes a triangle with its BVH.
+  const std::uint64_t piece = std::max<std::uint64_t>(1 << 16, plan.verify / 160);
+  ctl.begin("verify: Embree", other.size(), "faces");
+  for (std::uint64_t first = 0; first < other.size(); first += piece) {
+    std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(piece, other.size() - first));
+    other.read(first, k, tris);
+    EmbreeIndex embree(tris);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) oracle[i] = std::min(oracle[i], embree.nearest(heap[i].p).d2);
+    });
+    ctl.update(first + k);
+    ctl.check();
+  }
+  ctl.end();
+  VerifyResult v;
+  v.samples = m;
+  for (std::size_t i = 0; i < m; ++i) v.max_abs_diff = std::max(v.max_abs_diff, std::fabs(std::sqrt(grid[i]) - std::sqrt(oracle[i])));
+  return v;
+}
+
+}  // namespace
+
+SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
+                    const CompareOptions& o, const MemoryPlan& plan, TempDir& scratch, const Control& ctl,
+                    ChunkSink* sink) {
+  (void)scratch;
+  SideResult res;
+  res.h = spec.h;
+  res.step = spec.diagonal > 0 ? 100.0 * spec.h / spec.diagonal : 0.0;
+  const auto t0 = Clock::now();
+  const char* what = spec.side == 0 ? "forward" : "backward";
+
+  ctl.begin(std::string(what) + ": building the index", 0, "faces");
+  std::unique_ptr<NearestIndex> index = make_memory_index(other, o.cell_factor);
+  ctl.end();
+  res.index_seconds = since(t0);
+  res.cell_size = index->cell_size();
+  res.bricks = index->parts();
+
+  SamplingParams sp;
+  sp.h = spec.h;
+  sp.montecarlo = o.montecarlo;
+  sp.rng = CounterRng(o.seed, spec.side == 0 ? RngStream::sample_forward : RngStream::sample_backward);
+
+  const bool keep = sink != nullptr;
+  std::vector<ChunkRange> chunks = plan_chunks(pivot, sp, plan.chunk, keep, ctl);
+  if (sink) chunks = sink->plan(spec.side, std::move(chunks));
+  res.chunks = chunks.size();
+  const std::uint64_t start = sink ? sink->committed(spec.side) : 0;
+  SideAccumulator total = sink ? sink->committed_accumulator(spec.side) : SideAccumulator();
+
+  // Sample groups are tiles of about the other mesh's mean edge length (docs/algorithms.md).
+  const double tile = index->cell_size() / o.cell_factor;
+  tbb::enumerable_thread_specific<ThreadState> tls([&] {
+    ThreadState t;
+    t.scratch = index->make_scratch();
+    return t;
+  });
+
+  auto read_chunk = [&pivot, &chunks](std::uint64_t k) {
+    std::vector<StoredTriangle> t;
+    pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), t);
+    return t;
+  };
+  std::uint64_t expected_faces = 0;
+  for (const auto& c : chunks) expected_faces += c.count;
+  ctl.begin(std::string(what) + ": sampling " + (spec.side == 0 ? o.mesh_a : o.mesh_b), expected_faces, "faces");
+  std::uint64_t faces_done = 0;
+  for (std::uint64_t k = 0; k < start; ++k) faces_done += chunks[k].count;
+
+  std::future<std::vector<StoredTriangle>> next;
+  if (start < chunks.size()) next = std::async(std::launch::async, read_chunk, start);
+  for (std::uint64_t k = start; k < chunks.size(); ++k) {
+    std::vector<StoredTriangle> tris = next.get();
+    if (k + 1 < chunks.size()) next = std::async(std::launch::async, read_chunk, k + 1);
+    const std::size_t nblocks = (tris.size() + kFacesPerBlock - 1) / kFacesPerBlock;
+    std::vector<BlockOut> blocks(keep ? nblocks : 0);
+
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nblocks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+      ThreadState& ts = tls.local();
+      for (std::size_t b = r.begin(); b != r.end(); ++b) {
+        BlockOut* out = keep ? &blocks[b] : nullptr;
+        const std::size_t f0 = b * kFacesPerBlock, f1 = std::min(tris.size(), f0 + kFacesPerBlock);
+        locate_block(*index, tris, f0, f1, ts, tile, sp, o.sign_from);
+        for (std::size_t f = f0; f < f1; ++f) {
+          const StoredTriangle& t = tris[f];
+          const std::uint32_t s0 = ts.face_begin[f - f0], s1 = ts.face_begin[f - f0 + 1];
+          if (s0 == s1) continue;
+          double sum = 0, wsum = 0, emax = 0;
+          for (std::uint32_t m = s0; m < s1; ++m) {
+            const Sample& s = ts.samples[m];
+            const double se = ts.error[m];
+            ts.acc.add(se, s.weight);
+            const double e = std::fabs(se);
+            sum += e * s.weight;
+            wsum += s.weight;
+            emax = std::max(emax, e);
+            if (out) {
+              out->position.insert(out->position.end(), {static_cast<float>(s.p.x), static_cast<float>(s.p.y), static_cast<float>(s.p.z)});
+              out->distance.push_back(se);
+              out->face.push_back(t.face);
+              out->weight.push_back(s.weight);
+              out->raster.insert(out->raster.end(), {s.i, s.j});
+              out->bounds.add(s.p);
+            }
+          }
+          if (out) {
+            out->agg_face.push_back(t.face);
+            out->agg_sum.push_back(sum);
+            out->agg_weight.push_back(wsum);
+            out->agg_max.push_back(emax);
+            out->agg_count.push_back(s1 - s0);
+          }
+        }
+      }
+    });
+
+    ChunkSamples chunk;
+    chunk.side = spec.side;
+    chunk.index = k;
+    chunk.range = chunks[k];
+    for (ThreadState& ts : tls) {
+      chunk.accumulator.merge(ts.acc);
+      ts.acc = SideAccumulator();
+      res.faces_tested += ts.tested;
+      ts.tested = 0;
+    }
+    total.merge(chunk.accumulator);
+    if (sink) {
+      for (BlockOut& b : blocks) {
+        append(chunk.position, b.position);
+        append(chunk.distance, b.distance);
+        append(chunk.face, b.face);
+        append(chunk.weight, b.weight);
+        append(chunk.raster, b.raster);
+        append(chunk.agg_face, b.agg_face);
+        append(chunk.agg_sum, b.agg_sum);
+        append(chunk.agg_weight, b.agg_weight);
+        append(chunk.agg_max, b.agg_max);
+        append(chunk.agg_count, b.agg_count);
+        chunk.bounds.add(b.bounds);
+      }
+      blocks.clear();
+      sink->write(std::move(chunk));
+    }
+    faces_done += tris.size();
+    ctl.update(faces_done);
+    if (ctl.cancelled()) {
+      if (next.valid()) next.wait();
+      throw Interrupted();
+    }
+  }
+  ctl.end();
+  res.seconds = since(t0);
+  res.accumulator = total;
+  res.stats = total.stats();
+  if (o.verify > 0) res.verify = verify_side(pivot, other, *index, sp, o.verify, o, spec.side, plan, ctl);
+  return res;
+}
+
+}  // namespace metro
