@@ -71,6 +71,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   r.b = b.stats;
   r.read_seconds = since(t0);
 
+  if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
   const double da = r.a.bbox_diagonal, db = r.b.bbox_diagonal;
   if (std::max(da, db) > 1.1 * std::min(da, db))
     r.warnings.push_back("the bounding-box diagonals differ by more than 10% (" + format_double(da) + " and " +

@@ -59,15 +59,18 @@ void append(std::vector<T>& to, const std::vector<T>& from) {
 }
 
 // The signed error of a sample (SPEC.md): the sign of N_p . (p' - p) with the pivot's face
-// normal, or of n(p') . (p - p') with the reference's pseudo-normal.
+// normal, or of n(p') . (p - p') with the reference's pseudo-normal; >= 0 is positive. A
+// dot product that is zero in exact arithmetic (p' on the pivot's plane: a sample on an
+// edge of the pivot whose nearest point is beside it) comes out as rounding noise of either
+// sign, so anything within 1e-12 of the vectors' lengths counts as zero.
 inline double signed_error(const NearestIndex& index, const NearestHit& hit, const NearestIndex::Hint& hint,
                            NearestIndex::Scratch& scratch, const Vec3& p, const Vec3& pivot_normal, SignFrom from) {
   const double e = std::sqrt(hit.d2);
   if (e == 0) return 0.0;
-  double s;
-  if (from == SignFrom::pivot) s = dot(pivot_normal, hit.point - p);
-  else s = dot(index.pseudo_normal(hit, hint, scratch), p - hit.point);
-  return s >= 0 ? e : -e;
+  const Vec3 n = from == SignFrom::pivot ? pivot_normal : index.pseudo_normal(hit, hint, scratch);
+  const Vec3 v = from == SignFrom::pivot ? hit.point - p : p - hit.point;
+  const double s = dot(n, v);
+  return s >= -1e-12 * norm(n) * e ? e : -e;
 }
 
 // Settles the samples `group` of ts.samples at once. With c the group's centre and r its

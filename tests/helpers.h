@@ -366,3 +366,30 @@ inline PolyMesh icosphere(int levels, double r = 1.0) {
 }
 
 }  // namespace metro::test
+
+namespace metro::test {
+
+// Binary little-endian PLY with float coordinates (what scanners and most tools write).
+inline std::string ply_float(const PolyMesh& m) {
+  std::string s = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(m.vertices.size()) +
+                  "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                  std::to_string(m.faces.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : m.vertices) {
+    put(s, float(v.x), false);
+    put(s, float(v.y), false);
+    put(s, float(v.z), false);
+  }
+  for (const auto& f : m.faces) {
+    put(s, static_cast<std::uint8_t>(f.size()), false);
+    for (auto i : f) put(s, static_cast<std::int32_t>(i), false);
+  }
+  return s;
+}
+
+// The report without its "timing" object (the only part that may vary between runs).
+inline std::string without_timing(const std::string& json) {
+  auto k = json.find("\"timing\"");
+  return k == std::string::npos ? json : json.substr(0, k);
+}
+
+}  // namespace metro::test
