@@ -25,6 +25,10 @@ add_library(metro_core STATIC
   side_runner.cpp
   compare.cpp
   report.cpp
+  run_file.cpp
+  colorize.cpp
+  texture.cpp
+  png_writer.cpp
 )
 target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(metro_core PRIVATE ${METRO_WARNINGS})

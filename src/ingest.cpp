@@ -226,6 +226,17 @@ public:
   Ingest(const std::string& path, const IngestOptions& o, TempDir& scratch, const Control& c)
       : path_(path), opt_(o), tmp_(scratch), ctl_(c), M_(static_cast<double>(o.memory_bytes)) {}
 
+  // The first passes only: triangles in face order, to `visit`.
+  void stream(const FaceVisitor& visit) {
+    auto reader = open_mesh(path_);
+    soup_input_ = reader->soup();
+    read_pass(*reader);
+    reader.reset();
+    if (all_float_) stream_faces_as<float>(visit);
+    else stream_faces_as<double>(visit);
+    remove_tree(vertex_path_);
+  }
+
   IngestResult run() {
     auto reader = open_mesh(path_);
     stats_.file = path_;
@@ -279,6 +290,27 @@ private:
   std::uint64_t next_face() {
     if (faces_ == kMaxFaces) throw InputError(path_ + ": more than " + std::to_string(kMaxFaces) + " triangles");
     return faces_++;
+  }
+
+  template <class T>
+  void stream_faces_as(const FaceVisitor& visit) {
+    stats_.faces = faces_;
+    ExternalSorter<DerefRec<T>> deref(share(Shares::deref_sort), tmp_, "deref");
+    join_pass<T>(deref);
+    deref.finish(share(Shares::deref_merge));
+    DerefRec<T> r[3];
+    for (std::uint64_t f = 0; f < faces_; ++f) {
+      Face v;
+      Triangle t;
+      for (int k = 0; k < 3; ++k) {
+        if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
+          throw IoError("internal error: corner records out of order");
+        v[k] = soup_input_ ? static_cast<std::uint32_t>(3 * f + static_cast<std::uint64_t>(k)) : r[k].v;
+        t[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+      }
+      visit(static_cast<std::uint32_t>(f), v, t);
+      if ((f & 0xffff) == 0) ctl_.check();
+    }
   }
 
   template <class T>
@@ -701,6 +733,13 @@ std::uint64_t morton_key(const Vec3& p, const Box3& box) {
 IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
                          const Control& control) {
   return Ingest(path, options, scratch, control).run();
+}
+
+void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& scratch, const Control& control,
+                  const FaceVisitor& visit) {
+  IngestOptions o;
+  o.memory_bytes = memory_bytes;
+  Ingest(path, o, scratch, control).stream(visit);
 }
 
 }  // namespace metro

@@ -116,7 +116,7 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
 
 }  // namespace
 
-std::string report_json(const CompareResult& r) {
+std::string report_json(const CompareResult& r, bool with_timing) {
   std::string out;
   JsonWriter j(out, 2);
   j.begin_object();
@@ -138,6 +138,11 @@ std::string report_json(const CompareResult& r) {
   j.key("warnings").begin_array();
   for (const auto& w : r.warnings) j.value(w);
   j.end_array();
+  if (!with_timing) {
+    j.end_object();
+    out += "\n";
+    return out;
+  }
   // Everything that may change from run to run lives here.
   j.key("timing").begin_object();
   j.field("seconds", r.seconds);

@@ -475,10 +475,12 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
     ctl.update(faces_done);
     if (ctl.cancelled()) {
       if (next.valid()) next.wait();
+      if (sink) sink->flush();  // what is done is committed before we stop
       throw Interrupted();
     }
   }
   ctl.end();
+  if (sink) sink->flush();
   res.seconds = since(t0);
   res.accumulator = total;
   res.stats = total.stats();

@@ -67,6 +67,8 @@ public:
   // The plan of a side: the sink may keep the one of an earlier run (resume) and return it.
   virtual std::vector<ChunkRange> plan(int side, std::vector<ChunkRange> proposed) = 0;
   virtual void write(ChunkSamples&& chunk) = 0;
+  // Returns once every chunk written so far is committed (or throws what went wrong).
+  virtual void flush() {}
 };
 
 std::vector<ChunkRange> plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,

@@ -56,8 +56,14 @@ struct CompareResult {
 // with a run file, what was committed stays resumable).
 CompareResult run_compare(const CompareOptions& options, const Control& control = Control());
 
+// The warning of the paper: the bounding-box diagonals differ by more than 10% (empty
+// when they do not).
+std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& b);
+
 // The report: SPEC.md's JSON (every fixed key, and more) and the text of Figure 4.
-std::string report_json(const CompareResult& r);
+// Without timing, the JSON is the same bits for the same inputs and options, whatever the
+// threads, the memory limit or a resume.
+std::string report_json(const CompareResult& r, bool with_timing = true);
 std::string report_text(const CompareResult& r, Verbosity verbosity);
 
 }  // namespace metro

@@ -17,6 +17,7 @@
 // (temporary files), Interrupted (Control's cancel flag).
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,6 +75,14 @@ struct IngestResult {
 
 IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
                          const Control& control = Control());
+
+// Streams the triangles of a mesh in file order, each with its face index, its corners'
+// vertex indices (for a soup, 3 f + k: soups have no shared vertices) and coordinates,
+// dereferenced in bounded memory as the ingest does. For outputs that follow the input
+// mesh's numbering (colour and texture files).
+using FaceVisitor = std::function<void(std::uint32_t face, const Face& vertices, const Triangle& corners)>;
+void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& scratch, const Control& control,
+                  const FaceVisitor& visit);
 
 // Morton code (21 bits an axis) of p in box: the store's order.
 std::uint64_t morton_key(const Vec3& p, const Box3& box);
