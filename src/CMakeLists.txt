@@ -29,6 +29,7 @@ add_library(metro_core STATIC
   colorize.cpp
   texture.cpp
   png_writer.cpp
+  query.cpp
 )
 target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(metro_core PRIVATE ${METRO_WARNINGS})
@@ -47,6 +48,7 @@ add_library(metro_cli STATIC
   cli/output.cpp
   cli/cmd_stats.cpp
   cli/cmd_compare.cpp
+  cli/cmd_query.cpp
 )
 target_include_directories(metro_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_compile_options(metro_cli PRIVATE ${METRO_WARNINGS})

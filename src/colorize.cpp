@@ -44,6 +44,12 @@ std::array<std::uint8_t, 3> signed_error_color(double e, double top) {
 namespace {
 
 #pragma pack(push, 1)
+struct FaceRow {
+  std::uint64_t face;
+  double sum, weight;
+  std::uint32_t count;
+  bool operator<(const FaceRow& o) const { return face < o.face; }
+};
 struct VertexValue {  // one face's value at one of its corners
   std::uint32_t v;
   double value;
@@ -66,11 +72,61 @@ std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
   return p;
 }
 
+// Each face's sum |e| w, sum w and count, in face order: the side's face datasets once it
+// is done; for a partial run, the committed chunks' rows, sorted.
+class FaceRows {
+public:
+  FaceRows(const RunFile& run, int side, bool done, std::size_t memory, TempDir& tmp)
+      : run_(run), side_(side), done_(done), sorter_(memory, tmp, "face-rows") {
+    if (done) return;
+    std::vector<std::uint64_t> f;
+    std::vector<double> s, w, m;
+    std::vector<std::uint32_t> c;
+    const std::uint64_t n = run.chunk_face_rows(side);
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first));
+      run.read_chunk_faces(side, first, k, f, s, w, m, c);
+      for (std::size_t i = 0; i < k; ++i) sorter_.push({f[i], s[i], w[i], c[i]});
+    }
+    sorter_.finish();
+    have_ = sorter_.next(next_);
+  }
+  // The rows of faces [first, first + n).
+  void read(std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+            std::vector<std::uint32_t>& count) {
+    if (done_) {
+      run_.read_faces(side_, first, n, sum, weight, max_, count);
+      return;
+    }
+    sum.assign(n, 0);
+    weight.assign(n, 0);
+    count.assign(n, 0);
+    while (have_ && next_.face < first + n) {
+      if (next_.face >= first) {
+        sum[next_.face - first] = next_.sum;
+        weight[next_.face - first] = next_.weight;
+        count[next_.face - first] = next_.count;
+      }
+      have_ = sorter_.next(next_);
+    }
+  }
+
+private:
+  const RunFile& run_;
+  int side_;
+  bool done_;
+  ExternalSorter<FaceRow> sorter_;
+  FaceRow next_{};
+  bool have_ = false;
+  std::vector<double> max_;
+};
+
 void colorize_vertices(const RunFile& run, const RunSummary& sum, const ColorizeOptions& o, double top, const Control& ctl) {
   const std::string mesh = pivot_path(sum, o);
   const MeshStats& stats = o.side == 0 ? sum.a : sum.b;
   TempDir tmp(o.tmp_dir, "metro-color");
-  ExternalSorter<VertexValue> values(static_cast<std::size_t>(o.memory / 2), tmp, "values");
+  FaceRows rows(run, o.side, sum.side_done[o.side], static_cast<std::size_t>(o.memory / 4), tmp);
+  ExternalSorter<VertexValue> values(static_cast<std::size_t>(o.memory / 4), tmp, "values");
   // Pass 1: each face's mean error to its corners. Soups (STL) have no shared vertices:
   // their corners are written apart, each with its face's colour.
   std::uint64_t corners = 0;
@@ -79,14 +135,14 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     auto reader = open_mesh(mesh);
     soup = reader->soup();
     MeshChunk chunk;
-    std::vector<double> fsum, fw, fmax;
+    std::vector<double> fsum, fw;
     std::vector<std::uint32_t> fcount;
     ctl.begin("colours: faces of " + mesh, reader->bytes_total(), "bytes");
     std::uint64_t face = 0;
     while (reader->next(chunk, 1 << 16)) {
       const std::size_t nf = chunk.faces.size() + chunk.soup.size();
       if (face + nf > stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
-      run.read_faces(o.side, face, nf, fsum, fw, fmax, fcount);
+      rows.read(face, nf, fsum, fw, fcount);
       for (std::size_t i = 0; i < nf; ++i) {
         if (fcount[i] == 0) continue;
         const double value = fsum[i] / fw[i];
@@ -176,9 +232,9 @@ void colorize(const RunFile& run, const ColorizeOptions& o, const Control& ctl) 
   const RunSummary sum = run.summary();
   if (o.side == 1 && !sum.identity.symmetric)
     throw UsageError("the run has no backward side (it was not made with -s)");
-  if (!sum.side_done[o.side])
+  if (!sum.side_done[o.side] && !o.partial)
     throw MismatchError(run.path() + ": the " + std::string(o.side ? "backward" : "forward") +
-                        " side is not complete: its per-face errors are not there yet");
+                        " side is not complete (resume it, or colour what is committed with --partial)");
   const double top = o.max_error ? *o.max_error : sum.accumulator[o.side].stats().max;
   if (o.mode == ColorMode::vertex) return colorize_vertices(run, sum, o, top, ctl);
   if (sum.identity.montecarlo)

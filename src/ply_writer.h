@@ -55,7 +55,8 @@ public:
       float c[3] = {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)};
       put(c, sizeof c);
     }
-    if (layout_.color) put(rgb, 3);
+    static const std::uint8_t grey[3] = {128, 128, 128};
+    if (layout_.color) put(rgb ? rgb : grey, 3);
     if (layout_.quality) put(&quality, 4);
   }
   void face(const std::uint32_t v[3], const float* uv = nullptr, std::int32_t texnumber = 0) {
@@ -64,9 +65,10 @@ public:
     std::int32_t idx[3] = {static_cast<std::int32_t>(v[0]), static_cast<std::int32_t>(v[1]), static_cast<std::int32_t>(v[2])};
     put(idx, sizeof idx);
     if (layout_.texcoords) {
+      static const float zero[6] = {0, 0, 0, 0, 0, 0};
       unsigned char m = 6;
       put(&m, 1);
-      put(uv, 6 * sizeof(float));
+      put(uv ? uv : zero, 6 * sizeof(float));
     }
     if (layout_.texnumber) put(&texnumber, 4);
   }

@@ -723,11 +723,7 @@ void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std:
     std::vector<std::uint32_t> count(block);
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      m.read_rows(m.dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, first, n, 0, face.data());
-      m.read_rows(m.dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, first, n, 0, sum.data());
-      m.read_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
-      m.read_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, first, n, 0, mx.data());
-      m.read_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
+      read_chunk_faces(s, first, n, face, sum, weight, mx, count);
       for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], count[i]});
     }
     sorter.finish();
@@ -860,6 +856,24 @@ void RunFile::read_faces(int s, std::uint64_t first, std::size_t n, std::vector<
   m.read_rows(m.side[s].faces_weight, H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
   m.read_rows(m.side[s].faces_max, H5T_NATIVE_DOUBLE, first, n, 0, max.data());
   m.read_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
+}
+
+std::uint64_t RunFile::chunk_face_rows(int s) const { return static_cast<std::uint64_t>(impl_->state[st_aggregates + s]); }
+
+void RunFile::read_chunk_faces(int s, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+                               std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
+                               std::vector<std::uint32_t>& count) const {
+  const Impl& m = *impl_;
+  face.resize(n);
+  sum.resize(n);
+  weight.resize(n);
+  max.resize(n);
+  count.resize(n);
+  m.read_rows(m.dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, first, n, 0, face.data());
+  m.read_rows(m.dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, first, n, 0, sum.data());
+  m.read_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
+  m.read_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, first, n, 0, max.data());
+  m.read_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
 }
 
 Histogram RunFile::histogram(int s) const {

@@ -12,6 +12,7 @@ add_executable(metro_tests
   test_sample_faces.cpp
   test_face_grid.cpp
   test_compare.cpp
+  test_run_file.cpp
 )
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
 target_compile_definitions(metro_tests PRIVATE
@@ -20,7 +21,7 @@ target_compile_definitions(metro_tests PRIVATE
   METRO_GEN_EXE="$<TARGET_FILE:metro_gen>"
   METRO_PYTHON="/usr/bin/python3")
 target_include_directories(metro_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(metro_tests PRIVATE metro_cli GTest::gtest GTest::gtest_main)
+target_link_libraries(metro_tests PRIVATE metro_cli hdf5::hdf5 TBB::tbb GTest::gtest GTest::gtest_main)
 add_dependencies(metro_tests metro metro_gen)
 
 include(GoogleTest)

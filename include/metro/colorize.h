@@ -35,6 +35,7 @@ struct ColorizeOptions {
   std::string mesh;  // the pivot, if not where the run file says
   std::uint64_t memory = std::uint64_t(256) << 20;
   std::string tmp_dir;
+  bool partial = false;  // colour an unfinished side from its committed chunks
 };
 
 void colorize(const RunFile& run, const ColorizeOptions& options, const Control& ctl = Control());

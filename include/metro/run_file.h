@@ -136,6 +136,11 @@ public:
   void read_faces(int side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
                   std::vector<double>& max, std::vector<std::uint32_t>& count) const;
   Histogram histogram(int side) const;
+  // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
+  std::uint64_t chunk_face_rows(int side) const;
+  void read_chunk_faces(int side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+                        std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
+                        std::vector<std::uint32_t>& count) const;
 
   struct Impl;
 

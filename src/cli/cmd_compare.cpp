@@ -23,10 +23,4 @@ int run_compare(const std::vector<std::string>& args, Context& ctx) {
   return 0;
 }
 
-int run_query(const std::vector<std::string>& args, Context&) {
-  QueryArgs q = parse_query(args);
-  (void)q;
-  throw UsageError("queries are not available yet");
-}
-
 }  // namespace metro::cli

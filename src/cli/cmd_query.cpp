@@ -1,0 +1,152 @@
+// metro query RUN.h5 WHAT: answers from a run file.
+
+#include <cstdio>
+
+#include "cli.h"
+#include "commands.h"
+#include "metro/colorize.h"
+#include "metro/compare.h"
+#include "metro/error.h"
+#include "metro/json.h"
+#include "metro/memory_budget.h"
+#include "metro/query.h"
+#include "progress_bar.h"
+
+namespace metro::cli {
+
+namespace {
+
+std::string side_table(const SideStats& s, const std::string& title) {
+  char line[200];
+  std::string out = title + "\n";
+  auto row = [&](const char* k, const std::string& v) {
+    std::snprintf(line, sizeof line, "  %-18s %s\n", k, v.c_str());
+    out += line;
+  };
+  row("samples", std::to_string(s.samples) + " (" + std::to_string(s.samples_positive) + " positive, " +
+                     std::to_string(s.samples_negative) + " negative)");
+  row("area sampled", format_double(s.area_sampled));
+  row("max", format_double(s.max) + "  (E+ " + format_double(s.max_positive) + ", E- " + format_double(s.max_negative) + ")");
+  row("mean", format_double(s.mean) + "  (E+ " + format_double(s.mean_positive) + ", E- " + format_double(s.mean_negative) + ")");
+  row("rms", format_double(s.rms) + "  (E+ " + format_double(s.rms_positive) + ", E- " + format_double(s.rms_negative) + ")");
+  row("volume", format_double(s.volume_total) + "  (V+ " + format_double(s.volume_positive) + ", V- " +
+                    format_double(s.volume_negative) + ")");
+  return out;
+}
+
+std::string partial_note(const RunSummary& s, int side) {
+  if (s.complete) return "";
+  return "partial: " + std::to_string(s.chunks_committed[side]) + " of " + std::to_string(s.chunks_planned[side]) +
+         " chunks of the " + (side == 0 ? "forward" : "backward") + " side committed";
+}
+
+}  // namespace
+
+int run_query(const std::vector<std::string>& args, Context& ctx) {
+  QueryArgs q = parse_query(args);
+  ProgressBar bar(q.progress);
+  Control control{&bar, ctx.cancel};
+  const std::uint64_t memory = q.memory_limit ? q.memory_limit : default_memory_limit();
+  auto run = RunFile::open_read(q.run_file);
+  const int side = q.side == "backward" ? 1 : 0;
+  const RunSummary sum = query_summary(*run, side, q.partial);
+  const std::string note = partial_note(sum, side);
+  if (!note.empty()) std::fprintf(stderr, "metro: %s\n", note.c_str());
+
+  if (q.what == "summary") {
+    CompareResult r = sum.result();
+    std::string json = report_json(r, false);
+    if (!note.empty()) json.insert(json.find_last_of('}'), ",\n  \"partial\": \"" + note + "\"\n");
+    if (!q.json.empty()) write_text_output(q.json, json);
+    if (q.json != "-") std::fputs(report_text(r, Verbosity::normal).c_str(), stdout);
+    return 0;
+  }
+  if (q.what == "histogram") {
+    HistogramResult h = query_histogram(*run, side, q.bins, q.max_error, q.signed_histogram, control);
+    bar.end();
+    if (!q.csv.empty()) write_text_output(q.csv, h.to_csv());
+    if (!q.json.empty()) write_text_output(q.json, h.to_json());
+    if (!q.png.empty()) {
+      const MeshStats& p = side == 0 ? sum.a : sum.b;
+      const MeshStats& other = side == 0 ? sum.b : sum.a;
+      plot_histogram(h, std::string(side == 0 ? "forward: " : "backward: ") + base_name(p.file) + " to " +
+                            base_name(other.file) + ", " + std::to_string(h.samples) + " samples",
+                     q.png);
+    }
+    if (q.csv.empty() && q.json.empty() && q.png.empty()) std::fputs(h.to_csv().c_str(), stdout);
+    return 0;
+  }
+  if (q.what == "colorize") {
+    ColorizeOptions c;
+    c.side = side;
+    c.out = q.out;
+    c.mode = q.mode == "texture" ? ColorMode::texture : q.mode == "signed-texture" ? ColorMode::signed_texture : ColorMode::vertex;
+    c.max_error = q.max_error;
+    c.mesh = q.mesh;
+    c.memory = memory / 2;
+    c.tmp_dir = q.tmp_dir;
+    c.partial = q.partial;
+    const bool ply = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".ply") == 0;
+    const bool obj = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".obj") == 0;
+    if (c.mode == ColorMode::vertex && !ply) throw UsageError("--mode vertex writes a PLY: give --out P.ply");
+    if (c.mode != ColorMode::vertex && !ply && !obj) throw UsageError("a texture is written as P.obj (+ .mtl, .png) or P.ply");
+    colorize(*run, c, control);
+    bar.end();
+    std::printf("wrote %s\n", q.out.c_str());
+    return 0;
+  }
+  if (q.what == "region") {
+    std::uint64_t read = 0;
+    SideAccumulator acc = query_region(*run, side, {q.box[0], q.box[1], q.box[2]}, {q.box[3], q.box[4], q.box[5]}, &read, control);
+    bar.end();
+    const SideStats st = acc.stats();
+    std::string json;
+    JsonWriter j(json, 2);
+    j.begin_object();
+    st.write_fields(j);
+    j.field("chunks_read", read);
+    j.field("chunks", static_cast<std::uint64_t>(sum.chunks_committed[side]));
+    j.end_object();
+    json += "\n";
+    if (!q.json.empty()) write_text_output(q.json, json);
+    if (q.json != "-") std::fputs(side_table(st, "region of the " + q.side + " side (" + std::to_string(read) + " of " +
+                                                     std::to_string(sum.chunks_committed[side]) + " chunks read)").c_str(),
+                                  stdout);
+    return 0;
+  }
+  // above
+  const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
+  AboveResult a = query_above(*run, side, q.threshold, max_ids, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
+  bar.end();
+  if (!q.out.empty()) {
+    std::string mesh = !q.mesh.empty() ? q.mesh : (side == 0 ? sum.identity.mesh_a : sum.identity.mesh_b);
+    write_faces_above(*run, side, q.threshold, mesh, q.out, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
+  }
+  if (!q.json.empty()) {
+    std::string json;
+    JsonWriter j(json, 0);
+    j.begin_object();
+    j.field("threshold", q.threshold);
+    j.field("samples", a.samples);
+    j.field("area", a.area);
+    j.field("faces", a.faces);
+    j.key("face_ids").begin_array();
+    for (auto f : a.face_ids) j.value(f);
+    j.end_array();
+    j.end_object();
+    write_text_output(q.json, json + "\n");
+  }
+  if (q.json != "-") {
+    std::printf("%llu samples (area %s) with |error| > %s on %llu faces\n", static_cast<unsigned long long>(a.samples),
+                format_double(a.area).c_str(), format_double(q.threshold).c_str(), static_cast<unsigned long long>(a.faces));
+    if (!a.face_ids.empty()) {
+      std::string ids;
+      for (auto f : a.face_ids) ids += " " + std::to_string(f);
+      std::printf("faces:%s%s\n", ids.c_str(), a.faces > a.face_ids.size() ? " ..." : "");
+    }
+    if (!q.out.empty()) std::printf("wrote %s\n", q.out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace metro::cli

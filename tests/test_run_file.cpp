@@ -1,0 +1,227 @@
+// The run file: crash safety (SIGKILL at random instants, SIGINT, a full disk), resume to
+// the same bits, refusal of another run's file, and results independent of the memory
+// limit and the thread count.
+
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <hdf5.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <map>
+#include <random>
+#include <thread>
+
+#include "helpers.h"
+#include "metro/run_file.h"
+
+extern char** environ;
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+// Starts metro with `args` (no shell), stdout and stderr to files.
+pid_t spawn_metro(const std::vector<std::string>& args, const std::string& out, const std::string& err) {
+  std::vector<std::string> all = {METRO_EXE};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  EXPECT_EQ(posix_spawn(&pid, METRO_EXE, &fa, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Every dataset of a run file, by path, as raw bytes.
+std::map<std::string, std::string> datasets_of(const std::string& path) {
+  std::map<std::string, std::string> out;
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl);
+  H5Pclose(fapl);
+  EXPECT_GE(f, 0) << path;
+  if (f < 0) return out;
+  auto visit = [](hid_t loc, const char* name, const H5O_info_t* info, void* data) -> herr_t {
+    if (info->type != H5O_TYPE_DATASET) return 0;
+    auto* m = static_cast<std::map<std::string, std::string>*>(data);
+    hid_t ds = H5Dopen2(loc, name, H5P_DEFAULT);
+    hid_t ft = H5Dget_type(ds);
+    hid_t mt = H5Tget_native_type(ft, H5T_DIR_ASCEND);
+    hid_t sp = H5Dget_space(ds);
+    hssize_t n = H5Sget_simple_extent_npoints(sp);
+    std::string bytes(static_cast<std::size_t>(n) * H5Tget_size(mt), '\0');
+    if (n > 0) H5Dread(ds, mt, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
+    (*m)[name] = bytes;
+    H5Sclose(sp);
+    H5Tclose(mt);
+    H5Tclose(ft);
+    H5Dclose(ds);
+    return 0;
+  };
+  H5Ovisit(f, H5_INDEX_NAME, H5_ITER_NATIVE, visit, &out);
+  H5Fclose(f);
+  return out;
+}
+
+void expect_same_datasets(const std::string& a, const std::string& b) {
+  auto da = datasets_of(a), db = datasets_of(b);
+  ASSERT_GT(da.size(), 40u);
+  ASSERT_EQ(da.size(), db.size());
+  for (const auto& [name, bytes] : da) {
+    ASSERT_TRUE(db.count(name)) << name;
+    EXPECT_TRUE(bytes == db[name]) << "dataset " << name << " differs";
+  }
+}
+
+struct Case {
+  std::string a, b;
+  std::string step = "0.1";
+  std::vector<std::string> args(const std::string& run, const std::string& json) const {
+    return {a, b, "-s", "-l" + step, "-o", run, "--resume", "--memory-limit", "32M", "--json", json, "-q", "--no-progress"};
+  }
+};
+
+Case bunny() {
+  return {datasets() + "/stanford_bunny/reconstruction/bun_zipper.ply",
+          datasets() + "/stanford_bunny/reconstruction/bun_zipper_res3.ply"};
+}
+
+TEST(RunFile, SuperblockChecksumIsLookup3) {
+  Scratch s;
+  std::string c = s.write("c.ply", ply_ascii(cube()));
+  RunResult r = run_metro(c + " " + c + " -q -o " + s.path("r.h5"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string bytes = read_file(s.path("r.h5"));
+  ASSERT_GE(bytes.size(), 48u);
+  std::uint32_t stored;
+  std::memcpy(&stored, bytes.data() + 44, 4);
+  EXPECT_EQ(jenkins_lookup3(bytes.data(), 44), stored);
+  EXPECT_EQ(bytes[11], 0);  // closed cleanly: no "open for writing" flags
+  EXPECT_TRUE(clear_hdf5_status_flags(s.path("r.h5")));
+  EXPECT_FALSE(clear_hdf5_status_flags(c));  // not HDF5
+}
+
+// SIGKILL at ten random instants (one during the ingest), each run resumed: the result
+// is bit for bit that of a run never interrupted.
+TEST(RunFile, KilledRunsResumeToTheSameBits) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  Case c = bunny();
+  c.step = "0.05";  // about 3.6 million samples a side: a few seconds of work to interrupt
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0) << read_file(s.path("e"));
+  std::mt19937 rng(20261213);
+  std::uniform_int_distribution<int> ms(250, 800);
+  int kills = 0, killed_with_file = 0;
+  for (int k = 0; k < 10; ++k) {
+    const int delay = k == 0 ? 80 : ms(rng);  // the first one lands in the ingest
+    pid_t p = spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay));
+    kill(p, SIGKILL);
+    int code = wait_exit(p);
+    if (code == 0) break;  // it finished first
+    EXPECT_EQ(code, 128 + SIGKILL);
+    ++kills;
+    killed_with_file += file_exists(s.path("k.h5"));
+  }
+  EXPECT_EQ(kills, 10);
+  EXPECT_GE(killed_with_file, 7);
+  const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e")));
+  ASSERT_EQ(code, 0) << read_file(s.path("e"));
+  expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
+  EXPECT_EQ(without_timing(read_file(s.path("ref.json"))), without_timing(read_file(s.path("k.json"))));
+  EXPECT_FALSE(file_exists(s.path("k.h5.tmp")));  // the resume's temporary files are gone
+}
+
+TEST(RunFile, SigintCommitsAndExits130) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  const Case c = bunny();
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0);
+  pid_t p = spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  kill(p, SIGINT);
+  const int code = wait_exit(p);
+  if (code != 0) {  // (a fast machine may finish first)
+    EXPECT_EQ(code, 130);
+    EXPECT_NE(read_file(s.path("e")).find("--resume"), std::string::npos) << read_file(s.path("e"));
+    RunSummary sum = RunFile::open_read(s.path("i.h5"))->summary();
+    EXPECT_FALSE(sum.complete);
+  }
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"))), 0);
+  expect_same_datasets(s.path("ref.h5"), s.path("i.h5"));
+}
+
+// A file-size limit (what a full disk does to writes): exit 3 with one line, and the file
+// resumes to the same result once there is room.
+TEST(RunFile, FullDiskExitsThreeAndStaysResumable) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  const Case c = bunny();
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0);
+  std::string args;
+  for (const auto& a : c.args(s.path("d.h5"), s.path("d.json"))) args += a + " ";
+  RunResult r = run_metro(args, "ulimit -f 8000;");  // 8 MB: the run file needs about 30
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("metro: error: "), std::string::npos);
+  EXPECT_NE(r.err.find("d.h5"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("d.h5"), s.path("d.json")), s.path("o"), s.path("e"))), 0) << read_file(s.path("e"));
+  expect_same_datasets(s.path("ref.h5"), s.path("d.h5"));
+}
+
+TEST(RunFile, ResumeRefusesAnotherRunsFile) {
+  Scratch s;
+  std::string a = s.write("a.ply", ply_ascii(cube())), b = s.write("b.ply", ply_ascii(cube(1.1)));
+  ASSERT_EQ(run_metro(a + " " + b + " -q -o " + s.path("r.h5")).code, 0);
+  RunResult r = run_metro(a + " " + b + " -q -o " + s.path("r.h5") + " --resume --seed 7");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("the seed"), std::string::npos) << r.err;
+  r = run_metro(b + " " + a + " -q -o " + s.path("r.h5") + " --resume");
+  EXPECT_EQ(r.code, 4);
+  r = run_metro(a + " " + b + " -q -s -o " + s.path("r.h5") + " --resume");
+  EXPECT_EQ(r.code, 4);
+  std::string junk = s.write("junk.h5", "not an hdf5 file");
+  r = run_metro(a + " " + b + " -q -o " + junk + " --resume");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("not an HDF5 file"), std::string::npos) << r.err;
+  // The same run resumed when complete prints its report again.
+  r = run_metro(a + " " + b + " -q -o " + s.path("r.h5") + " --resume");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("samples"), std::string::npos);
+}
+
+// The report does not depend on the memory limit (32M: many chunks, stores on disk; 4G:
+// one chunk in memory) nor on the thread count, for both sampling modes.
+TEST(RunFile, SameReportForAnyMemoryLimitAndThreads) {
+  if (!have_datasets()) GTEST_SKIP();
+  const Case c = bunny();
+  for (const char* mode : {"", "-r"}) {
+    std::string ref;
+    for (const char* limit : {"32M", "4G"})
+      for (const char* threads : {"1", "2"}) {
+        RunResult r = run_metro(c.a + " " + c.b + " -s " + mode + " --json - --memory-limit " + limit + " --threads " + threads);
+        ASSERT_EQ(r.code, 0) << r.err;
+        std::string j = without_timing(r.out);
+        if (ref.empty()) ref = j;
+        EXPECT_EQ(j, ref) << mode << " " << limit << " " << threads;
+      }
+  }
+}
+
+}  // namespace
