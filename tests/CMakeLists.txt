@@ -13,6 +13,7 @@ add_executable(metro_tests
   test_face_grid.cpp
   test_compare.cpp
   test_run_file.cpp
+  test_query.cpp
 )
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
 target_compile_definitions(metro_tests PRIVATE
