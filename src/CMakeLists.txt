@@ -22,6 +22,7 @@ add_library(metro_core STATIC
   embree_index.cpp
   side_stats.cpp
   nearest_index.cpp
+  brick_index.cpp
   side_runner.cpp
   compare.cpp
   report.cpp

@@ -91,43 +91,34 @@ bool triangle_box_overlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec
   return true;
 }
 
-double choose_cell_size(const std::vector<StoredTriangle>& tris, double factor) {
-  if (tris.empty()) return 1.0;
-  double sum = 0;
-  Box3 box;
-  for (const auto& t : tris) {
-    for (int k = 0; k < 3; ++k) {
-      sum += norm(t.v[(k + 1) % 3] - t.v[k]);
-      box.add(t.v[k]);
-    }
-  }
-  const double extent = std::max({box.size().x, box.size().y, box.size().z});
-  double c = factor * sum / (3.0 * static_cast<double>(tris.size()));
-  // Never more than 2^20 cells along an axis, never a zero cell.
+double cell_size_for(const MeshTotals& t, double factor) {
+  if (t.faces == 0) return 1.0;
+  const double extent = std::max({t.box.size().x, t.box.size().y, t.box.size().z});
+  const double n = static_cast<double>(t.faces);
+  double c = factor * t.edges / (3.0 * n);
   c = std::max({c, extent / 1048576.0, 1e-300});
   if (!(c > 0) || !std::isfinite(c)) c = 1.0;
   // A mesh with a few huge triangles among small ones would make those touch millions of
   // cells: grow the cell until the estimated references stay within 16 per triangle.
-  for (int iter = 0; iter < 60; ++iter) {
-    double refs = 0;
-    for (const auto& t : tris) {
-      double area = 0.5 * norm(cross(t.v[1] - t.v[0], t.v[2] - t.v[0]));
-      double per = norm(t.v[1] - t.v[0]) + norm(t.v[2] - t.v[1]) + norm(t.v[0] - t.v[2]);
-      refs += 2 * area / (c * c) + per / c + 1;
-    }
-    if (refs <= 16.0 * static_cast<double>(tris.size())) break;
-    c *= 1.25;
-  }
+  for (int iter = 0; iter < 200 && 2 * t.area / (c * c) + t.edges / c + n > 16.0 * n; ++iter) c *= 1.25;
   return c;
+}
+
+double choose_cell_size(const std::vector<StoredTriangle>& tris, double factor) {
+  MeshTotals t;
+  for (const auto& x : tris) t.add(x.v);
+  return cell_size_for(t, factor);
 }
 
 FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, double cell, const Box3& region)
     : origin_(origin), cell_(cell), inv_cell_(1.0 / cell), impl_(std::make_unique<Impl>()) {
+  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
   tris_.reserve(triangles.size());
   ids_.reserve(triangles.size());
   for (const auto& t : triangles) {
     tris_.push_back(prepare_triangle(t.v[0], t.v[1], t.v[2]));
     ids_.push_back(t.face);
+    for (const auto& v : t.v) scale_ = std::max({scale_, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
   }
   // Cell range of the region (cells whose box lies in the region's cell range).
   int rlo[3] = {std::numeric_limits<int>::min(), std::numeric_limits<int>::min(), std::numeric_limits<int>::min()};
@@ -198,12 +189,17 @@ std::size_t FaceGrid::memory_bytes() const {
 void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scratch& s, std::uint64_t& tested) const {
   s.begin();
   const std::uint32_t q = s.query;
+  // Lower bounds (cell and box distances) prune only when they exceed the best by more
+  // than their rounding at the scale of the coordinates: a face as near as the best is
+  // always tested, so ties are settled by face id whatever the order of the visit.
+  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+  auto beyond = [&](double bound2) { return bound2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol); };
   auto visit_cell = [&](std::uint32_t cell) {
     for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
       const std::uint32_t t = refs_[k];
       if (s.stamp[t] == q) continue;
       s.stamp[t] = q;
-      if (box_lower_bound2(p, tris_[t]) > best.d2) continue;
+      if (beyond(box_lower_bound2(p, tris_[t]))) continue;
       test(p, t, best);
       ++tested;
     }
@@ -232,7 +228,7 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
           const double gy = axis_gap(p.y, origin_.y + y * cell_, origin_.y + (y + 1) * cell_);
           for (int x = lo[0]; x <= hi[0]; ++x) {
             const double gx = axis_gap(p.x, origin_.x + x * cell_, origin_.x + (x + 1) * cell_);
-            if (gx * gx + gy * gy + gz * gz > best.d2) continue;
+            if (beyond(gx * gx + gy * gy + gz * gz)) continue;
             if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) visit_cell(cell);
           }
         }
@@ -254,7 +250,7 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
     return d2;
   };
   auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
-    if (d2 > best.d2) return;
+    if (beyond(d2)) return;
     heap.push_back({d2, level, node, cell});
     std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
   };
@@ -264,7 +260,7 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
     std::pop_heap(heap.begin(), heap.end(), std::greater<Entry>());
     Entry e = heap.back();
     heap.pop_back();
-    if (e.d2 > best.d2) break;
+    if (beyond(e.d2)) break;
     switch (e.level) {
       case 3: {
         const auto* n = static_cast<const Internal5*>(e.node);
@@ -289,13 +285,14 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
 void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scratch& s, std::uint64_t& tested) const {
   s.begin();
   const std::uint32_t q = s.query;
+  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(c.x), std::fabs(c.y), std::fabs(c.z)}) + scale_);
   auto visit_cell = [&](std::uint32_t cell) {
     for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
       const std::uint32_t t = refs_[k];
       if (s.stamp[t] == q) continue;
       s.stamp[t] = q;
       const GridTriangle& g = tris_[t];
-      if (box_lower_bound2(c, g) > r2) continue;
+      if (box_lower_bound2(c, g) > r2 + tol * (2 * std::sqrt(r2) + tol)) continue;
       const ClosestPoint cp = closest_point(c, g);
       ++tested;
       if (cp.distance2 <= r2) out.push_back({cp.distance2, t, cp.point});
@@ -344,16 +341,19 @@ void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scra
 }
 
 Vec3 FaceGrid::pseudo_normal(const NearestHit& hit, Scratch& s) const {
-  const GridTriangle& t = tris_[hit.local];
+  return pseudo_normal(tris_[hit.local], hit.feature, hit.point, s);
+}
+
+Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
   auto unit_normal = [](const GridTriangle& g) {
     Vec3 n = cross(g.b - g.a, g.c - g.a);
     double l = norm(n);
     return l > 0 ? n / l : Vec3{};
   };
-  if (hit.feature == Feature::face) return unit_normal(t);
+  if (feature == Feature::face) return unit_normal(t);
   const Vec3 corner[3] = {t.a, t.b, t.c};
   int va = -1, vb = -1;  // the feature's corners
-  switch (hit.feature) {
+  switch (feature) {
     case Feature::vertex0: va = 0; break;
     case Feature::vertex1: va = 1; break;
     case Feature::vertex2: va = 2; break;
@@ -363,8 +363,8 @@ Vec3 FaceGrid::pseudo_normal(const NearestHit& hit, Scratch& s) const {
     default: break;
   }
   std::uint32_t cell;
-  openvdb::Coord ijk(cell_of(hit.point.x, origin_.x, inv_cell_), cell_of(hit.point.y, origin_.y, inv_cell_),
-                     cell_of(hit.point.z, origin_.z, inv_cell_));
+  openvdb::Coord ijk(cell_of(point.x, origin_.x, inv_cell_), cell_of(point.y, origin_.y, inv_cell_),
+                     cell_of(point.z, origin_.z, inv_cell_));
   Vec3 sum;
   bool any = false;
   // The point may sit on a cell border: look in the neighbours it touches too.
@@ -377,7 +377,7 @@ Vec3 FaceGrid::pseudo_normal(const NearestHit& hit, Scratch& s) const {
         bool touches = true;
         for (int k = 0; k < 3; ++k) {
           double lo = origin_[k] + c[k] * cell_, hi = lo + cell_;
-          if (hit.point[k] < lo - 1e-9 * cell_ || hit.point[k] > hi + 1e-9 * cell_) touches = false;
+          if (point[k] < lo - 1e-9 * cell_ || point[k] > hi + 1e-9 * cell_) touches = false;
         }
         if (!touches || !s.acc.probeValue(c, cell)) continue;
         for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {

@@ -40,7 +40,7 @@ public:
     grid_->within(c, r2, gs.range, *gs.s, tested);
     for (const auto& h : gs.range) out.push_back({h.d2, std::sqrt(h.d2), 0, h.local, h.point});
   }
-  void test(const Vec3& p, const Candidate& c, NearestHit& best) const override { grid_->test(p, c.local, best); }
+  void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch&) const override { grid_->test(p, c.local, best); }
   Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
     return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
   }

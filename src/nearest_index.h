@@ -7,7 +7,9 @@
 #include <memory>
 
 #include "metro/face_grid.h"
+#include "metro/control.h"
 #include "metro/ingest.h"
+#include "metro/temp_dir.h"
 
 namespace metro {
 
@@ -39,7 +41,7 @@ public:
   // Every face within sqrt(r2) of c, with its exact squared distance (unsorted).
   virtual void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& s, std::uint64_t& tested) const = 0;
   // Tests p against one candidate, updating best.
-  virtual void test(const Vec3& p, const Candidate& c, NearestHit& best) const = 0;
+  virtual void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch& s) const = 0;
   // The pseudo-normal at the last hit (for --sign-from reference).
   virtual Vec3 pseudo_normal(const NearestHit& hit, const Hint& hint, Scratch& s) const = 0;
   virtual double cell_size() const = 0;
@@ -49,5 +51,11 @@ public:
 
 // The whole store in one grid.
 std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor = 1.0);
+// Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp).
+std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
+                                               TempDir& tmp, const Control& ctl);
+// One grid if it fits `budget`, else bricks.
+std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
+                                         const Control& ctl);
 
 }  // namespace metro

@@ -39,7 +39,9 @@ struct ThreadState {
   std::vector<std::uint32_t> group;
   std::vector<NearestIndex::Candidate> candidates;
   std::vector<Vec3> planes;
+  std::vector<double> tilt;  // per candidate: the plane bound's error per unit of |p - c|
   double last_d0 = -1;  // the previous group's distance to the other mesh
+  bool check = false;   // CompareOptions::check_groups
 };
 
 struct BlockOut {
@@ -124,10 +126,18 @@ void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<
   // u = (c - q) / |c - q| (q is the nearest point of a convex set), so for any sample p,
   // d(p, T) >= d(c, T) + (p - c) . u: a bound far tighter than d(c, T) - |p - c| when p
   // spreads across the surface. Faces whose bound exceeds the best so far are skipped.
+  // Both bounds are weakened by their rounding error (q's coordinates are rounded at the
+  // scale M of the coordinates, which tilts u by about eps M / d(c, T)), so that a face
+  // as near as the best, or nearer by a rounding, is never skipped: ties still go to the
+  // lowest face id, the same as with one query per sample.
+  const double eps = 64 * std::numeric_limits<double>::epsilon();
+  const double M = std::max({std::fabs(c.x), std::fabs(c.y), std::fabs(c.z)}) + ts.candidates.back().d + r;
   ts.planes.resize(ts.candidates.size());
+  ts.tilt.resize(ts.candidates.size());
   for (std::size_t m = 0; m < ts.candidates.size(); ++m) {
     const auto& cand = ts.candidates[m];
     ts.planes[m] = cand.d > 0 ? (c - cand.point) / cand.d : Vec3{};
+    ts.tilt[m] = cand.d > 0 ? eps * (1 + M / cand.d) : 0.0;
   }
   // Neighbouring samples mostly share their nearest face: each sample first tests the
   // previous one's, which makes its best tight before the scan.
@@ -136,19 +146,20 @@ void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<
     const Vec3& p = ts.samples[k].p;
     const Vec3 pc = p - c;
     const double delta = norm(pc);
+    const double tol = eps * (M + delta);
     NearestHit best;
-    index.test(p, ts.candidates[last], best);
+    index.test(p, ts.candidates[last], best, *ts.scratch);
     ++ts.tested;
     double best_d = std::sqrt(best.d2);
     std::size_t winner = last;
     for (std::size_t m = 0; m < ts.candidates.size(); ++m) {
       const auto& cand = ts.candidates[m];
-      const double slack = best_d * (1 + 1e-12) + 1e-300;
-      if (cand.d - delta > slack) break;
+      const double limit = best_d + tol;
+      if (cand.d - delta > limit) break;
       if (m == last) continue;
-      if (cand.d > 0 && (cand.d + dot(pc, ts.planes[m])) * (1 - 1e-12) > slack) continue;
+      if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
       const double before = best.d2;
-      index.test(p, cand, best);
+      index.test(p, cand, best, *ts.scratch);
       ++ts.tested;
       if (best.d2 != before) {
         best_d = std::sqrt(best.d2);
@@ -156,6 +167,14 @@ void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<
       }
     }
     last = winner;
+    if (ts.check) {
+      NearestIndex::Hint fresh;
+      std::uint64_t unused = 0;
+      const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
+      if (ref.d2 != best.d2 || ref.face != best.face)
+        throw std::logic_error("a sample's group answer (face " + std::to_string(best.face) +
+                               ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+    }
     finish(k, best);
   }
 }
@@ -351,7 +370,6 @@ VerifyResult verify_side(const TriangleStore& pivot, const TriangleStore& other,
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
                     const CompareOptions& o, const MemoryPlan& plan, TempDir& scratch, const Control& ctl,
                     ChunkSink* sink) {
-  (void)scratch;
   SideResult res;
   res.h = spec.h;
   res.step = spec.diagonal > 0 ? 100.0 * spec.h / spec.diagonal : 0.0;
@@ -359,7 +377,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   const char* what = spec.side == 0 ? "forward" : "backward";
 
   ctl.begin(std::string(what) + ": building the index", 0, "faces");
-  std::unique_ptr<NearestIndex> index = make_memory_index(other, o.cell_factor);
+  std::unique_ptr<NearestIndex> index = make_index(other, o.cell_factor, plan.index, scratch, ctl);
   ctl.end();
   res.index_seconds = since(t0);
   res.cell_size = index->cell_size();
@@ -382,6 +400,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   tbb::enumerable_thread_specific<ThreadState> tls([&] {
     ThreadState t;
     t.scratch = index->make_scratch();
+    t.check = o.check_groups;
     return t;
   });
 

@@ -172,6 +172,26 @@ TEST(Compare, VerifyAgreesWithEmbreeOnTheDragon) {
   EXPECT_LE(r.verify()->max_abs_diff, 1e-7 * r.a.bbox_diagonal);
 }
 
+// Samples are settled in groups; each group answer must be exactly (distance and face)
+// what a query of its own gives, on real meshes full of near-ties and duplicate faces.
+TEST(Compare, GroupAnswersEqualSingleQueries) {
+  if (!have_datasets()) GTEST_SKIP();
+  const std::pair<const char*, const char*> pairs[] = {
+      {"stanford_bunny/reconstruction/bun_zipper.ply", "stanford_bunny/reconstruction/bun_zipper_res3.ply"},
+      {"stanford_dragon/dragon_vrip_res2.ply", "stanford_dragon/dragon_vrip_res4.ply"},
+      {"other_scans/nefertiti_100k.ply", "other_scans/nefertiti_remesh_70k.ply"}};
+  for (const auto& [a, b] : pairs) {
+    for (SignFrom sign : {SignFrom::pivot, SignFrom::reference}) {
+      CompareOptions o = options(datasets() + "/" + a, datasets() + "/" + b);
+      o.symmetric = true;
+      o.check_groups = true;
+      o.sign_from = sign;
+      o.memory_limit = std::uint64_t(32) << 20;  // many chunks, bricks for the larger meshes
+      EXPECT_NO_THROW(run_compare(o)) << a;
+    }
+  }
+}
+
 TEST(Compare, InputErrors) {
   Scratch s;
   std::string pts = s.write("pts.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n");

@@ -38,6 +38,7 @@ struct CompareOptions {
   std::string tmp_dir;                   // --tmp-dir
   bool progress = true;                  // --no-progress turns the bar off
   double cell_factor = 2.0;              // --cell-factor: grid cell = factor x mean edge (tuning)
+  bool check_groups = false;             // tests: every group answer rechecked by its own query
 
   // The command line as typed, for the run file.
   std::vector<std::string> argv;

@@ -81,6 +81,9 @@ public:
   // matched by exact corner coordinates among those of the cell holding the hit point
   // (every face through a point touches the point's cell). Not normalised.
   Vec3 pseudo_normal(const NearestHit& hit, Scratch& scratch) const;
+  // The same for a hit on `t` (a triangle of this grid or of a neighbouring brick) whose
+  // point lies in one of this grid's cells.
+  Vec3 pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& scratch) const;
 
   std::size_t triangles() const { return tris_.size(); }
   const GridTriangle& triangle(std::uint32_t local) const { return tris_[local]; }
@@ -110,13 +113,31 @@ private:
   std::vector<std::uint32_t> refs_;        // local triangle indices, cell by cell
   std::vector<std::uint32_t> cell_begin_;  // cell k's faces: refs_[begin[k], begin[k+1])
   Vec3 origin_;
+  double scale_ = 0;  // largest coordinate magnitude: the scale of rounding errors
   double cell_;
   double inv_cell_;
   std::unique_ptr<Impl> impl_;
 };
 
+// What the cell size rule needs of a mesh, accumulated triangle by triangle (in store
+// order, so that an index built in memory and one built brick by brick agree).
+struct MeshTotals {
+  std::uint64_t faces = 0;
+  double edges = 0;  // sum of the triangles' perimeters
+  double area = 0;
+  Box3 box;
+  void add(const Triangle& t) {
+    ++faces;
+    edges += norm(t[1] - t[0]) + norm(t[2] - t[1]) + norm(t[0] - t[2]);
+    area += 0.5 * norm(cross(t[1] - t[0], t[2] - t[0]));
+    for (const auto& v : t) box.add(v);
+  }
+};
+
 // The cell size rule (docs/algorithms.md): `factor` x the mean edge length, enlarged if
-// needed so that triangles touch at most about 16 cells each on average.
+// needed so that the triangles touch at most 16 cells each on average (estimated as
+// 2 area / c^2 + perimeter / c + 1 a triangle), and never more than 2^20 cells an axis.
+double cell_size_for(const MeshTotals& totals, double factor);
 double choose_cell_size(const std::vector<StoredTriangle>& triangles, double factor = 1.0);
 
 // Triangle / axis-aligned box overlap (Akenine-Moller 2001), closed sets.

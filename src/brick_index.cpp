@@ -1,0 +1,378 @@
+// The out-of-core index of a non-pivot mesh larger than its share of the budget:
+// bricks on disk (a brick = the faces overlapping one cube of space, with a FaceGrid of
+// its own over the cells of that cube), a small directory in memory, and an LRU cache of
+// loaded bricks. A query whose search ball leaves its brick visits the neighbours, nearest
+// first; the answer is the same as the in-memory index's, bit for bit (same lattice, same
+// exact distances, ties to the lowest face id).
+
+#include <algorithm>
+#include <atomic>
+#include <functional>
+#include <cmath>
+#include <list>
+#include <mutex>
+#include <unordered_map>
+
+#include "metro/error.h"
+#include "metro/external_sort.h"
+#include "metro/record_file.h"
+#include "nearest_index.h"
+
+namespace metro {
+
+namespace {
+
+#pragma pack(push, 1)
+template <class T>
+struct BrickRec {
+  std::uint64_t brick;  // Morton code of the brick's coordinates
+  std::uint32_t face;
+  T p[9];
+  bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
+};
+#pragma pack(pop)
+
+std::uint64_t spread(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffull;
+  x = (x | x << 16) & 0x1f0000ff0000ffull;
+  x = (x | x << 8) & 0x100f00f00f00f00full;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+  x = (x | x << 2) & 0x1249249249249249ull;
+  return x;
+}
+std::uint64_t brick_key(int x, int y, int z) {
+  return spread(static_cast<std::uint64_t>(x)) | spread(static_cast<std::uint64_t>(y)) << 1 |
+         spread(static_cast<std::uint64_t>(z)) << 2;
+}
+
+struct Brick {
+  std::unique_ptr<FaceGrid> grid;
+  std::uint64_t serial = 0;
+  std::size_t bytes = 0;
+};
+
+struct BrickInfo {
+  int x, y, z;
+  std::uint64_t offset = 0, count = 0;
+  Box3 region;
+};
+
+class BrickIndex final : public NearestIndex {
+public:
+  BrickIndex(const TriangleStore& store, double cell_factor, std::size_t cache_bytes, TempDir& tmp, const Control& ctl)
+      : cache_bytes_(cache_bytes), float_(store.float_coords()) {
+    // Pass 1: the lattice, from the same totals the in-memory index uses.
+    MeshTotals totals;
+    std::vector<StoredTriangle> tris;
+    const std::uint64_t n = store.size();
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
+      for (const auto& t : tris) totals.add(t.v);
+    }
+    origin_ = totals.box.lo;
+    scale_ = std::max({std::fabs(totals.box.lo.x), std::fabs(totals.box.lo.y), std::fabs(totals.box.lo.z),
+                       std::fabs(totals.box.hi.x), std::fabs(totals.box.hi.y), std::fabs(totals.box.hi.z)});
+    cell_ = cell_size_for(totals, cell_factor);
+    // Bricks of about 1/12 of the cache each: a brick of side S holds about
+    // 1.5 (faces / area) S^2 faces of a surface.
+    const double per_face = 260.0;
+    const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / per_face);
+    const double density = totals.area > 0 ? static_cast<double>(totals.faces) / totals.area : 1.0;
+    const double side = std::sqrt(target / (1.5 * density));
+    k_ = std::max(8, static_cast<int>(std::ceil(side / cell_)));
+    brick_size_ = k_ * cell_;
+    if (float_) build<float>(store, tmp, ctl);
+    else build<double>(store, tmp, ctl);
+  }
+
+  struct BrickScratch final : Scratch {
+    struct Entry {
+      std::uint64_t serial = 0;
+      FaceGrid::ScratchPtr s;
+    };
+    std::unordered_map<std::uint32_t, Entry> grids;
+    std::unordered_map<std::uint32_t, std::shared_ptr<Brick>> pinned;
+    std::vector<FaceGrid::RangeHit> range;
+    std::vector<std::pair<double, std::uint32_t>> order;
+  };
+  std::unique_ptr<Scratch> make_scratch() const override { return std::make_unique<BrickScratch>(); }
+
+  NearestHit nearest(const Vec3& p, Hint& hint, Scratch& sc, std::uint64_t& tested) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    if (s.pinned.size() > 16) s.pinned.clear();  // queries one by one: let old bricks go
+    NearestHit best;
+    if (hint.part < bricks_.size()) {
+      Brick& b = pin(s, hint.part);
+      if (hint.local < b.grid->triangles()) {
+        b.grid->test(p, hint.local, best);
+        best.part = hint.part;
+        ++tested;
+      }
+    }
+    candidate_bricks(p, best.d2, s.order);
+    const double tol = 64 * std::numeric_limits<double>::epsilon() *
+                       (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+    for (const auto& [d2, id] : s.order) {
+      if (d2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol)) break;
+      Brick& b = pin(s, id);
+      NearestHit h = best;
+      b.grid->nearest(p, id == hint.part ? hint.local : std::numeric_limits<std::uint32_t>::max(), h, *scratch_of(s, id, b),
+                      tested);
+      if (h.d2 != best.d2 || h.face != best.face) {
+        best = h;
+        best.part = id;
+      }
+    }
+    hint.part = best.part;
+    hint.local = best.local;
+    return best;
+  }
+
+  void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& sc, std::uint64_t& tested) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    s.pinned.clear();  // a new group: what the last one pinned may go
+    candidate_bricks(c, r2, s.order);
+    for (const auto& [d2, id] : s.order) {
+      if (d2 > r2 * (1 + 1e-9) + 1e-300) break;
+      Brick& b = pin(s, id);
+      s.range.clear();
+      b.grid->within(c, r2, s.range, *scratch_of(s, id, b), tested);
+      for (const auto& h : s.range) out.push_back({h.d2, std::sqrt(h.d2), id, h.local, h.point});
+    }
+  }
+
+  void test(const Vec3& p, const Candidate& cand, NearestHit& best, Scratch& sc) const override {
+    // The group's candidates are pinned by within() until the next group.
+    const double d2 = best.d2;
+    const std::uint32_t face = best.face;
+    Brick& b = pin(static_cast<BrickScratch&>(sc), cand.part);
+    b.grid->test(p, cand.local, best);
+    if (best.d2 != d2 || best.face != face) best.part = cand.part;
+  }
+
+  Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& sc) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    Brick& own = pin(s, hit.part);
+    const GridTriangle t = own.grid->triangle(hit.local);
+    // Every face through the point touches the point's cell, which one brick holds.
+    std::uint32_t id = brick_of(hit.point);
+    if (id >= bricks_.size()) id = hit.part;
+    Brick& b = pin(s, id);
+    return b.grid->pseudo_normal(t, hit.feature, hit.point, *scratch_of(s, id, b));
+  }
+
+  double cell_size() const override { return cell_; }
+  std::uint64_t parts() const override { return bricks_.size(); }
+  std::uint64_t memory_bytes() const override {
+    std::lock_guard<std::mutex> l(m_);
+    return used_;
+  }
+
+private:
+  template <class T>
+  void build(const TriangleStore& store, TempDir& tmp, const Control& ctl) {
+    ExternalSorter<BrickRec<T>> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
+    std::vector<StoredTriangle> tris;
+    const std::uint64_t n = store.size();
+    const double eps = 1e-9 * cell_;
+    const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
+    ctl.begin("bricks: sorting faces into bricks", n, "faces");
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
+      for (const auto& t : tris) {
+        int lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+          const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
+          lo[a] = std::max(0, static_cast<int>(std::floor((mn - origin_[a]) / brick_size_)));
+          hi[a] = std::max(0, static_cast<int>(std::floor((mx - origin_[a]) / brick_size_)));
+        }
+        BrickRec<T> r;
+        r.face = t.face;
+        for (int k = 0; k < 3; ++k)
+          for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
+        const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x) {
+              if (!single) {
+                const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
+                if (!triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, half)) continue;
+              }
+              r.brick = brick_key(x, y, z);
+              sorter.push(r);
+            }
+      }
+      ctl.update(first + tris.size());
+      ctl.check();
+    }
+    ctl.end();
+    sorter.finish();
+    path_ = tmp.unique("bricks");
+    RecordWriter<BrickRec<T>> w(path_, std::size_t(4) << 20);
+    BrickRec<T> r;
+    std::uint64_t key = ~std::uint64_t(0);
+    while (sorter.next(r)) {
+      if (r.brick != key) {
+        key = r.brick;
+        BrickInfo b;
+        b.offset = w.count();
+        // Decode the Morton key.
+        int c[3] = {0, 0, 0};
+        for (int bit = 0; bit < 21; ++bit)
+          for (int a = 0; a < 3; ++a) c[a] |= static_cast<int>((key >> (3 * bit + a)) & 1u) << bit;
+        b.x = c[0];
+        b.y = c[1];
+        b.z = c[2];
+        b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
+        b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
+        index_[key] = static_cast<std::uint32_t>(bricks_.size());
+        bricks_.push_back(b);
+      }
+      ++bricks_.back().count;
+      w.push(r);
+    }
+    w.close();
+    record_bytes_ = sizeof(BrickRec<T>);
+    load_ = [this](const BrickInfo& info, std::vector<StoredTriangle>& out) {
+      RecordFile<BrickRec<T>> f(path_);
+      std::vector<BrickRec<T>> buf(static_cast<std::size_t>(info.count));
+      f.read(info.offset, buf.size(), buf.data());
+      out.resize(buf.size());
+      for (std::size_t i = 0; i < buf.size(); ++i) {
+        out[i].face = buf[i].face;
+        for (int k = 0; k < 3; ++k)
+          out[i].v[k] = {static_cast<double>(buf[i].p[3 * k]), static_cast<double>(buf[i].p[3 * k + 1]),
+                         static_cast<double>(buf[i].p[3 * k + 2])};
+      }
+    };
+  }
+
+  std::uint32_t brick_of(const Vec3& p) const {
+    int c[3];
+    for (int a = 0; a < 3; ++a) c[a] = static_cast<int>(std::floor((p[a] - origin_[a]) / brick_size_));
+    if (c[0] < 0 || c[1] < 0 || c[2] < 0) return std::numeric_limits<std::uint32_t>::max();
+    auto it = index_.find(brick_key(c[0], c[1], c[2]));
+    return it == index_.end() ? std::numeric_limits<std::uint32_t>::max() : it->second;
+  }
+
+  // The bricks that may hold a face within sqrt(r2) of p, nearest first.
+  void candidate_bricks(const Vec3& p, double r2, std::vector<std::pair<double, std::uint32_t>>& out) const {
+    out.clear();
+    if (std::isfinite(r2)) {
+      const double r = std::sqrt(r2);
+      int lo[3], hi[3];
+      double span = 1;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::max(0, static_cast<int>(std::floor((p[a] - r - origin_[a]) / brick_size_)));
+        hi[a] = static_cast<int>(std::floor((p[a] + r - origin_[a]) / brick_size_));
+        span *= std::max(0, hi[a] - lo[a] + 1);
+      }
+      if (span <= 64) {
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x) {
+              auto it = index_.find(brick_key(x, y, z));
+              if (it == index_.end()) continue;
+              const double d2 = box_distance2(bricks_[it->second].region, p);
+              if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, it->second});
+            }
+        std::sort(out.begin(), out.end());
+        return;
+      }
+    }
+    for (std::uint32_t id = 0; id < bricks_.size(); ++id) {
+      const double d2 = box_distance2(bricks_[id].region, p);
+      if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, id});
+    }
+    std::sort(out.begin(), out.end());
+  }
+
+  FaceGrid::Scratch* scratch_of(BrickScratch& s, std::uint32_t id, const Brick& b) const {
+    auto& e = s.grids[id];
+    if (e.serial != b.serial || !e.s) {
+      if (s.grids.size() > 64) {  // forget bricks long gone
+        for (auto it = s.grids.begin(); it != s.grids.end();) it = it->first == id ? std::next(it) : s.grids.erase(it);
+      }
+      e.serial = b.serial;
+      e.s = b.grid->make_scratch();
+    }
+    return e.s.get();
+  }
+
+  Brick& pin(BrickScratch& s, std::uint32_t id) const {
+    auto it = s.pinned.find(id);
+    if (it != s.pinned.end()) return *it->second;
+    std::shared_ptr<Brick> b = get(id);
+    Brick& ref = *b;
+    s.pinned[id] = std::move(b);
+    return ref;
+  }
+
+  // The LRU cache.
+  std::shared_ptr<Brick> get(std::uint32_t id) const {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto it = cache_.find(id);
+      if (it != cache_.end()) {
+        lru_.splice(lru_.begin(), lru_, it->second.second);
+        return it->second.first;
+      }
+    }
+    std::vector<StoredTriangle> tris;
+    load_(bricks_[id], tris);
+    auto b = std::make_shared<Brick>();
+    b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].region);
+    b->bytes = b->grid->memory_bytes();
+    b->serial = ++serial_;
+    std::lock_guard<std::mutex> l(m_);
+    auto it = cache_.find(id);
+    if (it != cache_.end()) return it->second.first;  // another thread was faster
+    lru_.push_front(id);
+    cache_[id] = {b, lru_.begin()};
+    used_ += b->bytes;
+    ++loads_;
+    while (used_ > cache_bytes_ && lru_.size() > 1) {
+      const std::uint32_t old = lru_.back();
+      lru_.pop_back();
+      used_ -= cache_[old].first->bytes;
+      cache_.erase(old);
+    }
+    return b;
+  }
+
+  std::size_t cache_bytes_;
+  bool float_;
+  Vec3 origin_;
+  double scale_ = 0;
+  double cell_ = 1, brick_size_ = 1;
+  int k_ = 8;
+  std::string path_;
+  std::size_t record_bytes_ = 0;
+  std::vector<BrickInfo> bricks_;
+  std::unordered_map<std::uint64_t, std::uint32_t> index_;
+  std::function<void(const BrickInfo&, std::vector<StoredTriangle>&)> load_;
+  mutable std::mutex m_;
+  mutable std::list<std::uint32_t> lru_;
+  mutable std::unordered_map<std::uint32_t, std::pair<std::shared_ptr<Brick>, std::list<std::uint32_t>::iterator>> cache_;
+  mutable std::size_t used_ = 0;
+  mutable std::atomic<std::uint64_t> serial_{0};
+  mutable std::uint64_t loads_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
+                                               TempDir& tmp, const Control& ctl) {
+  return std::make_unique<BrickIndex>(store, cell_factor, cache_bytes, tmp, ctl);
+}
+
+std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
+                                         const Control& ctl) {
+  // About 320 bytes a triangle at the peak of an in-memory build: the triangles read
+  // (80), their prepared form (152), ids, cell references and the tree.
+  if (store.size() * 320 <= budget) return make_memory_index(store, cell_factor);
+  return make_brick_index(store, cell_factor, budget, tmp, ctl);
+}
+
+}  // namespace metro
