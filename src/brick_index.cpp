@@ -100,7 +100,7 @@ public:
 
   NearestHit nearest(const Vec3& p, Hint& hint, Scratch& sc, std::uint64_t& tested) const override {
     auto& s = static_cast<BrickScratch&>(sc);
-    if (s.pinned.size() > 16) s.pinned.clear();  // queries one by one: let old bricks go
+    if (s.pinned.size() > 4) s.pinned.clear();  // let bricks of earlier queries go
     NearestHit best;
     if (hint.part < bricks_.size()) {
       Brick& b = pin(s, hint.part);
@@ -291,7 +291,7 @@ private:
   FaceGrid::Scratch* scratch_of(BrickScratch& s, std::uint32_t id, const Brick& b) const {
     auto& e = s.grids[id];
     if (e.serial != b.serial || !e.s) {
-      if (s.grids.size() > 64) {  // forget bricks long gone
+      if (s.grids.size() > 8) {  // forget bricks long gone
         for (auto it = s.grids.begin(); it != s.grids.end();) it = it->first == id ? std::next(it) : s.grids.erase(it);
       }
       e.serial = b.serial;
@@ -369,10 +369,12 @@ std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, doubl
 
 std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
                                          const Control& ctl) {
-  // About 320 bytes a triangle at the peak of an in-memory build: the triangles read
-  // (80), their prepared form (152), ids, cell references and the tree.
-  if (store.size() * 320 <= budget) return make_memory_index(store, cell_factor);
-  return make_brick_index(store, cell_factor, budget, tmp, ctl);
+  // About 300 bytes a triangle at the peak of an in-memory build: the triangles read
+  // (80), their prepared form (128), ids, cell references and the tree.
+  if (store.size() * 300 <= budget) return make_memory_index(store, cell_factor);
+  // The cache gets 3/4 of the share: the rest is for the bricks pinned by queries, the
+  // threads' visit stamps and a brick being loaded.
+  return make_brick_index(store, cell_factor, budget / 4 * 3, tmp, ctl);
 }
 
 }  // namespace metro

@@ -1,5 +1,6 @@
 #include "metro/compare.h"
 
+#include <malloc.h>
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/info.h>
 #include <sys/stat.h>
@@ -213,8 +214,12 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   io.crease_angle = o.crease_angle;
   io.build_store = true;
   io.store_memory_max = plan.store_in_memory;
+  // Between phases, what the allocator kept of the last one goes back to the system:
+  // the budget is the process's, not malloc's.
   IngestResult a = ingest_cached(o.mesh_a, io, keep_dir, "a", scratch, ctl);
+  malloc_trim(0);
   IngestResult b = ingest_cached(o.mesh_b, io, keep_dir, "b", scratch, ctl);
+  malloc_trim(0);
   r.a = a.stats;
   r.b = b.stats;
   r.read_seconds = since(t0);
@@ -260,6 +265,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
     }
     (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
+    malloc_trim(0);
   }
   if (o.symmetric) r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
   if (run) {

@@ -412,7 +412,7 @@ struct RunFile::Impl {
     sd.group = Id(check_id(H5Gopen2(file, base.c_str(), H5P_DEFAULT), path, base));
     Id dapl(H5Pcreate(H5P_DATASET_ACCESS));
     // Room in the chunk cache for the partly filled last chunk of each dataset.
-    H5Pset_chunk_cache(dapl, 101, std::size_t(512) << 10, 1.0);
+    H5Pset_chunk_cache(dapl, 101, std::size_t(256) << 10, 1.0);
     sd.ds.clear();
     for (const auto& spec : kSideDatasets) {
       std::string n = base + "/" + spec.name;

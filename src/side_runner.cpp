@@ -4,6 +4,8 @@
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -252,10 +254,13 @@ MemoryPlan plan_memory(std::uint64_t total) {
   MemoryPlan m;
   m.total = total;
   const double t = static_cast<double>(total);
+  // The ingest runs alone; the sampling phase holds the index, up to four chunk buffers
+  // (triangles read ahead, samples computed, samples being written) and the stores that
+  // stayed in memory; --verify adds Embree over a piece of the other mesh at the end.
   m.ingest = static_cast<std::size_t>(0.60 * t);
-  m.store_in_memory = static_cast<std::size_t>(0.15 * t);
+  m.store_in_memory = static_cast<std::size_t>(0.12 * t);
   m.index = static_cast<std::size_t>(0.45 * t);
-  m.chunk = static_cast<std::size_t>(0.10 * t);
+  m.chunk = static_cast<std::size_t>(0.05 * t);
   m.verify = static_cast<std::size_t>(0.30 * t);
   return m;
 }
@@ -379,6 +384,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   ctl.begin(std::string(what) + ": building the index", 0, "faces");
   std::unique_ptr<NearestIndex> index = make_index(other, o.cell_factor, plan.index, scratch, ctl);
   ctl.end();
+  malloc_trim(0);  // the build's temporaries
   res.index_seconds = since(t0);
   res.cell_size = index->cell_size();
   res.bricks = index->parts();

@@ -112,7 +112,7 @@ inline ClosestPoint closest_point_on_triangle(const Vec3& p, const Vec3& a, cons
 // ab, ac and the inverse of its determinant |ab x ac|^2.
 struct PreparedTriangle {
   Vec3 a, b, c;
-  Vec3 lo, hi;  // bounding box
+  float lo[3], hi[3];  // bounding box, rounded outwards to float
   double d00 = 0, d01 = 0, d11 = 0;
   double inv_det = 0;  // 0: a sliver or degenerate triangle, always the general path
 };
@@ -122,8 +122,12 @@ inline PreparedTriangle prepare_triangle(const Vec3& a, const Vec3& b, const Vec
   t.a = a;
   t.b = b;
   t.c = c;
-  t.lo = min(min(a, b), c);
-  t.hi = max(max(a, b), c);
+  const Vec3 lo = min(min(a, b), c), hi = max(max(a, b), c);
+  for (int k = 0; k < 3; ++k) {
+    float l = static_cast<float>(lo[k]), h = static_cast<float>(hi[k]);
+    t.lo[k] = static_cast<double>(l) > lo[k] ? std::nextafter(l, -INFINITY) : l;
+    t.hi[k] = static_cast<double>(h) < hi[k] ? std::nextafter(h, INFINITY) : h;
+  }
   const Vec3 ab = b - a, ac = c - a;
   t.d00 = dot(ab, ab);
   t.d01 = dot(ab, ac);
@@ -157,9 +161,9 @@ inline ClosestPoint closest_point(const Vec3& p, const PreparedTriangle& t) {
 
 // A lower bound of |p - t|^2: the squared distance to its bounding box.
 inline double box_lower_bound2(const Vec3& p, const PreparedTriangle& t) {
-  const double dx = max(0.0, max(t.lo.x - p.x, p.x - t.hi.x));
-  const double dy = max(0.0, max(t.lo.y - p.y, p.y - t.hi.y));
-  const double dz = max(0.0, max(t.lo.z - p.z, p.z - t.hi.z));
+  const double dx = max(0.0, max(t.lo[0] - p.x, p.x - t.hi[0]));
+  const double dy = max(0.0, max(t.lo[1] - p.y, p.y - t.hi[1]));
+  const double dz = max(0.0, max(t.lo[2] - p.z, p.z - t.hi[2]));
   return dx * dx + dy * dy + dz * dz;
 }
 

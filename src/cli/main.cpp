@@ -1,6 +1,8 @@
 // metro: the command-line front. Parses options, calls metro_core, catches exceptions once
 // and maps them to SPEC.md's exit codes.
 
+#include <sys/mman.h>
+
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -40,6 +42,27 @@ void install_handlers() {
   std::signal(SIGPIPE, SIG_IGN);
 }
 
+// The dynamic loader reads every library's relocation and symbol tables to start the
+// program: 25 MB for libopenvdb alone, resident for the life of the process although they
+// are not read again (and a page that is, is read back from the file). Those read-only
+// file pages are given back, so that they do not count against --memory-limit's budget.
+void release_loader_pages() {
+  std::FILE* maps = std::fopen("/proc/self/maps", "r");
+  if (!maps) return;
+  char line[4096];
+  while (std::fgets(line, sizeof line, maps)) {
+    unsigned long lo = 0, hi = 0;
+    char perms[5] = {0};
+    int name_at = 0;
+    if (std::sscanf(line, "%lx-%lx %4s %*s %*s %*s %n", &lo, &hi, perms, &name_at) < 3) continue;
+    const char* name = line + name_at;
+    // Read-only, private, file-backed library segments of a megabyte or more.
+    if (std::strcmp(perms, "r--p") != 0 || hi - lo < (1ul << 20) || !std::strstr(name, ".so")) continue;
+    ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_DONTNEED);
+  }
+  std::fclose(maps);
+}
+
 int fail(int code, const std::string& message) {
   std::fflush(stdout);
   std::fprintf(stderr, "metro: error: %s\n", message.c_str());
@@ -49,6 +72,7 @@ int fail(int code, const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  release_loader_pages();
   install_handlers();
   std::vector<std::string> args(argv + 1, argv + argc);
   metro::cli::Context ctx{&g_cancel, ""};

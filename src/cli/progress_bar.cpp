@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 namespace metro::cli {
@@ -25,13 +26,33 @@ std::string clock_text(double s) {
 }
 }  // namespace
 
-ProgressBar::ProgressBar(bool enabled) : active_(enabled && ::isatty(STDERR_FILENO)) {}
+namespace {
+// The resident set now, from /proc (for METRO_PROGRESS_LOG).
+long rss_mb() {
+  long pages = 0, resident = 0;
+  if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  return resident * (sysconf(_SC_PAGESIZE) / 1024) / 1024;
+}
+}  // namespace
+
+ProgressBar::ProgressBar(bool enabled)
+    : active_(enabled && ::isatty(STDERR_FILENO)), log_(std::getenv("METRO_PROGRESS_LOG") != nullptr) {
+  origin_ = std::chrono::steady_clock::now();
+}
 
 ProgressBar::~ProgressBar() {
   if (drawn_) std::fputs("\r\033[K", stderr);
 }
 
 void ProgressBar::begin(const std::string& phase, std::uint64_t total, const char* unit) {
+  if (log_) {
+    // A line per phase, with the time and the resident set: for tracing long runs.
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - origin_).count();
+    std::fprintf(stderr, "[%8.2f s, %5ld MB] %s\n", t, rss_mb(), phase.c_str());
+  }
   phase_ = phase;
   total_ = total;
   unit_ = unit;

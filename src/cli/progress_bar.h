@@ -1,6 +1,8 @@
 #pragma once
 // The terminal progress bar: phase, percent, rate and time left, redrawn at most ten
-// times a second on stderr, and only when stderr is a terminal.
+// times a second on stderr, and only when stderr is a terminal. With the environment
+// variable METRO_PROGRESS_LOG set, each phase is also logged as a line with the elapsed
+// time and the resident set size, whatever stderr is (docs/cli.md).
 
 #include <chrono>
 #include <cstdint>
@@ -24,6 +26,8 @@ public:
 private:
   void draw(bool final);
   bool active_;
+  bool log_;  // METRO_PROGRESS_LOG: a line per phase with time and resident set (any stderr)
+  std::chrono::steady_clock::time_point origin_;
   std::string phase_;
   const char* unit_ = "";
   std::uint64_t total_ = 0, done_ = 0;
