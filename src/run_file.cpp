@@ -130,8 +130,13 @@ std::string hdf5_message() {
   return m;
 }
 
+// Before any other call: no error stack printed, and nothing flushed by an atexit
+// handler — a run file whose writes failed must stay as its last commit left it.
 struct Quiet {
-  Quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+  Quiet() {
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
 };
 const Quiet quiet_hdf5;
 
@@ -166,6 +171,8 @@ public:
     id_ = -1;
     return r;
   }
+  // Forgets the object without closing it (see RunFile::~RunFile).
+  void abandon() { id_ = -1; }
   hid_t get() const { return id_; }
   operator hid_t() const { return id_; }
   bool valid() const { return id_ >= 0; }
@@ -343,6 +350,7 @@ struct RunFile::Impl {
   std::string path;
   Id file;
   bool writable = false;
+  bool failed = false;  // a write failed: never flush again
   Id state_ds;
   std::array<std::int64_t, kStateWords> state{};
   Id report_ds;
@@ -439,7 +447,22 @@ struct RunFile::Impl {
 };
 
 RunFile::RunFile(std::string path) : path_(std::move(path)), impl_(std::make_unique<Impl>()) { impl_->path = path_; }
-RunFile::~RunFile() = default;
+
+RunFile::~RunFile() {
+  if (!impl_->failed) return;
+  // After a failed write, closing would flush metadata that describes data the disk does
+  // not hold: the objects are abandoned instead, and the file stays as the last commit
+  // left it (a resume clears its open-for-writing flags).
+  for (auto& sd : impl_->side) {
+    for (auto& d : sd.ds) d.abandon();
+    for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.hist_counts,
+                  &sd.hist_area, &sd.hist_edges, &sd.verify})
+      d->abandon();
+  }
+  impl_->state_ds.abandon();
+  impl_->report_ds.abandon();
+  impl_->file.abandon();
+}
 
 namespace {
 
@@ -657,16 +680,29 @@ std::vector<ChunkRange> RunFile::plan(int side, std::vector<ChunkRange> proposed
   }
   std::vector<std::uint64_t> rows;
   for (const auto& c : proposed) rows.insert(rows.end(), {c.first, c.count, c.max_samples});
-  m.write_rows(ds, H5T_NATIVE_UINT64, 0, proposed.size(), 3, rows.data());
-  m.flush();
-  m.state[st_planned + side] = static_cast<std::int64_t>(proposed.size());
-  m.write_state();
-  m.flush();
+  try {
+    m.write_rows(ds, H5T_NATIVE_UINT64, 0, proposed.size(), 3, rows.data());
+    m.flush();
+    m.state[st_planned + side] = static_cast<std::int64_t>(proposed.size());
+    m.write_state();
+    m.flush();
+  } catch (...) {
+    m.failed = true;
+    throw;
+  }
   return proposed;
 }
 
 void RunFile::commit(ChunkSamples&& c) {
   Impl& m = *impl_;
+  if (m.failed) throw IoError(path_ + ": an earlier write failed");
+  struct Guard {
+    Impl& m;
+    bool ok = false;
+    ~Guard() {
+      if (!ok) m.failed = true;
+    }
+  } guard{m};
   const int s = c.side;
   if (c.index != committed(s)) throw IoError(path_ + ": internal error: chunk " + std::to_string(c.index) + " out of order");
   const auto n0 = static_cast<std::uint64_t>(m.state[st_samples + s]), n = c.samples();
@@ -697,6 +733,7 @@ void RunFile::commit(ChunkSamples&& c) {
   m.state[st_aggregates + s] = static_cast<std::int64_t>(a0 + na);
   m.write_state();
   m.flush();
+  guard.ok = true;
 }
 
 namespace {
@@ -712,6 +749,13 @@ struct FaceAgg {
 
 void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir) {
   Impl& m = *impl_;
+  struct Guard {
+    Impl& m;
+    bool ok = false;
+    ~Guard() {
+      if (!ok) m.failed = true;
+    }
+  } guard{m};
   const std::size_t block = 1 << 16;
   // Per-face aggregates, from chunk order to face order.
   {
@@ -781,15 +825,21 @@ void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std:
   m.state[st_side_done + s] = 1;
   m.write_state();
   m.flush();
+  guard.ok = true;
 }
 
 void RunFile::finish(const std::string& report) {
   Impl& m = *impl_;
-  m.write_rows(m.report_ds, H5T_NATIVE_UINT8, 0, report.size(), 0, report.data());
-  m.flush();
-  m.state[st_complete] = 1;
-  m.write_state();
-  m.flush();
+  try {
+    m.write_rows(m.report_ds, H5T_NATIVE_UINT8, 0, report.size(), 0, report.data());
+    m.flush();
+    m.state[st_complete] = 1;
+    m.write_state();
+    m.flush();
+  } catch (...) {
+    m.failed = true;
+    throw;
+  }
   // A clean close clears the "open for writing" flags.
   for (auto& sd : m.side) {
     sd.ds.clear();
