@@ -2,6 +2,7 @@
 // NearestIndex: the non-pivot mesh as the comparison sees it — one FaceGrid in memory, or
 // bricks on disk (brick_index.cpp) when it is larger than its share of the budget.
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -49,7 +50,42 @@ public:
   virtual std::uint64_t memory_bytes() const = 0;
 };
 
-// The whole store in one grid.
+// The whole store in one grid. Declared here so that the sampling loop can call it
+// without virtual dispatch (side_runner.cpp).
+class MemoryIndex final : public NearestIndex {
+public:
+  MemoryIndex(const TriangleStore& store, double cell_factor);
+
+  struct GridScratch final : Scratch {
+    FaceGrid::ScratchPtr s;
+    std::vector<FaceGrid::RangeHit> range;
+  };
+  std::unique_ptr<Scratch> make_scratch() const override;
+  NearestHit nearest(const Vec3& p, Hint& hint, Scratch& s, std::uint64_t& tested) const override {
+    NearestHit best;
+    grid_->nearest(p, hint.local, best, *static_cast<GridScratch&>(s).s, tested);
+    hint.part = 0;
+    hint.local = best.local;
+    return best;
+  }
+  void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& s, std::uint64_t& tested) const override {
+    auto& gs = static_cast<GridScratch&>(s);
+    gs.range.clear();
+    grid_->within(c, r2, gs.range, *gs.s, tested);
+    for (const auto& h : gs.range) out.push_back({h.d2, std::sqrt(h.d2), 0, h.local, h.point});
+  }
+  void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch&) const override { grid_->test(p, c.local, best); }
+  Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
+    return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
+  }
+  double cell_size() const override { return grid_->cell_size(); }
+  std::uint64_t parts() const override { return 1; }
+  std::uint64_t memory_bytes() const override { return grid_->memory_bytes(); }
+
+private:
+  std::unique_ptr<FaceGrid> grid_;
+};
+
 std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor = 1.0);
 // Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp).
 std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,

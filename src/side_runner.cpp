@@ -41,7 +41,9 @@ struct ThreadState {
   std::vector<std::uint32_t> group;
   std::vector<NearestIndex::Candidate> candidates;
   std::vector<Vec3> planes;
-  std::vector<double> tilt;  // per candidate: the plane bound's error per unit of |p - c|
+  std::vector<double> tilt;
+  std::vector<NearestHit> hits;
+  std::vector<std::uint32_t> keep;  // per candidate: the plane bound's error per unit of |p - c|
   double last_d0 = -1;  // the previous group's distance to the other mesh
   bool check = false;   // CompareOptions::check_groups
 };
@@ -67,14 +69,16 @@ void append(std::vector<T>& to, const std::vector<T>& from) {
 // dot product that is zero in exact arithmetic (p' on the pivot's plane: a sample on an
 // edge of the pivot whose nearest point is beside it) comes out as rounding noise of either
 // sign, so anything within 1e-12 of the vectors' lengths counts as zero.
-inline double signed_error(const NearestIndex& index, const NearestHit& hit, const NearestIndex::Hint& hint,
+template <class Index>
+inline double signed_error(const Index& index, const NearestHit& hit, const NearestIndex::Hint& hint,
                            NearestIndex::Scratch& scratch, const Vec3& p, const Vec3& pivot_normal, SignFrom from) {
   const double e = std::sqrt(hit.d2);
   if (e == 0) return 0.0;
   const Vec3 n = from == SignFrom::pivot ? pivot_normal : index.pseudo_normal(hit, hint, scratch);
   const Vec3 v = from == SignFrom::pivot ? hit.point - p : p - hit.point;
   const double s = dot(n, v);
-  return s >= -1e-12 * norm(n) * e ? e : -e;
+  // s >= -1e-12 |n| e, without a square root.
+  return s >= 0 || s * s <= 1e-24 * dot(n, n) * hit.d2 ? e : -e;
 }
 
 // Settles the samples `group` of ts.samples at once. With c the group's centre and r its
@@ -84,8 +88,8 @@ inline double signed_error(const NearestIndex& index, const NearestHit& hit, con
 // each sample tests them in that order, skipping those whose plane bound (below) already
 // exceeds its best, until d(c, T) - |p - c| does. Exact: the answer is the same as one
 // query per sample, since a face left out is strictly farther than the best.
-template <class Finish>
-void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<std::uint32_t>& group, double tile,
+template <class Index, class Finish>
+void settle_group(const Index& index, ThreadState& ts, const std::vector<std::uint32_t>& group, double tile,
                   Finish&& finish) {
   auto per_sample = [&]() {
     for (std::uint32_t k : group) finish(k, index.nearest(ts.samples[k].p, ts.hint, *ts.scratch, ts.tested));
@@ -141,34 +145,56 @@ void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<
     ts.planes[m] = cand.d > 0 ? (c - cand.point) / cand.d : Vec3{};
     ts.tilt[m] = cand.d > 0 ? eps * (1 + M / cand.d) : 0.0;
   }
-  // Neighbouring samples mostly share their nearest face: each sample first tests the
-  // previous one's, which makes its best tight before the scan.
-  std::size_t last = 0;
-  for (std::uint32_t k : group) {
+  // Pass 1: every sample against T0, the candidate nearest to c. The largest of those
+  // distances, U, bounds every sample's answer: a candidate whose plane bound over the
+  // group's box exceeds U is nearest to none of them and is dropped for the whole group
+  // (over the box, min (p - c) . u is a sum of one term per axis).
+  const std::size_t n = group.size();
+  ts.hits.resize(n);
+  Box3 box;  // of p - c
+  double U = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& p = ts.samples[group[i]].p;
+    ts.hits[i] = NearestHit();
+    index.test(p, ts.candidates[0], ts.hits[i], *ts.scratch);
+    U = std::max(U, ts.hits[i].d2);
+    box.add(p - c);
+  }
+  ts.tested += n;
+  U = std::sqrt(U) + eps * (M + r);
+  ts.keep.clear();
+  for (std::size_t m = 1; m < ts.candidates.size(); ++m) {
+    const auto& cand = ts.candidates[m];
+    if (cand.d - r > U) break;
+    if (cand.d > 0) {
+      const Vec3& u = ts.planes[m];
+      const double low = (u.x >= 0 ? u.x * box.lo.x : u.x * box.hi.x) + (u.y >= 0 ? u.y * box.lo.y : u.y * box.hi.y) +
+                         (u.z >= 0 ? u.z * box.lo.z : u.z * box.hi.z);
+      if (cand.d + low - r * ts.tilt[m] > U) continue;
+    }
+    ts.keep.push_back(static_cast<std::uint32_t>(m));
+  }
+  // Pass 2: each sample against the candidates kept, with its own bounds.
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t k = group[i];
     const Vec3& p = ts.samples[k].p;
-    const Vec3 pc = p - c;
-    const double delta = norm(pc);
-    const double tol = eps * (M + delta);
-    NearestHit best;
-    index.test(p, ts.candidates[last], best, *ts.scratch);
-    ++ts.tested;
-    double best_d = std::sqrt(best.d2);
-    std::size_t winner = last;
-    for (std::size_t m = 0; m < ts.candidates.size(); ++m) {
-      const auto& cand = ts.candidates[m];
-      const double limit = best_d + tol;
-      if (cand.d - delta > limit) break;
-      if (m == last) continue;
-      if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
-      const double before = best.d2;
-      index.test(p, cand, best, *ts.scratch);
-      ++ts.tested;
-      if (best.d2 != before) {
-        best_d = std::sqrt(best.d2);
-        winner = m;
+    NearestHit& best = ts.hits[i];
+    if (!ts.keep.empty()) {
+      const Vec3 pc = p - c;
+      const double delta = norm(pc);
+      const double tol = eps * (M + delta);
+      double best_d = std::sqrt(best.d2);
+      for (std::uint32_t m : ts.keep) {
+        const auto& cand = ts.candidates[m];
+        const double limit = best_d + tol;
+        if (cand.d - delta > limit) break;
+        if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
+        const double before = best.d2;
+        index.test(p, cand, best, *ts.scratch);
+        ++ts.tested;
+        if (best.d2 != before) best_d = std::sqrt(best.d2);
       }
     }
-    last = winner;
     if (ts.check) {
       NearestIndex::Hint fresh;
       std::uint64_t unused = 0;
@@ -186,7 +212,8 @@ void settle_group(const NearestIndex& index, ThreadState& ts, const std::vector<
 // their samples fit in a box of side `tile`, and faces larger than that cut into tiles of
 // their lattice. Fills ts.samples, ts.face_begin (per face, its first sample) and
 // ts.error (signed, per sample).
-void locate_block(const NearestIndex& index, const std::vector<StoredTriangle>& tris, std::size_t f0, std::size_t f1,
+template <class Index>
+void locate_block(const Index& index, const std::vector<StoredTriangle>& tris, std::size_t f0, std::size_t f1,
                   ThreadState& ts, double tile, const SamplingParams& sp, SignFrom sign) {
   ts.samples.clear();
   ts.face_begin.clear();
@@ -401,19 +428,25 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   const std::uint64_t start = sink ? sink->committed(spec.side) : 0;
   SideAccumulator total = sink ? sink->committed_accumulator(spec.side) : SideAccumulator();
 
+  const double uniform = o.montecarlo ? 0.0 : spec.h * spec.h;  // every scan-conversion sample's weight
+  total.set_uniform_weight(uniform);
+  // The in-memory index, called without virtual dispatch in the sampling loop.
+  const auto* memory = dynamic_cast<const MemoryIndex*>(index.get());
   // Sample groups are tiles of about the other mesh's mean edge length (docs/algorithms.md).
   const double tile = index->cell_size() / o.cell_factor;
   tbb::enumerable_thread_specific<ThreadState> tls([&] {
     ThreadState t;
     t.scratch = index->make_scratch();
     t.check = o.check_groups;
+    t.acc.set_uniform_weight(uniform);
     return t;
   });
 
-  auto read_chunk = [&pivot, &chunks](std::uint64_t k) {
-    std::vector<StoredTriangle> t;
-    pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), t);
-    return t;
+  // Two triangle buffers: one computed on while the next chunk is read into the other.
+  // They are reused, so the pages are touched once for the whole side.
+  std::vector<StoredTriangle> buffer[2];
+  auto read_chunk = [&pivot, &chunks, &buffer](std::uint64_t k) {
+    pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), buffer[k % 2]);
   };
   std::uint64_t expected_faces = 0;
   for (const auto& c : chunks) expected_faces += c.count;
@@ -421,10 +454,11 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   std::uint64_t faces_done = 0;
   for (std::uint64_t k = 0; k < start; ++k) faces_done += chunks[k].count;
 
-  std::future<std::vector<StoredTriangle>> next;
+  std::future<void> next;
   if (start < chunks.size()) next = std::async(std::launch::async, read_chunk, start);
   for (std::uint64_t k = start; k < chunks.size(); ++k) {
-    std::vector<StoredTriangle> tris = next.get();
+    next.get();
+    const std::vector<StoredTriangle>& tris = buffer[k % 2];
     if (k + 1 < chunks.size()) next = std::async(std::launch::async, read_chunk, k + 1);
     const std::size_t nblocks = (tris.size() + kFacesPerBlock - 1) / kFacesPerBlock;
     std::vector<BlockOut> blocks(keep ? nblocks : 0);
@@ -434,7 +468,8 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
       for (std::size_t b = r.begin(); b != r.end(); ++b) {
         BlockOut* out = keep ? &blocks[b] : nullptr;
         const std::size_t f0 = b * kFacesPerBlock, f1 = std::min(tris.size(), f0 + kFacesPerBlock);
-        locate_block(*index, tris, f0, f1, ts, tile, sp, o.sign_from);
+        if (memory) locate_block(*memory, tris, f0, f1, ts, tile, sp, o.sign_from);
+        else locate_block(*index, tris, f0, f1, ts, tile, sp, o.sign_from);
         for (std::size_t f = f0; f < f1; ++f) {
           const StoredTriangle& t = tris[f];
           const std::uint32_t s0 = ts.face_begin[f - f0], s1 = ts.face_begin[f - f0 + 1];
@@ -472,9 +507,11 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
     chunk.side = spec.side;
     chunk.index = k;
     chunk.range = chunks[k];
+    chunk.accumulator.set_uniform_weight(uniform);
     for (ThreadState& ts : tls) {
       chunk.accumulator.merge(ts.acc);
       ts.acc = SideAccumulator();
+      ts.acc.set_uniform_weight(uniform);
       res.faces_tested += ts.tested;
       ts.tested = 0;
     }

@@ -1,11 +1,31 @@
 #include "metro/side_stats.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "metro/json.h"
 
 namespace metro {
+
+ExactSum SideAccumulator::weight_total(int k) const {
+  ExactSum t = w_[k];
+  if (uniform_count_[k]) {
+    // count < 2^53 is exact as a double; p + e is the exact product (error-free).
+    const double n = static_cast<double>(uniform_count_[k]);
+    const double p = n * uniform_;
+    t.add(p);
+    t.add(std::fma(n, uniform_, -p));
+  }
+  return t;
+}
+
+void SideAccumulator::fold_uniform() {
+  for (int k = 0; k < 3; ++k) {
+    w_[k] = weight_total(k);
+    uniform_count_[k] = 0;
+  }
+}
 
 SideStats SideAccumulator::stats() const {
   SideStats s;
@@ -17,7 +37,8 @@ SideStats SideAccumulator::stats() const {
     for (int k = 0; k < 3; ++k) t += a[k];
     return t.value();
   };
-  const double w = total(w_), ew = total(ew_), e2w = total(e2w_);
+  const ExactSum wk[3] = {weight_total(0), weight_total(1), weight_total(2)};
+  const double w = total(wk), ew = total(ew_), e2w = total(e2w_);
   s.area_sampled = w;
   s.max = std::max({max_[0], max_[1], max_[2]});
   s.max_positive = max_[positive];
@@ -25,7 +46,7 @@ SideStats SideAccumulator::stats() const {
   auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
   s.mean = ratio(ew, w);
   s.rms = std::sqrt(ratio(e2w, w));
-  const double wp = w_[positive].value(), wn = w_[negative].value();
+  const double wp = wk[positive].value(), wn = wk[negative].value();
   s.mean_positive = ratio(ew_[positive].value(), wp);
   s.mean_negative = ratio(ew_[negative].value(), wn);
   s.rms_positive = std::sqrt(ratio(e2w_[positive].value(), wp));
@@ -49,6 +70,8 @@ std::array<std::int64_t, SideAccumulator::kStateWords> SideAccumulator::state() 
       for (auto v : e) s[at++] = v;
     }
   }
+  for (int k = 0; k < 3; ++k) s[at++] = static_cast<std::int64_t>(uniform_count_[k]);
+  std::memcpy(&s[at++], &uniform_, 8);
   return s;
 }
 
@@ -64,6 +87,8 @@ SideAccumulator SideAccumulator::from_state(const std::array<std::int64_t, kStat
       arr[k] = ExactSum::from_state(e);
     }
   }
+  for (int k = 0; k < 3; ++k) a.uniform_count_[k] = static_cast<std::uint64_t>(s[at++]);
+  std::memcpy(&a.uniform_, &s[at++], 8);
   return a;
 }
 

@@ -41,18 +41,40 @@ class SideAccumulator {
 public:
   enum Class { zero = 0, positive = 1, negative = 2 };
 
+  // Scan conversion gives every sample the same weight h^2: those are counted, and their
+  // exact total (count x h^2, an error-free product) joins the sum of the others at the end.
+  // The same exact sum, one ExactSum addition fewer per sample.
+  void set_uniform_weight(double w) {
+    fold_uniform();
+    uniform_ = w;
+  }
+
   void add(double signed_error, double weight) {
     const int k = signed_error > 0 ? positive : (signed_error < 0 ? negative : zero);
     const double e = std::fabs(signed_error);
     ++count_[k];
-    w_[k].add(weight);
+    if (weight == uniform_) ++uniform_count_[k];
+    else w_[k].add(weight);
     ew_[k].add(e * weight);
     e2w_[k].add(e * e * weight);
     if (e > max_[k]) max_[k] = e;
   }
   void merge(const SideAccumulator& o) {
+    if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly
+      SideAccumulator other = o;
+      other.fold_uniform();
+      for (int k = 0; k < 3; ++k) w_[k] += other.w_[k];
+      for (int k = 0; k < 3; ++k) {
+        count_[k] += other.count_[k];
+        ew_[k] += other.ew_[k];
+        e2w_[k] += other.e2w_[k];
+        if (other.max_[k] > max_[k]) max_[k] = other.max_[k];
+      }
+      return;
+    }
     for (int k = 0; k < 3; ++k) {
       count_[k] += o.count_[k];
+      uniform_count_[k] += o.uniform_count_[k];
       w_[k] += o.w_[k];
       ew_[k] += o.ew_[k];
       e2w_[k] += o.e2w_[k];
@@ -64,13 +86,20 @@ public:
 
   // The state as numbers, for a run file's chunk table, and back: 3 counts, 3 maxima and
   // 9 exact sums of ExactSum::kStateWords words each.
-  static constexpr int kStateWords = 3 + 3 + 9 * ExactSum::kStateWords;
+  static constexpr int kStateWords = 3 + 3 + 9 * ExactSum::kStateWords + 4;
   std::array<std::int64_t, kStateWords> state() const;
   static SideAccumulator from_state(const std::array<std::int64_t, kStateWords>& s);
   bool operator==(const SideAccumulator& o) const { return state() == o.state(); }
 
 private:
+  // The class's total weight, exactly: the sum of the others plus count x uniform.
+  ExactSum weight_total(int k) const;
+  // Moves the uniform-weight samples' exact total into the sums.
+  void fold_uniform();
+
   std::uint64_t count_[3] = {0, 0, 0};
+  std::uint64_t uniform_count_[3] = {0, 0, 0};
+  double uniform_ = 0;
   ExactSum w_[3], ew_[3], e2w_[3];
   double max_[3] = {0, 0, 0};
 };
