@@ -3,3 +3,7 @@ add_executable(bench_sides bench_sides.cpp)
 target_include_directories(bench_sides PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(bench_sides PRIVATE metro_core)
 set_target_properties(bench_sides PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+add_executable(grid_vs_embree grid_vs_embree.cpp)
+target_link_libraries(grid_vs_embree PRIVATE metro_core TBB::tbb)
+set_target_properties(grid_vs_embree PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -36,6 +36,7 @@ public:
     bool operator>(const Entry& o) const { return d2 > o.d2; }
   };
   std::vector<Entry> heap;
+  std::vector<std::pair<double, std::uint32_t>> cells;
 
   // Starts a query: a fresh stamp value (stamps are reset when the counter wraps).
   void begin() {
@@ -255,6 +256,44 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
     std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
   };
   const RootT& root = impl_->tree.root();
+  auto visit_leaf = [&](const LeafT* leaf) {
+    auto& cells = s.cells;
+    cells.clear();
+    for (auto it = leaf->cbeginValueOn(); it; ++it) {
+      const double d2 = box_d2(it.getCoord(), 1);
+      if (!beyond(d2)) cells.push_back({d2, *it});
+    }
+    std::sort(cells.begin(), cells.end());
+    for (const auto& [d2, cell] : cells) {
+      if (beyond(d2)) break;
+      visit_cell(cell);
+    }
+  };
+  // A first bound, cheaply: descend greedily to the nearest leaf and visit it. The
+  // best-first search below then prunes nearly everything it would otherwise push.
+  {
+    const Internal5* n5 = nullptr;
+    double b5 = kInf;
+    for (auto it = root.cbeginChildOn(); it; ++it) {
+      const double d2 = box_d2(it->origin(), Internal5::DIM);
+      if (d2 < b5) b5 = d2, n5 = &*it;
+    }
+    const Internal4* n4 = nullptr;
+    double b4 = kInf;
+    if (n5)
+      for (auto it = n5->cbeginChildOn(); it; ++it) {
+        const double d2 = box_d2(it->origin(), Internal4::DIM);
+        if (d2 < b4) b4 = d2, n4 = &*it;
+      }
+    const LeafT* nl = nullptr;
+    double bl = kInf;
+    if (n4)
+      for (auto it = n4->cbeginChildOn(); it; ++it) {
+        const double d2 = box_d2(it->origin(), LeafT::DIM);
+        if (d2 < bl) bl = d2, nl = &*it;
+      }
+    if (nl && !beyond(bl)) visit_leaf(nl);
+  }
   for (auto it = root.cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal5::DIM), 3, &*it, 0);
   while (!heap.empty()) {
     std::pop_heap(heap.begin(), heap.end(), std::greater<Entry>());
@@ -272,11 +311,10 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
         for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), LeafT::DIM), 1, &*it, 0);
         break;
       }
-      case 1: {
-        const auto* leaf = static_cast<const LeafT*>(e.node);
-        for (auto it = leaf->cbeginValueOn(); it; ++it) push(box_d2(it.getCoord(), 1), 0, nullptr, *it);
+      case 1:
+        // A leaf's cells are visited here, nearest first, rather than pushed one by one.
+        visit_leaf(static_cast<const LeafT*>(e.node));
         break;
-      }
       default: visit_cell(e.cell);
     }
   }
