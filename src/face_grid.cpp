@@ -37,6 +37,7 @@ public:
   };
   std::vector<Entry> heap;
   std::vector<std::pair<double, std::uint32_t>> cells;
+  std::vector<std::pair<double, const void*>> leaves;
 
   // Starts a query: a fresh stamp value (stamps are reset when the counter wraps).
   void begin() {
@@ -238,10 +239,6 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
     }
   }
 
-  // Best-first over the tree: nodes and cells in order of distance, pruned by the best.
-  using Entry = Scratch::Entry;
-  auto& heap = s.heap;
-  heap.clear();
   auto box_d2 = [&](const openvdb::Coord& o, int dim) {
     double d2 = 0;
     for (int k = 0; k < 3; ++k) {
@@ -250,14 +247,8 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
     }
     return d2;
   };
-  auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
-    if (beyond(d2)) return;
-    heap.push_back({d2, level, node, cell});
-    std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
-  };
-  const RootT& root = impl_->tree.root();
+  auto& cells = s.cells;
   auto visit_leaf = [&](const LeafT* leaf) {
-    auto& cells = s.cells;
     cells.clear();
     for (auto it = leaf->cbeginValueOn(); it; ++it) {
       const double d2 = box_d2(it.getCoord(), 1);
@@ -269,6 +260,47 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
       visit_cell(cell);
     }
   };
+
+  // A bounded ball of moderate size: the leaves (8^3 cells) it overlaps, nearest first.
+  if (best.found()) {
+    const double r = std::sqrt(best.d2);
+    int lo[3], hi[3];
+    double n = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = cell_of(p[k] - r, origin_[k], inv_cell_) & ~(LeafT::DIM - 1);
+      hi[k] = cell_of(p[k] + r, origin_[k], inv_cell_);
+      n *= static_cast<double>((hi[k] - lo[k]) / LeafT::DIM + 1);
+    }
+    if (n <= 512) {
+      auto& leaves = s.leaves;
+      leaves.clear();
+      for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
+        for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
+          for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
+            const openvdb::Coord o(x, y, z);
+            const double d2 = box_d2(o, LeafT::DIM);
+            if (beyond(d2)) continue;
+            if (const LeafT* leaf = s.acc.probeConstLeaf(o)) leaves.push_back({d2, leaf});
+          }
+      std::sort(leaves.begin(), leaves.end(), [](const auto& u, const auto& v) { return u.first < v.first; });
+      for (const auto& [d2, leaf] : leaves) {
+        if (beyond(d2)) break;
+        visit_leaf(static_cast<const LeafT*>(leaf));
+      }
+      return;
+    }
+  }
+
+  // Best-first over the tree: nodes and cells in order of distance, pruned by the best.
+  using Entry = Scratch::Entry;
+  auto& heap = s.heap;
+  heap.clear();
+  auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
+    if (beyond(d2)) return;
+    heap.push_back({d2, level, node, cell});
+    std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
+  };
+  const RootT& root = impl_->tree.root();
   // A first bound, cheaply: descend greedily to the nearest leaf and visit it. The
   // best-first search below then prunes nearly everything it would otherwise push.
   {
@@ -360,6 +392,24 @@ void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scra
           openvdb::Coord ijk(x, y, z);
           if (box_d2(ijk, 1) > r2) continue;
           if (s.acc.probeValue(ijk, cell)) visit_cell(cell);
+        }
+    return;
+  }
+  // A larger ball: the leaves it overlaps, if not too many.
+  double leaves = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] &= ~(LeafT::DIM - 1);
+    leaves *= static_cast<double>((hi[k] - lo[k]) / LeafT::DIM + 1);
+  }
+  if (leaves <= 4096) {
+    for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
+      for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
+        for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
+          const openvdb::Coord o(x, y, z);
+          if (box_d2(o, LeafT::DIM) > r2) continue;
+          if (const LeafT* leaf = s.acc.probeConstLeaf(o))
+            for (auto v = leaf->cbeginValueOn(); v; ++v)
+              if (box_d2(v.getCoord(), 1) <= r2) visit_cell(*v);
         }
     return;
   }

@@ -145,66 +145,86 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
     ts.planes[m] = cand.d > 0 ? (c - cand.point) / cand.d : Vec3{};
     ts.tilt[m] = cand.d > 0 ? eps * (1 + M / cand.d) : 0.0;
   }
-  // Pass 1: every sample against T0, the candidate nearest to c. The largest of those
-  // distances, U, bounds every sample's answer: a candidate whose plane bound over the
-  // group's box exceeds U is nearest to none of them and is dropped for the whole group
-  // (over the box, min (p - c) . u is a sum of one term per axis).
-  const std::size_t n = group.size();
+  // The samples are then settled in runs of kRun (neighbours: a face's lattice, or
+  // consecutive faces). Pass 1: every sample of the run against one candidate, the one
+  // that answered the previous run's last sample (at first T0, the nearest to c). The
+  // largest of those distances, U, bounds every answer of the run: a candidate whose
+  // plane bound over the run's box exceeds U is nearest to none of them and is dropped
+  // for the run (over the box, min (p - c) . u is a sum of one term per axis). Pass 2:
+  // each sample of the run against the candidates kept, with its own bounds.
+  constexpr std::size_t kRun = 16;
+  const std::size_t n = group.size(), nc = ts.candidates.size();
   ts.hits.resize(n);
-  Box3 box;  // of p - c
-  double U = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& p = ts.samples[group[i]].p;
-    ts.hits[i] = NearestHit();
-    index.test(p, ts.candidates[0], ts.hits[i], *ts.scratch);
-    U = std::max(U, ts.hits[i].d2);
-    box.add(p - c);
-  }
-  ts.tested += n;
-  U = std::sqrt(U) + eps * (M + r);
-  ts.keep.clear();
-  for (std::size_t m = 1; m < ts.candidates.size(); ++m) {
-    const auto& cand = ts.candidates[m];
-    if (cand.d - r > U) break;
-    if (cand.d > 0) {
-      const Vec3& u = ts.planes[m];
-      const double low = (u.x >= 0 ? u.x * box.lo.x : u.x * box.hi.x) + (u.y >= 0 ? u.y * box.lo.y : u.y * box.hi.y) +
-                         (u.z >= 0 ? u.z * box.lo.z : u.z * box.hi.z);
-      if (cand.d + low - r * ts.tilt[m] > U) continue;
+  std::uint32_t first = 0;  // the candidate tested first
+  for (std::size_t r0 = 0; r0 < n; r0 += kRun) {
+    const std::size_t r1 = std::min(n, r0 + kRun);
+    Box3 box;  // of p - c over the run
+    double U = 0, rr = 0;
+    for (std::size_t i = r0; i < r1; ++i) {
+      const Vec3 pc = ts.samples[group[i]].p - c;
+      ts.hits[i] = NearestHit();
+      index.test(ts.samples[group[i]].p, ts.candidates[first], ts.hits[i], *ts.scratch);
+      U = std::max(U, ts.hits[i].d2);
+      box.add(pc);
+      rr = std::max(rr, norm2(pc));
     }
-    ts.keep.push_back(static_cast<std::uint32_t>(m));
-  }
-  // Pass 2: each sample against the candidates kept, with its own bounds.
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t k = group[i];
-    const Vec3& p = ts.samples[k].p;
-    NearestHit& best = ts.hits[i];
-    if (!ts.keep.empty()) {
-      const Vec3 pc = p - c;
-      const double delta = norm(pc);
-      const double tol = eps * (M + delta);
-      double best_d = std::sqrt(best.d2);
-      for (std::uint32_t m : ts.keep) {
-        const auto& cand = ts.candidates[m];
-        const double limit = best_d + tol;
-        if (cand.d - delta > limit) break;
-        if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
-        const double before = best.d2;
-        index.test(p, cand, best, *ts.scratch);
-        ++ts.tested;
-        if (best.d2 != before) best_d = std::sqrt(best.d2);
+    ts.tested += r1 - r0;
+    rr = std::sqrt(rr);
+    U = std::sqrt(U) + eps * (M + r);
+    ts.keep.clear();
+    for (std::size_t m = 0; m < nc; ++m) {
+      const auto& cand = ts.candidates[m];
+      if (cand.d - rr > U) break;
+      if (m == first) continue;
+      if (cand.d > 0) {
+        const Vec3& u = ts.planes[m];
+        const double low = (u.x >= 0 ? u.x * box.lo.x : u.x * box.hi.x) + (u.y >= 0 ? u.y * box.lo.y : u.y * box.hi.y) +
+                           (u.z >= 0 ? u.z * box.lo.z : u.z * box.hi.z);
+        if (cand.d + low - rr * ts.tilt[m] > U) continue;
       }
+      ts.keep.push_back(static_cast<std::uint32_t>(m));
     }
-    if (ts.check) {
-      NearestIndex::Hint fresh;
-      std::uint64_t unused = 0;
-      const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
-      if (ref.d2 != best.d2 || ref.face != best.face)
-        throw std::logic_error("a sample's group answer (face " + std::to_string(best.face) +
-                               ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+    std::uint32_t answer = first;  // the candidate that answered the run's last sample
+    for (std::size_t i = r0; i < r1; ++i) {
+      const std::uint32_t k = group[i];
+      const Vec3& p = ts.samples[k].p;
+      NearestHit& best = ts.hits[i];
+      answer = first;
+      if (!ts.keep.empty()) {
+        const Vec3 pc = p - c;
+        const double delta = norm(pc);
+        const double tol = eps * (M + delta);
+        double best_d = std::sqrt(best.d2);
+        for (std::uint32_t m : ts.keep) {
+          const auto& cand = ts.candidates[m];
+          const double limit = best_d + tol;
+          if (cand.d - delta > limit) break;
+          if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
+          const double before = best.d2;
+          const std::uint32_t before_face = best.face;
+          index.test(p, cand, best, *ts.scratch);
+          ++ts.tested;
+          if (best.d2 != before || best.face != before_face) {
+            best_d = std::sqrt(best.d2);
+            answer = m;
+          }
+        }
+      }
+      if (ts.check) {
+        NearestIndex::Hint fresh;
+        std::uint64_t unused = 0;
+        const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
+        if (ref.d2 != best.d2 || ref.face != best.face)
+          throw std::logic_error("a sample's group answer (face " + std::to_string(best.face) +
+                                 ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+      }
+      finish(k, best);
     }
-    finish(k, best);
+    first = answer;
   }
+  // The next query that needs the index on its own starts from here.
+  ts.hint.part = ts.hits[n - 1].part;
+  ts.hint.local = ts.hits[n - 1].local;
 }
 
 // Samples the faces [f0, f1) of `tris` and locates every sample, in coherent groups:

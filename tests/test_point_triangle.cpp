@@ -61,6 +61,37 @@ TEST(PointTriangle, MatchesBruteForceOnRandomTriangles) {
   }
 }
 
+// The prepared test (projection, then the edges whose barycentric is negative) against
+// Ericson's region test, on points all around triangles of every shape.
+TEST(PointTriangle, PreparedMatchesRegionTest) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int outside = 0, inside = 0;
+  for (int t = 0; t < 2000; ++t) {
+    Vec3 a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)}, c{u(rng), u(rng), u(rng)};
+    if (t % 7 == 0) c = a + (b - a) * 0.5 + cross(b - a, c - a) * 1e-3;  // thin
+    const PreparedTriangle pt = prepare_triangle(a, b, c);
+    for (int k = 0; k < 100; ++k) {
+      Vec3 p{2 * u(rng), 2 * u(rng), 2 * u(rng)};
+      if (k % 3 == 0) p = a + (b - a) * (1.5 * u(rng)) + (c - a) * (1.5 * u(rng));  // near the plane
+      const ClosestPoint e = closest_point_on_triangle(p, a, b, c), f = closest_point(p, pt);
+      ASSERT_NEAR(f.distance2, e.distance2, 1e-12 * (1 + e.distance2));
+      // The point itself is ill-conditioned along a thin triangle; the distance is not.
+      ASSERT_LE(norm(f.point - e.point), 1e-6) << t << " " << k;
+      ASSERT_NEAR(norm2(p - f.point), f.distance2, 1e-12 * (1 + f.distance2));
+      if (norm(f.point - e.point) < 1e-12 && e.feature != f.feature) {
+        // Two names for one point: a vertex and an edge ending there (t rounded to 0 or 1).
+        const bool vertex_e = e.feature >= Feature::vertex0 && e.feature <= Feature::vertex2;
+        const bool vertex_f = f.feature >= Feature::vertex0 && f.feature <= Feature::vertex2;
+        EXPECT_TRUE(vertex_e || vertex_f) << t << " " << k;
+      }
+      (e.feature == Feature::face ? inside : outside)++;
+    }
+  }
+  EXPECT_GT(inside, 5000);
+  EXPECT_GT(outside, 10000);
+}
+
 TEST(PointTriangle, DegenerateTriangles) {
   const Vec3 p{0.5, 1, 0};
   // Collinear corners: the segment from (0,0,0) to (2,0,0).

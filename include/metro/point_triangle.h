@@ -109,12 +109,13 @@ inline ClosestPoint closest_point_on_triangle(const Vec3& p, const Vec3& a, cons
 }
 
 // A triangle with what the common case needs precomputed: the Gram matrix of its edges
-// ab, ac and the inverse of its determinant |ab x ac|^2.
+// ab, ac, the inverse of its determinant |ab x ac|^2 and of its squared edge lengths.
 struct PreparedTriangle {
   Vec3 a, b, c;
   float lo[3], hi[3];  // bounding box, rounded outwards to float
   double d00 = 0, d01 = 0, d11 = 0;
   double inv_det = 0;  // 0: a sliver or degenerate triangle, always the general path
+  double inv_ab = 0, inv_ac = 0, inv_bc = 0;  // 1 / |edge|^2, set when inv_det > 0
 };
 
 inline PreparedTriangle prepare_triangle(const Vec3& a, const Vec3& b, const Vec3& c) {
@@ -135,28 +136,70 @@ inline PreparedTriangle prepare_triangle(const Vec3& a, const Vec3& b, const Vec
   const double det = t.d00 * t.d11 - t.d01 * t.d01;
   // Slivers (|sin angle| < 1e-6) take the general path, which handles them exactly.
   t.inv_det = det > 1e-12 * t.d00 * t.d11 ? 1.0 / det : 0.0;
+  if (t.inv_det > 0) {
+    t.inv_ab = 1.0 / t.d00;
+    t.inv_ac = 1.0 / t.d11;
+    t.inv_bc = 1.0 / norm2(c - b);
+  }
   return t;
 }
 
-// The same closest point, fast when p projects inside the face (the common case: a
-// sample near the surface): barycentrics of the projection from the precomputed Gram
-// matrix, and Ericson's region test only otherwise.
-inline ClosestPoint closest_point(const Vec3& p, const PreparedTriangle& t) {
-  if (t.inv_det > 0) {
-    const Vec3 ab = t.b - t.a, ac = t.c - t.a, ap = p - t.a;
-    const double d20 = dot(ap, ab), d21 = dot(ap, ac);
-    const double v = (t.d11 * d20 - t.d01 * d21) * t.inv_det;
-    const double w = (t.d00 * d21 - t.d01 * d20) * t.inv_det;
-    if (v >= 0 && w >= 0 && v + w <= 1) {
-      ClosestPoint r;
-      r.point = t.a + ab * v + ac * w;
-      r.feature = Feature::face;
-      const Vec3 d = p - r.point;
-      r.distance2 = dot(d, d);
-      return r;
-    }
+namespace detail {
+// The closest point of segment [o, e] (o + t (e - o), t already computed) to p, if nearer
+// than `best`.
+inline void segment_candidate(const Vec3& p, const Vec3& o, const Vec3& e, const Vec3& oe, double t, Feature fo,
+                              Feature fe, Feature fedge, ClosestPoint& best) {
+  Vec3 q;
+  Feature f;
+  if (!(t > 0)) {
+    q = o;
+    f = fo;
+  } else if (t >= 1) {
+    q = e;
+    f = fe;
+  } else {
+    q = o + oe * t;
+    f = fedge;
   }
-  return closest_point_on_triangle(p, t.a, t.b, t.c);
+  const Vec3 d = p - q;
+  const double d2 = dot(d, d);
+  if (d2 < best.distance2) {
+    best.point = q;
+    best.distance2 = d2;
+    best.feature = f;
+  }
+}
+}  // namespace detail
+
+// The same closest point from the precomputed terms: the barycentrics (1 - v - w, v, w)
+// of p's projection onto the plane. Inside, the projection is the answer. Outside, the
+// answer is the closest point of the projection (Pythagoras), which lies on an edge whose
+// line separates the projection from the triangle, i.e. an edge whose opposite
+// barycentric is negative: one or two segments, their parameters from the dot products
+// already made. Slivers and degenerate triangles take Ericson's general test above.
+inline ClosestPoint closest_point(const Vec3& p, const PreparedTriangle& t) {
+  if (!(t.inv_det > 0)) return closest_point_on_triangle(p, t.a, t.b, t.c);
+  const Vec3 ab = t.b - t.a, ac = t.c - t.a, ap = p - t.a;
+  const double d20 = dot(ap, ab), d21 = dot(ap, ac);
+  const double v = (t.d11 * d20 - t.d01 * d21) * t.inv_det;
+  const double w = (t.d00 * d21 - t.d01 * d20) * t.inv_det;
+  ClosestPoint r;
+  if (v >= 0 && w >= 0 && v + w <= 1) {
+    r.point = t.a + ab * v + ac * w;
+    r.feature = Feature::face;
+    const Vec3 d = p - r.point;
+    r.distance2 = dot(d, d);
+    return r;
+  }
+  r.distance2 = INFINITY;
+  if (w < 0) detail::segment_candidate(p, t.a, t.b, ab, d20 * t.inv_ab, Feature::vertex0, Feature::vertex1, Feature::edge01, r);
+  if (v < 0) detail::segment_candidate(p, t.a, t.c, ac, d21 * t.inv_ac, Feature::vertex0, Feature::vertex2, Feature::edge20, r);
+  if (v + w > 1) {
+    // (p - b) . (c - b) = (ap - ab) . (ac - ab)
+    const double tb = (d21 - d20 - t.d01 + t.d00) * t.inv_bc;
+    detail::segment_candidate(p, t.b, t.c, t.c - t.b, tb, Feature::vertex1, Feature::vertex2, Feature::edge12, r);
+  }
+  return r;
 }
 
 // A lower bound of |p - t|^2: the squared distance to its bounding box.
