@@ -28,7 +28,7 @@ for t in 1 0; do
     if out=$(/usr/bin/python3 bench/peer_open3d.py $tmp/dragon.h5 $side $other $t 2>&1); then
       echo "$out" | awk -F'\t' -v t=$t '{printf "open3d\t%s\t%s\t%s\t%s\t%s\t(max |diff| %s)\n", $1, (t==0?"all":t), $3, $4, $5, $6}'
     else
-      echo -e "open3d\t$side\t$t\t-\tfailed: $(echo "$out" | tail -1 | cut -c1-120)"
+      echo -e "open3d\t$side\t$( [ $t = 0 ] && echo all || echo $t )\t-\tfailed: $(echo "$out" | tail -1 | cut -c1-120)"
     fi
   done
 done
