@@ -7,3 +7,7 @@ set_target_properties(bench_sides PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BI
 add_executable(grid_vs_embree grid_vs_embree.cpp)
 target_link_libraries(grid_vs_embree PRIVATE metro_core TBB::tbb)
 set_target_properties(grid_vs_embree PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+add_executable(read_mesh read_mesh.cpp)
+target_link_libraries(read_mesh PRIVATE metro_core)
+set_target_properties(read_mesh PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
