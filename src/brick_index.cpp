@@ -1,8 +1,9 @@
 // The out-of-core index of a non-pivot mesh larger than its share of the budget:
 // bricks on disk (a brick = the faces overlapping one cube of space, with a FaceGrid of
 // its own over the cells of that cube), a small directory in memory, and an LRU cache of
-// loaded bricks. A query whose search ball leaves its brick visits the neighbours, nearest
-// first; the answer is the same as the in-memory index's, bit for bit (same lattice, same
+// loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
+// so that a query whose search ball stays inside the halo needs no other brick; one whose
+// ball leaves it visits the neighbours, nearest first. The answer is the same as the in-memory index's, bit for bit (same lattice, same
 // exact distances, ties to the lowest face id).
 
 #include <algorithm>
@@ -27,6 +28,7 @@ template <class T>
 struct BrickRec {
   std::uint64_t brick;  // Morton code of the brick's coordinates
   std::uint32_t face;
+  std::uint8_t core;  // the face touches the brick's cube, not only its halo
   T p[9];
   bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
 };
@@ -55,8 +57,16 @@ struct Brick {
 struct BrickInfo {
   int x, y, z;
   std::uint64_t offset = 0, count = 0;
-  Box3 region;
+  Box3 region;  // the brick's cube: the cubes partition space
+  Box3 grown;   // the cube and its halo: every face touching it is in the brick
 };
+
+// Whether the ball of centre p and radius r lies inside the box.
+bool ball_inside(const Box3& b, const Vec3& p, double r) {
+  for (int a = 0; a < 3; ++a)
+    if (!(p[a] - r >= b.lo[a] && p[a] + r <= b.hi[a])) return false;
+  return true;
+}
 
 class BrickIndex final : public NearestIndex {
 public:
@@ -82,6 +92,9 @@ public:
     const double side = std::sqrt(target / (1.5 * density));
     k_ = std::max(8, static_cast<int>(std::ceil(side / cell_)));
     brick_size_ = k_ * cell_;
+    // A halo of a few cells: the range of a sample group spans about two (docs/algorithms.md),
+    // and the samples far from the other mesh want more. It costs about 4 m / k more faces.
+    halo_ = std::max(3, k_ / 32) * cell_;
     if (float_) build<float>(store, tmp, ctl);
     else build<double>(store, tmp, ctl);
   }
@@ -95,6 +108,9 @@ public:
     std::unordered_map<std::uint32_t, std::shared_ptr<Brick>> pinned;
     std::vector<FaceGrid::RangeHit> range;
     std::vector<std::pair<double, std::uint32_t>> order;
+    std::vector<std::pair<std::uint32_t, std::size_t>> seen;  // (face id, candidate)
+    std::vector<Candidate> keep;
+    std::uint32_t last = std::numeric_limits<std::uint32_t>::max();  // the brick of the last one-brick range
   };
   std::unique_ptr<Scratch> make_scratch() const override { return std::make_unique<BrickScratch>(); }
 
@@ -102,17 +118,31 @@ public:
     auto& s = static_cast<BrickScratch&>(sc);
     if (s.pinned.size() > 4) s.pinned.clear();  // let bricks of earlier queries go
     NearestHit best;
+    const double tol = 64 * std::numeric_limits<double>::epsilon() *
+                       (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+    // The hint only if its brick is at hand: reading a brick back for a first bound costs
+    // more than a query without one. If the hint's ball lies in that brick's halo, the
+    // brick alone holds the answer, even when p is in a neighbour (which need not be read).
     if (hint.part < bricks_.size()) {
-      Brick& b = pin(s, hint.part);
-      if (hint.local < b.grid->triangles()) {
+      Brick* hb = at_hand(s, hint.part);
+      if (hb && hint.local < hb->grid->triangles()) {
+        Brick& b = *hb;
         b.grid->test(p, hint.local, best);
         best.part = hint.part;
         ++tested;
+        if (ball_inside(bricks_[hint.part].grown, p, std::sqrt(best.d2) + 2 * tol)) {
+          NearestHit h = best;
+          b.grid->nearest(p, hint.local, h, *scratch_of(s, hint.part, b), tested);
+          if (h.d2 != best.d2 || h.face != best.face) {
+            best = h;
+            best.part = hint.part;
+          }
+          hint.local = best.local;
+          return best;
+        }
       }
     }
     candidate_bricks(p, best.d2, s.order);
-    const double tol = 64 * std::numeric_limits<double>::epsilon() *
-                       (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
     for (const auto& [d2, id] : s.order) {
       if (d2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol)) break;
       Brick& b = pin(s, id);
@@ -123,6 +153,8 @@ public:
         best = h;
         best.part = id;
       }
+      // Every face within reach (ties and roundings included) is in this brick.
+      if (ball_inside(bricks_[id].grown, p, std::sqrt(best.d2) + 2 * tol)) break;
     }
     hint.part = best.part;
     hint.local = best.local;
@@ -132,13 +164,37 @@ public:
   void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& sc, std::uint64_t& tested) const override {
     auto& s = static_cast<BrickScratch&>(sc);
     s.pinned.clear();  // a new group: what the last one pinned may go
-    candidate_bricks(c, r2, s.order);
+    const std::uint32_t home = brick_of(c);
+    // One brick when the range lies in its halo: the last group's if it is at hand, else
+    // the centre's own.
+    const double reach = std::sqrt(r2) * (1 + 1e-9) + 1e-150;
+    if (s.last < bricks_.size() && ball_inside(bricks_[s.last].grown, c, reach) && at_hand(s, s.last)) {
+      s.order.assign(1, {0.0, s.last});
+    } else if (home < bricks_.size() && ball_inside(bricks_[home].grown, c, reach)) {
+      s.order.assign(1, {0.0, home});
+      s.last = home;
+    } else {
+      candidate_bricks(c, r2, s.order);
+    }
+    const std::size_t first = out.size();
     for (const auto& [d2, id] : s.order) {
       if (d2 > r2 * (1 + 1e-9) + 1e-300) break;
       Brick& b = pin(s, id);
       s.range.clear();
       b.grid->within(c, r2, s.range, *scratch_of(s, id, b), tested);
       for (const auto& h : s.range) out.push_back({h.d2, std::sqrt(h.d2), id, h.local, h.point});
+    }
+    if (s.order.size() > 1) {
+      // A face in several bricks (across a border, or in a halo) is a candidate once.
+      s.seen.clear();
+      for (std::size_t i = first; i < out.size(); ++i) s.seen.push_back({pinned_grid(s, out[i].part).face_id(out[i].local), i});
+      std::sort(s.seen.begin(), s.seen.end());
+      std::size_t w = first;
+      for (std::size_t i = 0; i < s.seen.size(); ++i)
+        if (i == 0 || s.seen[i].first != s.seen[i - 1].first) s.keep.push_back(out[s.seen[i].second]);
+      for (const auto& cand : s.keep) out[w++] = cand;
+      out.resize(w);
+      s.keep.clear();
     }
   }
 
@@ -164,6 +220,26 @@ public:
 
   double cell_size() const override { return cell_; }
   std::uint64_t parts() const override { return bricks_.size(); }
+  // Strips of kStrip x kStrip bricks across y and z, each walked along x, one way then
+  // the other: a brick's neighbours are in the column before or after it in its strip,
+  // so with about 3 kStrip^2 bricks in the cache each brick is read about once (plus
+  // once more for the faces of samples across a strip's border), where a Morton order
+  // would read the bricks along its seams again and again.
+  std::uint64_t locality(const Vec3& p) const override {
+    std::int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = static_cast<std::int64_t>(std::clamp(std::floor((p[a] - origin_[a]) / brick_size_), 0.0, static_cast<double>(extent_[a] - 1)));
+    const std::int64_t sy = c[1] / kStrip, sz = c[2] / kStrip;
+    const std::int64_t ny = (extent_[1] + kStrip - 1) / kStrip;
+    const std::int64_t strip = sz * ny + (sz % 2 ? ny - 1 - sy : sy);
+    const std::int64_t x = strip % 2 ? extent_[0] - 1 - c[0] : c[0];
+    const std::int64_t column = (c[2] % kStrip) * kStrip + (x % 2 ? kStrip - 1 - c[1] % kStrip : c[1] % kStrip);
+    return static_cast<std::uint64_t>((strip * extent_[0] + x) * kStrip * kStrip + column);
+  }
+  std::uint64_t loads() const override {
+    std::lock_guard<std::mutex> l(m_);
+    return loads_;
+  }
   std::uint64_t memory_bytes() const override {
     std::lock_guard<std::mutex> l(m_);
     return used_;
@@ -177,6 +253,7 @@ private:
     const std::uint64_t n = store.size();
     const double eps = 1e-9 * cell_;
     const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
+    const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
     ctl.begin("bricks: sorting faces into bricks", n, "faces");
     for (std::uint64_t first = 0; first < n; first += 1 << 16) {
       store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
@@ -184,8 +261,8 @@ private:
         int lo[3], hi[3];
         for (int a = 0; a < 3; ++a) {
           const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
-          lo[a] = std::max(0, static_cast<int>(std::floor((mn - origin_[a]) / brick_size_)));
-          hi[a] = std::max(0, static_cast<int>(std::floor((mx - origin_[a]) / brick_size_)));
+          lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
+          hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
         }
         BrickRec<T> r;
         r.face = t.face;
@@ -195,9 +272,11 @@ private:
         for (int z = lo[2]; z <= hi[2]; ++z)
           for (int y = lo[1]; y <= hi[1]; ++y)
             for (int x = lo[0]; x <= hi[0]; ++x) {
+              r.core = 1;
               if (!single) {
                 const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
-                if (!triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, half)) continue;
+                if (!triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, grown_half)) continue;
+                r.core = triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, half) ? 1 : 0;
               }
               r.brick = brick_key(x, y, z);
               sorter.push(r);
@@ -210,13 +289,17 @@ private:
     sorter.finish();
     path_ = tmp.unique("bricks");
     RecordWriter<BrickRec<T>> w(path_, std::size_t(4) << 20);
-    BrickRec<T> r;
-    std::uint64_t key = ~std::uint64_t(0);
-    while (sorter.next(r)) {
-      if (r.brick != key) {
-        key = r.brick;
+    // A brick whose cube no face touches (only its halo) is not kept: its faces are in the
+    // bricks they touch. A brick's records are held until that is known (a brick is about
+    // 1/12 of the cache).
+    std::vector<BrickRec<T>> pending;
+    bool pending_core = false;
+    auto flush = [&] {
+      if (!pending.empty() && pending_core) {
+        const std::uint64_t key = pending.front().brick;
         BrickInfo b;
         b.offset = w.count();
+        b.count = pending.size();
         // Decode the Morton key.
         int c[3] = {0, 0, 0};
         for (int bit = 0; bit < 21; ++bit)
@@ -224,14 +307,25 @@ private:
         b.x = c[0];
         b.y = c[1];
         b.z = c[2];
+        for (int a = 0; a < 3; ++a) extent_[a] = std::max<std::int64_t>(extent_[a], c[a] + 1);
         b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
         b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
+        b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
+        b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
         index_[key] = static_cast<std::uint32_t>(bricks_.size());
         bricks_.push_back(b);
+        for (const auto& rec : pending) w.push(rec);
       }
-      ++bricks_.back().count;
-      w.push(r);
+      pending.clear();
+      pending_core = false;
+    };
+    BrickRec<T> r;
+    while (sorter.next(r)) {
+      if (!pending.empty() && r.brick != pending.front().brick) flush();
+      pending.push_back(r);
+      pending_core = pending_core || r.core;
     }
+    flush();
     w.close();
     record_bytes_ = sizeof(BrickRec<T>);
     load_ = [this](const BrickInfo& info, std::vector<StoredTriangle>& out) {
@@ -300,11 +394,31 @@ private:
     return e.s.get();
   }
 
+  // The grid of a brick this query has pinned.
+  const FaceGrid& pinned_grid(BrickScratch& s, std::uint32_t id) const { return *s.pinned.at(id)->grid; }
+
   Brick& pin(BrickScratch& s, std::uint32_t id) const {
     auto it = s.pinned.find(id);
     if (it != s.pinned.end()) return *it->second;
     std::shared_ptr<Brick> b = get(id);
     Brick& ref = *b;
+    s.pinned[id] = std::move(b);
+    return ref;
+  }
+
+  // The brick if this query holds it or the cache has it (then pinned), else null.
+  Brick* at_hand(BrickScratch& s, std::uint32_t id) const {
+    auto it = s.pinned.find(id);
+    if (it != s.pinned.end()) return it->second.get();
+    std::shared_ptr<Brick> b;
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto c = cache_.find(id);
+      if (c == cache_.end()) return nullptr;
+      lru_.splice(lru_.begin(), lru_, c->second.second);
+      b = c->second.first;
+    }
+    Brick* ref = b.get();
     s.pinned[id] = std::move(b);
     return ref;
   }
@@ -322,7 +436,7 @@ private:
     std::vector<StoredTriangle> tris;
     load_(bricks_[id], tris);
     auto b = std::make_shared<Brick>();
-    b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].region);
+    b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].grown);
     b->bytes = b->grid->memory_bytes();
     b->serial = ++serial_;
     std::lock_guard<std::mutex> l(m_);
@@ -345,7 +459,9 @@ private:
   bool float_;
   Vec3 origin_;
   double scale_ = 0;
-  double cell_ = 1, brick_size_ = 1;
+  double cell_ = 1, brick_size_ = 1, halo_ = 0;
+  static constexpr std::int64_t kStrip = 3;
+  std::int64_t extent_[3] = {1, 1, 1};  // of the brick lattice
   int k_ = 8;
   std::string path_;
   std::size_t record_bytes_ = 0;

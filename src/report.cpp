@@ -105,6 +105,10 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
     out += line;
     std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Index bricks", static_cast<unsigned long long>(s.bricks));
     out += line;
+    if (s.bricks > 1) {
+      std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Brick loads", static_cast<unsigned long long>(s.brick_loads));
+      out += line;
+    }
     if (s.verify) {
       std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Embree check",
                     (std::to_string(s.verify->samples) + " max diff " + g(s.verify->max_abs_diff, "%.3g")).c_str());
@@ -160,6 +164,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("cell_size", s.cell_size);
     j.field("chunks", s.chunks);
     j.field("bricks", s.bricks);
+    j.field("brick_loads", s.brick_loads);
     j.end_object();
   };
   side_timing("forward", r.forward);

@@ -3,10 +3,12 @@
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
 
 #include <malloc.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -474,20 +476,51 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   std::uint64_t faces_done = 0;
   for (std::uint64_t k = 0; k < start; ++k) faces_done += chunks[k].count;
 
+  std::vector<std::pair<std::size_t, std::size_t>> units;  // the blocks of a chunk: face ranges
+  std::vector<std::uint32_t> order;                         // the order they are taken in
+  std::vector<std::uint64_t> key;
   std::future<void> next;
   if (start < chunks.size()) next = std::async(std::launch::async, read_chunk, start);
   for (std::uint64_t k = start; k < chunks.size(); ++k) {
     next.get();
     const std::vector<StoredTriangle>& tris = buffer[k % 2];
     if (k + 1 < chunks.size()) next = std::async(std::launch::async, read_chunk, k + 1);
-    const std::size_t nblocks = (tris.size() + kFacesPerBlock - 1) / kFacesPerBlock;
+    // The work of a chunk in blocks: runs of at most kFacesPerBlock consecutive faces.
+    // With bricks, a block also ends where the brick of the faces' centroids changes, and
+    // the blocks are taken brick by brick in the index's order, so that each brick is read
+    // about once rather than at every return of the pivot's Morton curve (whose seams put
+    // far-apart faces next to each other). No result depends on the blocks: the answers
+    // are exact, the accumulators exact sums, and the outputs are joined in face order.
+    units.clear();
+    order.clear();
+    if (index->parts() > 1) {
+      key.clear();
+      for (std::size_t f = 0; f < tris.size(); ++f) {
+        const StoredTriangle& t = tris[f];
+        const std::uint64_t kf = index->locality((t.v[0] + t.v[1] + t.v[2]) / 3.0);
+        if (units.empty() || key.back() != kf || units.back().second - units.back().first >= kFacesPerBlock) {
+          units.push_back({f, f});
+          key.push_back(kf);
+        }
+        ++units.back().second;
+      }
+      for (std::size_t b = 0; b < units.size(); ++b) order.push_back(static_cast<std::uint32_t>(b));
+      std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return key[x] < key[y]; });
+    } else {
+      for (std::size_t f = 0; f < tris.size(); f += kFacesPerBlock) {
+        order.push_back(static_cast<std::uint32_t>(units.size()));
+        units.push_back({f, std::min(tris.size(), f + kFacesPerBlock)});
+      }
+    }
+    const std::size_t nblocks = units.size();
     std::vector<BlockOut> blocks(keep ? nblocks : 0);
 
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nblocks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    auto run_blocks = [&](std::size_t i0, std::size_t i1) {
       ThreadState& ts = tls.local();
-      for (std::size_t b = r.begin(); b != r.end(); ++b) {
+      for (std::size_t i = i0; i != i1; ++i) {
+        const std::size_t b = order[i];
         BlockOut* out = keep ? &blocks[b] : nullptr;
-        const std::size_t f0 = b * kFacesPerBlock, f1 = std::min(tris.size(), f0 + kFacesPerBlock);
+        const std::size_t f0 = units[b].first, f1 = units[b].second;
         if (memory) locate_block(*memory, tris, f0, f1, ts, tile, sp, o.sign_from);
         else locate_block(*index, tris, f0, f1, ts, tile, sp, o.sign_from);
         for (std::size_t f = f0; f < f1; ++f) {
@@ -521,7 +554,18 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
           }
         }
       }
-    });
+    };
+    if (index->parts() > 1) {
+      // One front: every thread takes the next few blocks of the order, so that all of
+      // them work in the same bricks at a time.
+      std::atomic<std::size_t> front{0};
+      tbb::parallel_for(0, tbb::this_task_arena::max_concurrency(), [&](int) {
+        for (std::size_t i0; (i0 = front.fetch_add(4)) < nblocks;) run_blocks(i0, std::min(nblocks, i0 + 4));
+      });
+    } else {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nblocks, 1),
+                        [&](const tbb::blocked_range<std::size_t>& r) { run_blocks(r.begin(), r.end()); });
+    }
 
     ChunkSamples chunk;
     chunk.side = spec.side;
@@ -564,6 +608,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   ctl.end();
   if (sink) sink->flush();
   res.seconds = since(t0);
+  res.brick_loads = index->loads();
   res.accumulator = total;
   res.stats = total.stats();
   if (o.verify > 0) res.verify = verify_side(pivot, other, *index, sp, o.verify, o, spec.side, plan, ctl);

@@ -33,6 +33,7 @@ struct SideResult {
   double cell_size = 0;
   std::uint64_t chunks = 0;
   std::uint64_t bricks = 0;        // 1: the index was in memory
+  std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
   std::optional<VerifyResult> verify;
 };
 
