@@ -90,11 +90,14 @@ public:
     const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / per_face);
     const double density = totals.area > 0 ? static_cast<double>(totals.faces) / totals.area : 1.0;
     const double side = std::sqrt(target / (1.5 * density));
-    k_ = std::max(8, static_cast<int>(std::ceil(side / cell_)));
+    // A halo of m cells around a cube of k: the range of a sample group spans about two
+    // cells (docs/algorithms.md), and samples far from the other mesh want more. The cube
+    // and its halo together, k + 2 m cells a side, hold the target.
+    const int total = static_cast<int>(std::ceil(side / cell_));
+    const int m = std::max(3, total / 32);
+    k_ = std::max(8, total - 2 * m);
     brick_size_ = k_ * cell_;
-    // A halo of a few cells: the range of a sample group spans about two (docs/algorithms.md),
-    // and the samples far from the other mesh want more. It costs about 4 m / k more faces.
-    halo_ = std::max(3, k_ / 32) * cell_;
+    halo_ = m * cell_;
     if (float_) build<float>(store, tmp, ctl);
     else build<double>(store, tmp, ctl);
   }
