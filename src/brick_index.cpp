@@ -68,28 +68,69 @@ bool ball_inside(const Box3& b, const Vec3& p, double r) {
   return true;
 }
 
+// A census bin: the cell of side `bin` (21 bits an axis, wrapped) of point p.
+std::uint64_t bin_key(const Vec3& p, double bin) {
+  auto c = [&](double v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / bin))) & 0x1fffff; };
+  return c(p.x) | c(p.y) << 21 | c(p.z) << 42;
+}
+
+// The faces a brick of side `side` holds, on average over the faces: the census bins
+// gathered into bricks by their corner.
+double faces_per_brick(const std::unordered_map<std::uint64_t, std::uint32_t>& census, double bin, double side) {
+  std::unordered_map<std::uint64_t, std::uint64_t> bricks;
+  const double r = bin / side;
+  auto up = [&](std::uint64_t k, int shift) {
+    std::int64_t v = static_cast<std::int64_t>((k >> shift) & 0x1fffff);
+    if (v >= (1 << 20)) v -= 1 << 21;  // the wrapped negatives
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor((static_cast<double>(v) + 0.5) * r))) & 0x1fffff;
+  };
+  for (const auto& [k, count] : census) bricks[up(k, 0) | up(k, 21) << 21 | up(k, 42) << 42] += count;
+  double sum = 0, sum2 = 0;
+  for (const auto& [k, count] : bricks) {
+    sum += static_cast<double>(count);
+    sum2 += static_cast<double>(count) * static_cast<double>(count);
+  }
+  return sum > 0 ? sum2 / sum : 0;
+}
+
 class BrickIndex final : public NearestIndex {
 public:
   BrickIndex(const TriangleStore& store, double cell_factor, std::size_t cache_bytes, TempDir& tmp, const Control& ctl)
       : cache_bytes_(cache_bytes), float_(store.float_coords()) {
-    // Pass 1: the lattice, from the same totals the in-memory index uses.
+    // Pass 1: the lattice, from the same totals the in-memory index uses, and a census of
+    // the faces' centroids in bins of 16 mean edges of the first triangles read (about
+    // one bin per 500 faces), to measure how many faces a brick of a given side holds.
     MeshTotals totals;
     std::vector<StoredTriangle> tris;
     const std::uint64_t n = store.size();
+    std::unordered_map<std::uint64_t, std::uint32_t> census;
+    double bin = 0;
     for (std::uint64_t first = 0; first < n; first += 1 << 16) {
       store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
       for (const auto& t : tris) totals.add(t.v);
+      if (bin == 0 && totals.edges > 0) bin = 16 * totals.edges / (3.0 * static_cast<double>(totals.faces));
+      if (bin > 0)
+        for (const auto& t : tris) ++census[bin_key((t.v[0] + t.v[1] + t.v[2]) / 3.0, bin)];
     }
     origin_ = totals.box.lo;
     scale_ = std::max({std::fabs(totals.box.lo.x), std::fabs(totals.box.lo.y), std::fabs(totals.box.lo.z),
                        std::fabs(totals.box.hi.x), std::fabs(totals.box.hi.y), std::fabs(totals.box.hi.z)});
     cell_ = cell_size_for(totals, cell_factor);
-    // Bricks of about 1/12 of the cache each: a brick of side S holds about
-    // 1.5 (faces / area) S^2 faces of a surface.
+    // Bricks (cube and halo) of about 1/12 of the cache each. A first side from the
+    // area, S^2 = target / (1.5 faces / area), then corrected from the census: a rough or
+    // folded surface (a scan's noise) has far more area than its extent, and a brick of
+    // side S then holds many more faces than the area says. The measure is what a face's
+    // brick holds, on average over the faces (sum of n^2 over sum of n).
     const double per_face = 260.0;
     const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / per_face);
     const double density = totals.area > 0 ? static_cast<double>(totals.faces) / totals.area : 1.0;
-    const double side = std::sqrt(target / (1.5 * density));
+    double side = std::sqrt(target / (1.5 * density));
+    for (int round = 0; round < 3 && bin > 0 && side > 2 * bin; ++round) {
+      const double held = faces_per_brick(census, bin, side);
+      if (!(held > 0)) break;
+      side *= std::clamp(std::sqrt(target / held), 0.5, 2.0);
+    }
+    census = {};
     // A halo of m cells around a cube of k: the range of a sample group spans about two
     // cells (docs/algorithms.md), and samples far from the other mesh want more. The cube
     // and its halo together, k + 2 m cells a side, hold the target.
