@@ -6,6 +6,8 @@
 // ball leaves it visits the neighbours, nearest first. The answer is the same as the in-memory index's, bit for bit (same lattice, same
 // exact distances, ties to the lowest face id).
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <atomic>
 #include <functional>
@@ -494,7 +496,16 @@ private:
       const std::uint32_t old = lru_.back();
       lru_.pop_back();
       used_ -= cache_[old].first->bytes;
+      evicted_ += cache_[old].first->bytes;
       cache_.erase(old);
+    }
+    // Bricks freed and loaded again leave holes in the heap that would count against the
+    // budget (glibc serves blocks of this size from the heap once it has freed one);
+    // give them back now and then (a 10M-face scan at --memory-limit 64M: 82 MB peak
+    // without, 62 MB with).
+    if (evicted_ > cache_bytes_ / 2) {
+      evicted_ = 0;
+      malloc_trim(0);
     }
     return b;
   }
@@ -518,6 +529,7 @@ private:
   mutable std::size_t used_ = 0;
   mutable std::atomic<std::uint64_t> serial_{0};
   mutable std::uint64_t loads_ = 0;
+  mutable std::size_t evicted_ = 0;  // bytes evicted since the last trim
 };
 
 }  // namespace
