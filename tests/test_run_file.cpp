@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <map>
 #include <random>
 #include <thread>
@@ -154,7 +155,11 @@ TEST(RunFile, SigintCommitsAndExits130) {
   const Case c = bunny();
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0);
   pid_t p = spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"));
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  // Interrupt the sampling, not the ingest (which has no run file yet): wait for the file
+  // to appear, however loaded the machine, then a little more.
+  for (int i = 0; i < 6000 && !std::filesystem::exists(s.path("i.h5")); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
   kill(p, SIGINT);
   const int code = wait_exit(p);
   if (code != 0) {  // (a fast machine may finish first)
