@@ -3,8 +3,9 @@
 // its own over the cells of that cube), a small directory in memory, and an LRU cache of
 // loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
 // so that a query whose search ball stays inside the halo needs no other brick; one whose
-// ball leaves it visits the neighbours, nearest first. The answer is the same as the in-memory index's, bit for bit (same lattice, same
-// exact distances, ties to the lowest face id).
+// ball leaves it visits the neighbours, nearest first. The answer is the same as the
+// in-memory index's, bit for bit (same lattice, same exact distances, ties to the lowest
+// face id).
 
 #include <malloc.h>
 
@@ -101,7 +102,7 @@ public:
       : cache_bytes_(cache_bytes), float_(store.float_coords()) {
     // Pass 1: the lattice, from the same totals the in-memory index uses, and a census of
     // the faces' centroids in bins of 16 mean edges of the first triangles read (about
-    // one bin per 500 faces), to measure how many faces a brick of a given side holds.
+    // one bin per 600 faces of a scan), to measure how many faces a brick of a given side holds.
     MeshTotals totals;
     std::vector<StoredTriangle> tris;
     const std::uint64_t n = store.size();
@@ -169,26 +170,18 @@ public:
     // The hint only if its brick is at hand: reading a brick back for a first bound costs
     // more than a query without one. If the hint's ball lies in that brick's halo, the
     // brick alone holds the answer, even when p is in a neighbour (which need not be read).
+    bool hint_brick_suffices = false;
     if (hint.part < bricks_.size()) {
       Brick* hb = at_hand(s, hint.part);
       if (hb && hint.local < hb->grid->triangles()) {
-        Brick& b = *hb;
-        b.grid->test(p, hint.local, best);
+        hb->grid->test(p, hint.local, best);
         best.part = hint.part;
         ++tested;
-        if (ball_inside(bricks_[hint.part].grown, p, std::sqrt(best.d2) + 2 * tol)) {
-          NearestHit h = best;
-          b.grid->nearest(p, hint.local, h, *scratch_of(s, hint.part, b), tested);
-          if (h.d2 != best.d2 || h.face != best.face) {
-            best = h;
-            best.part = hint.part;
-          }
-          hint.local = best.local;
-          return best;
-        }
+        hint_brick_suffices = ball_inside(bricks_[hint.part].grown, p, std::sqrt(best.d2) + 2 * tol);
       }
     }
-    candidate_bricks(p, best.d2, s.order);
+    if (hint_brick_suffices) s.order.assign(1, {0.0, hint.part});
+    else candidate_bricks(p, best.d2, s.order);
     for (const auto& [d2, id] : s.order) {
       if (d2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol)) break;
       Brick& b = pin(s, id);
@@ -485,28 +478,32 @@ private:
     b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].grown);
     b->bytes = b->grid->memory_bytes();
     b->serial = ++serial_;
-    std::lock_guard<std::mutex> l(m_);
-    auto it = cache_.find(id);
-    if (it != cache_.end()) return it->second.first;  // another thread was faster
-    lru_.push_front(id);
-    cache_[id] = {b, lru_.begin()};
-    used_ += b->bytes;
-    ++loads_;
-    while (used_ > cache_bytes_ && lru_.size() > 1) {
-      const std::uint32_t old = lru_.back();
-      lru_.pop_back();
-      used_ -= cache_[old].first->bytes;
-      evicted_ += cache_[old].first->bytes;
-      cache_.erase(old);
+    bool trim = false;
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto it = cache_.find(id);
+      if (it != cache_.end()) return it->second.first;  // another thread was faster
+      lru_.push_front(id);
+      cache_[id] = {b, lru_.begin()};
+      used_ += b->bytes;
+      ++loads_;
+      while (used_ > cache_bytes_ && lru_.size() > 1) {
+        const std::uint32_t old = lru_.back();
+        lru_.pop_back();
+        used_ -= cache_[old].first->bytes;
+        evicted_ += cache_[old].first->bytes;
+        cache_.erase(old);
+      }
+      // Bricks freed and loaded again leave holes in the heap that would count against the
+      // budget (glibc serves blocks of this size from the heap once it has freed one);
+      // give them back now and then, outside the lock (a 10M-face scan at --memory-limit
+      // 64M: 82 MB peak without, 74 MB with; 40M faces at 128M: 168 MB, 138 MB).
+      if (evicted_ > cache_bytes_ / 2) {
+        evicted_ = 0;
+        trim = true;
+      }
     }
-    // Bricks freed and loaded again leave holes in the heap that would count against the
-    // budget (glibc serves blocks of this size from the heap once it has freed one);
-    // give them back now and then (a 10M-face scan at --memory-limit 64M: 82 MB peak
-    // without, 62 MB with).
-    if (evicted_ > cache_bytes_ / 2) {
-      evicted_ = 0;
-      malloc_trim(0);
-    }
+    if (trim) malloc_trim(0);
     return b;
   }
 

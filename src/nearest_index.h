@@ -49,8 +49,8 @@ public:
   virtual std::uint64_t parts() const = 0;
   // Bricks read from disk so far (0 in memory): more than parts() means reloads.
   virtual std::uint64_t loads() const { return 0; }
-  // A sort key for points that need the same part of the index (bricks: the Morton key
-  // of the brick lattice); 0 when there is only one part.
+  // A sort key for points that need the same part of the index (bricks: their brick's
+  // place in the index's walk of the brick lattice); 0 when there is only one part.
   virtual std::uint64_t locality(const Vec3&) const { return 0; }
   virtual std::uint64_t memory_bytes() const = 0;
 };
