@@ -16,6 +16,7 @@ add_library(metro_core STATIC
   mesh_stats.cpp
   ingest.cpp
   memory_budget.cpp
+  huge_pages.cpp
   version.cpp
   sample_faces.cpp
   face_grid.cpp

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <list>
 #include <mutex>
+#include <optional>
 #include <unordered_map>
 
 #include "metro/error.h"
@@ -308,14 +309,16 @@ private:
         for (int k = 0; k < 3; ++k)
           for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
         const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+        std::optional<CellOverlap> in_grown, in_core;
+        if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
         for (int z = lo[2]; z <= hi[2]; ++z)
           for (int y = lo[1]; y <= hi[1]; ++y)
             for (int x = lo[0]; x <= hi[0]; ++x) {
               r.core = 1;
               if (!single) {
                 const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
-                if (!triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, grown_half)) continue;
-                r.core = triangle_box_overlap(t.v[0], t.v[1], t.v[2], ctr, half) ? 1 : 0;
+                if (!(*in_grown)(ctr)) continue;
+                r.core = (*in_core)(ctr) ? 1 : 0;
               }
               r.brick = brick_key(x, y, z);
               sorter.push(r);

@@ -4,10 +4,13 @@
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/ValueAccessor.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
 #include <queue>
+#include <stdexcept>
 
 namespace metro {
 
@@ -62,35 +65,40 @@ inline double axis_gap(double p, double lo, double hi) { return p < lo ? lo - p 
 
 }  // namespace
 
-bool triangle_box_overlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, const Vec3& half) {
-  const Vec3 v[3] = {a - center, b - center, c - center};
-  // The box's face normals: the triangle's bounding box against the box.
-  for (int k = 0; k < 3; ++k) {
-    double lo = std::min({v[0][k], v[1][k], v[2][k]}), hi = std::max({v[0][k], v[1][k], v[2][k]});
-    if (lo > half[k] || hi < -half[k]) return false;
-  }
-  // The triangle's normal.
-  const Vec3 e[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
-  const Vec3 n = cross(e[0], e[1]);
-  {
-    double r = half.x * std::fabs(n.x) + half.y * std::fabs(n.y) + half.z * std::fabs(n.z);
-    double s = dot(n, v[0]);
-    if (std::fabs(s) > r) return false;
-  }
-  // The nine cross products of edges and box axes.
+CellOverlap::CellOverlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& h) : a_(a), b_(b), c_(c), half_(h) {
+  lo_box_ = min(min(a, b), c);
+  hi_box_ = max(max(a, b), c);
+  const Vec3 e[3] = {b - a, c - b, a - c};
+  int k = 0;
+  auto axis = [&](const Vec3& u) {
+    const double pa = dot(u, a), pb = dot(u, b), pc = dot(u, c);
+    axis_[k] = u;
+    lo_[k] = std::min({pa, pb, pc});
+    hi_[k] = std::max({pa, pb, pc});
+    r_[k] = h.x * std::fabs(u.x) + h.y * std::fabs(u.y) + h.z * std::fabs(u.z);
+    ++k;
+  };
+  axis(cross(e[0], e[1]));
   for (const Vec3& ed : e) {
-    for (int k = 0; k < 3; ++k) {
-      Vec3 axis;
-      if (k == 0) axis = {0, -ed.z, ed.y};
-      else if (k == 1) axis = {ed.z, 0, -ed.x};
-      else axis = {-ed.y, ed.x, 0};
-      double p0 = dot(axis, v[0]), p1 = dot(axis, v[1]), p2 = dot(axis, v[2]);
-      double lo = std::min({p0, p1, p2}), hi = std::max({p0, p1, p2});
-      double r = half.x * std::fabs(axis.x) + half.y * std::fabs(axis.y) + half.z * std::fabs(axis.z);
-      if (lo > r || hi < -r) return false;
-    }
+    axis({0, -ed.z, ed.y});
+    axis({ed.z, 0, -ed.x});
+    axis({-ed.y, ed.x, 0});
+  }
+}
+
+bool CellOverlap::operator()(const Vec3& center) const {
+  for (int k = 0; k < 3; ++k)
+    if (lo_box_[k] - center[k] > half_[k] || hi_box_[k] - center[k] < -half_[k]) return false;
+  if (inside(a_, center) || inside(b_, center) || inside(c_, center)) return true;
+  for (int k = 0; k < 10; ++k) {
+    const double p = dot(axis_[k], center);
+    if (lo_[k] - p > r_[k] || hi_[k] - p < -r_[k]) return false;
   }
   return true;
+}
+
+bool triangle_box_overlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, const Vec3& half) {
+  return CellOverlap(a, b, c, half)(center);
 }
 
 double cell_size_for(const MeshTotals& t, double factor) {
@@ -112,16 +120,54 @@ double choose_cell_size(const std::vector<StoredTriangle>& tris, double factor) 
   return cell_size_for(t, factor);
 }
 
+namespace {
+
+// Morton code of a cell (coordinates relative to the lowest cell, < 2^21 each): the cells
+// of an 8^3 leaf are consecutive, and so are their faces in the reference array.
+inline std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+inline std::uint32_t compact3(std::uint64_t v) {
+  v &= 0x1249249249249249ULL;
+  v = (v ^ (v >> 2)) & 0x10c30c30c30c30c3ULL;
+  v = (v ^ (v >> 4)) & 0x100f00f00f00f00fULL;
+  v = (v ^ (v >> 8)) & 0x1f0000ff0000ffULL;
+  v = (v ^ (v >> 16)) & 0x1f00000000ffffULL;
+  v = (v ^ (v >> 32)) & 0x1fffff;
+  return static_cast<std::uint32_t>(v);
+}
+
+struct CellRef {
+  std::uint64_t key;  // Morton code of the cell
+  std::uint32_t local;
+};
+
+// Stable LSD radix sort by key (the keys' `bits` low bits), 11 bits a pass.
+void radix_sort(std::vector<CellRef>& v, int bits) {
+  std::vector<CellRef> tmp(v.size());
+  constexpr int kDigit = 11;
+  for (int shift = 0; shift < bits; shift += kDigit) {
+    std::vector<std::size_t> count((1u << kDigit) + 1, 0);
+    for (const CellRef& r : v) ++count[((r.key >> shift) & ((1u << kDigit) - 1)) + 1];
+    for (std::size_t i = 1; i < count.size(); ++i) count[i] += count[i - 1];
+    for (const CellRef& r : v) tmp[count[(r.key >> shift) & ((1u << kDigit) - 1)]++] = r;
+    v.swap(tmp);
+  }
+}
+
+}  // namespace
+
 FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, double cell, const Box3& region)
     : origin_(origin), cell_(cell), inv_cell_(1.0 / cell), impl_(std::make_unique<Impl>()) {
-  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
-  tris_.reserve(triangles.size());
-  ids_.reserve(triangles.size());
-  for (const auto& t : triangles) {
-    tris_.push_back(prepare_triangle(t.v[0], t.v[1], t.v[2]));
-    ids_.push_back(t.face);
-    for (const auto& v : t.v) scale_ = std::max({scale_, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
-  }
+  const std::size_t n = triangles.size();
+  tris_.resize(n);
+  ids_.resize(n);
   // Cell range of the region (cells whose box lies in the region's cell range).
   int rlo[3] = {std::numeric_limits<int>::min(), std::numeric_limits<int>::min(), std::numeric_limits<int>::min()};
   int rhi[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
@@ -131,49 +177,91 @@ FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, do
       rhi[k] = static_cast<int>(std::llround((region.hi[k] - origin_[k]) * inv_cell_)) - 1;
     }
   }
-  struct Ref {
-    int x, y, z;
-    std::uint32_t local;
-    bool operator<(const Ref& o) const {
-      if (z != o.z) return z < o.z;
-      if (y != o.y) return y < o.y;
-      if (x != o.x) return x < o.x;
-      return local < o.local;
-    }
-  };
-  std::vector<Ref> refs;
-  refs.reserve(tris_.size() * 4);
   const double eps = 1e-9 * cell_;  // closed cells, a little larger: a face on a cell's border is in both
   const Vec3 half{0.5 * cell_ + eps, 0.5 * cell_ + eps, 0.5 * cell_ + eps};
-  for (std::uint32_t i = 0; i < tris_.size(); ++i) {
-    const GridTriangle& t = tris_[i];
-    int lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) {
-      double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
-      lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
-      hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
-    }
-    const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
-    for (int z = lo[2]; z <= hi[2]; ++z)
-      for (int y = lo[1]; y <= hi[1]; ++y)
-        for (int x = lo[0]; x <= hi[0]; ++x) {
-          if (!single) {
-            Vec3 ctr{origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_};
-            if (!triangle_box_overlap(t.a, t.b, t.c, ctr, half)) continue;
-          }
-          refs.push_back({x, y, z, i});
+  // Blocks of triangles, each prepared and cut into cell references on its own (in
+  // parallel; the caller may hold no lock a stolen task would need, hence the isolation),
+  // then joined in block order: the same references in the same order for any threads.
+  constexpr std::size_t kBlock = 8192;
+  const std::size_t nblocks = (n + kBlock - 1) / kBlock;
+  struct BlockRefs {
+    std::vector<int> cells;  // x, y, z per reference
+    std::vector<std::uint32_t> local;
+    double scale = 0;
+    int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  };
+  std::vector<BlockRefs> blocks(nblocks);
+  tbb::this_task_arena::isolate([&] {
+    tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
+      BlockRefs& out = blocks[bi];
+      for (std::size_t i = bi * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
+        const StoredTriangle& st = triangles[i];
+        tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
+        ids_[i] = st.face;
+        const GridTriangle& t = tris_[i];
+        for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+        int lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+          double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
+          lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
+          hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
         }
+        if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+        for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
+        auto add = [&](int x, int y, int z) {
+          out.cells.insert(out.cells.end(), {x, y, z});
+          out.local.push_back(static_cast<std::uint32_t>(i));
+        };
+        if (lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2]) {
+          add(lo[0], lo[1], lo[2]);
+          continue;
+        }
+        const CellOverlap overlaps(t.a, t.b, t.c, half);
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x)
+              if (overlaps({origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_}))
+                add(x, y, z);
+      }
+    });
+  });
+  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
+  int glo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  std::size_t total = 0;
+  for (const BlockRefs& b : blocks) {
+    scale_ = std::max(scale_, b.scale);
+    for (int k = 0; k < 3; ++k) glo[k] = std::min(glo[k], b.lo[k]);
+    total += b.local.size();
   }
-  std::sort(refs.begin(), refs.end());
+  // Sorted by cell (Morton order), faces in increasing local index within a cell.
+  std::vector<CellRef> refs;
+  refs.reserve(total);
+  std::int64_t span = 1;
+  for (const BlockRefs& b : blocks)
+    for (std::size_t r = 0; r < b.local.size(); ++r) {
+      const std::int64_t x = std::int64_t(b.cells[3 * r]) - glo[0], y = std::int64_t(b.cells[3 * r + 1]) - glo[1],
+                         z = std::int64_t(b.cells[3 * r + 2]) - glo[2];
+      span = std::max({span, x + 1, y + 1, z + 1});
+      refs.push_back({spread3(static_cast<std::uint64_t>(x)) | spread3(static_cast<std::uint64_t>(y)) << 1 |
+                          spread3(static_cast<std::uint64_t>(z)) << 2,
+                      b.local[r]});
+    }
+  blocks.clear();
+  blocks.shrink_to_fit();
+  int bits = 0;
+  while ((std::int64_t(1) << bits) < span) ++bits;
+  // cell_size_for() keeps a mesh within 2^20 cells an axis.
+  if (bits > 21) throw std::logic_error("FaceGrid: more than 2^21 cells along an axis");
+  radix_sort(refs, 3 * bits);
   refs_.reserve(refs.size());
   openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
   for (std::size_t i = 0; i < refs.size();) {
-    std::size_t j = i;
-    while (j < refs.size() && refs[j].x == refs[i].x && refs[j].y == refs[i].y && refs[j].z == refs[i].z) ++j;
-    acc.setValueOn(openvdb::Coord(refs[i].x, refs[i].y, refs[i].z), static_cast<std::uint32_t>(cell_begin_.size()));
+    const std::uint64_t key = refs[i].key;
+    const openvdb::Coord ijk(glo[0] + static_cast<int>(compact3(key)), glo[1] + static_cast<int>(compact3(key >> 1)),
+                             glo[2] + static_cast<int>(compact3(key >> 2)));
+    acc.setValueOn(ijk, static_cast<std::uint32_t>(cell_begin_.size()));
     cell_begin_.push_back(static_cast<std::uint32_t>(refs_.size()));
-    for (std::size_t k = i; k < j; ++k) refs_.push_back(refs[k].local);
-    i = j;
+    for (; i < refs.size() && refs[i].key == key; ++i) refs_.push_back(refs[i].local);
   }
   cell_begin_.push_back(static_cast<std::uint32_t>(refs_.size()));
 }

@@ -54,6 +54,54 @@ TEST(FaceGrid, TriangleBoxOverlap) {
   EXPECT_TRUE(triangle_box_overlap({1, 1, 1}, {2, 1, 1}, {1, 2, 1}, c, h));                     // touching a corner
 }
 
+// The separating-axis test as Akenine-Moller writes it, corners moved to the box's frame
+// first: what CellOverlap computes in its own order, the triangle's terms once.
+bool overlap_reference(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, const Vec3& half) {
+  const Vec3 v[3] = {a - center, b - center, c - center};
+  for (int k = 0; k < 3; ++k) {
+    double lo = std::min({v[0][k], v[1][k], v[2][k]}), hi = std::max({v[0][k], v[1][k], v[2][k]});
+    if (lo > half[k] || hi < -half[k]) return false;
+  }
+  const Vec3 e[3] = {v[1] - v[0], v[2] - v[1], v[0] - v[2]};
+  const Vec3 n = cross(e[0], e[1]);
+  if (std::fabs(dot(n, v[0])) > half.x * std::fabs(n.x) + half.y * std::fabs(n.y) + half.z * std::fabs(n.z)) return false;
+  for (const Vec3& ed : e)
+    for (const Vec3& axis : {Vec3{0, -ed.z, ed.y}, Vec3{ed.z, 0, -ed.x}, Vec3{-ed.y, ed.x, 0}}) {
+      double p0 = dot(axis, v[0]), p1 = dot(axis, v[1]), p2 = dot(axis, v[2]);
+      double r = half.x * std::fabs(axis.x) + half.y * std::fabs(axis.y) + half.z * std::fabs(axis.z);
+      if (std::min({p0, p1, p2}) > r || std::max({p0, p1, p2}) < -r) return false;
+    }
+  return true;
+}
+
+// One CellOverlap per triangle against a lattice of cells around it, as the grid uses it:
+// the same verdict as the reference for every cell (random coordinates put no case on a
+// tie), with both verdicts occurring often.
+TEST(FaceGrid, CellOverlapAgreesWithTheSeparatingAxisTest) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const Vec3 half{0.25, 0.25, 0.25};
+  std::uint64_t in = 0, out = 0;
+  for (int t = 0; t < 5000; ++t) {
+    const double s = t % 3 == 0 ? 0.2 : (t % 3 == 1 ? 1.0 : 3.0);
+    const Vec3 a{u(rng), u(rng), u(rng)};
+    const Vec3 b = a + Vec3{u(rng), u(rng), u(rng)} * s;
+    const Vec3 c = t % 7 == 0 ? a + (b - a) * 0.3 + Vec3{u(rng), u(rng), u(rng)} * 1e-9 : a + Vec3{u(rng), u(rng), u(rng)} * s;
+    const CellOverlap overlaps(a, b, c, half);
+    for (int z = -6; z < 6; ++z)
+      for (int y = -6; y < 6; ++y)
+        for (int x = -6; x < 6; ++x) {
+          const Vec3 ctr{(x + 0.5) * 0.5, (y + 0.5) * 0.5, (z + 0.5) * 0.5};
+          const bool want = overlap_reference(a, b, c, ctr, half);
+          ASSERT_EQ(overlaps(ctr), want) << "triangle " << t << " cell " << x << " " << y << " " << z;
+          ASSERT_EQ(triangle_box_overlap(a, b, c, ctr, half), want);
+          (want ? in : out) += 1;
+        }
+  }
+  EXPECT_GT(in, 25000u);
+  EXPECT_GT(out, 250000u);
+}
+
 // Random triangles of varied sizes, slivers and degenerate ones; queries near and far.
 TEST(FaceGrid, AgreesWithBruteForceAndEmbree) {
   std::mt19937_64 rng(2024);

@@ -21,6 +21,7 @@
 //
 // Thread-safety: const methods are safe from many threads, each with its own Scratch.
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -142,5 +143,26 @@ double choose_cell_size(const std::vector<StoredTriangle>& triangles, double fac
 
 // Triangle / axis-aligned box overlap (Akenine-Moller 2001), closed sets.
 bool triangle_box_overlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& box_center, const Vec3& half);
+
+// The same test of one triangle against many boxes of one size (the cells of a lattice),
+// with everything that does not depend on the box done once: the 13 separating axes (the
+// box's 3, the triangle's normal, the 9 edge x box-axis products), the triangle's extent
+// along each and the box's radius. A box then costs a dot product and two comparisons an
+// axis; a box holding a corner of the triangle overlaps it without them.
+class CellOverlap {
+public:
+  CellOverlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& half);
+  bool operator()(const Vec3& box_center) const;
+
+private:
+  bool inside(const Vec3& v, const Vec3& center) const {
+    return std::fabs(v.x - center.x) <= half_.x && std::fabs(v.y - center.y) <= half_.y &&
+           std::fabs(v.z - center.z) <= half_.z;
+  }
+  Vec3 a_, b_, c_, half_;
+  Vec3 lo_box_, hi_box_;
+  Vec3 axis_[10];
+  double lo_[10], hi_[10], r_[10];
+};
 
 }  // namespace metro

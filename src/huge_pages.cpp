@@ -1,0 +1,53 @@
+// Large allocations in transparent huge pages.
+//
+// metro's big arrays (triangle stores, the grid's triangles and cell references, sample
+// buffers) are filled once, front to back, right after they are allocated. In 4 KiB pages
+// every first touch is a page fault, and on virtual machines a fault costs microseconds:
+// building the dragon's index (871,414 faces, about 300 MB touched) spent 0.65 s of its
+// 1.0 s in faults (docs/performance.md). Linux backs an madvise(MADV_HUGEPAGE) range
+// with 2 MiB pages where it can, one fault per 2 MiB, when transparent huge pages are set
+// to "madvise" (Debian's default) or "always"; with "never" the advice is ignored.
+//
+// So the global operator new (which every std::vector uses) advises the 2 MiB-aligned
+// interior of any allocation of 4 MiB or more. Nothing else changes: the memory comes from
+// malloc and goes back through free as before. RSS can exceed what is used only inside a
+// reserved but untouched 2 MiB page, at most one per allocation's end, since touching any
+// byte of a huge page brings in the whole of it.
+
+#include <sys/mman.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <new>
+
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kAdviseFrom = std::size_t(4) << 20;
+
+void* allocate(std::size_t n) {
+  if (n == 0) n = 1;
+  for (;;) {
+    if (void* p = std::malloc(n)) {
+      if (n >= kAdviseFrom) {
+        const auto a = reinterpret_cast<std::uintptr_t>(p);
+        const std::uintptr_t lo = (a + kHugePage - 1) & ~(kHugePage - 1);
+        const std::uintptr_t hi = (a + n) & ~(kHugePage - 1);
+        if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // advice only
+      }
+      return p;
+    }
+    std::new_handler h = std::get_new_handler();
+    if (!h) throw std::bad_alloc();
+    h();
+  }
+}
+
+}  // namespace
+
+void* operator new(std::size_t n) { return allocate(n); }
+void* operator new[](std::size_t n) { return allocate(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
