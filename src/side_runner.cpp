@@ -45,7 +45,8 @@ struct ThreadState {
   std::vector<Vec3> planes;
   std::vector<double> tilt;
   std::vector<NearestHit> hits;
-  std::vector<std::uint32_t> keep;  // per candidate: the plane bound's error per unit of |p - c|
+  std::vector<std::uint32_t> keep;
+  std::vector<StoredTriangle> block;  // the block's faces, when read from the store by the thread  // per candidate: the plane bound's error per unit of |p - c|
   double last_d0 = -1;  // the previous group's distance to the other mesh
   bool check = false;   // CompareOptions::check_groups
 };
@@ -235,8 +236,8 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
 // their lattice. Fills ts.samples, ts.face_begin (per face, its first sample) and
 // ts.error (signed, per sample).
 template <class Index>
-void locate_block(const Index& index, const std::vector<StoredTriangle>& tris, std::size_t f0, std::size_t f1,
-                  ThreadState& ts, double tile, const SamplingParams& sp, SignFrom sign) {
+void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0, std::size_t f1, ThreadState& ts,
+                  double tile, const SamplingParams& sp, SignFrom sign) {
   ts.samples.clear();
   ts.face_begin.clear();
   ts.normals.clear();
@@ -466,9 +467,13 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
 
   // Two triangle buffers: one computed on while the next chunk is read into the other.
   // They are reused, so the pages are touched once for the whole side.
+  // A pivot in memory without bricks is read block by block by the threads instead: no
+  // chunk-sized copy made by one thread while the others wait, and a block's faces stay
+  // in the cache from their conversion to their last sample.
+  const bool direct = pivot.in_memory() && index->parts() == 1;
   std::vector<StoredTriangle> buffer[2];
-  auto read_chunk = [&pivot, &chunks, &buffer](std::uint64_t k) {
-    pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), buffer[k % 2]);
+  auto read_chunk = [&pivot, &chunks, &buffer, direct](std::uint64_t k) {
+    if (!direct) pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), buffer[k % 2]);
   };
   std::uint64_t expected_faces = 0;
   for (const auto& c : chunks) expected_faces += c.count;
@@ -507,9 +512,10 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
       for (std::size_t b = 0; b < units.size(); ++b) order.push_back(static_cast<std::uint32_t>(b));
       std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return key[x] < key[y]; });
     } else {
-      for (std::size_t f = 0; f < tris.size(); f += kFacesPerBlock) {
+      const std::size_t nf = static_cast<std::size_t>(chunks[k].count);
+      for (std::size_t f = 0; f < nf; f += kFacesPerBlock) {
         order.push_back(static_cast<std::uint32_t>(units.size()));
-        units.push_back({f, std::min(tris.size(), f + kFacesPerBlock)});
+        units.push_back({f, std::min(nf, f + kFacesPerBlock)});
       }
     }
     const std::size_t nblocks = units.size();
@@ -520,11 +526,18 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
       for (std::size_t i = i0; i != i1; ++i) {
         const std::size_t b = order[i];
         BlockOut* out = keep ? &blocks[b] : nullptr;
-        const std::size_t f0 = units[b].first, f1 = units[b].second;
-        if (memory) locate_block(*memory, tris, f0, f1, ts, tile, sp, o.sign_from);
-        else locate_block(*index, tris, f0, f1, ts, tile, sp, o.sign_from);
+        std::size_t f0 = units[b].first, f1 = units[b].second;
+        const StoredTriangle* faces = tris.data();
+        if (direct) {
+          pivot.read(chunks[k].first + f0, f1 - f0, ts.block);
+          faces = ts.block.data();
+          f1 -= f0;
+          f0 = 0;
+        }
+        if (memory) locate_block(*memory, faces, f0, f1, ts, tile, sp, o.sign_from);
+        else locate_block(*index, faces, f0, f1, ts, tile, sp, o.sign_from);
         for (std::size_t f = f0; f < f1; ++f) {
-          const StoredTriangle& t = tris[f];
+          const StoredTriangle& t = faces[f];
           const std::uint32_t s0 = ts.face_begin[f - f0], s1 = ts.face_begin[f - f0 + 1];
           if (s0 == s1) continue;
           double sum = 0, wsum = 0, emax = 0;
@@ -597,7 +610,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
       blocks.clear();
       sink->write(std::move(chunk));
     }
-    faces_done += tris.size();
+    faces_done += chunks[k].count;
     ctl.update(faces_done);
     if (ctl.cancelled()) {
       if (next.valid()) next.wait();
