@@ -164,8 +164,16 @@ void radix_sort(std::vector<CellRef>& v, int bits) {
 }  // namespace
 
 FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, double cell, const Box3& region)
+    : FaceGrid(
+          triangles.size(),
+          [&triangles](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
+            out.assign(triangles.begin() + static_cast<std::ptrdiff_t>(first),
+                       triangles.begin() + static_cast<std::ptrdiff_t>(first + count));
+          },
+          origin, cell, region) {}
+
+FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region)
     : origin_(origin), cell_(cell), inv_cell_(1.0 / cell), impl_(std::make_unique<Impl>()) {
-  const std::size_t n = triangles.size();
   tris_.resize(n);
   ids_.resize(n);
   // Cell range of the region (cells whose box lies in the region's cell range).
@@ -194,8 +202,11 @@ FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, do
   tbb::this_task_arena::isolate([&] {
     tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
       BlockRefs& out = blocks[bi];
-      for (std::size_t i = bi * kBlock, e = std::min(n, i + kBlock); i < e; ++i) {
-        const StoredTriangle& st = triangles[i];
+      const std::size_t i0 = bi * kBlock, i1 = std::min(n, i0 + kBlock);
+      std::vector<StoredTriangle> triangles;
+      source(i0, i1 - i0, triangles);
+      for (std::size_t i = i0; i < i1; ++i) {
+        const StoredTriangle& st = triangles[i - i0];
         tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
         ids_[i] = st.face;
         const GridTriangle& t = tris_[i];

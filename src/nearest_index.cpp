@@ -5,13 +5,19 @@
 namespace metro {
 
 MemoryIndex::MemoryIndex(const TriangleStore& store, double cell_factor) {
+  // One pass for the cell size (totals in store order, as the bricks take them), then the
+  // grid reads the store again block by block.
+  MeshTotals totals;
   std::vector<StoredTriangle> tris;
-  store.read(0, static_cast<std::size_t>(store.size()), tris);
-  Box3 box;
-  for (const auto& t : tris)
-    for (const auto& v : t.v) box.add(v);
-  const double cell = choose_cell_size(tris, cell_factor);
-  grid_ = std::make_unique<FaceGrid>(tris, box.empty() ? Vec3{} : box.lo, cell);
+  for (std::uint64_t first = 0; first < store.size(); first += 1 << 16) {
+    store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, store.size() - first)), tris);
+    for (const auto& t : tris) totals.add(t.v);
+  }
+  const double cell = cell_size_for(totals, cell_factor);
+  grid_ = std::make_unique<FaceGrid>(
+      static_cast<std::size_t>(store.size()),
+      [&store](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) { store.read(first, count, out); },
+      totals.box.empty() ? Vec3{} : totals.box.lo, cell);
 }
 
 std::unique_ptr<NearestIndex::Scratch> MemoryIndex::make_scratch() const {

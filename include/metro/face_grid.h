@@ -23,6 +23,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -52,6 +53,10 @@ public:
   // `origin` and `cell` define the global lattice (shared by all bricks of an index);
   // `region`, if not empty, restricts the cells kept (cell boxes of the lattice).
   FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, double cell, const Box3& region = Box3());
+  // The same from `n` triangles that `source` gives a block at a time (from several
+  // threads at once): a store is indexed without a copy of the whole of it.
+  using TriangleSource = std::function<void(std::size_t first, std::size_t count, std::vector<StoredTriangle>& out)>;
+  FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region = Box3());
   ~FaceGrid();
   FaceGrid(const FaceGrid&) = delete;
   FaceGrid& operator=(const FaceGrid&) = delete;
