@@ -40,7 +40,9 @@ target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb
   PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers)
 if(METRO_NATIVE)
-  target_compile_options(metro_core PRIVATE -march=native)
+  # No fused multiply-adds: GCC would contract a * b + c wherever the CPU has FMA, and the
+  # results would then differ in the last bits from those of a portable build.
+  target_compile_options(metro_core PRIVATE -march=native -ffp-contract=off)
 endif()
 
 # The command-line front, as a library too so that the tests can call its parser.

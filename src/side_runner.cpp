@@ -42,11 +42,12 @@ struct ThreadState {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> bins;
   std::vector<std::uint32_t> group;
   std::vector<NearestIndex::Candidate> candidates;
-  std::vector<Vec3> planes;
-  std::vector<double> tilt;
+  std::vector<Vec3> planes;  // per candidate: the unit normal u of its plane bound
+  std::vector<double> tilt;  // per candidate: the plane bound's error per unit of |p - c|
   std::vector<NearestHit> hits;
-  std::vector<std::uint32_t> keep;
-  std::vector<StoredTriangle> block;  // the block's faces, when read from the store by the thread  // per candidate: the plane bound's error per unit of |p - c|
+  std::vector<std::uint32_t> keep;  // the candidates kept for a run of samples
+  std::vector<double> kd, kux, kuy, kuz, kt, kb;  // theirs: d(c, T), u, tilt; a sample's bounds
+  std::vector<StoredTriangle> block;  // the block's faces, when the thread reads them from the store
   double last_d0 = -1;  // the previous group's distance to the other mesh
   bool check = false;   // CompareOptions::check_groups
 };
@@ -110,7 +111,7 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
   ts.candidates.clear();
   bool complete = false;
   if (ts.last_d0 >= 0) {
-    const double guess = (ts.last_d0 + 2 * r) * 1.25 + 1e-300;
+    const double guess = (ts.last_d0 + 2 * r) * 1.1 + 1e-300;
     index.within(c, guess * guess, ts.candidates, *ts.scratch, ts.tested);
     double dmin = std::numeric_limits<double>::infinity();
     for (const auto& cand : ts.candidates) dmin = std::min(dmin, cand.d);
@@ -187,6 +188,16 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
       }
       ts.keep.push_back(static_cast<std::uint32_t>(m));
     }
+    const std::size_t nk = ts.keep.size();
+    for (auto* v : {&ts.kd, &ts.kux, &ts.kuy, &ts.kuz, &ts.kt, &ts.kb}) v->resize(nk);
+    for (std::size_t q = 0; q < nk; ++q) {
+      const std::uint32_t m = ts.keep[q];
+      ts.kd[q] = ts.candidates[m].d;
+      ts.kux[q] = ts.planes[m].x;
+      ts.kuy[q] = ts.planes[m].y;
+      ts.kuz[q] = ts.planes[m].z;
+      ts.kt[q] = ts.tilt[m];
+    }
     std::uint32_t answer = first;  // the candidate that answered the run's last sample
     for (std::size_t i = r0; i < r1; ++i) {
       const std::uint32_t k = group[i];
@@ -197,18 +208,23 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
         const Vec3 pc = p - c;
         const double delta = norm(pc);
         const double tol = eps * (M + delta);
-        double best_d = std::sqrt(best.d2);
-        for (std::uint32_t m : ts.keep) {
-          const auto& cand = ts.candidates[m];
-          const double limit = best_d + tol;
-          if (cand.d - delta > limit) break;
-          if (cand.d > 0 && cand.d + dot(pc, ts.planes[m]) - delta * ts.tilt[m] > limit) continue;
+        // Every kept candidate's lower bound of d(p, T) at once (a loop the compiler
+        // vectorizes): the larger of d(c, T) - |p - c| and the plane bound, which is 0 for
+        // a face through c (u and the tilt are 0 there).
+        for (std::size_t q = 0; q < nk; ++q) {
+          const double plane = ts.kd[q] + (pc.x * ts.kux[q] + pc.y * ts.kuy[q] + pc.z * ts.kuz[q]) - delta * ts.kt[q];
+          ts.kb[q] = std::max(ts.kd[q] - delta, plane);
+        }
+        double limit = std::sqrt(best.d2) + tol;
+        for (std::size_t q = 0; q < nk; ++q) {
+          if (ts.kb[q] > limit) continue;
+          const std::uint32_t m = ts.keep[q];
           const double before = best.d2;
           const std::uint32_t before_face = best.face;
-          index.test(p, cand, best, *ts.scratch);
+          index.test(p, ts.candidates[m], best, *ts.scratch);
           ++ts.tested;
           if (best.d2 != before || best.face != before_face) {
-            best_d = std::sqrt(best.d2);
+            limit = std::sqrt(best.d2) + tol;
             answer = m;
           }
         }
