@@ -34,7 +34,8 @@ add_library(metro_core STATIC
   query.cpp
 )
 target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_options(metro_core PRIVATE ${METRO_WARNINGS})
+# sqrt() as one instruction: nothing reads errno, and the results are the same.
+target_compile_options(metro_core PRIVATE ${METRO_WARNINGS} -fno-math-errno)
 target_compile_definitions(metro_core PRIVATE METRO_VERSION="${PROJECT_VERSION}")
 target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb

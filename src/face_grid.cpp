@@ -294,21 +294,28 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
   // than their rounding at the scale of the coordinates: a face as near as the best is
   // always tested, so ties are settled by face id whatever the order of the visit.
   const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
-  auto beyond = [&](double bound2) { return bound2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol); };
+  // The pruning limit, refreshed whenever the best improves (not at every comparison).
+  double limit = kInf;
+  auto refresh = [&] { limit = best.found() ? best.d2 + tol * (2 * std::sqrt(best.d2) + tol) : kInf; };
+  refresh();
+  auto beyond = [&](double bound2) { return bound2 > limit; };
   auto visit_cell = [&](std::uint32_t cell) {
     for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
       const std::uint32_t t = refs_[k];
       if (s.stamp[t] == q) continue;
       s.stamp[t] = q;
       if (beyond(box_lower_bound2(p, tris_[t]))) continue;
+      const double before = best.d2;
       test(p, t, best);
       ++tested;
+      if (best.d2 != before) refresh();
     }
   };
   if (hint < tris_.size()) {
     s.stamp[hint] = q;
     test(p, hint, best);
     ++tested;
+    refresh();
   }
 
   // Fast path: the ball of the best hit spans at most 4 x 4 x 4 cells.
@@ -455,13 +462,14 @@ void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scra
   s.begin();
   const std::uint32_t q = s.query;
   const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(c.x), std::fabs(c.y), std::fabs(c.z)}) + scale_);
+  const double limit = r2 + tol * (2 * std::sqrt(r2) + tol);
   auto visit_cell = [&](std::uint32_t cell) {
     for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
       const std::uint32_t t = refs_[k];
       if (s.stamp[t] == q) continue;
       s.stamp[t] = q;
       const GridTriangle& g = tris_[t];
-      if (box_lower_bound2(c, g) > r2 + tol * (2 * std::sqrt(r2) + tol)) continue;
+      if (box_lower_bound2(c, g) > limit) continue;
       const ClosestPoint cp = closest_point(c, g);
       ++tested;
       if (cp.distance2 <= r2) out.push_back({cp.distance2, t, cp.point});

@@ -211,9 +211,17 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
         // Every kept candidate's lower bound of d(p, T) at once (a loop the compiler
         // vectorizes): the larger of d(c, T) - |p - c| and the plane bound, which is 0 for
         // a face through c (u and the tilt are 0 there).
-        for (std::size_t q = 0; q < nk; ++q) {
-          const double plane = ts.kd[q] + (pc.x * ts.kux[q] + pc.y * ts.kuy[q] + pc.z * ts.kuz[q]) - delta * ts.kt[q];
-          ts.kb[q] = std::max(ts.kd[q] - delta, plane);
+        {
+          const double* __restrict kd = ts.kd.data();
+          const double* __restrict ux = ts.kux.data();
+          const double* __restrict uy = ts.kuy.data();
+          const double* __restrict uz = ts.kuz.data();
+          const double* __restrict kt = ts.kt.data();
+          double* __restrict kb = ts.kb.data();
+          for (std::size_t q = 0; q < nk; ++q) {
+            const double plane = kd[q] + (pc.x * ux[q] + pc.y * uy[q] + pc.z * uz[q]) - delta * kt[q];
+            kb[q] = kd[q] - delta > plane ? kd[q] - delta : plane;
+          }
         }
         double limit = std::sqrt(best.d2) + tol;
         for (std::size_t q = 0; q < nk; ++q) {
