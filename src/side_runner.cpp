@@ -41,12 +41,13 @@ struct ThreadState {
   // Grouping scratch.
   std::vector<std::pair<std::uint64_t, std::uint32_t>> bins;
   std::vector<std::uint32_t> group;
+  std::vector<std::vector<std::uint32_t>> columns;  // a band's bins (scan conversion)
   std::vector<NearestIndex::Candidate> candidates;
   std::vector<Vec3> planes;  // per candidate: the unit normal u of its plane bound
   std::vector<double> tilt;  // per candidate: the plane bound's error per unit of |p - c|
   std::vector<NearestHit> hits;
   std::vector<std::uint32_t> keep;  // the candidates kept for a run of samples
-  std::vector<double> kd, kux, kuy, kuz, kt, kb;  // theirs: d(c, T), u, tilt; a sample's bounds
+  std::vector<double> kd, kux, kuy, kuz, kt;  // theirs, as arrays: d(c, T), u, tilt
   std::vector<StoredTriangle> block;  // the block's faces, when the thread reads them from the store
   double last_d0 = -1;  // the previous group's distance to the other mesh
   bool check = false;   // CompareOptions::check_groups
@@ -189,7 +190,7 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
       ts.keep.push_back(static_cast<std::uint32_t>(m));
     }
     const std::size_t nk = ts.keep.size();
-    for (auto* v : {&ts.kd, &ts.kux, &ts.kuy, &ts.kuz, &ts.kt, &ts.kb}) v->resize(nk);
+    for (auto* v : {&ts.kd, &ts.kux, &ts.kuy, &ts.kuz, &ts.kt}) v->resize(nk);
     for (std::size_t q = 0; q < nk; ++q) {
       const std::uint32_t m = ts.keep[q];
       ts.kd[q] = ts.candidates[m].d;
@@ -208,24 +209,18 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
         const Vec3 pc = p - c;
         const double delta = norm(pc);
         const double tol = eps * (M + delta);
-        // Every kept candidate's lower bound of d(p, T) at once (a loop the compiler
-        // vectorizes): the larger of d(c, T) - |p - c| and the plane bound, which is 0 for
-        // a face through c (u and the tilt are 0 there).
-        {
-          const double* __restrict kd = ts.kd.data();
-          const double* __restrict ux = ts.kux.data();
-          const double* __restrict uy = ts.kuy.data();
-          const double* __restrict uz = ts.kuz.data();
-          const double* __restrict kt = ts.kt.data();
-          double* __restrict kb = ts.kb.data();
-          for (std::size_t q = 0; q < nk; ++q) {
-            const double plane = kd[q] + (pc.x * ux[q] + pc.y * uy[q] + pc.z * uz[q]) - delta * kt[q];
-            kb[q] = kd[q] - delta > plane ? kd[q] - delta : plane;
-          }
-        }
+        // A kept candidate is skipped when either lower bound of d(p, T) exceeds the best
+        // so far: d(c, T) - |p - c|, or the plane bound (read from arrays; for a face
+        // through c, u and the tilt are 0 and the bound is 0).
+        const double* __restrict kd = ts.kd.data();
+        const double* __restrict ux = ts.kux.data();
+        const double* __restrict uy = ts.kuy.data();
+        const double* __restrict uz = ts.kuz.data();
+        const double* __restrict kt = ts.kt.data();
         double limit = std::sqrt(best.d2) + tol;
         for (std::size_t q = 0; q < nk; ++q) {
-          if (ts.kb[q] > limit) continue;
+          if (kd[q] - delta > limit) continue;
+          if (kd[q] + (pc.x * ux[q] + pc.y * uy[q] + pc.z * uz[q]) - delta * kt[q] > limit) continue;
           const std::uint32_t m = ts.keep[q];
           const double before = best.d2;
           const std::uint32_t before_face = best.face;
@@ -301,6 +296,25 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
     }
     flush();
     // A large face: bins of side `tile` in its plane, each a group.
+    if (!sp.montecarlo) {
+      // Scan conversion: the samples are the face's lattice (i, j), row after row of j,
+      // i increasing along a row. A bin is a block of n x n lattice points (n h about the
+      // tile), so a band of n rows gives its bins, left to right, without a sort.
+      const auto n = std::max<std::int32_t>(1, static_cast<std::int32_t>(std::lround(tile / sp.h)));
+      for (std::uint32_t k = s0; k < s1;) {
+        const std::int32_t band = ts.samples[k].j / n;
+        std::uint32_t e = k;
+        std::int32_t columns = 0;
+        for (; e < s1 && ts.samples[e].j / n == band; ++e) columns = std::max(columns, ts.samples[e].i / n + 1);
+        if (ts.columns.size() < static_cast<std::size_t>(columns)) ts.columns.resize(columns);
+        for (std::int32_t b = 0; b < columns; ++b) ts.columns[b].clear();
+        for (std::uint32_t m = k; m < e; ++m) ts.columns[ts.samples[m].i / n].push_back(m);
+        for (std::int32_t b = 0; b < columns; ++b)
+          if (!ts.columns[b].empty()) settle_group(index, ts, ts.columns[b], tile, finish);
+        k = e;
+      }
+      continue;
+    }
     const FaceFrame fr = face_frame(tris[f0 + f].v);
     ts.bins.clear();
     for (std::uint32_t k = s0; k < s1; ++k) {
