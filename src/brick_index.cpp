@@ -20,6 +20,7 @@
 
 #include "metro/error.h"
 #include "metro/external_sort.h"
+#include "metro/morton.h"
 #include "metro/record_file.h"
 #include "nearest_index.h"
 
@@ -38,18 +39,8 @@ struct BrickRec {
 };
 #pragma pack(pop)
 
-std::uint64_t spread(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffull;
-  x = (x | x << 16) & 0x1f0000ff0000ffull;
-  x = (x | x << 8) & 0x100f00f00f00f00full;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
-  x = (x | x << 2) & 0x1249249249249249ull;
-  return x;
-}
 std::uint64_t brick_key(int x, int y, int z) {
-  return spread(static_cast<std::uint64_t>(x)) | spread(static_cast<std::uint64_t>(y)) << 1 |
-         spread(static_cast<std::uint64_t>(z)) << 2;
+  return morton3(static_cast<std::uint64_t>(x), static_cast<std::uint64_t>(y), static_cast<std::uint64_t>(z));
 }
 
 struct Brick {
@@ -541,8 +532,9 @@ std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, doubl
 
 std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
                                          const Control& ctl) {
-  // About 300 bytes a triangle at the peak of an in-memory build: the triangles read
-  // (80), their prepared form (128), ids, cell references and the tree.
+  // About 300 bytes a triangle at the peak of an in-memory build: the prepared triangles
+  // (152) and their ids, and some 2.2 cell references each, held three times over while
+  // they are sorted (about 110), then the final references and the tree.
   if (store.size() * 300 <= budget) return make_memory_index(store, cell_factor);
   // The cache gets 3/4 of the share: the rest is for the bricks pinned by queries, the
   // threads' visit stamps and a brick being loaded.

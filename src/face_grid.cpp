@@ -1,6 +1,7 @@
 // The only translation unit that includes OpenVDB (its headers are slow to compile).
 
 #include "metro/face_grid.h"
+#include "metro/morton.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/ValueAccessor.h>
@@ -122,29 +123,9 @@ double choose_cell_size(const std::vector<StoredTriangle>& tris, double factor) 
 
 namespace {
 
-// Morton code of a cell (coordinates relative to the lowest cell, < 2^21 each): the cells
-// of an 8^3 leaf are consecutive, and so are their faces in the reference array.
-inline std::uint64_t spread3(std::uint64_t v) {
-  v &= 0x1fffff;
-  v = (v | v << 32) & 0x1f00000000ffffULL;
-  v = (v | v << 16) & 0x1f0000ff0000ffULL;
-  v = (v | v << 8) & 0x100f00f00f00f00fULL;
-  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-  v = (v | v << 2) & 0x1249249249249249ULL;
-  return v;
-}
-inline std::uint32_t compact3(std::uint64_t v) {
-  v &= 0x1249249249249249ULL;
-  v = (v ^ (v >> 2)) & 0x10c30c30c30c30c3ULL;
-  v = (v ^ (v >> 4)) & 0x100f00f00f00f00fULL;
-  v = (v ^ (v >> 8)) & 0x1f0000ff0000ffULL;
-  v = (v ^ (v >> 16)) & 0x1f00000000ffffULL;
-  v = (v ^ (v >> 32)) & 0x1fffff;
-  return static_cast<std::uint32_t>(v);
-}
-
 struct CellRef {
-  std::uint64_t key;  // Morton code of the cell
+  std::uint64_t key;  // Morton code of the cell (coordinates from the lowest cell): the cells
+                      // of an 8^3 leaf, and their faces, end up next to each other
   std::uint32_t local;
 };
 
@@ -253,8 +234,7 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
       const std::int64_t x = std::int64_t(b.cells[3 * r]) - glo[0], y = std::int64_t(b.cells[3 * r + 1]) - glo[1],
                          z = std::int64_t(b.cells[3 * r + 2]) - glo[2];
       span = std::max({span, x + 1, y + 1, z + 1});
-      refs.push_back({spread3(static_cast<std::uint64_t>(x)) | spread3(static_cast<std::uint64_t>(y)) << 1 |
-                          spread3(static_cast<std::uint64_t>(z)) << 2,
+      refs.push_back({morton3(static_cast<std::uint64_t>(x), static_cast<std::uint64_t>(y), static_cast<std::uint64_t>(z)),
                       b.local[r]});
     }
   blocks.clear();
@@ -268,8 +248,8 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
   openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
   for (std::size_t i = 0; i < refs.size();) {
     const std::uint64_t key = refs[i].key;
-    const openvdb::Coord ijk(glo[0] + static_cast<int>(compact3(key)), glo[1] + static_cast<int>(compact3(key >> 1)),
-                             glo[2] + static_cast<int>(compact3(key >> 2)));
+    const openvdb::Coord ijk(glo[0] + static_cast<int>(morton_compact(key)), glo[1] + static_cast<int>(morton_compact(key >> 1)),
+                             glo[2] + static_cast<int>(morton_compact(key >> 2)));
     acc.setValueOn(ijk, static_cast<std::uint32_t>(cell_begin_.size()));
     cell_begin_.push_back(static_cast<std::uint32_t>(refs_.size()));
     for (; i < refs.size() && refs[i].key == key; ++i) refs_.push_back(refs[i].local);

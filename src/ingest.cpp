@@ -8,6 +8,7 @@
 #include "metro/exact_sum.h"
 #include "metro/external_sort.h"
 #include "metro/mesh_reader.h"
+#include "metro/morton.h"
 #include "metro/record_file.h"
 #include "metro/union_find.h"
 
@@ -145,16 +146,6 @@ private:
   Vec3 c_;
   double r_ = 0;
 };
-
-std::uint64_t spread_bits(std::uint64_t x) {  // 21 bits -> every third bit
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffull;
-  x = (x | x << 16) & 0x1f0000ff0000ffull;
-  x = (x | x << 8) & 0x100f00f00f00f00full;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
-  x = (x | x << 2) & 0x1249249249249249ull;
-  return x;
-}
 
 // ---- the triangle stores ----
 template <class T>
@@ -727,7 +718,7 @@ std::uint64_t morton_key(const Vec3& p, const Box3& box) {
     double s = std::floor(t * 2097152.0);
     q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
   }
-  return spread_bits(q[0]) | spread_bits(q[1]) << 1 | spread_bits(q[2]) << 2;
+  return morton3(q[0], q[1], q[2]);
 }
 
 IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
