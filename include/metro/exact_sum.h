@@ -30,34 +30,28 @@ public:
   void add(double x) {
     std::uint64_t u;
     std::memcpy(&u, &x, 8);
-    const auto e = static_cast<int>((u >> 52) & 0x7ff);
+    const auto e = static_cast<unsigned>((u >> 52) & 0x7ff);
     std::uint64_t m = u & ((std::uint64_t(1) << 52) - 1);
-    if (e == 0x7ff) {
+    unsigned shift;
+    if (e - 1 < 0x7fe) {  // a normal number, the common case
+      m |= std::uint64_t(1) << 52;
+      shift = e - 1;
+    } else if (e == 0) {
+      if (m == 0) return;  // +-0
+      shift = 0;           // subnormal
+    } else {
       add_special(x);
       return;
     }
-    int shift;
-    if (e == 0) {
-      if (m == 0) return;  // +-0
-      shift = 0;
-    } else {
-      m |= std::uint64_t(1) << 52;
-      shift = e - 1;
-    }
-    const int i = shift >> 5;
-    const uint128_t v = static_cast<uint128_t>(m) << (shift & 31);
-    const auto p0 = static_cast<std::int64_t>(static_cast<std::uint64_t>(v) & 0xffffffffu);
-    const auto p1 = static_cast<std::int64_t>(static_cast<std::uint64_t>(v >> 32) & 0xffffffffu);
-    const auto p2 = static_cast<std::int64_t>(static_cast<std::uint64_t>(v >> 64));
-    if (u >> 63) {
-      chunk_[i] -= p0;
-      chunk_[i + 1] -= p1;
-      chunk_[i + 2] -= p2;
-    } else {
-      chunk_[i] += p0;
-      chunk_[i + 1] += p1;
-      chunk_[i + 2] += p2;
-    }
+    // m 2^shift in three 32-bit digits from chunk i: the low 64 bits of m << s and the
+    // bits shifted past them (m < 2^53, s < 32: at most 21 of them).
+    const unsigned i = shift >> 5, s = shift & 31;
+    const std::uint64_t lo = m << s, hi = (m >> 1) >> (63 - s);
+    // Negated without a branch for a negative x: (v ^ -1) - (-1) = -v.
+    const auto neg = -static_cast<std::int64_t>(u >> 63);
+    chunk_[i] += (static_cast<std::int64_t>(lo & 0xffffffffu) ^ neg) - neg;
+    chunk_[i + 1] += (static_cast<std::int64_t>(lo >> 32) ^ neg) - neg;
+    chunk_[i + 2] += (static_cast<std::int64_t>(hi) ^ neg) - neg;
     if (++adds_ >= kAddsBeforeCarry) normalize();
   }
 
