@@ -70,9 +70,12 @@ CellOverlap::CellOverlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3
   lo_box_ = min(min(a, b), c);
   hi_box_ = max(max(a, b), c);
   const Vec3 e[3] = {b - a, c - b, a - c};
+  // Projections relative to corner a, as the cells' centres will be: a scan far from the
+  // origin keeps the precision of its offsets, not of its absolute coordinates.
+  const Vec3 ab = b - a, ac = c - a;
   int k = 0;
   auto axis = [&](const Vec3& u) {
-    const double pa = dot(u, a), pb = dot(u, b), pc = dot(u, c);
+    const double pa = 0, pb = dot(u, ab), pc = dot(u, ac);
     axis_[k] = u;
     lo_[k] = std::min({pa, pb, pc});
     hi_[k] = std::max({pa, pb, pc});
@@ -91,8 +94,9 @@ bool CellOverlap::operator()(const Vec3& center) const {
   for (int k = 0; k < 3; ++k)
     if (lo_box_[k] - center[k] > half_[k] || hi_box_[k] - center[k] < -half_[k]) return false;
   if (inside(a_, center) || inside(b_, center) || inside(c_, center)) return true;
+  const Vec3 d = center - a_;
   for (int k = 0; k < 10; ++k) {
-    const double p = dot(axis_[k], center);
+    const double p = dot(axis_[k], d);
     if (lo_[k] - p > r_[k] || hi_[k] - p < -r_[k]) return false;
   }
   return true;

@@ -76,30 +76,32 @@ bool overlap_reference(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& 
 
 // One CellOverlap per triangle against a lattice of cells around it, as the grid uses it:
 // the same verdict as the reference for every cell (random coordinates put no case on a
-// tie), with both verdicts occurring often.
+// tie), with both verdicts occurring often; near the origin and a million units away from
+// it, as georeferenced scans are.
 TEST(FaceGrid, CellOverlapAgreesWithTheSeparatingAxisTest) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1, 1);
   const Vec3 half{0.25, 0.25, 0.25};
   std::uint64_t in = 0, out = 0;
-  for (int t = 0; t < 5000; ++t) {
+  for (int t = 0; t < 6000; ++t) {
     const double s = t % 3 == 0 ? 0.2 : (t % 3 == 1 ? 1.0 : 3.0);
-    const Vec3 a{u(rng), u(rng), u(rng)};
+    const Vec3 off = t % 2 == 0 ? Vec3{} : Vec3{1048576.0, -2097152.0, 262144.0};  // cell-aligned
+    const Vec3 a = off + Vec3{u(rng), u(rng), u(rng)};
     const Vec3 b = a + Vec3{u(rng), u(rng), u(rng)} * s;
     const Vec3 c = t % 7 == 0 ? a + (b - a) * 0.3 + Vec3{u(rng), u(rng), u(rng)} * 1e-9 : a + Vec3{u(rng), u(rng), u(rng)} * s;
     const CellOverlap overlaps(a, b, c, half);
     for (int z = -6; z < 6; ++z)
       for (int y = -6; y < 6; ++y)
         for (int x = -6; x < 6; ++x) {
-          const Vec3 ctr{(x + 0.5) * 0.5, (y + 0.5) * 0.5, (z + 0.5) * 0.5};
+          const Vec3 ctr = off + Vec3{(x + 0.5) * 0.5, (y + 0.5) * 0.5, (z + 0.5) * 0.5};
           const bool want = overlap_reference(a, b, c, ctr, half);
           ASSERT_EQ(overlaps(ctr), want) << "triangle " << t << " cell " << x << " " << y << " " << z;
           ASSERT_EQ(triangle_box_overlap(a, b, c, ctr, half), want);
           (want ? in : out) += 1;
         }
   }
-  EXPECT_GT(in, 25000u);
-  EXPECT_GT(out, 250000u);
+  EXPECT_GT(in, 30000u);
+  EXPECT_GT(out, 300000u);
 }
 
 // Random triangles of varied sizes, slivers and degenerate ones; queries near and far.
