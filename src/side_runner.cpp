@@ -510,8 +510,8 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   // in the cache from their conversion to their last sample.
   const bool direct = pivot.in_memory() && index->parts() == 1;
   std::vector<StoredTriangle> buffer[2];
-  auto read_chunk = [&pivot, &chunks, &buffer, direct](std::uint64_t k) {
-    if (!direct) pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), buffer[k % 2]);
+  auto read_chunk = [&pivot, &chunks, &buffer](std::uint64_t k) {
+    pivot.read(chunks[k].first, static_cast<std::size_t>(chunks[k].count), buffer[k % 2]);
   };
   std::uint64_t expected_faces = 0;
   for (const auto& c : chunks) expected_faces += c.count;
@@ -523,11 +523,12 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   std::vector<std::uint32_t> order;                         // the order they are taken in
   std::vector<std::uint64_t> key;
   std::future<void> next;
-  if (start < chunks.size()) next = std::async(std::launch::async, read_chunk, start);
+  // Read ahead (not when the threads read their blocks themselves).
+  if (!direct && start < chunks.size()) next = std::async(std::launch::async, read_chunk, start);
   for (std::uint64_t k = start; k < chunks.size(); ++k) {
-    next.get();
+    if (next.valid()) next.get();
     const std::vector<StoredTriangle>& tris = buffer[k % 2];
-    if (k + 1 < chunks.size()) next = std::async(std::launch::async, read_chunk, k + 1);
+    if (!direct && k + 1 < chunks.size()) next = std::async(std::launch::async, read_chunk, k + 1);
     // The work of a chunk in blocks: runs of at most kFacesPerBlock consecutive faces.
     // With bricks, a block also ends where the brick of the faces' centroids changes, and
     // the blocks are taken brick by brick in the index's order, so that each brick is read

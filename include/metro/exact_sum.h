@@ -21,8 +21,6 @@
 
 namespace metro {
 
-__extension__ typedef unsigned __int128 uint128_t;
-
 class ExactSum {
 public:
   static constexpr int kChunks = 67;
