@@ -442,6 +442,32 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
   }
 }
 
+bool FaceGrid::gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& s) const {
+  int lo[3], hi[3];
+  double n = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = cell_of(box.lo[k], origin_[k], inv_cell_);
+    hi[k] = cell_of(box.hi[k], origin_[k], inv_cell_);
+    n *= static_cast<double>(hi[k] - lo[k] + 1);
+  }
+  if (!(n <= max_cells)) return false;
+  s.begin();
+  const std::uint32_t q = s.query;
+  std::uint32_t cell;
+  for (int z = lo[2]; z <= hi[2]; ++z)
+    for (int y = lo[1]; y <= hi[1]; ++y)
+      for (int x = lo[0]; x <= hi[0]; ++x) {
+        if (!s.acc.probeValue(openvdb::Coord(x, y, z), cell)) continue;
+        for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+          const std::uint32_t t = refs_[k];
+          if (s.stamp[t] == q) continue;
+          s.stamp[t] = q;
+          out.push_back(t);
+        }
+      }
+  return true;
+}
+
 void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scratch& s, std::uint64_t& tested) const {
   s.begin();
   const std::uint32_t q = s.query;

@@ -80,6 +80,12 @@ public:
     for (const auto& h : gs.range) out.push_back({h.d2, std::sqrt(h.d2), 0, h.local, h.point});
   }
   void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch&) const override { grid_->test(p, c.local, best); }
+  // The grid's own, for the sampling loop's bins (side_runner.cpp).
+  bool gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& s) const {
+    return grid_->gather(box, max_cells, out, *static_cast<GridScratch&>(s).s);
+  }
+  const GridTriangle& triangle(std::uint32_t local) const { return grid_->triangle(local); }
+  void test(const Vec3& p, std::uint32_t local, NearestHit& best) const { grid_->test(p, local, best); }
   Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
     return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
   }

@@ -81,6 +81,11 @@ public:
   };
   void within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scratch& scratch, std::uint64_t& tested) const;
 
+  // Every triangle touching a cell that overlaps `box`, each once, appended to `out` as
+  // local indices: false (and nothing appended) if the box spans more than `max_cells`
+  // cells. A triangle with a point in the box is among them (its cell holds it).
+  bool gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& scratch) const;
+
   // The angle-weighted pseudo-normal (Baerentzen & Aanaes 2005) of the mesh at a hit of
   // this grid: the face normal inside a face; on an edge the sum of the unit normals of the
   // faces sharing it, at a vertex their sum weighted by the faces' angles there. Faces are
