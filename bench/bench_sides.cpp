@@ -4,7 +4,8 @@
 // few repetitions is the number to compare.
 //
 //   bench_sides A B [-n SAMPLES] [--threads T] [--reps R] [--side forward|backward]
-//               [--cell-factor F] [--tsv]
+//               [--cell-factor F] [--tsv] [--check]
+// --check: every grouped answer rechecked by its own query (slow; a logic_error if one differs)
 
 #include <oneapi/tbb/global_control.h>
 
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
     else if (a == "--threads" && i + 1 < argc) threads = static_cast<unsigned>(std::atoi(argv[++i]));
     else if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--tsv") tsv = true;
+    else if (a == "--check") o.check_groups = true;
     else if (a == "--cell-factor" && i + 1 < argc) o.cell_factor = std::atof(argv[++i]);
     else if (a == "--side" && i + 1 < argc) only = std::string(argv[++i]) == "backward" ? 1 : 0;
   }

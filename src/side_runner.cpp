@@ -13,19 +13,24 @@
 #include <cmath>
 #include <cstdlib>
 #include <future>
+#include <type_traits>
 
 #include "metro/embree_index.h"
 #include "metro/error.h"
 #include "nearest_index.h"
 
 namespace metro {
-
 namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr std::size_t kFacesPerBlock = 64;
+// A bin's reach is the previous bin's largest distance x kBinMargin + kBinSlack x tile.
+constexpr double kBinMargin = 1.1, kBinSlack = 0.02;
+// Small faces are merged into groups of at most half a tile a side (settle_bin; a tile for
+// settle_group).
+constexpr double kMerge = 0.5;
 constexpr std::size_t kSampleBytes = 12 + 8 + 8 + 8 + 8;    // position, distance, face, weight, raster
 constexpr std::size_t kAggregateBytes = 8 + 8 + 8 + 8 + 4;  // face, sum, weight, max, count
 
@@ -49,6 +54,54 @@ struct ThreadState {
   std::vector<std::uint32_t> keep;  // the candidates kept for a run of samples
   std::vector<double> kd, kux, kuy, kuz, kt;  // theirs, as arrays: d(c, T), u, tilt
   std::vector<StoredTriangle> block;  // the block's faces, when the thread reads them from the store
+  // Bin scratch (settle_bin): the samples in the frame, the faces gathered from the cells.
+  std::vector<double> fx, fy, fz;
+  std::vector<std::uint32_t> gathered;
+  // A face T's plane and its three edges' outward planes within it (unit normals n, m_e
+  // with m_e . n = 0): for a point p, with P = |n . p - k| - w (T lies in the slab of half
+  // width w about n . x = k: w is 0 up to the rounding of n) and E the largest
+  // m_e . p - k_e (T lies behind each), d(p, T)^2 >= max(P, 0)^2 + max(E, 0)^2: exact where
+  // the nearest point is inside the face or on an edge, a little less at a corner. Computed
+  // once per face for the bins in which it comes (a direct-mapped cache).
+  struct FacePlanes {
+    double n[4];
+    double m[3][4];
+    double w;
+  };
+  static constexpr std::size_t kPlaneCache = 2048;
+  std::vector<FacePlanes> plane_cache = std::vector<FacePlanes>(kPlaneCache);
+  std::vector<std::uint32_t> plane_tag = std::vector<std::uint32_t>(kPlaneCache, std::numeric_limits<std::uint32_t>::max());
+  // A face's planes as affine functions f0 + x fU + y fV (+ z fN) of a frame, computed once
+  // for all the bins of a large face (a direct-mapped cache, tagged by face and frame).
+  struct Affine {
+    double f[4][4];  // f0, fU, fV, fN
+    double w;        // FacePlanes::w
+    std::uint32_t local = std::numeric_limits<std::uint32_t>::max();
+    std::uint64_t frame = 0;
+  };
+  static constexpr std::size_t kAffineCache = 1024;
+  std::vector<Affine> affine_cache = std::vector<Affine>(kAffineCache);
+  std::uint64_t frames = 0;  // frames made so far: their ids
+  std::vector<Affine> affine;  // the bin's candidates', before the sort
+  std::vector<double> lb2;  // per candidate, its bound at the sample (squared)
+  std::vector<std::pair<std::uint32_t, NearestHit>> late;  // samples not settled by the first reach
+  std::vector<std::pair<double, std::uint32_t>> order;  // (squared bound, face)
+  // A bin's candidates in increasing order of their bound over the bin (bl), with their
+  // planes as functions of the frame, field by field (nf x 4 arrays of n, then w).
+  struct Candidates {
+    std::vector<double> bl;
+    std::vector<std::uint32_t> loc;
+    std::vector<double> soa;
+    std::size_t n = 0;
+    void resize(std::size_t count, int nf) {
+      n = count;
+      bl.resize(count);
+      loc.resize(count);
+      soa.resize((static_cast<std::size_t>(nf) * 4 + 1) * count);
+    }
+  };
+  Candidates bin_set;
+  double bin_delta = -1;  // the previous bin's reach: its largest distance, with a margin
   double last_d0 = -1;  // the previous group's distance to the other mesh
   bool check = false;   // CompareOptions::check_groups
 };
@@ -249,6 +302,318 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
   ts.hint.local = ts.hits[n - 1].local;
 }
 
+// The offsets come from the corners themselves (the largest m . v, the extent of n . v),
+// so that the bound holds whatever the rounding of the normals.
+ThreadState::FacePlanes face_planes(const GridTriangle& t) {
+  ThreadState::FacePlanes f{};
+  if (!(t.inv_det > 0)) return f;  // a sliver: the bound is 0, the face always tested
+  Vec3 n = cross(t.b - t.a, t.c - t.a);
+  n = n / norm(n);
+  const double ka = dot(n, t.a), kb = dot(n, t.b), kc = dot(n, t.c);
+  const double lo = std::min({ka, kb, kc}), hi = std::max({ka, kb, kc});
+  f.n[0] = n.x, f.n[1] = n.y, f.n[2] = n.z, f.n[3] = 0.5 * (lo + hi);
+  f.w = 0.5 * (hi - lo);
+  const Vec3 v[3] = {t.a, t.b, t.c};
+  for (int e = 0; e < 3; ++e) {
+    const Vec3& o = v[e];
+    Vec3 m = cross(v[(e + 1) % 3] - o, n);
+    m = m / norm(m);
+    if (dot(m, v[(e + 2) % 3] - o) > 0) m = -m;
+    f.m[e][0] = m.x, f.m[e][1] = m.y, f.m[e][2] = m.z, f.m[e][3] = std::max({dot(m, t.a), dot(m, t.b), dot(m, t.c)});
+  }
+  return f;
+}
+
+// The bounds of ThreadState::FacePlanes at the point (x, y) of a bin's frame, for n faces
+// whose planes are given there as affine functions f0 + x fU + y fV, field by field (12
+// arrays of n, then the slab half widths w), squared, into lb2: a loop the compiler
+// vectorises.
+void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n;
+  const double *__restrict a0 = f + 3 * n, *__restrict au = f + 4 * n, *__restrict av = f + 5 * n;
+  const double *__restrict b0 = f + 6 * n, *__restrict bu = f + 7 * n, *__restrict bv = f + 8 * n;
+  const double *__restrict c0 = f + 9 * n, *__restrict cu = f + 10 * n, *__restrict cv = f + 11 * n;
+  const double* __restrict w = f + 12 * n;
+  for (std::size_t q = 0; q < n; ++q) {
+    double P = std::fabs(p0[q] + pu[q] * x + pv[q] * y) - w[q];
+    P = P > 0.0 ? P : 0.0;
+    const double E0 = a0[q] + au[q] * x + av[q] * y;
+    const double E1 = b0[q] + bu[q] * x + bv[q] * y;
+    const double E2 = c0[q] + cu[q] * x + cv[q] * y;
+    double E = E0 > 0.0 ? E0 : 0.0;
+    E = E1 > E ? E1 : E;
+    E = E2 > E ? E2 : E;
+    lb2[q] = P * P + E * E;
+  }
+}
+
+// The same for points (x, y, z) off the frame's plane: f0 + x fU + y fV + z fN (16 arrays,
+// then w).
+void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double z, double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n, *__restrict pn = f + 3 * n;
+  const double *__restrict a0 = f + 4 * n, *__restrict au = f + 5 * n, *__restrict av = f + 6 * n, *__restrict an = f + 7 * n;
+  const double *__restrict b0 = f + 8 * n, *__restrict bu = f + 9 * n, *__restrict bv = f + 10 * n, *__restrict bn = f + 11 * n;
+  const double *__restrict c0 = f + 12 * n, *__restrict cu = f + 13 * n, *__restrict cv = f + 14 * n, *__restrict cn = f + 15 * n;
+  const double* __restrict w = f + 16 * n;
+  for (std::size_t q = 0; q < n; ++q) {
+    double P = std::fabs(p0[q] + pu[q] * x + pv[q] * y + pn[q] * z) - w[q];
+    P = P > 0.0 ? P : 0.0;
+    const double E0 = a0[q] + au[q] * x + av[q] * y + an[q] * z;
+    const double E1 = b0[q] + bu[q] * x + bv[q] * y + bn[q] * z;
+    const double E2 = c0[q] + cu[q] * x + cv[q] * y + cn[q] * z;
+    double E = E0 > 0.0 ? E0 : 0.0;
+    E = E1 > E ? E1 : E;
+    E = E2 > E ? E2 : E;
+    lb2[q] = P * P + E * E;
+  }
+}
+
+// Orthonormal axes for the bins' bounds: a large pivot face's lattice frame and normal.
+struct BinFrame {
+  Vec3 o, U, V, N;
+  std::uint64_t id;  // distinct for every frame a thread makes (ThreadState::frames)
+};
+
+BinFrame bin_frame(const FaceFrame& f, const Triangle& t, std::uint64_t id) {
+  if (!f.valid || !(f.H > 0)) return {t[0], {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, id};
+  return {f.o, f.U, f.V, cross(f.U, f.V), id};
+}
+
+// Settles the samples `bin` with the grid's own cells: a block of one large face's lattice
+// (`planar`: the frame is the face's, the samples on its plane) or the samples of a few
+// small neighbouring faces (the world's axes). The faces touching the cells within a reach
+// delta of the bin's box are gathered once: every face within delta of a sample is among
+// them. Each keeps, as affine functions of the frame, the planes of ThreadState::
+// FacePlanes, whose bound is nearly the exact distance at a few multiplications. Those
+// whose bound over the whole bin exceeds delta are dropped, the others sorted by it. Each
+// sample tests first the face that answered the previous sample, then computes every
+// candidate's bound at once and tests, in order, those whose bound does not exceed its
+// best so far, until the bin's bound does. A best within delta is proven (every face
+// nearer is gathered); the samples whose best is farther are settled again with a reach
+// doubled each time. delta is the previous bin's largest distance with a margin (at
+// first, or after a bin left to settle_group, from one query). Exact: the answer is the
+// same as one query per sample, since a face skipped is farther than the best or as far
+// with a higher id (bounds are weakened by their rounding). Returns false, having done
+// nothing, when the bin is far from the other mesh or its reach spans too many cells.
+template <class Finish>
+bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std::uint32_t>& bin, const BinFrame& fr,
+                bool planar, double tile, Finish&& finish) {
+  const std::size_t n = bin.size();
+  ts.fx.resize(n);
+  ts.fy.resize(n);
+  ts.fz.resize(n);
+  Box3 world, local;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& p = ts.samples[bin[i]].p;
+    const Vec3 w = p - fr.o;
+    const Vec3 f{dot(w, fr.U), dot(w, fr.V), dot(w, fr.N)};
+    ts.fx[i] = f.x;
+    ts.fy[i] = f.y;
+    ts.fz[i] = f.z;
+    world.add(p);
+    local.add(f);
+  }
+  double delta = ts.bin_delta;
+  if (!(delta >= 0)) {
+    // d(p) <= d(c) + |p - c| for every sample p.
+    const Vec3 c = world.center();
+    const double d0 = std::sqrt(index.nearest(c, ts.hint, *ts.scratch, ts.tested).d2);
+    delta = (d0 + 0.5 * world.diagonal()) * (1 + 1e-9);
+  }
+  if (!(delta <= 4 * tile)) {
+    ts.bin_delta = -1;
+    return false;
+  }
+  // Rounding: coordinates are rounded at the scale M, and every bound is within a few
+  // roundings of M of its exact value.
+  const double eps = 64 * std::numeric_limits<double>::epsilon();
+  const double M = std::max({std::fabs(fr.o.x), std::fabs(fr.o.y), std::fabs(fr.o.z)}) + world.diagonal() + 4 * tile;
+  // The bounds take the samples on the face's plane (z = 0): their z, rounding noise, is
+  // added to the tolerance.
+  const double tol = eps * M + (planar ? std::max(std::fabs(local.lo.z), std::fabs(local.hi.z)) : 0.0);
+
+  const int nf = planar ? 3 : 4;  // coefficients of a plane: f0, fU, fV (and fN off-plane)
+  // The candidates for samples in `wbox` (world) and `fbox` (frame): the faces gathered from
+  // the cells within `reach` of wbox whose bound over fbox is at most reach, in increasing
+  // order of it, into ts.bin_set. False if the reach spans too many cells.
+  auto candidates = [&](const Box3& wbox, const Box3& fbox, double reach) {
+    Box3 cells = wbox;
+    const Vec3 grow{reach + tol, reach + tol, reach + tol};
+    cells.lo = cells.lo - grow;
+    cells.hi = cells.hi + grow;
+    ts.gathered.clear();
+    if (!index.gather(cells, 64, ts.gathered, *ts.scratch)) return false;
+    const double r2 = (reach + tol) * (reach + tol);
+    // Over the frame box (planar: z within rounding of 0), an affine function
+    // f0 + x fU + y fV + z fN ranges over its centre value +- |fU| hx + |fV| hy + |fN| hz.
+    const double cx = 0.5 * (fbox.lo.x + fbox.hi.x), cy = 0.5 * (fbox.lo.y + fbox.hi.y);
+    const double hx = 0.5 * (fbox.hi.x - fbox.lo.x), hy = 0.5 * (fbox.hi.y - fbox.lo.y);
+    const double cz = planar ? 0.0 : 0.5 * (fbox.lo.z + fbox.hi.z), hz = planar ? 0.0 : 0.5 * (fbox.hi.z - fbox.lo.z);
+    // The reach box in float, rounded outwards, against the faces' float boxes.
+    float rlo[3], rhi[3];
+    for (int k = 0; k < 3; ++k) {
+      rlo[k] = std::nextafter(static_cast<float>(wbox.lo[k] - (reach + tol)), -INFINITY);
+      rhi[k] = std::nextafter(static_cast<float>(wbox.hi[k] + (reach + tol)), INFINITY);
+    }
+    ts.order.clear();
+    ts.affine.clear();
+    for (std::uint32_t t : ts.gathered) {
+      const GridTriangle& g = index.triangle(t);
+      // Its bounding box first: a cheap cut of the faces beyond the reach in some axis.
+      if (g.lo[0] > rhi[0] || g.hi[0] < rlo[0] || g.lo[1] > rhi[1] || g.hi[1] < rlo[1] || g.lo[2] > rhi[2] ||
+          g.hi[2] < rlo[2])
+        continue;
+      // Then its planes as functions of the frame (the same for every bin of the face), and
+      // their bound over the bin.
+      const std::size_t aslot = t & (ThreadState::kAffineCache - 1);
+      ThreadState::Affine& af = ts.affine_cache[aslot];
+      if (af.local != t || af.frame != fr.id) {
+        const std::size_t slot = t & (ThreadState::kPlaneCache - 1);
+        if (ts.plane_tag[slot] != t) {
+          ts.plane_cache[slot] = face_planes(g);
+          ts.plane_tag[slot] = t;
+        }
+        const ThreadState::FacePlanes& f = ts.plane_cache[slot];
+        for (int e = 0; e < 4; ++e) {
+          const double* m = e == 0 ? f.n : f.m[e - 1];
+          af.f[e][0] = m[0] * fr.o.x + m[1] * fr.o.y + m[2] * fr.o.z - m[3];
+          af.f[e][1] = m[0] * fr.U.x + m[1] * fr.U.y + m[2] * fr.U.z;
+          af.f[e][2] = m[0] * fr.V.x + m[1] * fr.V.y + m[2] * fr.V.z;
+          af.f[e][3] = m[0] * fr.N.x + m[1] * fr.N.y + m[2] * fr.N.z;
+        }
+        af.w = f.w;
+        af.local = t;
+        af.frame = fr.id;
+      }
+      double lo[4];
+      for (int e = 0; e < 4; ++e) {
+        const double mid = af.f[e][0] + af.f[e][1] * cx + af.f[e][2] * cy + af.f[e][3] * cz;
+        const double half = std::fabs(af.f[e][1]) * hx + std::fabs(af.f[e][2]) * hy + std::fabs(af.f[e][3]) * hz;
+        lo[e] = e == 0 ? std::max(0.0, std::max(mid - half, -(mid + half)) - af.w) : mid - half;
+      }
+      const double E = std::max(std::max(0.0, lo[1]), std::max(lo[2], lo[3]));
+      const double b2 = lo[0] * lo[0] + E * E;
+      if (b2 > r2) continue;
+      // A copy: another face of the bin may take the same cache slot.
+      ts.order.push_back({b2, static_cast<std::uint32_t>(ts.affine.size())});
+      ts.affine.push_back(af);
+    }
+    // Few: an insertion sort.
+    for (std::size_t q = 1; q < ts.order.size(); ++q)
+      for (std::size_t m = q; m > 0 && ts.order[m] < ts.order[m - 1]; --m) std::swap(ts.order[m], ts.order[m - 1]);
+    const std::size_t nc = ts.order.size();
+    ThreadState::Candidates& cs = ts.bin_set;
+    cs.resize(nc, nf);
+    if (ts.lb2.size() < nc) ts.lb2.resize(nc);
+    for (std::size_t q = 0; q < nc; ++q) {
+      const ThreadState::Affine& af = ts.affine[ts.order[q].second];
+      cs.bl[q] = std::sqrt(ts.order[q].first);
+      cs.loc[q] = af.local;
+      for (int e = 0; e < 4; ++e)
+        for (int k = 0; k < nf; ++k) cs.soa[static_cast<std::size_t>(nf * e + k) * nc + q] = af.f[e][k];
+      cs.soa[static_cast<std::size_t>(4 * nf) * nc + q] = af.w;
+    }
+    return true;
+  };
+  // Improves `best` of sample i with the candidates; `skip` is a face already tested.
+  auto settle = [&](std::size_t i, NearestHit& best, std::uint32_t skip, const ThreadState::Candidates& cs) {
+    const Vec3& p = ts.samples[bin[i]].p;
+    const double* __restrict bl = cs.bl.data();
+    const std::uint32_t* __restrict bloc = cs.loc.data();
+    const std::size_t nc = cs.n;
+    double limit = std::sqrt(best.d2) + tol;
+    // Every candidate's bound at p at once (vectorised), then the candidates in order.
+    if (planar) bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.lb2.data());
+    else bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
+    const double* __restrict lb2 = ts.lb2.data();
+    double l2 = limit * limit;
+    for (std::size_t q = 0; q < nc; ++q) {
+      if (bl[q] > limit) break;
+      if (lb2[q] > l2 || bloc[q] == skip) continue;
+      const double before = best.d2;
+      const std::uint32_t before_face = best.face;
+      index.test(p, bloc[q], best);
+      ++ts.tested;
+      if (best.d2 != before || best.face != before_face) {
+        limit = std::sqrt(best.d2) + tol;
+        l2 = limit * limit;
+      }
+    }
+  };
+  auto check = [&](std::size_t i, const NearestHit& best) {
+    if (!ts.check) return;
+    NearestIndex::Hint fresh;
+    std::uint64_t unused = 0;
+    const NearestHit ref = index.nearest(ts.samples[bin[i]].p, fresh, *ts.scratch, unused);
+    if (ref.d2 != best.d2 || ref.face != best.face)
+      throw std::logic_error("a sample's bin answer (face " + std::to_string(best.face) +
+                             ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+  };
+
+  if (!candidates(world, local, delta)) {
+    ts.bin_delta = -1;
+    return false;
+  }
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::uint32_t answer = ts.hint.part == 0 ? ts.hint.local : kNone;
+  double dmax2 = 0;
+  ts.late.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    NearestHit best;
+    if (answer != kNone) {
+      index.test(ts.samples[bin[i]].p, answer, best);
+      ++ts.tested;
+    }
+    settle(i, best, answer, ts.bin_set);
+    answer = best.local;
+    if (!(std::sqrt(best.d2) <= delta)) {
+      // Not proven by the faces gathered: settled below, with a longer reach.
+      ts.late.push_back({static_cast<std::uint32_t>(i), best});
+      continue;
+    }
+    check(i, best);
+    dmax2 = std::max(dmax2, best.d2);
+    finish(bin[i], best);
+  }
+  // The late samples: the reach doubles (up to the largest of their bests, which bounds
+  // every answer) until each is proven; a reach too wide for the cells, or far from the
+  // other mesh, leaves the rest to their own queries.
+  for (double reach = delta; !ts.late.empty();) {
+    Box3 wl, fl;
+    double worst = 0;
+    for (const auto& [i, best] : ts.late) {
+      wl.add(ts.samples[bin[i]].p);
+      fl.add(Vec3{ts.fx[i], ts.fy[i], ts.fz[i]});
+      worst = std::max(worst, std::sqrt(best.d2));
+    }
+    reach = std::min(2 * reach, worst * (1 + 1e-9));
+    const bool ok = reach <= 4 * tile && candidates(wl, fl, reach);
+    std::size_t kept = 0;
+    for (auto& [i, best] : ts.late) {
+      if (ok) {
+        settle(i, best, best.local, ts.bin_set);
+        if (!(std::sqrt(best.d2) <= reach)) {
+          ts.late[kept++] = {i, best};
+          continue;
+        }
+      } else {
+        NearestIndex::Hint h;
+        h.part = 0;
+        h.local = best.local;
+        best = index.nearest(ts.samples[bin[i]].p, h, *ts.scratch, ts.tested);
+      }
+      check(i, best);
+      dmax2 = std::max(dmax2, best.d2);
+      finish(bin[i], best);
+    }
+    ts.late.resize(kept);
+  }
+  ts.hint.part = 0;
+  ts.hint.local = answer;
+  ts.bin_delta = std::sqrt(dmax2) * kBinMargin + kBinSlack * tile;
+  return true;
+}
+
 // Samples the faces [f0, f1) of `tris` and locates every sample, in coherent groups:
 // consecutive faces (the store is in Morton order, so they are neighbours) merged while
 // their samples fit in a box of side `tile`, and faces larger than that cut into tiles of
@@ -274,8 +639,17 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
     ts.error[k] = signed_error(index, hit, ts.hint, *ts.scratch, ts.samples[k].p, ts.normals[face], sign);
   };
   Box3 open;  // the group being formed from small faces
+  const double merge = std::is_same_v<Index, MemoryIndex> ? kMerge * tile : tile;  // its largest side
   auto flush = [&]() {
-    if (!ts.group.empty()) settle_group(index, ts, ts.group, tile, finish);
+    if (ts.group.empty()) {
+    } else if constexpr (std::is_same_v<Index, MemoryIndex>) {
+      // Samples of several faces: the world's axes from the first sample, off-plane.
+      const BinFrame world{ts.samples[ts.group[0]].p, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, ++ts.frames};
+      if (ts.group.size() == 1 || !settle_bin(index, ts, ts.group, world, false, tile, finish))
+        settle_group(index, ts, ts.group, tile, finish);
+    } else {
+      settle_group(index, ts, ts.group, tile, finish);
+    }
     ts.group.clear();
     open = Box3();
   };
@@ -289,7 +663,7 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
       Box3 merged = open;
       merged.add(box);
       const Vec3 m = merged.size();
-      if (std::max({m.x, m.y, m.z}) > tile) flush();
+      if (std::max({m.x, m.y, m.z}) > merge) flush();
       open.add(box);
       for (std::uint32_t k = s0; k < s1; ++k) ts.group.push_back(k);
       continue;
@@ -301,6 +675,7 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
       // i increasing along a row. A bin is a block of n x n lattice points (n h about the
       // tile), so a band of n rows gives its bins, left to right, without a sort.
       const auto n = std::max<std::int32_t>(1, static_cast<std::int32_t>(std::lround(tile / sp.h)));
+      const BinFrame frame = bin_frame(face_frame(tris[f0 + f].v), tris[f0 + f].v, ++ts.frames);
       for (std::uint32_t k = s0; k < s1;) {
         const std::int32_t band = ts.samples[k].j / n;
         std::uint32_t e = k;
@@ -309,13 +684,18 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
         if (ts.columns.size() < static_cast<std::size_t>(columns)) ts.columns.resize(columns);
         for (std::int32_t b = 0; b < columns; ++b) ts.columns[b].clear();
         for (std::uint32_t m = k; m < e; ++m) ts.columns[ts.samples[m].i / n].push_back(m);
-        for (std::int32_t b = 0; b < columns; ++b)
-          if (!ts.columns[b].empty()) settle_group(index, ts, ts.columns[b], tile, finish);
+        for (std::int32_t b = 0; b < columns; ++b) {
+          if (ts.columns[b].empty()) continue;
+          if constexpr (std::is_same_v<Index, MemoryIndex>)
+            if (ts.columns[b].size() > 1 && settle_bin(index, ts, ts.columns[b], frame, true, tile, finish)) continue;
+          settle_group(index, ts, ts.columns[b], tile, finish);
+        }
         k = e;
       }
       continue;
     }
     const FaceFrame fr = face_frame(tris[f0 + f].v);
+    const BinFrame frame = bin_frame(fr, tris[f0 + f].v, ++ts.frames);
     ts.bins.clear();
     for (std::uint32_t k = s0; k < s1; ++k) {
       const Vec3 d = ts.samples[k].p - fr.o;
@@ -329,6 +709,8 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
       ts.group.clear();
       while (j < ts.bins.size() && ts.bins[j].first == ts.bins[i].first) ts.group.push_back(ts.bins[j++].second);
       i = j;
+      if constexpr (std::is_same_v<Index, MemoryIndex>)
+        if (ts.group.size() > 1 && settle_bin(index, ts, ts.group, frame, true, tile, finish)) continue;
       settle_group(index, ts, ts.group, tile, finish);
     }
     ts.group.clear();

@@ -189,6 +189,17 @@ TEST(Compare, GroupAnswersEqualSingleQueries) {
       o.memory_limit = std::uint64_t(32) << 20;  // many chunks, bricks for the larger meshes
       EXPECT_NO_THROW(run_compare(o)) << a;
     }
+    // In memory the samples are settled in bins with the grid's cells (settle_bin), and by
+    // scan conversion and by -r.
+    for (bool montecarlo : {false, true}) {
+      CompareOptions o = options(datasets() + "/" + a, datasets() + "/" + b);
+      o.symmetric = true;
+      o.check_groups = true;
+      o.montecarlo = montecarlo;
+      o.samples = 300000;
+      o.memory_limit = std::uint64_t(2) << 30;
+      EXPECT_NO_THROW(run_compare(o)) << a << (montecarlo ? " -r" : "");
+    }
   }
 }
 
