@@ -87,7 +87,7 @@ struct ThreadState {
   std::vector<std::pair<std::uint32_t, NearestHit>> late;  // samples not settled by the first reach
   std::vector<std::pair<double, std::uint32_t>> order;  // (squared bound, face)
   // A bin's candidates in increasing order of their bound over the bin (bl), with their
-  // planes as functions of the frame, field by field (nf x 4 arrays of n, then w).
+  // planes as functions of the frame, field by field (nf x 4 arrays of n).
   struct Candidates {
     std::vector<double> bl;
     std::vector<std::uint32_t> loc;
@@ -97,7 +97,7 @@ struct ThreadState {
       n = count;
       bl.resize(count);
       loc.resize(count);
-      soa.resize((static_cast<std::size_t>(nf) * 4 + 1) * count);
+      soa.resize(static_cast<std::size_t>(nf) * 4 * count);
     }
   };
   Candidates bin_set;
@@ -302,41 +302,42 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
   ts.hint.local = ts.hits[n - 1].local;
 }
 
-// The offsets come from the corners themselves (the largest m . v, the extent of n . v),
-// so that the bound holds whatever the rounding of the normals.
+// The offsets come from the corners themselves (the largest m . v, the extent of n . v,
+// from the corners' differences, which are exact to their own rounding), so that the bound
+// holds whatever the rounding of the normals.
 ThreadState::FacePlanes face_planes(const GridTriangle& t) {
   ThreadState::FacePlanes f{};
   if (!(t.inv_det > 0)) return f;  // a sliver: the bound is 0, the face always tested
-  Vec3 n = cross(t.b - t.a, t.c - t.a);
+  const Vec3 ab = t.b - t.a, ac = t.c - t.a;
+  Vec3 n = cross(ab, ac);
   n = n / norm(n);
-  const double ka = dot(n, t.a), kb = dot(n, t.b), kc = dot(n, t.c);
-  const double lo = std::min({ka, kb, kc}), hi = std::max({ka, kb, kc});
-  f.n[0] = n.x, f.n[1] = n.y, f.n[2] = n.z, f.n[3] = 0.5 * (lo + hi);
+  const double db = dot(n, ab), dc = dot(n, ac);
+  const double lo = std::min({0.0, db, dc}), hi = std::max({0.0, db, dc});
+  f.n[0] = n.x, f.n[1] = n.y, f.n[2] = n.z, f.n[3] = dot(n, t.a) + 0.5 * (lo + hi);
   f.w = 0.5 * (hi - lo);
   const Vec3 v[3] = {t.a, t.b, t.c};
   for (int e = 0; e < 3; ++e) {
     const Vec3& o = v[e];
-    Vec3 m = cross(v[(e + 1) % 3] - o, n);
+    const Vec3 d = v[(e + 1) % 3] - o;
+    Vec3 m = cross(d, n);
     m = m / norm(m);
-    if (dot(m, v[(e + 2) % 3] - o) > 0) m = -m;
-    f.m[e][0] = m.x, f.m[e][1] = m.y, f.m[e][2] = m.z, f.m[e][3] = std::max({dot(m, t.a), dot(m, t.b), dot(m, t.c)});
+    if (dot(m, v[(e + 2) % 3] - o) > 0) m = -m;  // the third corner behind: m . (v - o) <= 0
+    f.m[e][0] = m.x, f.m[e][1] = m.y, f.m[e][2] = m.z, f.m[e][3] = dot(m, o) + std::max(0.0, dot(m, d));
   }
   return f;
 }
 
 // The bounds of ThreadState::FacePlanes at the point (x, y) of a bin's frame, for n faces
 // whose planes are given there as affine functions f0 + x fU + y fV, field by field (12
-// arrays of n, then the slab half widths w), squared, into lb2: a loop the compiler
-// vectorises.
-void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n;
-  const double *__restrict a0 = f + 3 * n, *__restrict au = f + 4 * n, *__restrict av = f + 5 * n;
-  const double *__restrict b0 = f + 6 * n, *__restrict bu = f + 7 * n, *__restrict bv = f + 8 * n;
-  const double *__restrict c0 = f + 9 * n, *__restrict cu = f + 10 * n, *__restrict cv = f + 11 * n;
-  const double* __restrict w = f + 12 * n;
+// arrays of stride s), squared, into lb2: a loop the compiler vectorises. The slab's half
+// width w is left out (see settle_bin: it is within the tolerance, or the plane is 0).
+void bounds_at(const double* __restrict f, std::size_t s, std::size_t n, double x, double y, double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + s, *__restrict pv = f + 2 * s;
+  const double *__restrict a0 = f + 3 * s, *__restrict au = f + 4 * s, *__restrict av = f + 5 * s;
+  const double *__restrict b0 = f + 6 * s, *__restrict bu = f + 7 * s, *__restrict bv = f + 8 * s;
+  const double *__restrict c0 = f + 9 * s, *__restrict cu = f + 10 * s, *__restrict cv = f + 11 * s;
   for (std::size_t q = 0; q < n; ++q) {
-    double P = std::fabs(p0[q] + pu[q] * x + pv[q] * y) - w[q];
-    P = P > 0.0 ? P : 0.0;
+    const double P = p0[q] + pu[q] * x + pv[q] * y;
     const double E0 = a0[q] + au[q] * x + av[q] * y;
     const double E1 = b0[q] + bu[q] * x + bv[q] * y;
     const double E2 = c0[q] + cu[q] * x + cv[q] * y;
@@ -347,17 +348,15 @@ void bounds_at(const double* __restrict f, std::size_t n, double x, double y, do
   }
 }
 
-// The same for points (x, y, z) off the frame's plane: f0 + x fU + y fV + z fN (16 arrays,
-// then w).
-void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double z, double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n, *__restrict pn = f + 3 * n;
-  const double *__restrict a0 = f + 4 * n, *__restrict au = f + 5 * n, *__restrict av = f + 6 * n, *__restrict an = f + 7 * n;
-  const double *__restrict b0 = f + 8 * n, *__restrict bu = f + 9 * n, *__restrict bv = f + 10 * n, *__restrict bn = f + 11 * n;
-  const double *__restrict c0 = f + 12 * n, *__restrict cu = f + 13 * n, *__restrict cv = f + 14 * n, *__restrict cn = f + 15 * n;
-  const double* __restrict w = f + 16 * n;
+// The same for points (x, y, z) off the frame's plane: f0 + x fU + y fV + z fN (16 arrays).
+void bounds_at(const double* __restrict f, std::size_t s, std::size_t n, double x, double y, double z,
+               double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + s, *__restrict pv = f + 2 * s, *__restrict pn = f + 3 * s;
+  const double *__restrict a0 = f + 4 * s, *__restrict au = f + 5 * s, *__restrict av = f + 6 * s, *__restrict an = f + 7 * s;
+  const double *__restrict b0 = f + 8 * s, *__restrict bu = f + 9 * s, *__restrict bv = f + 10 * s, *__restrict bn = f + 11 * s;
+  const double *__restrict c0 = f + 12 * s, *__restrict cu = f + 13 * s, *__restrict cv = f + 14 * s, *__restrict cn = f + 15 * s;
   for (std::size_t q = 0; q < n; ++q) {
-    double P = std::fabs(p0[q] + pu[q] * x + pv[q] * y + pn[q] * z) - w[q];
-    P = P > 0.0 ? P : 0.0;
+    const double P = p0[q] + pu[q] * x + pv[q] * y + pn[q] * z;
     const double E0 = a0[q] + au[q] * x + av[q] * y + an[q] * z;
     const double E1 = b0[q] + bu[q] * x + bv[q] * y + bn[q] * z;
     const double E2 = c0[q] + cu[q] * x + cv[q] * y + cn[q] * z;
@@ -509,9 +508,14 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
       const ThreadState::Affine& af = ts.affine[ts.order[q].second];
       cs.bl[q] = std::sqrt(ts.order[q].first);
       cs.loc[q] = af.local;
+      // The face's plane without its slab: |P| exceeds the slab's distance by at most w,
+      // which half the tolerance covers; a face whose w does not fit in it (a normal rounded
+      // far off: near a sliver) has its plane left out, its bound from the edges alone.
+      double* col = cs.soa.data() + q;
       for (int e = 0; e < 4; ++e)
-        for (int k = 0; k < nf; ++k) cs.soa[static_cast<std::size_t>(nf * e + k) * nc + q] = af.f[e][k];
-      cs.soa[static_cast<std::size_t>(4 * nf) * nc + q] = af.w;
+        for (int k = 0; k < nf; ++k) col[static_cast<std::size_t>(nf * e + k) * nc] = af.f[e][k];
+      if (!(af.w <= 0.5 * tol))
+        for (int k = 0; k < nf; ++k) col[static_cast<std::size_t>(k) * nc] = 0.0;
     }
     return true;
   };
@@ -523,8 +527,8 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     const std::size_t nc = cs.n;
     double limit = std::sqrt(best.d2) + tol;
     // Every candidate's bound at p at once (vectorised), then the candidates in order.
-    if (planar) bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.lb2.data());
-    else bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
+    if (planar) bounds_at(cs.soa.data(), nc, nc, ts.fx[i], ts.fy[i], ts.lb2.data());
+    else bounds_at(cs.soa.data(), nc, nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
     const double* __restrict lb2 = ts.lb2.data();
     double l2 = limit * limit;
     for (std::size_t q = 0; q < nc; ++q) {
