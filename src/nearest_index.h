@@ -85,6 +85,7 @@ public:
     return grid_->gather(box, max_cells, out, *static_cast<GridScratch&>(s).s);
   }
   const GridTriangle& triangle(std::uint32_t local) const { return grid_->triangle(local); }
+  double scale() const { return grid_->scale(); }
   void test(const Vec3& p, std::uint32_t local, NearestHit& best) const { grid_->test(p, local, best); }
   Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
     return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);

@@ -423,10 +423,13 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     ts.bin_delta = -1;
     return false;
   }
-  // Rounding: coordinates are rounded at the scale M, and every bound is within a few
-  // roundings of M of its exact value.
+  // Rounding: coordinates (the samples', the frame's origin, the other mesh's corners) are
+  // rounded at the scale M, and every bound is within a few roundings of M of its value.
   const double eps = 64 * std::numeric_limits<double>::epsilon();
-  const double M = std::max({std::fabs(fr.o.x), std::fabs(fr.o.y), std::fabs(fr.o.z)}) + world.diagonal() + 4 * tile;
+  const double M = std::max({std::fabs(fr.o.x), std::fabs(fr.o.y), std::fabs(fr.o.z), std::fabs(world.lo.x),
+                             std::fabs(world.lo.y), std::fabs(world.lo.z), std::fabs(world.hi.x), std::fabs(world.hi.y),
+                             std::fabs(world.hi.z), index.scale()}) +
+                   world.diagonal() + 4 * tile;
   // The bounds take the samples on the face's plane (z = 0): their z, rounding noise, is
   // added to the tolerance.
   const double tol = eps * M + (planar ? std::max(std::fabs(local.lo.z), std::fabs(local.hi.z)) : 0.0);

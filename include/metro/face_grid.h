@@ -102,6 +102,7 @@ public:
   std::size_t cells() const { return cell_begin_.empty() ? 0 : cell_begin_.size() - 1; }
   std::size_t references() const { return refs_.size(); }
   double cell_size() const { return cell_; }
+  double scale() const { return scale_; }  // the largest coordinate magnitude
   std::size_t memory_bytes() const;
 
   // Tests `p` against one triangle and updates `best`.
