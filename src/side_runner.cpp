@@ -139,6 +139,19 @@ inline double signed_error(const Index& index, const NearestHit& hit, const Near
   return s >= 0 || s * s <= 1e-24 * dot(n, n) * hit.d2 ? e : -e;
 }
 
+// CompareOptions::check_groups: a grouped answer must be exactly (distance and face) what
+// the sample's own query gives.
+template <class Index>
+void check_answer(const Index& index, ThreadState& ts, const Vec3& p, const NearestHit& best, const char* what) {
+  if (!ts.check) return;
+  NearestIndex::Hint fresh;
+  std::uint64_t unused = 0;
+  const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
+  if (ref.d2 != best.d2 || ref.face != best.face)
+    throw std::logic_error(std::string("a sample's ") + what + " answer (face " + std::to_string(best.face) +
+                           ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+}
+
 // Settles the samples `group` of ts.samples at once. With c the group's centre and r its
 // radius, the nearest face T0 to c at d0 bounds every sample's distance by d0 + r, so only
 // faces within d0 + 2r of c can be nearest to any sample of the group
@@ -285,14 +298,7 @@ void settle_group(const Index& index, ThreadState& ts, const std::vector<std::ui
           }
         }
       }
-      if (ts.check) {
-        NearestIndex::Hint fresh;
-        std::uint64_t unused = 0;
-        const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
-        if (ref.d2 != best.d2 || ref.face != best.face)
-          throw std::logic_error("a sample's group answer (face " + std::to_string(best.face) +
-                                 ") differs from its own query's (face " + std::to_string(ref.face) + ")");
-      }
+      check_answer(index, ts, p, best, "group");
       finish(k, best);
     }
     first = answer;
@@ -329,13 +335,13 @@ ThreadState::FacePlanes face_planes(const GridTriangle& t) {
 
 // The bounds of ThreadState::FacePlanes at the point (x, y) of a bin's frame, for n faces
 // whose planes are given there as affine functions f0 + x fU + y fV, field by field (12
-// arrays of stride s), squared, into lb2: a loop the compiler vectorises. The slab's half
+// arrays of n), squared, into lb2: a loop the compiler vectorises. The slab's half
 // width w is left out (see settle_bin: it is within the tolerance, or the plane is 0).
-void bounds_at(const double* __restrict f, std::size_t s, std::size_t n, double x, double y, double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + s, *__restrict pv = f + 2 * s;
-  const double *__restrict a0 = f + 3 * s, *__restrict au = f + 4 * s, *__restrict av = f + 5 * s;
-  const double *__restrict b0 = f + 6 * s, *__restrict bu = f + 7 * s, *__restrict bv = f + 8 * s;
-  const double *__restrict c0 = f + 9 * s, *__restrict cu = f + 10 * s, *__restrict cv = f + 11 * s;
+void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n;
+  const double *__restrict a0 = f + 3 * n, *__restrict au = f + 4 * n, *__restrict av = f + 5 * n;
+  const double *__restrict b0 = f + 6 * n, *__restrict bu = f + 7 * n, *__restrict bv = f + 8 * n;
+  const double *__restrict c0 = f + 9 * n, *__restrict cu = f + 10 * n, *__restrict cv = f + 11 * n;
   for (std::size_t q = 0; q < n; ++q) {
     const double P = p0[q] + pu[q] * x + pv[q] * y;
     const double E0 = a0[q] + au[q] * x + av[q] * y;
@@ -349,12 +355,11 @@ void bounds_at(const double* __restrict f, std::size_t s, std::size_t n, double 
 }
 
 // The same for points (x, y, z) off the frame's plane: f0 + x fU + y fV + z fN (16 arrays).
-void bounds_at(const double* __restrict f, std::size_t s, std::size_t n, double x, double y, double z,
-               double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + s, *__restrict pv = f + 2 * s, *__restrict pn = f + 3 * s;
-  const double *__restrict a0 = f + 4 * s, *__restrict au = f + 5 * s, *__restrict av = f + 6 * s, *__restrict an = f + 7 * s;
-  const double *__restrict b0 = f + 8 * s, *__restrict bu = f + 9 * s, *__restrict bv = f + 10 * s, *__restrict bn = f + 11 * s;
-  const double *__restrict c0 = f + 12 * s, *__restrict cu = f + 13 * s, *__restrict cv = f + 14 * s, *__restrict cn = f + 15 * s;
+void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double z, double* __restrict lb2) {
+  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n, *__restrict pn = f + 3 * n;
+  const double *__restrict a0 = f + 4 * n, *__restrict au = f + 5 * n, *__restrict av = f + 6 * n, *__restrict an = f + 7 * n;
+  const double *__restrict b0 = f + 8 * n, *__restrict bu = f + 9 * n, *__restrict bv = f + 10 * n, *__restrict bn = f + 11 * n;
+  const double *__restrict c0 = f + 12 * n, *__restrict cu = f + 13 * n, *__restrict cv = f + 14 * n, *__restrict cn = f + 15 * n;
   for (std::size_t q = 0; q < n; ++q) {
     const double P = p0[q] + pu[q] * x + pv[q] * y + pn[q] * z;
     const double E0 = a0[q] + au[q] * x + av[q] * y + an[q] * z;
@@ -530,8 +535,8 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     const std::size_t nc = cs.n;
     double limit = std::sqrt(best.d2) + tol;
     // Every candidate's bound at p at once (vectorised), then the candidates in order.
-    if (planar) bounds_at(cs.soa.data(), nc, nc, ts.fx[i], ts.fy[i], ts.lb2.data());
-    else bounds_at(cs.soa.data(), nc, nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
+    if (planar) bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.lb2.data());
+    else bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
     const double* __restrict lb2 = ts.lb2.data();
     double l2 = limit * limit;
     for (std::size_t q = 0; q < nc; ++q) {
@@ -547,15 +552,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
       }
     }
   };
-  auto check = [&](std::size_t i, const NearestHit& best) {
-    if (!ts.check) return;
-    NearestIndex::Hint fresh;
-    std::uint64_t unused = 0;
-    const NearestHit ref = index.nearest(ts.samples[bin[i]].p, fresh, *ts.scratch, unused);
-    if (ref.d2 != best.d2 || ref.face != best.face)
-      throw std::logic_error("a sample's bin answer (face " + std::to_string(best.face) +
-                             ") differs from its own query's (face " + std::to_string(ref.face) + ")");
-  };
+  auto check = [&](std::size_t i, const NearestHit& best) { check_answer(index, ts, ts.samples[bin[i]].p, best, "bin"); };
 
   if (!candidates(world, local, delta)) {
     ts.bin_delta = -1;
@@ -645,18 +642,19 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
     while (ts.face_begin[face] > k) --face;
     ts.error[k] = signed_error(index, hit, ts.hint, *ts.scratch, ts.samples[k].p, ts.normals[face], sign);
   };
+  // A group: with the index in memory from the grid's cells (settle_bin), otherwise (bricks,
+  // a single sample, or a bin settle_bin declines) by range queries.
+  auto settle = [&](const std::vector<std::uint32_t>& g, const BinFrame& frame, bool planar) {
+    if constexpr (std::is_same_v<Index, MemoryIndex>)
+      if (g.size() > 1 && settle_bin(index, ts, g, frame, planar, tile, finish)) return;
+    settle_group(index, ts, g, tile, finish);
+  };
   Box3 open;  // the group being formed from small faces
   const double merge = std::is_same_v<Index, MemoryIndex> ? kMerge * tile : tile;  // its largest side
   auto flush = [&]() {
-    if (ts.group.empty()) {
-    } else if constexpr (std::is_same_v<Index, MemoryIndex>) {
-      // Samples of several faces: the world's axes from the first sample, off-plane.
-      const BinFrame world{ts.samples[ts.group[0]].p, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, ++ts.frames};
-      if (ts.group.size() == 1 || !settle_bin(index, ts, ts.group, world, false, tile, finish))
-        settle_group(index, ts, ts.group, tile, finish);
-    } else {
-      settle_group(index, ts, ts.group, tile, finish);
-    }
+    // Samples of several faces: the world's axes from the first sample, off-plane.
+    if (!ts.group.empty())
+      settle(ts.group, BinFrame{ts.samples[ts.group[0]].p, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, ++ts.frames}, false);
     ts.group.clear();
     open = Box3();
   };
@@ -691,12 +689,8 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
         if (ts.columns.size() < static_cast<std::size_t>(columns)) ts.columns.resize(columns);
         for (std::int32_t b = 0; b < columns; ++b) ts.columns[b].clear();
         for (std::uint32_t m = k; m < e; ++m) ts.columns[ts.samples[m].i / n].push_back(m);
-        for (std::int32_t b = 0; b < columns; ++b) {
-          if (ts.columns[b].empty()) continue;
-          if constexpr (std::is_same_v<Index, MemoryIndex>)
-            if (ts.columns[b].size() > 1 && settle_bin(index, ts, ts.columns[b], frame, true, tile, finish)) continue;
-          settle_group(index, ts, ts.columns[b], tile, finish);
-        }
+        for (std::int32_t b = 0; b < columns; ++b)
+          if (!ts.columns[b].empty()) settle(ts.columns[b], frame, true);
         k = e;
       }
       continue;
@@ -716,9 +710,7 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
       ts.group.clear();
       while (j < ts.bins.size() && ts.bins[j].first == ts.bins[i].first) ts.group.push_back(ts.bins[j++].second);
       i = j;
-      if constexpr (std::is_same_v<Index, MemoryIndex>)
-        if (ts.group.size() > 1 && settle_bin(index, ts, ts.group, frame, true, tile, finish)) continue;
-      settle_group(index, ts, ts.group, tile, finish);
+      settle(ts.group, frame, true);
     }
     ts.group.clear();
   }
