@@ -87,18 +87,26 @@ struct ThreadState {
   std::vector<std::pair<std::uint32_t, NearestHit>> late;  // samples not settled by the first reach
   std::vector<std::pair<double, std::uint32_t>> order;  // (squared bound, face)
   // A bin's candidates in increasing order of their bound over the bin (bl), with their
-  // planes as functions of the frame, field by field (nf x 4 arrays of n).
+  // planes as functions of the frame in blocks of kLanes candidates: block b holds the
+  // nf x 4 fields of candidates [kLanes b, kLanes b + kLanes), field by field, each field
+  // kLanes values, so that bounds_at's loop has no remainder, whatever the count (a few to
+  // a few tens). The last block's padding is zeros but for a plane offset of 1e150: its
+  // bound, 1e300, is never the least.
+  static constexpr std::size_t kLanes = 4;
   struct Candidates {
     std::vector<double> bl;
     std::vector<std::uint32_t> loc;
     std::vector<double> soa;
-    std::size_t n = 0;
+    std::size_t n = 0, blocks = 0;
     void resize(std::size_t count, int nf) {
       n = count;
+      blocks = (count + kLanes - 1) / kLanes;
       bl.resize(count);
       loc.resize(count);
-      soa.resize(static_cast<std::size_t>(nf) * 4 * count);
+      soa.assign(static_cast<std::size_t>(nf) * 4 * kLanes * blocks, 0.0);
     }
+    // Candidate q's first field (the others follow every kLanes values).
+    double* column(std::size_t q, int nf) { return soa.data() + q / kLanes * static_cast<std::size_t>(4 * nf) * kLanes + q % kLanes; }
   };
   Candidates bin_set;
   double bin_delta = -1;  // the previous bin's reach: its largest distance, with a margin
@@ -333,43 +341,51 @@ ThreadState::FacePlanes face_planes(const GridTriangle& t) {
   return f;
 }
 
-// The bounds of ThreadState::FacePlanes at the point (x, y) of a bin's frame, for n faces
-// whose planes are given there as affine functions f0 + x fU + y fV, field by field (12
-// arrays of n), squared, into lb2: a loop the compiler vectorises. The slab's half
-// width w is left out (see settle_bin: it is within the tolerance, or the plane is 0).
-void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n;
-  const double *__restrict a0 = f + 3 * n, *__restrict au = f + 4 * n, *__restrict av = f + 5 * n;
-  const double *__restrict b0 = f + 6 * n, *__restrict bu = f + 7 * n, *__restrict bv = f + 8 * n;
-  const double *__restrict c0 = f + 9 * n, *__restrict cu = f + 10 * n, *__restrict cv = f + 11 * n;
-  for (std::size_t q = 0; q < n; ++q) {
-    const double P = p0[q] + pu[q] * x + pv[q] * y;
-    const double E0 = a0[q] + au[q] * x + av[q] * y;
-    const double E1 = b0[q] + bu[q] * x + bv[q] * y;
-    const double E2 = c0[q] + cu[q] * x + cv[q] * y;
-    double E = E0 > 0.0 ? E0 : 0.0;
-    E = E1 > E ? E1 : E;
-    E = E2 > E ? E2 : E;
-    lb2[q] = P * P + E * E;
+// The bounds of ThreadState::FacePlanes at the point (x, y, z) of a bin's frame, for the
+// candidates of `blocks` blocks (ThreadState::Candidates), whose planes are affine
+// functions f0 + x fU + y fV (+ z fN off the frame's plane: NF = 4 coefficients, else 3)
+// there, squared, into lb2 (a multiple of kLanes long): a loop of whole blocks, which the
+// compiler vectorises. Returns the first candidate of least bound (the padding's is huge;
+// blocks x kLanes if every bound is NaN). The slab's half width w is left out (see
+// settle_bin: it is within the tolerance, or the plane is 0).
+template <int NF>
+std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, double y, double z,
+                      double* __restrict lb2) {
+  constexpr std::size_t L = ThreadState::kLanes;
+  // GCC's vector extension, 2 doubles (SSE2, the baseline): a block is two of them. (GCC
+  // left the plain loop scalar once it had to track the least bound too, and lowers
+  // 4-double vectors to scalars without AVX.)
+  typedef double V __attribute__((vector_size(16)));
+  typedef double Vu __attribute__((vector_size(16), aligned(8)));  // unaligned access
+  constexpr std::size_t W = 2, H = L / W;
+  auto load = [](const double* g) -> V { return *reinterpret_cast<const Vu*>(g); };
+  auto plane = [&](const double* g) -> V {
+    const V v = load(g) + load(g + L) * x + load(g + 2 * L) * y;
+    if constexpr (NF == 4) return v + load(g + 3 * L) * z;
+    else return v;
+  };
+  const V zero = {0, 0};
+  const double inf = std::numeric_limits<double>::infinity();
+  V least[H];
+  for (std::size_t h = 0; h < H; ++h) least[h] = V{inf, inf};
+  double* const out = lb2;
+  for (std::size_t b = 0; b < blocks; ++b, f += 4 * NF * L, lb2 += L) {
+    for (std::size_t h = 0; h < H; ++h) {
+      const double* g = f + W * h;
+      const V P = plane(g), E0 = plane(g + NF * L), E1 = plane(g + 2 * NF * L), E2 = plane(g + 3 * NF * L);
+      V E = E0 > zero ? E0 : zero;
+      E = E1 > E ? E1 : E;
+      E = E2 > E ? E2 : E;
+      const V v = P * P + E * E;
+      *reinterpret_cast<Vu*>(lb2 + W * h) = v;
+      least[h] = v < least[h] ? v : least[h];
+    }
   }
-}
-
-// The same for points (x, y, z) off the frame's plane: f0 + x fU + y fV + z fN (16 arrays).
-void bounds_at(const double* __restrict f, std::size_t n, double x, double y, double z, double* __restrict lb2) {
-  const double *__restrict p0 = f, *__restrict pu = f + n, *__restrict pv = f + 2 * n, *__restrict pn = f + 3 * n;
-  const double *__restrict a0 = f + 4 * n, *__restrict au = f + 5 * n, *__restrict av = f + 6 * n, *__restrict an = f + 7 * n;
-  const double *__restrict b0 = f + 8 * n, *__restrict bu = f + 9 * n, *__restrict bv = f + 10 * n, *__restrict bn = f + 11 * n;
-  const double *__restrict c0 = f + 12 * n, *__restrict cu = f + 13 * n, *__restrict cv = f + 14 * n, *__restrict cn = f + 15 * n;
-  for (std::size_t q = 0; q < n; ++q) {
-    const double P = p0[q] + pu[q] * x + pv[q] * y + pn[q] * z;
-    const double E0 = a0[q] + au[q] * x + av[q] * y + an[q] * z;
-    const double E1 = b0[q] + bu[q] * x + bv[q] * y + bn[q] * z;
-    const double E2 = c0[q] + cu[q] * x + cv[q] * y + cn[q] * z;
-    double E = E0 > 0.0 ? E0 : 0.0;
-    E = E1 > E ? E1 : E;
-    E = E2 > E ? E2 : E;
-    lb2[q] = P * P + E * E;
-  }
+  double m = least[0][0];
+  for (std::size_t q = 1; q < L; ++q) m = least[q / W][q % W] < m ? least[q / W][q % W] : m;
+  std::size_t q = 0;
+  while (q < blocks * L && !(out[q] == m)) ++q;
+  return q;
 }
 
 // Orthonormal axes for the bins' bounds: a large pivot face's lattice frame and normal.
@@ -390,8 +406,8 @@ BinFrame bin_frame(const FaceFrame& f, const Triangle& t, std::uint64_t id) {
 // them. Each keeps, as affine functions of the frame, the planes of ThreadState::
 // FacePlanes, whose bound is nearly the exact distance at a few multiplications. Those
 // whose bound over the whole bin exceeds delta are dropped, the others sorted by it. Each
-// sample tests first the face that answered the previous sample, then computes every
-// candidate's bound at once and tests, in order, those whose bound does not exceed its
+// sample computes every candidate's bound at once, tests first the candidate of least
+// bound (nearly always its answer), then, in order, those whose bound does not exceed its
 // best so far, until the bin's bound does. A best within delta is proven (every face
 // nearer is gathered); the samples whose best is farther are settled again with a reach
 // doubled each time. delta is the previous bin's largest distance with a margin (at
@@ -399,9 +415,9 @@ BinFrame bin_frame(const FaceFrame& f, const Triangle& t, std::uint64_t id) {
 // same as one query per sample, since a face skipped is farther than the best or as far
 // with a higher id (bounds are weakened by their rounding). Returns false, having done
 // nothing, when the bin is far from the other mesh or its reach spans too many cells.
-template <class Finish>
+template <bool planar, class Finish>
 bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std::uint32_t>& bin, const BinFrame& fr,
-                bool planar, double tile, Finish&& finish) {
+                double tile, Finish&& finish) {
   const std::size_t n = bin.size();
   ts.fx.resize(n);
   ts.fy.resize(n);
@@ -439,7 +455,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
   // added to the tolerance.
   const double tol = eps * M + (planar ? std::max(std::fabs(local.lo.z), std::fabs(local.hi.z)) : 0.0);
 
-  const int nf = planar ? 3 : 4;  // coefficients of a plane: f0, fU, fV (and fN off-plane)
+  constexpr int nf = planar ? 3 : 4;  // coefficients of a plane: f0, fU, fV (and fN off-plane)
   // The candidates for samples in `wbox` (world) and `fbox` (frame): the faces gathered from
   // the cells within `reach` of wbox whose bound over fbox is at most reach, in increasing
   // order of it, into ts.bin_set. False if the reach spans too many cells.
@@ -511,33 +527,41 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     const std::size_t nc = ts.order.size();
     ThreadState::Candidates& cs = ts.bin_set;
     cs.resize(nc, nf);
-    if (ts.lb2.size() < nc) ts.lb2.resize(nc);
+    if (ts.lb2.size() < cs.blocks * ThreadState::kLanes) ts.lb2.resize(cs.blocks * ThreadState::kLanes);
     for (std::size_t q = 0; q < nc; ++q) {
       const ThreadState::Affine& af = ts.affine[ts.order[q].second];
       cs.bl[q] = std::sqrt(ts.order[q].first);
       cs.loc[q] = af.local;
       // The face's plane without its slab: |P| exceeds the slab's distance by at most w,
       // which half the tolerance covers; a face whose w does not fit in it (a normal rounded
-      // far off: near a sliver) has its plane left out, its bound from the edges alone.
-      double* col = cs.soa.data() + q;
+      // far off: near a sliver) has its plane left out (zeros), its bound from the edges alone.
+      const bool plane = af.w <= 0.5 * tol;
+      double* col = cs.column(q, nf);
       for (int e = 0; e < 4; ++e)
-        for (int k = 0; k < nf; ++k) col[static_cast<std::size_t>(nf * e + k) * nc] = af.f[e][k];
-      if (!(af.w <= 0.5 * tol))
-        for (int k = 0; k < nf; ++k) col[static_cast<std::size_t>(k) * nc] = 0.0;
+        for (int k = 0; k < nf; ++k) col[(nf * e + k) * ThreadState::kLanes] = e == 0 && !plane ? 0.0 : af.f[e][k];
     }
+    // The padding: a bound of 1e300, never the least.
+    for (std::size_t q = nc; q < cs.blocks * ThreadState::kLanes; ++q) cs.column(q, nf)[0] = 1e150;
     return true;
   };
-  // Improves `best` of sample i with the candidates; `skip` is a face already tested.
+  // Improves `best` of sample i with the candidates; `skip` is a face already tested. A
+  // sample with no best yet tests first the candidate of least bound at it: the bound is
+  // exact where the nearest point is inside a face or on an edge, so that is nearly always
+  // the answer.
   auto settle = [&](std::size_t i, NearestHit& best, std::uint32_t skip, const ThreadState::Candidates& cs) {
     const Vec3& p = ts.samples[bin[i]].p;
     const double* __restrict bl = cs.bl.data();
     const std::uint32_t* __restrict bloc = cs.loc.data();
     const std::size_t nc = cs.n;
-    double limit = std::sqrt(best.d2) + tol;
     // Every candidate's bound at p at once (vectorised), then the candidates in order.
-    if (planar) bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.lb2.data());
-    else bounds_at(cs.soa.data(), nc, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
+    const std::size_t least = bounds_at<nf>(cs.soa.data(), cs.blocks, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
     const double* __restrict lb2 = ts.lb2.data();
+    if (!best.found() && least < nc) {
+      index.test(p, bloc[least], best);
+      ++ts.tested;
+      skip = bloc[least];
+    }
+    double limit = std::sqrt(best.d2) + tol;
     double l2 = limit * limit;
     for (std::size_t q = 0; q < nc; ++q) {
       if (bl[q] > limit) break;
@@ -564,11 +588,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
   ts.late.clear();
   for (std::size_t i = 0; i < n; ++i) {
     NearestHit best;
-    if (answer != kNone) {
-      index.test(ts.samples[bin[i]].p, answer, best);
-      ++ts.tested;
-    }
-    settle(i, best, answer, ts.bin_set);
+    settle(i, best, kNone, ts.bin_set);
     answer = best.local;
     if (!(std::sqrt(best.d2) <= delta)) {
       // Not proven by the faces gathered: settled below, with a longer reach.
@@ -646,7 +666,9 @@ void locate_block(const Index& index, const StoredTriangle* tris, std::size_t f0
   // a single sample, or a bin settle_bin declines) by range queries.
   auto settle = [&](const std::vector<std::uint32_t>& g, const BinFrame& frame, bool planar) {
     if constexpr (std::is_same_v<Index, MemoryIndex>)
-      if (g.size() > 1 && settle_bin(index, ts, g, frame, planar, tile, finish)) return;
+      if (g.size() > 1 && (planar ? settle_bin<true>(index, ts, g, frame, tile, finish)
+                                  : settle_bin<false>(index, ts, g, frame, tile, finish)))
+        return;
     settle_group(index, ts, g, tile, finish);
   };
   Box3 open;  // the group being formed from small faces
