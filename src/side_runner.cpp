@@ -388,6 +388,19 @@ std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, 
   return q;
 }
 
+// How many of the bounds lb2 (blocks x kLanes of them, padding included) are not above l2
+// (a NaN is not): a vectorised count, which spares the candidates' loop when only the
+// least bound is within a sample's best.
+std::size_t count_within(const double* __restrict lb2, std::size_t blocks, double l2) {
+  typedef double V __attribute__((vector_size(16)));
+  typedef double Vu __attribute__((vector_size(16), aligned(8)));
+  typedef long long M __attribute__((vector_size(16)));
+  const V limit = {l2, l2};
+  M above = {0, 0};
+  for (std::size_t h = 0; h < blocks * ThreadState::kLanes; h += 2) above += *reinterpret_cast<const Vu*>(lb2 + h) > limit;
+  return blocks * ThreadState::kLanes - static_cast<std::size_t>(-(above[0] + above[1]));
+}
+
 // Orthonormal axes for the bins' bounds: a large pivot face's lattice frame and normal.
 struct BinFrame {
   Vec3 o, U, V, N;
@@ -556,13 +569,17 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     // Every candidate's bound at p at once (vectorised), then the candidates in order.
     const std::size_t least = bounds_at<nf>(cs.soa.data(), cs.blocks, ts.fx[i], ts.fy[i], ts.fz[i], ts.lb2.data());
     const double* __restrict lb2 = ts.lb2.data();
+    bool first = false;
     if (!best.found() && least < nc) {
       index.test(p, bloc[least], best);
       ++ts.tested;
       skip = bloc[least];
+      first = true;
     }
     double limit = std::sqrt(best.d2) + tol;
     double l2 = limit * limit;
+    // Mostly no other candidate's bound is within the best: nothing more to test.
+    if (first && !(lb2[least] > l2) && count_within(lb2, cs.blocks, l2) <= 1) return;
     for (std::size_t q = 0; q < nc; ++q) {
       if (bl[q] > limit) break;
       if (lb2[q] > l2 || bloc[q] == skip) continue;
