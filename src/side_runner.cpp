@@ -149,15 +149,20 @@ inline double signed_error(const Index& index, const NearestHit& hit, const Near
 
 // CompareOptions::check_groups: a grouped answer must be exactly (distance and face) what
 // the sample's own query gives.
+// (The test is out of line, the common case inline: no call when checks are off.)
 template <class Index>
-void check_answer(const Index& index, ThreadState& ts, const Vec3& p, const NearestHit& best, const char* what) {
-  if (!ts.check) return;
+__attribute__((noinline)) void recheck_answer(const Index& index, ThreadState& ts, const Vec3& p, const NearestHit& best,
+                                              const char* what) {
   NearestIndex::Hint fresh;
   std::uint64_t unused = 0;
   const NearestHit ref = index.nearest(p, fresh, *ts.scratch, unused);
   if (ref.d2 != best.d2 || ref.face != best.face)
     throw std::logic_error(std::string("a sample's ") + what + " answer (face " + std::to_string(best.face) +
                            ") differs from its own query's (face " + std::to_string(ref.face) + ")");
+}
+template <class Index>
+inline void check_answer(const Index& index, ThreadState& ts, const Vec3& p, const NearestHit& best, const char* what) {
+  if (ts.check) recheck_answer(index, ts, p, best, what);
 }
 
 // Settles the samples `group` of ts.samples at once. With c the group's centre and r its

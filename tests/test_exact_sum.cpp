@@ -144,3 +144,27 @@ TEST(ExactSum, ManyAdditionsCarryCorrectly) {
 }
 
 }  // namespace
+
+// add_nonnegative is add's fast path for positive normal numbers: the same state for every
+// kind of input, positive normals of all exponents, and the others it passes on to add().
+TEST(ExactSum, AddNonnegativeEqualsAdd) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> mant(1.0, 2.0);
+  std::uniform_int_distribution<int> expo(-1074, 1023);
+  std::vector<double> xs = {0.0, -0.0, 5e-324, 1e-310, -1e-310, -3.5, 1e308, 1.7976931348623157e308,
+                            2.2250738585072014e-308};
+  for (int i = 0; i < 100000; ++i) xs.push_back(std::ldexp(mant(rng), expo(rng)) * (i % 17 == 0 ? -1 : 1));
+  metro::ExactSum a, b;
+  for (double x : xs) {
+    a.add(x);
+    b.add_nonnegative(x);
+  }
+  EXPECT_TRUE(a == b);
+  EXPECT_EQ(a.value(), b.value());
+  metro::ExactSum n;
+  n.add_nonnegative(std::nan(""));
+  EXPECT_TRUE(std::isnan(n.value()));
+  metro::ExactSum inf;
+  inf.add_nonnegative(INFINITY);
+  EXPECT_EQ(inf.value(), INFINITY);
+}

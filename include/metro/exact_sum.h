@@ -53,6 +53,25 @@ public:
     if (++adds_ >= kAddsBeforeCarry) normalize();
   }
 
+  // The same, faster for a positive normal number (a magnitude times a weight), which skips
+  // the sign's negation; anything else (negative, zero, subnormal, inf, NaN) goes to add().
+  void add_nonnegative(double x) {
+    std::uint64_t u;
+    std::memcpy(&u, &x, 8);
+    const auto e = static_cast<unsigned>(u >> 52);  // the sign bit is in e: negatives go to add()
+    if (e - 1 >= 0x7fe) {
+      add(x);
+      return;
+    }
+    const std::uint64_t m = (u & ((std::uint64_t(1) << 52) - 1)) | (std::uint64_t(1) << 52);
+    const unsigned shift = e - 1, i = shift >> 5, s = shift & 31;
+    const std::uint64_t lo = m << s, hi = (m >> 1) >> (63 - s);
+    chunk_[i] += static_cast<std::int64_t>(lo & 0xffffffffu);
+    chunk_[i + 1] += static_cast<std::int64_t>(lo >> 32);
+    chunk_[i + 2] += static_cast<std::int64_t>(hi);
+    if (++adds_ >= kAddsBeforeCarry) normalize();
+  }
+
   // Adds another accumulator exactly.
   void add(const ExactSum& o) {
     ExactSum b = o;

@@ -55,8 +55,9 @@ public:
     ++count_[k];
     if (weight == uniform_) ++uniform_count_[k];
     else w_[k].add(weight);
-    ew_[k].add(e * weight);
-    e2w_[k].add(e * e * weight);
+    if (e == 0) return;  // nothing to add to the sums (a NaN goes on, to make them NaN)
+    ew_[k].add_nonnegative(e * weight);
+    e2w_[k].add_nonnegative(e * e * weight);
     if (e > max_[k]) max_[k] = e;
   }
   void merge(const SideAccumulator& o) {
