@@ -361,7 +361,7 @@ std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, 
   // left the plain loop scalar once it had to track the least bound too, and lowers
   // 4-double vectors to scalars without AVX.)
   typedef double V __attribute__((vector_size(16)));
-  typedef double Vu __attribute__((vector_size(16), aligned(8)));  // unaligned access
+  typedef double Vu __attribute__((vector_size(16), aligned(8), __may_alias__));  // unaligned, aliasing doubles
   constexpr std::size_t W = 2, H = L / W;
   auto load = [](const double* g) -> V { return *reinterpret_cast<const Vu*>(g); };
   auto plane = [&](const double* g) -> V {
@@ -398,7 +398,7 @@ std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, 
 // least bound is within a sample's best.
 std::size_t count_within(const double* __restrict lb2, std::size_t blocks, double l2) {
   typedef double V __attribute__((vector_size(16)));
-  typedef double Vu __attribute__((vector_size(16), aligned(8)));
+  typedef double Vu __attribute__((vector_size(16), aligned(8), __may_alias__));
   typedef long long M __attribute__((vector_size(16)));
   const V limit = {l2, l2};
   M above = {0, 0};
