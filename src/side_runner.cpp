@@ -489,7 +489,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     // f0 + x fU + y fV + z fN ranges over its centre value +- |fU| hx + |fV| hy + |fN| hz.
     const double cx = 0.5 * (fbox.lo.x + fbox.hi.x), cy = 0.5 * (fbox.lo.y + fbox.hi.y);
     const double hx = 0.5 * (fbox.hi.x - fbox.lo.x), hy = 0.5 * (fbox.hi.y - fbox.lo.y);
-    const double cz = planar ? 0.0 : 0.5 * (fbox.lo.z + fbox.hi.z), hz = planar ? 0.0 : 0.5 * (fbox.hi.z - fbox.lo.z);
+    const double cz = 0.5 * (fbox.lo.z + fbox.hi.z), hz = 0.5 * (fbox.hi.z - fbox.lo.z);  // off-plane only
     // The reach box in float, rounded outwards, against the faces' float boxes.
     float rlo[3], rhi[3];
     for (int k = 0; k < 3; ++k) {
@@ -520,7 +520,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
           af.f[e][0] = m[0] * fr.o.x + m[1] * fr.o.y + m[2] * fr.o.z - m[3];
           af.f[e][1] = m[0] * fr.U.x + m[1] * fr.U.y + m[2] * fr.U.z;
           af.f[e][2] = m[0] * fr.V.x + m[1] * fr.V.y + m[2] * fr.V.z;
-          af.f[e][3] = m[0] * fr.N.x + m[1] * fr.N.y + m[2] * fr.N.z;
+          if constexpr (!planar) af.f[e][3] = m[0] * fr.N.x + m[1] * fr.N.y + m[2] * fr.N.z;  // planar: z = 0
         }
         af.w = f.w;
         af.local = t;
@@ -528,8 +528,9 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
       }
       double lo[4];
       for (int e = 0; e < 4; ++e) {
-        const double mid = af.f[e][0] + af.f[e][1] * cx + af.f[e][2] * cy + af.f[e][3] * cz;
-        const double half = std::fabs(af.f[e][1]) * hx + std::fabs(af.f[e][2]) * hy + std::fabs(af.f[e][3]) * hz;
+        double mid = af.f[e][0] + af.f[e][1] * cx + af.f[e][2] * cy;
+        double half = std::fabs(af.f[e][1]) * hx + std::fabs(af.f[e][2]) * hy;
+        if constexpr (!planar) mid += af.f[e][3] * cz, half += std::fabs(af.f[e][3]) * hz;
         lo[e] = e == 0 ? std::max(0.0, std::max(mid - half, -(mid + half)) - af.w) : mid - half;
       }
       const double E = std::max(std::max(0.0, lo[1]), std::max(lo[2], lo[3]));
