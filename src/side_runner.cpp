@@ -353,15 +353,20 @@ ThreadState::FacePlanes face_planes(const GridTriangle& t) {
 // compiler vectorises. Returns the first candidate of least bound (the padding's is huge;
 // blocks x kLanes if every bound is NaN). The slab's half width w is left out (see
 // settle_bin: it is within the tolerance, or the plane is 0).
+// GCC's vector extension: a pair of doubles (SSE2, the baseline), the same at any address
+// of a double and aliasing doubles (as SSE's own __m128d), and a pair's comparison mask.
+typedef double V2 __attribute__((vector_size(16)));
+typedef double V2u __attribute__((vector_size(16), aligned(8), __may_alias__));
+typedef long long M2 __attribute__((vector_size(16)));
+
 template <int NF>
 std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, double y, double z,
                       double* __restrict lb2) {
   constexpr std::size_t L = ThreadState::kLanes;
-  // GCC's vector extension, 2 doubles (SSE2, the baseline): a block is two of them. (GCC
-  // left the plain loop scalar once it had to track the least bound too, and lowers
-  // 4-double vectors to scalars without AVX.)
-  typedef double V __attribute__((vector_size(16)));
-  typedef double Vu __attribute__((vector_size(16), aligned(8), __may_alias__));  // unaligned, aliasing doubles
+  // A block is two pairs. (GCC left the plain loop scalar once it had to track the least
+  // bound too, and lowers 4-double vectors to scalars without AVX.)
+  using V = V2;
+  using Vu = V2u;
   constexpr std::size_t W = 2, H = L / W;
   auto load = [](const double* g) -> V { return *reinterpret_cast<const Vu*>(g); };
   auto plane = [&](const double* g) -> V {
@@ -397,12 +402,9 @@ std::size_t bounds_at(const double* __restrict f, std::size_t blocks, double x, 
 // (a NaN is not): a vectorised count, which spares the candidates' loop when only the
 // least bound is within a sample's best.
 std::size_t count_within(const double* __restrict lb2, std::size_t blocks, double l2) {
-  typedef double V __attribute__((vector_size(16)));
-  typedef double Vu __attribute__((vector_size(16), aligned(8), __may_alias__));
-  typedef long long M __attribute__((vector_size(16)));
-  const V limit = {l2, l2};
-  M above = {0, 0};
-  for (std::size_t h = 0; h < blocks * ThreadState::kLanes; h += 2) above += *reinterpret_cast<const Vu*>(lb2 + h) > limit;
+  const V2 limit = {l2, l2};
+  M2 above = {0, 0};
+  for (std::size_t h = 0; h < blocks * ThreadState::kLanes; h += 2) above += *reinterpret_cast<const V2u*>(lb2 + h) > limit;
   return blocks * ThreadState::kLanes - static_cast<std::size_t>(-(above[0] + above[1]));
 }
 
@@ -606,7 +608,7 @@ bool settle_bin(const MemoryIndex& index, ThreadState& ts, const std::vector<std
     return false;
   }
   constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::uint32_t answer = ts.hint.part == 0 ? ts.hint.local : kNone;
+  std::uint32_t answer = kNone;  // the last sample's, the hint for what follows the bin
   double dmax2 = 0;
   ts.late.clear();
   for (std::size_t i = 0; i < n; ++i) {
