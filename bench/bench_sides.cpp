@@ -16,9 +16,9 @@
 #include <cstring>
 #include <string>
 
-#include "metro/compare.h"
-#include "metro/ingest.h"
-#include "side_runner.h"
+#include "metro/compare/compare.h"
+#include "metro/ingest/ingest.h"
+#include "compare/side_runner.h"
 
 using namespace metro;
 

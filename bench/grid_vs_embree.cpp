@@ -16,9 +16,9 @@
 #include <random>
 #include <string>
 
-#include "metro/embree_index.h"
-#include "metro/face_grid.h"
-#include "metro/ingest.h"
+#include "metro/index/embree_index.h"
+#include "metro/index/face_grid.h"
+#include "metro/ingest/ingest.h"
 
 using namespace metro;
 using Clock = std::chrono::steady_clock;

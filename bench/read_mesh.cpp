@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "metro/error.h"
-#include "metro/mesh_reader.h"
+#include "metro/core/error.h"
+#include "metro/io/mesh_reader.h"
 
 int main(int argc, char** argv) {
   if (argc < 2) {

@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "metro/temp_dir.h"
-#include "metro/vec.h"
+#include "metro/core/temp_dir.h"
+#include "metro/core/vec.h"
 
 #ifndef METRO_EXE
 #define METRO_EXE "metro"

@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
-#include "metro/compare.h"
-#include "side_runner.h"
+#include "metro/compare/compare.h"
+#include "compare/side_runner.h"
 
 using namespace metro;
 using namespace metro::test;

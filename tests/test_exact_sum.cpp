@@ -5,7 +5,7 @@
 #include <random>
 #include <vector>
 
-#include "metro/exact_sum.h"
+#include "metro/accumulate/exact_sum.h"
 
 namespace {
 

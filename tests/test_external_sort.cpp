@@ -4,7 +4,7 @@
 #include <random>
 
 #include "helpers.h"
-#include "metro/external_sort.h"
+#include "metro/ingest/external_sort.h"
 
 using namespace metro;
 

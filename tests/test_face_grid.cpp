@@ -6,9 +6,9 @@
 #include <random>
 
 #include "helpers.h"
-#include "metro/embree_index.h"
-#include "metro/face_grid.h"
-#include "metro/ingest.h"
+#include "metro/index/embree_index.h"
+#include "metro/index/face_grid.h"
+#include "metro/ingest/ingest.h"
 
 using namespace metro;
 using namespace metro::test;

@@ -6,7 +6,7 @@
 #include <set>
 
 #include "helpers.h"
-#include "metro/ingest.h"
+#include "metro/ingest/ingest.h"
 
 using namespace metro;
 using namespace metro::test;

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "cli.h"
-#include "metro/error.h"
+#include "metro/core/error.h"
 
 using namespace metro;
 using metro::cli::parse_compare;

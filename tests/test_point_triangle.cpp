@@ -2,7 +2,7 @@
 
 #include <random>
 
-#include "metro/point_triangle.h"
+#include "metro/index/point_triangle.h"
 
 using namespace metro;
 

@@ -8,8 +8,8 @@
 #include <thread>
 
 #include "helpers.h"
-#include "metro/mesh_reader.h"
-#include "metro/run_file.h"
+#include "metro/io/mesh_reader.h"
+#include "metro/run/run_file.h"
 
 using namespace metro;
 using namespace metro::test;

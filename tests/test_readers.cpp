@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
-#include "metro/error.h"
-#include "metro/ingest.h"
-#include "metro/mesh_reader.h"
+#include "metro/core/error.h"
+#include "metro/ingest/ingest.h"
+#include "metro/io/mesh_reader.h"
 
 using namespace metro;
 using namespace metro::test;

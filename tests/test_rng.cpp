@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "metro/rng.h"
+#include "metro/core/rng.h"
 
 using namespace metro;
 

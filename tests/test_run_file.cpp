@@ -17,7 +17,7 @@
 #include <thread>
 
 #include "helpers.h"
-#include "metro/run_file.h"
+#include "metro/run/run_file.h"
 
 extern char** environ;
 

@@ -2,7 +2,7 @@
 
 #include <set>
 
-#include "metro/sample_faces.h"
+#include "metro/sampling/sample_faces.h"
 
 using namespace metro;
 

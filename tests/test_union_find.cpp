@@ -3,7 +3,7 @@
 #include <random>
 
 #include "helpers.h"
-#include "metro/union_find.h"
+#include "metro/ingest/union_find.h"
 
 using namespace metro;
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "metro/compare_options.h"
+#include "metro/compare/compare_options.h"
 
 namespace metro::cli {
 

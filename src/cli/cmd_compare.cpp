@@ -4,8 +4,8 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "metro/compare.h"
-#include "metro/error.h"
+#include "metro/compare/compare.h"
+#include "metro/core/error.h"
 #include "progress_bar.h"
 
 namespace metro::cli {

@@ -4,12 +4,12 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "metro/colorize.h"
-#include "metro/compare.h"
-#include "metro/error.h"
-#include "metro/json.h"
-#include "metro/memory_budget.h"
-#include "metro/query.h"
+#include "metro/answers/colorize.h"
+#include "metro/compare/compare.h"
+#include "metro/core/error.h"
+#include "metro/core/json.h"
+#include "metro/core/memory_budget.h"
+#include "metro/answers/query.h"
 #include "progress_bar.h"
 
 namespace metro::cli {

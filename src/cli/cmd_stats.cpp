@@ -4,8 +4,8 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "metro/ingest.h"
-#include "metro/memory_budget.h"
+#include "metro/ingest/ingest.h"
+#include "metro/core/memory_budget.h"
 #include "progress_bar.h"
 
 namespace metro::cli {

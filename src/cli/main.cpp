@@ -14,7 +14,7 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "metro/error.h"
+#include "metro/core/error.h"
 
 namespace {
 

@@ -4,10 +4,10 @@
 #include <thread>
 
 #include "cli.h"
-#include "metro/error.h"
-#include "metro/input_file.h"
-#include "metro/memory_budget.h"
-#include "metro/version.h"
+#include "metro/core/error.h"
+#include "metro/io/input_file.h"
+#include "metro/core/memory_budget.h"
+#include "metro/core/version.h"
 
 namespace po = boost::program_options;
 

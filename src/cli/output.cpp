@@ -1,8 +1,8 @@
 #include <cstdio>
 
 #include "commands.h"
-#include "metro/error.h"
-#include "metro/temp_dir.h"
+#include "metro/core/error.h"
+#include "metro/core/temp_dir.h"
 
 namespace metro::cli {
 

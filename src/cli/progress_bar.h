@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <string>
 
-#include "metro/control.h"
+#include "metro/core/control.h"
 
 namespace metro::cli {
 

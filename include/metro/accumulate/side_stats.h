@@ -1,0 +1,108 @@
+#pragma once
+// The per-side accumulators and figures (SPEC.md's SIDE object).
+//
+// A sample of signed error e' and weight w falls in one class: positive (e' > 0), negative
+// (e' < 0) or zero (e = 0, "neither positive nor negative"). Per class the accumulator
+// keeps the count, the exact sums of w, |e| w and e^2 w (ExactSum: each total is the
+// correctly rounded exact sum of the per-sample products fl(|e| w) and fl(fl(e e) w)), and
+// the largest |e|. Every figure follows from those, so the same bits come out for any
+// order, chunking, thread count or resume:
+//   area_sampled = sum w;  mean = sum |e| w / sum w;  rms = sqrt(sum e^2 w / sum w);
+//   mean_positive, rms_positive over the positive samples' own weight (likewise negative);
+//   max = largest |e|, max_positive = E+, max_negative = E- (a magnitude), 0 when none;
+//   volume_positive = sum |e| w over positives, volume_negative likewise (a magnitude),
+//   volume_total = V+ + V-.
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include "metro/accumulate/exact_sum.h"
+
+namespace metro {
+
+class JsonWriter;
+
+struct SideStats {
+  std::uint64_t samples = 0, samples_positive = 0, samples_negative = 0;
+  double area_sampled = 0;
+  double max = 0, max_positive = 0, max_negative = 0;
+  double mean = 0, mean_positive = 0, mean_negative = 0;
+  double rms = 0, rms_positive = 0, rms_negative = 0;
+  double volume_positive = 0, volume_negative = 0, volume_total = 0;
+
+  std::string to_json(int indent = 2) const;
+  // The SIDE keys into an open JSON object.
+  void write_fields(JsonWriter& j) const;
+};
+
+class SideAccumulator {
+public:
+  enum Class { zero = 0, positive = 1, negative = 2 };
+
+  // Scan conversion gives every sample the same weight h^2: those are counted, and their
+  // exact total (count x h^2, an error-free product) joins the sum of the others at the end.
+  // The same exact sum, one ExactSum addition fewer per sample.
+  void set_uniform_weight(double w) {
+    fold_uniform();
+    uniform_ = w;
+  }
+
+  void add(double signed_error, double weight) {
+    const int k = signed_error > 0 ? positive : (signed_error < 0 ? negative : zero);
+    const double e = std::fabs(signed_error);
+    ++count_[k];
+    if (weight == uniform_) ++uniform_count_[k];
+    else w_[k].add(weight);
+    if (e == 0) return;  // nothing to add to the sums (a NaN goes on, to make them NaN)
+    ew_[k].add_nonnegative(e * weight);
+    e2w_[k].add_nonnegative(e * e * weight);
+    if (e > max_[k]) max_[k] = e;
+  }
+  void merge(const SideAccumulator& o) {
+    if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly
+      SideAccumulator other = o;
+      other.fold_uniform();
+      for (int k = 0; k < 3; ++k) w_[k] += other.w_[k];
+      for (int k = 0; k < 3; ++k) {
+        count_[k] += other.count_[k];
+        ew_[k] += other.ew_[k];
+        e2w_[k] += other.e2w_[k];
+        if (other.max_[k] > max_[k]) max_[k] = other.max_[k];
+      }
+      return;
+    }
+    for (int k = 0; k < 3; ++k) {
+      count_[k] += o.count_[k];
+      uniform_count_[k] += o.uniform_count_[k];
+      w_[k] += o.w_[k];
+      ew_[k] += o.ew_[k];
+      e2w_[k] += o.e2w_[k];
+      if (o.max_[k] > max_[k]) max_[k] = o.max_[k];
+    }
+  }
+  std::uint64_t samples() const { return count_[0] + count_[1] + count_[2]; }
+  SideStats stats() const;
+
+  // The state as numbers, for a run file's chunk table, and back: 3 counts, 3 maxima and
+  // 9 exact sums of ExactSum::kStateWords words each.
+  static constexpr int kStateWords = 3 + 3 + 9 * ExactSum::kStateWords + 4;
+  std::array<std::int64_t, kStateWords> state() const;
+  static SideAccumulator from_state(const std::array<std::int64_t, kStateWords>& s);
+  bool operator==(const SideAccumulator& o) const { return state() == o.state(); }
+
+private:
+  // The class's total weight, exactly: the sum of the others plus count x uniform.
+  ExactSum weight_total(int k) const;
+  // Moves the uniform-weight samples' exact total into the sums.
+  void fold_uniform();
+
+  std::uint64_t count_[3] = {0, 0, 0};
+  std::uint64_t uniform_count_[3] = {0, 0, 0};
+  double uniform_ = 0;
+  ExactSum w_[3], ew_[3], e2w_[3];
+  double max_[3] = {0, 0, 0};
+};
+
+}  // namespace metro

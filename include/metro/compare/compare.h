@@ -1,0 +1,70 @@
+#pragma once
+// compare: `metro A B` — the whole comparison, as the paper's section 3 describes it:
+// ingest both meshes, then per side (A sampled against B; with -s also B against A) build
+// the spatial index of the other mesh, scan-convert the pivot chunk by chunk (Morton order,
+// bounded memory), find each sample's nearest point, and accumulate the signed errors.
+// Every sample and per-face aggregate can go to a run file (run_file.h).
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "metro/compare/compare_options.h"
+#include "metro/core/control.h"
+#include "metro/ingest/mesh_stats.h"
+#include "metro/accumulate/side_stats.h"
+
+namespace metro {
+
+struct VerifyResult {
+  std::uint64_t samples = 0;
+  double max_abs_diff = 0;  // largest |grid distance - Embree distance|, model units
+};
+
+struct SideResult {
+  SideStats stats;
+  SideAccumulator accumulator;
+  double h = 0;     // lattice spacing, model units
+  double step = 0;  // h as % of the pivot's bbox diagonal
+  std::uint64_t faces_tested = 0;  // exact point-triangle distances evaluated
+  double seconds = 0;              // index build + sampling + queries (file reading aside)
+  double index_seconds = 0;
+  double cell_size = 0;
+  std::uint64_t chunks = 0;
+  std::uint64_t bricks = 0;        // 1: the index was in memory
+  std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
+  std::optional<VerifyResult> verify;
+};
+
+struct CompareResult {
+  MeshStats a, b;
+  SideResult forward;
+  std::optional<SideResult> backward;
+  std::optional<double> hausdorff;
+  std::vector<std::string> warnings;
+  double seconds = 0;       // the whole run
+  double read_seconds = 0;  // ingest of both meshes
+  std::uint64_t memory_limit = 0;
+  unsigned threads = 1;
+
+  std::uint64_t samples() const { return forward.stats.samples + (backward ? backward->stats.samples : 0); }
+  std::optional<VerifyResult> verify() const;
+};
+
+// Runs the comparison. Throws ParseError / InputError (inputs), IoError (outputs, temporary
+// files), MismatchError (--resume on another run), Interrupted (Control's cancel flag;
+// with a run file, what was committed stays resumable).
+CompareResult run_compare(const CompareOptions& options, const Control& control = Control());
+
+// The warning of the paper: the bounding-box diagonals differ by more than 10% (empty
+// when they do not).
+std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& b);
+
+// The report: SPEC.md's JSON (every fixed key, and more) and the text of Figure 4.
+// Without timing, the JSON is the same bits for the same inputs and options, whatever the
+// threads, the memory limit or a resume.
+std::string report_json(const CompareResult& r, bool with_timing = true);
+std::string report_text(const CompareResult& r, Verbosity verbosity);
+
+}  // namespace metro

@@ -1,0 +1,181 @@
+#pragma once
+// ExternalSorter: sorts any number of fixed-size records in bounded memory.
+//
+// Records are pushed into a buffer of `memory_bytes`; a full buffer is sorted and written
+// to a run file in the TempDir; finish() merges the runs (several passes if there are more
+// runs than the budget can hold read buffers for). A sorter whose input fits its buffer
+// never touches the disk: the same code serves small meshes in memory and huge ones out
+// of core, which is what keeps results identical for every --memory-limit.
+//
+// `Less` must be a strict total order on the records that matter (ties are broken by
+// nothing in particular), so that the output is the same whatever the budget.
+//
+// Cost: O(n log n) comparisons; I/O of 2 n sizeof(R) bytes per merge pass.
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <queue>
+#include <string>
+#include <vector>
+
+#include "metro/ingest/record_file.h"
+#include "metro/core/temp_dir.h"
+
+namespace metro {
+
+template <class R, class Less = std::less<R>>
+class ExternalSorter {
+public:
+  static constexpr std::size_t kMinReadBuffer = std::size_t(256) << 10;
+
+  ExternalSorter(std::size_t memory_bytes, TempDir& tmp, std::string name, Less less = Less())
+      : memory_(std::max<std::size_t>(memory_bytes, 4 * kMinReadBuffer)), tmp_(tmp), name_(std::move(name)),
+        less_(less),
+        heap_(HeadGreater{less}) {
+    buffer_.reserve(std::max<std::size_t>(16, memory_ / sizeof(R)));
+  }
+  ExternalSorter(const ExternalSorter&) = delete;
+  ExternalSorter& operator=(const ExternalSorter&) = delete;
+  ~ExternalSorter() {
+    readers_.clear();
+    for (const auto& r : runs_) remove_tree(r);
+  }
+
+  void push(const R& r) {
+    buffer_.push_back(r);
+    ++size_;
+    if (buffer_.size() == buffer_.capacity()) spill();
+  }
+  std::uint64_t size() const { return size_; }
+  bool spilled() const { return !runs_.empty(); }
+
+  // Ends the input. Afterwards next() yields the records in order. A sorter that spilled
+  // frees its buffer here and opens its merge lazily, on the first next(), with read
+  // buffers of `merge_bytes` in all (0: the construction budget), so that finished
+  // sorters waiting their turn hold no memory.
+  void finish(std::size_t merge_bytes = 0) {
+    if (finished_) return;
+    finished_ = true;
+    merge_memory_ = merge_bytes ? std::max(merge_bytes, 2 * kMinReadBuffer) : memory_;
+    if (runs_.empty()) {
+      std::sort(buffer_.begin(), buffer_.end(), less_);
+      return;
+    }
+    if (!buffer_.empty()) spill();
+    std::vector<R>().swap(buffer_);
+  }
+
+  bool next(R& out) {
+    if (runs_.empty()) {
+      if (pos_ == buffer_.size()) return false;
+      out = buffer_[pos_++];
+      return true;
+    }
+    if (!merging_) open_merge();
+    if (heap_.empty()) return false;
+    Head h = heap_.top();
+    heap_.pop();
+    out = h.rec;
+    if (readers_[h.run].next(h.rec)) heap_.push(h);
+    return true;
+  }
+
+  // The sorted records, when the input never spilled (after finish()); moves them out.
+  bool take_in_memory(std::vector<R>& out) {
+    if (!finished_ || !runs_.empty()) return false;
+    out = std::move(buffer_);
+    buffer_.clear();
+    pos_ = 0;
+    return true;
+  }
+
+private:
+  struct Head {
+    R rec;
+    std::size_t run;
+  };
+  struct HeadGreater {
+    Less less;
+    bool operator()(const Head& a, const Head& b) const {
+      if (less(b.rec, a.rec)) return true;
+      if (less(a.rec, b.rec)) return false;
+      return a.run > b.run;
+    }
+  };
+
+  void spill() {
+    std::sort(buffer_.begin(), buffer_.end(), less_);
+    std::string path = tmp_.unique(name_ + ".run");
+    write_all_records(path, buffer_);
+    runs_.push_back(path);
+    buffer_.clear();
+  }
+
+  static void write_all_records(const std::string& path, const std::vector<R>& v) {
+    int fd = open_for_write(path, true);
+    try {
+      write_all(fd, v.data(), v.size() * sizeof(R), path);
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
+    close_fd(fd, path);
+  }
+
+  // Merges the first `k` runs into one new run at the end of the list.
+  void merge_front(std::size_t k) {
+    std::vector<RecordReader<R>> in;
+    std::size_t buf = merge_memory_ / (k + 1);
+    for (std::size_t i = 0; i < k; ++i) in.emplace_back(runs_[i], buf);
+    std::string path = tmp_.unique(name_ + ".merge");
+    RecordWriter<R> out(path, buf);
+    std::priority_queue<Head, std::vector<Head>, HeadGreater> heap(HeadGreater{less_});
+    for (std::size_t i = 0; i < k; ++i) {
+      Head h{R{}, i};
+      if (in[i].next(h.rec)) heap.push(h);
+    }
+    while (!heap.empty()) {
+      Head h = heap.top();
+      heap.pop();
+      out.push(h.rec);
+      if (in[h.run].next(h.rec)) heap.push(h);
+    }
+    out.close();
+    in.clear();
+    for (std::size_t i = 0; i < k; ++i) remove_tree(runs_[i]);
+    runs_.erase(runs_.begin(), runs_.begin() + static_cast<std::ptrdiff_t>(k));
+    runs_.push_back(path);
+  }
+
+  void open_merge() {
+    merging_ = true;
+    const std::size_t fan_in = std::max<std::size_t>(2, merge_memory_ / kMinReadBuffer);
+    while (runs_.size() > fan_in) merge_front(fan_in);
+    std::size_t buf = merge_memory_ / runs_.size();
+    readers_.clear();
+    for (std::size_t i = 0; i < runs_.size(); ++i) {
+      readers_.emplace_back(runs_[i], buf);
+      Head h{R{}, i};
+      if (readers_[i].next(h.rec)) heap_.push(h);
+    }
+  }
+
+  std::size_t memory_;
+  TempDir& tmp_;
+  std::string name_;
+  Less less_;
+  std::priority_queue<Head, std::vector<Head>, HeadGreater> heap_;
+  std::vector<R> buffer_;
+  std::size_t pos_ = 0;
+  std::uint64_t size_ = 0;
+  bool finished_ = false;
+  bool merging_ = false;
+  std::size_t merge_memory_ = 0;
+  std::vector<std::string> runs_;
+  std::vector<RecordReader<R>> readers_;
+};
+
+}  // namespace metro

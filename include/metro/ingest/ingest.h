@@ -1,0 +1,90 @@
+#pragma once
+// Ingest: one streaming pass over a mesh file and a few external sorts that give
+//  - its MeshStats (every statistic of `metro stats`), and
+//  - optionally a TriangleStore: the triangles with their coordinates inline, in the Morton
+//    order of their centroids, ready to be sampled chunk by chunk (pivot) or bucketed into
+//    a spatial index (the other mesh).
+// in memory bounded by `memory_bytes`, whatever the size of the file. It is the classic
+// out-of-core dereferencing of Lindstrom ("Out-of-core simplification of large polygonal
+// models", 2000) and Isenburg & Gumhold (2003): corners are sorted by vertex index and
+// joined with the vertex list, then sorted back by face; topology comes from sorting the
+// corners' stars by vertex; components and orientability from disk-backed union-find.
+// Everything in memory when it fits: the same code, the same results.
+//
+// Cost: O(F log F) time; O(F) temporary disk space (about 200 bytes a triangle at the
+// peak) in `scratch` when the mesh does not fit the budget.
+// Throws ParseError (bad input), InputError (more than 2^31 - 2 triangles), IoError
+// (temporary files), Interrupted (Control's cancel flag).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "metro/core/control.h"
+#include "metro/ingest/mesh_stats.h"
+#include "metro/core/temp_dir.h"
+#include "metro/core/vec.h"
+
+namespace metro {
+
+// A triangle of a store: its index in the file's face numbering and its corners.
+struct StoredTriangle {
+  std::uint32_t face;
+  Triangle v;
+};
+
+class TriangleStore {
+public:
+  virtual ~TriangleStore() = default;
+  // Triangles in the store (the mesh's face count).
+  virtual std::uint64_t size() const = 0;
+  // Triangles [first, first + n) in store order, converted to double. Thread-safe.
+  virtual void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const = 0;
+  virtual bool in_memory() const = 0;
+  // Bytes the store itself holds in memory.
+  virtual std::uint64_t memory_bytes() const = 0;
+  // Whether coordinates are stored as float32 (they are then exactly the input's).
+  virtual bool float_coords() const = 0;
+  // The file backing the store ("" in memory).
+  virtual std::string path() const = 0;
+  // Bytes per stored triangle.
+  static std::size_t record_bytes(bool float_coords);
+};
+
+// Reopens a store file written by an earlier ingest (store_path), e.g. on --resume.
+std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords);
+
+struct IngestOptions {
+  // Budget of the whole ingest, buffers and sorts included.
+  std::size_t memory_bytes = std::size_t(256) << 20;
+  double crease_angle = 30;  // degrees
+  bool build_store = false;
+  // Where the store goes if it is larger than store_memory_max ("" = in the scratch dir).
+  std::string store_path;
+  std::size_t store_memory_max = std::size_t(128) << 20;
+  // Keep the store on disk even when it would fit in memory (tests of the disk path).
+  bool force_store_file = false;
+};
+
+struct IngestResult {
+  MeshStats stats;
+  std::unique_ptr<TriangleStore> store;  // with build_store
+};
+
+IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
+                         const Control& control = Control());
+
+// Streams the triangles of a mesh in file order, each with its face index, its corners'
+// vertex indices (for a soup, 3 f + k: soups have no shared vertices) and coordinates,
+// dereferenced in bounded memory as the ingest does. For outputs that follow the input
+// mesh's numbering (colour and texture files).
+using FaceVisitor = std::function<void(std::uint32_t face, const Face& vertices, const Triangle& corners)>;
+void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& scratch, const Control& control,
+                  const FaceVisitor& visit);
+
+// Morton code (21 bits an axis) of p in box: the store's order.
+std::uint64_t morton_key(const Vec3& p, const Box3& box);
+
+}  // namespace metro

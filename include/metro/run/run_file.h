@@ -1,0 +1,162 @@
+#pragma once
+// run_file: the HDF5 run file (-o RUN.h5): every sample of a comparison, committed chunk by
+// chunk so that a killed run loses nothing and resumes to the same bits; read back by
+// `metro query`. The schema is docs/hdf5.md.
+//
+// Crash safety. The file is created complete with every object it will ever hold (empty,
+// extendable datasets) under a temporary name and renamed into place; from then on it is
+// only written in HDF5's SWMR mode, which only appends raw data and keeps the file
+// consistent on disk at every instant (metadata is flushed in dependency order). A chunk
+// counts once its rows are written, the file flushed, and the commit marker (/run/state)
+// moved past it and flushed again; anything beyond the marker is ignored and overwritten
+// by the resume. A writer killed in SWMR mode leaves the superblock's "open for writing"
+// flags set: reopening clears them (what `h5clear -s --increment` does) after checking the
+// signature and checksum of the superblock.
+//
+// Only this module (run_file.cpp) includes hdf5.h.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "metro/compare/compare.h"
+#include "metro/compare/compare_options.h"
+#include "metro/ingest/mesh_stats.h"
+#include "metro/accumulate/side_stats.h"
+
+namespace metro {
+
+struct ChunkRange;
+struct ChunkSamples;
+
+// What a resumed run must share with the one that made the file: the inputs (path, size,
+// modification time) and every option that changes the results.
+struct RunIdentity {
+  std::string mesh_a, mesh_b;
+  std::uint64_t size_a = 0, size_b = 0;
+  std::int64_t mtime_a = 0, mtime_b = 0;  // nanoseconds
+  double step = 0.1;
+  std::uint64_t samples = 0;  // -n, 0 if not given
+  bool montecarlo = false, symmetric = false;
+  std::uint64_t seed = 0;
+  std::string sign_from = "pivot";
+  double crease_angle = 30;
+  std::uint64_t verify = 0;
+
+  // The first difference between two identities, "" if they match.
+  std::string difference(const RunIdentity& o) const;
+};
+RunIdentity identity_of(const CompareOptions& o);
+
+// Histogram of one side: `bins` bins over [lo, hi] of the distance (|e|, or the signed
+// error), counts and exact sums of the weights.
+struct Histogram {
+  double lo = 0, hi = 0;
+  std::vector<std::uint64_t> counts;
+  std::vector<double> area;
+};
+
+// The finished (or partial) contents of a run file, as queries need them.
+struct RunSummary {
+  RunIdentity identity;
+  std::string command_line;
+  std::string version;
+  MeshStats a, b;
+  bool complete = false;
+  bool side_done[2] = {false, false};
+  std::uint64_t chunks_committed[2] = {0, 0};
+  std::uint64_t chunks_planned[2] = {0, 0};
+  std::uint64_t samples[2] = {0, 0};
+  double h[2] = {0, 0}, step[2] = {0, 0};
+  SideAccumulator accumulator[2];
+  std::optional<VerifyResult> verify[2];
+
+  // The comparison's result as far as the file goes (no timing).
+  CompareResult result() const;
+};
+
+class RunFile {
+public:
+  ~RunFile();
+  RunFile(const RunFile&) = delete;
+  RunFile& operator=(const RunFile&) = delete;
+
+  // A new run file at `path` (replacing any), holding the identity, the meshes' statistics
+  // and every (empty) dataset. Opened for writing in SWMR mode. Throws IoError.
+  // h and step: each side's lattice spacing (model units) and step (% of its diagonal).
+  static std::unique_ptr<RunFile> create(const std::string& path, const RunIdentity& id, const std::string& command_line,
+                                         const MeshStats& a, const MeshStats& b, const double h[2], const double step[2]);
+  // An existing run file, for --resume: MismatchError when it is not a run file (or another
+  // run's); ParseError when it is not HDF5 at all.
+  static std::unique_ptr<RunFile> resume(const std::string& path, const RunIdentity& id);
+  // An existing run file, read-only (queries). ParseError when it is not a run file.
+  static std::unique_ptr<RunFile> open_read(const std::string& path);
+
+  const std::string& path() const { return path_; }
+  RunSummary summary() const;
+
+  // ---- writing (the sink of side_runner; one thread) ----
+  std::uint64_t committed(int side) const;
+  SideAccumulator committed_accumulator(int side) const;
+  // The chunk plan: the stored one if the side was planned before, else `proposed`,
+  // stored.
+  std::vector<ChunkRange> plan(int side, std::vector<ChunkRange> proposed);
+  // Appends a chunk and commits it.
+  void commit(ChunkSamples&& chunk);
+  // After a side's last chunk: the per-face aggregates in face order (an external sort of
+  // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
+  // the side done.
+  void finish_side(int side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir);
+  // Marks the run complete and stores the report (JSON without timing).
+  void finish(const std::string& report_json);
+  bool side_done(int side) const;
+  bool complete() const;
+
+  // ---- reading (queries) ----
+  std::uint64_t samples(int side) const;  // committed
+  struct SampleBlock {
+    std::vector<float> position;  // 3 per sample
+    std::vector<double> distance, weight;
+    std::vector<std::uint64_t> face;
+    std::vector<std::int32_t> raster;  // 2 per sample
+  };
+  // Samples [first, first + n) of a side; `what` selects the datasets read (bit 0 position,
+  // 1 distance, 2 weight, 3 face, 4 raster).
+  void read_samples(int side, std::uint64_t first, std::size_t n, SampleBlock& out, unsigned what) const;
+  struct ChunkInfo {
+    std::uint64_t first_sample, samples;
+    std::array<double, 6> bounds;  // lo xyz, hi xyz of the chunk's samples
+  };
+  std::vector<ChunkInfo> chunks(int side) const;
+  SideAccumulator chunk_accumulator(int side, std::uint64_t chunk) const;
+  // Per-face aggregates (face order) [first, first + n): sum |e| w, sum w, max |e|, count.
+  void read_faces(int side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+                  std::vector<double>& max, std::vector<std::uint32_t>& count) const;
+  Histogram histogram(int side) const;
+  // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
+  std::uint64_t chunk_face_rows(int side) const;
+  void read_chunk_faces(int side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+                        std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
+                        std::vector<std::uint32_t>& count) const;
+
+  struct Impl;
+
+private:
+  explicit RunFile(std::string path);
+  std::string path_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Clears the superblock's file-consistency flags that an HDF5 writer killed in SWMR mode
+// leaves set, and moves its end-of-allocation address to the end of the file, so that the
+// file opens for writing again (h5clear -s --increment). Returns false if the file is not
+// an HDF5 file with a version 2 or 3 superblock. Throws IoError on I/O failure.
+bool clear_hdf5_status_flags(const std::string& path);
+
+// HDF5's superblock checksum: Bob Jenkins' lookup3 hashlittle() with initval 0.
+std::uint32_t jenkins_lookup3(const void* data, std::size_t length, std::uint32_t initval = 0);
+
+}  // namespace metro

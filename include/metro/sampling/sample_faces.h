@@ -1,0 +1,56 @@
+#pragma once
+// sample_faces: the pivot's samples, face by face (the paper's section 3).
+//
+// Scan conversion (the default): a square lattice of spacing h in the face's plane,
+// aligned with its longest edge (the lattice origin is that edge's first vertex, u runs
+// along the edge, v towards the opposite vertex). Lattice point (i, j) sits at
+// ((i + 1/2) h, (j + 1/2) h): the centre of texel (i, j) of the face's error-texture block.
+// Every lattice point inside the closed triangle is a sample of weight h^2. A face with no
+// lattice point inside (area < h^2, or a sliver) gets one sample with probability
+// min(1, area / h^2), uniform in the triangle, weight h^2 (SPEC.md; the paper's rule).
+//
+// Monte Carlo (-r): k = area / h^2 samples, the integer part plus one more with the
+// probability of the fraction, uniform in the triangle, each of weight area / k.
+//
+// Every random draw is CounterRng(seed, stream)(face, draw): the samples of a face depend
+// only on the face, h and the seed. Units: model units; h = step% x diagonal / 100.
+
+#include <cstdint>
+#include <vector>
+
+#include "metro/core/rng.h"
+#include "metro/core/vec.h"
+
+namespace metro {
+
+struct Sample {
+  Vec3 p;
+  double weight;
+  std::int32_t i, j;  // raster index in the face's lattice; for -r: -1, -1
+};
+
+// The lattice frame of a face: o + u U + v V, with the triangle (0,0), (L,0), (cu,H).
+struct FaceFrame {
+  int base = 0;  // index (0..2) of the lattice origin among the face's corners
+  Vec3 o, U, V;
+  double L = 0, H = 0, cu = 0;
+  bool valid = false;  // false for a face with coincident corners
+};
+FaceFrame face_frame(const Triangle& t);
+
+// Texels of the face's block: ceil(L / h) x ceil(H / h) (at least 1 x 1).
+void raster_size(const FaceFrame& f, double h, std::int32_t& width, std::int32_t& height);
+
+struct SamplingParams {
+  double h = 0;  // lattice spacing (model units)
+  bool montecarlo = false;
+  CounterRng rng{0, RngStream::sample_forward};
+};
+
+// Appends the samples of triangle `t`, face `face`, to `out`.
+void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams& params, std::vector<Sample>& out);
+
+// An upper bound of the samples sample_triangle can give a face (for memory planning).
+std::uint64_t max_samples(const Triangle& t, const SamplingParams& params);
+
+}  // namespace metro

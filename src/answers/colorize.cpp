@@ -1,0 +1,262 @@
+#include "metro/answers/colorize.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "metro/core/error.h"
+#include "metro/ingest/external_sort.h"
+#include "metro/io/mesh_reader.h"
+#include "metro/run/run_file.h"
+#include "io/ply_writer.h"
+#include "answers/texture.h"
+
+namespace metro {
+
+std::string base_name(const std::string& p) {
+  auto s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+
+std::array<std::uint8_t, 3> error_color(double e, double top) {
+  double t = top > 0 ? std::clamp(e / top, 0.0, 1.0) : 0.0;
+  if (!std::isfinite(t)) t = 1.0;
+  // blue, cyan, green, yellow, red at 0, 1/4, 1/2, 3/4, 1.
+  static const double stops[5][3] = {{0, 0, 255}, {0, 255, 255}, {0, 255, 0}, {255, 255, 0}, {255, 0, 0}};
+  const double x = t * 4;
+  const int k = std::min(3, static_cast<int>(x));
+  const double f = x - k;
+  std::array<std::uint8_t, 3> c;
+  for (int i = 0; i < 3; ++i) c[i] = static_cast<std::uint8_t>(std::lround(stops[k][i] + (stops[k + 1][i] - stops[k][i]) * f));
+  return c;
+}
+
+std::array<std::uint8_t, 3> signed_error_color(double e, double top) {
+  double t = top > 0 ? std::clamp(e / top, -1.0, 1.0) : 0.0;
+  if (!std::isfinite(t)) t = e > 0 ? 1.0 : -1.0;
+  const double a = std::fabs(t);
+  const auto lo = static_cast<std::uint8_t>(std::lround(255 * a)), hi = static_cast<std::uint8_t>(std::lround(255 * (1 - a)));
+  if (t < 0) return {lo, hi, 0};  // green to red
+  return {0, hi, lo};             // green to blue
+}
+
+namespace {
+
+#pragma pack(push, 1)
+struct FaceRow {
+  std::uint64_t face;
+  double sum, weight;
+  std::uint32_t count;
+  bool operator<(const FaceRow& o) const { return face < o.face; }
+};
+struct VertexValue {  // one face's value at one of its corners
+  std::uint32_t v;
+  double value;
+  bool operator<(const VertexValue& o) const { return v != o.v ? v < o.v : value < o.value; }
+};
+#pragma pack(pop)
+
+// The pivot mesh of a side: where the run file says, unless --mesh says otherwise; it must
+// still have the faces the run sampled.
+std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
+  const std::string p = !o.mesh.empty() ? o.mesh : (o.side == 0 ? s.identity.mesh_a : s.identity.mesh_b);
+  if (o.mesh.empty()) {
+    struct stat st {};
+    const std::uint64_t size = o.side == 0 ? s.identity.size_a : s.identity.size_b;
+    if (::stat(p.c_str(), &st) != 0)
+      throw ParseError(p, ParseError::Where::none, 0, "cannot open the run's pivot mesh (moved? give --mesh PATH)");
+    if (static_cast<std::uint64_t>(st.st_size) != size)
+      throw MismatchError(p + ": the pivot mesh changed since the run (its size differs); give --mesh PATH to use it anyway");
+  }
+  return p;
+}
+
+// Each face's sum |e| w, sum w and count, in face order: the side's face datasets once it
+// is done; for a partial run, the committed chunks' rows, sorted.
+class FaceRows {
+public:
+  FaceRows(const RunFile& run, int side, bool done, std::size_t memory, TempDir& tmp)
+      : run_(run), side_(side), done_(done), sorter_(memory, tmp, "face-rows") {
+    if (done) return;
+    std::vector<std::uint64_t> f;
+    std::vector<double> s, w, m;
+    std::vector<std::uint32_t> c;
+    const std::uint64_t n = run.chunk_face_rows(side);
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first));
+      run.read_chunk_faces(side, first, k, f, s, w, m, c);
+      for (std::size_t i = 0; i < k; ++i) sorter_.push({f[i], s[i], w[i], c[i]});
+    }
+    sorter_.finish();
+    have_ = sorter_.next(next_);
+  }
+  // The rows of faces [first, first + n).
+  void read(std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+            std::vector<std::uint32_t>& count) {
+    if (done_) {
+      run_.read_faces(side_, first, n, sum, weight, max_, count);
+      return;
+    }
+    sum.assign(n, 0);
+    weight.assign(n, 0);
+    count.assign(n, 0);
+    while (have_ && next_.face < first + n) {
+      if (next_.face >= first) {
+        sum[next_.face - first] = next_.sum;
+        weight[next_.face - first] = next_.weight;
+        count[next_.face - first] = next_.count;
+      }
+      have_ = sorter_.next(next_);
+    }
+  }
+
+private:
+  const RunFile& run_;
+  int side_;
+  bool done_;
+  ExternalSorter<FaceRow> sorter_;
+  FaceRow next_{};
+  bool have_ = false;
+  std::vector<double> max_;
+};
+
+void colorize_vertices(const RunFile& run, const RunSummary& sum, const ColorizeOptions& o, double top, const Control& ctl) {
+  const std::string mesh = pivot_path(sum, o);
+  const MeshStats& stats = o.side == 0 ? sum.a : sum.b;
+  TempDir tmp(o.tmp_dir, "metro-color");
+  FaceRows rows(run, o.side, sum.side_done[o.side], static_cast<std::size_t>(o.memory / 4), tmp);
+  ExternalSorter<VertexValue> values(static_cast<std::size_t>(o.memory / 4), tmp, "values");
+  // Pass 1: each face's mean error to its corners. Soups (STL) have no shared vertices:
+  // their corners are written apart, each with its face's colour.
+  std::uint64_t corners = 0;
+  bool soup = false;
+  {
+    auto reader = open_mesh(mesh);
+    soup = reader->soup();
+    MeshChunk chunk;
+    std::vector<double> fsum, fw;
+    std::vector<std::uint32_t> fcount;
+    ctl.begin("colours: faces of " + mesh, reader->bytes_total(), "bytes");
+    std::uint64_t face = 0;
+    while (reader->next(chunk, 1 << 16)) {
+      const std::size_t nf = chunk.faces.size() + chunk.soup.size();
+      if (face + nf > stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
+      rows.read(face, nf, fsum, fw, fcount);
+      for (std::size_t i = 0; i < nf; ++i) {
+        if (fcount[i] == 0) continue;
+        const double value = fsum[i] / fw[i];
+        for (int k = 0; k < 3; ++k) {
+          const std::uint64_t v = soup ? 3 * (face + i) + static_cast<std::uint64_t>(k) : chunk.faces[i][k];
+          values.push({static_cast<std::uint32_t>(v), value});
+        }
+      }
+      face += nf;
+      corners += 3 * nf;
+      ctl.update(reader->bytes_read());
+      ctl.check();
+    }
+    ctl.end();
+    if (face != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
+  }
+  values.finish();
+  // Pass 2: the mesh again, each vertex with the mean of its faces' values.
+  detail::PlyLayout layout;
+  layout.double_coords = !stats.float_coordinates;
+  layout.color = layout.quality = true;
+  layout.comments = {"metro per-vertex error: quality = mean error of the incident faces, colour top " + std::to_string(top)};
+  const std::uint64_t nv = soup ? corners : stats.vertices;
+  detail::PlyWriter out(o.out, layout, nv, stats.faces);
+  VertexValue next{};
+  bool have = values.next(next);
+  auto vertex_value = [&](std::uint64_t v, double& mean) {
+    double total = 0;
+    std::uint32_t n = 0;
+    while (have && next.v < v) have = values.next(next);
+    while (have && next.v == v) {
+      total += next.value;
+      ++n;
+      have = values.next(next);
+    }
+    if (n) mean = total / n;
+    return n > 0;
+  };
+  const std::uint8_t grey[3] = {128, 128, 128};
+  auto reader = open_mesh(mesh);
+  MeshChunk chunk;
+  std::uint64_t v = 0, face = 0;
+  std::vector<Face> faces;  // indexed formats give vertices first, then faces; buffer the faces
+  ctl.begin("colours: writing " + o.out, reader->bytes_total(), "bytes");
+  TempDir ftmp(o.tmp_dir, "metro-color-faces");
+  RecordWriter<Face> face_file(ftmp.file("faces"), std::size_t(1) << 20);
+  while (reader->next(chunk, 1 << 16)) {
+    for (const Vec3& p : chunk.vertices) {
+      double mean = 0;
+      if (vertex_value(v++, mean)) {
+        auto c = error_color(mean, top);
+        out.vertex(p, c.data(), static_cast<float>(mean));
+      } else {
+        out.vertex(p, grey, 0);
+      }
+    }
+    for (const Face& f : chunk.faces) face_file.push(f);
+    for (const Triangle& t : chunk.soup) {
+      for (int k = 0; k < 3; ++k) {
+        double mean = 0;
+        if (vertex_value(v++, mean)) {
+          auto c = error_color(mean, top);
+          out.vertex(t[k], c.data(), static_cast<float>(mean));
+        } else {
+          out.vertex(t[k], grey, 0);
+        }
+      }
+      face_file.push({static_cast<std::uint32_t>(3 * face), static_cast<std::uint32_t>(3 * face + 1),
+                      static_cast<std::uint32_t>(3 * face + 2)});
+      ++face;
+    }
+    ctl.update(reader->bytes_read());
+    ctl.check();
+  }
+  face_file.close();
+  // A PLY's vertices come before its faces: the faces were kept on the side.
+  RecordReader<Face> fr(ftmp.file("faces"), std::size_t(1) << 20);
+  Face f;
+  while (fr.next(f)) out.face(f.data());
+  out.close();
+  ctl.end();
+}
+
+}  // namespace
+
+void colorize(const RunFile& run, const ColorizeOptions& o, const Control& ctl) {
+  const RunSummary sum = run.summary();
+  if (o.side == 1 && !sum.identity.symmetric)
+    throw UsageError("the run has no backward side (it was not made with -s)");
+  if (!sum.side_done[o.side] && !o.partial)
+    throw MismatchError(run.path() + ": the " + std::string(o.side ? "backward" : "forward") +
+                        " side is not complete (resume it, or colour what is committed with --partial)");
+  const double top = o.max_error ? *o.max_error : sum.accumulator[o.side].stats().max;
+  if (o.mode == ColorMode::vertex) return colorize_vertices(run, sum, o, top, ctl);
+  if (sum.identity.montecarlo)
+    throw UsageError("error textures need the raster of scan conversion; this run used Monte Carlo sampling (-r)");
+  detail::write_texture(run, sum, o, pivot_path(sum, o), top, ctl);
+}
+
+void write_visual_outputs(const CompareOptions& o, const RunFile& run, std::uint64_t memory, const Control& ctl) {
+  if (o.text_only) return;
+  if (o.color.empty() && o.color_mode == ColorMode::vertex) return;
+  ColorizeOptions c;
+  c.mode = o.color_mode;
+  c.max_error = o.max_error;
+  c.memory = memory / 2;
+  c.tmp_dir = o.tmp_dir;
+  c.out = o.color;
+  if (c.out.empty()) {
+    std::string stem = base_name(o.mesh_a);
+    stem = stem.substr(0, stem.find_last_of('.'));
+    c.out = stem + (o.color_mode == ColorMode::signed_texture ? "_signed_error.obj" : "_error.obj");
+  }
+  colorize(run, c, ctl);
+}
+
+}  // namespace metro

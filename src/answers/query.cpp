@@ -1,0 +1,331 @@
+#include "metro/answers/query.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iterator>
+
+#include "io/font5x7.h"
+#include "metro/answers/colorize.h"
+#include "metro/core/error.h"
+#include "metro/accumulate/exact_sum.h"
+#include "metro/ingest/external_sort.h"
+#include "metro/core/json.h"
+#include "metro/io/mesh_reader.h"
+#include "io/png_writer.h"
+#include "io/ply_writer.h"
+
+namespace metro {
+
+namespace {
+constexpr std::size_t kBlock = 1 << 16;
+const char* side_name(int side) { return side == 0 ? "forward" : "backward"; }
+}  // namespace
+
+RunSummary query_summary(const RunFile& run, int side, bool partial) {
+  RunSummary s = run.summary();
+  if (side == 1 && !s.identity.symmetric)
+    throw UsageError(run.path() + ": the run has no backward side (it was made without -s)");
+  if (!s.complete && !partial)
+    throw MismatchError(run.path() + ": the run is not complete (" + std::to_string(s.chunks_committed[0]) + " of " +
+                        std::to_string(s.chunks_planned[0]) +
+                        " forward chunks committed); resume it with --resume, or ask with --partial");
+  return s;
+}
+
+// ---- histogram ----
+
+HistogramResult query_histogram(const RunFile& run, int side, unsigned nbins, std::optional<double> max_error,
+                                bool signed_errors, const Control& ctl) {
+  HistogramResult h;
+  h.side = side;
+  h.signed_errors = signed_errors;
+  const SideAccumulator acc = run.committed_accumulator(side);
+  h.top = max_error ? *max_error : acc.stats().max;
+  const double lo = signed_errors ? -h.top : 0.0;
+  const double width = (h.top - lo) / nbins;
+  std::vector<std::uint64_t> counts(nbins, 0);
+  std::vector<ExactSum> area(nbins);
+  ExactSum total;
+  const std::uint64_t n = run.samples(side);
+  RunFile::SampleBlock b;
+  ctl.begin("histogram", n, "samples");
+  for (std::uint64_t first = 0; first < n; first += kBlock) {
+    const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
+    run.read_samples(side, first, k, b, 2 | 4);
+    for (std::size_t i = 0; i < k; ++i) {
+      const double e = signed_errors ? b.distance[i] : std::fabs(b.distance[i]);
+      long bin = width > 0 ? static_cast<long>(std::floor((e - lo) / width)) : 0;
+      bin = std::clamp<long>(bin, 0, static_cast<long>(nbins) - 1);
+      ++counts[static_cast<std::size_t>(bin)];
+      area[static_cast<std::size_t>(bin)].add(b.weight[i]);
+      total.add(b.weight[i]);
+    }
+    ctl.update(first + k);
+    ctl.check();
+  }
+  ctl.end();
+  for (unsigned i = 0; i < nbins; ++i) {
+    h.bins.push_back({lo + width * i, i + 1 == nbins ? h.top : lo + width * (i + 1), counts[i], area[i].value()});
+    h.samples += counts[i];
+  }
+  h.area = total.value();
+  return h;
+}
+
+std::string HistogramResult::to_csv() const {
+  std::string s = "lower,upper,samples,area\n";
+  for (const auto& b : bins)
+    s += format_double(b.lower) + "," + format_double(b.upper) + "," + std::to_string(b.samples) + "," + format_double(b.area) + "\n";
+  return s;
+}
+
+std::string HistogramResult::to_json() const {
+  std::string out;
+  JsonWriter j(out, 2);
+  j.begin_object();
+  j.field("side", side_name(side));
+  j.field("signed", signed_errors);
+  j.field("top", top);
+  j.field("samples", samples);
+  j.field("area", area);
+  j.key("bins").begin_array();
+  for (const auto& b : bins) {
+    j.raw("{\"lower\": " + format_double(b.lower) + ", \"upper\": " + format_double(b.upper) +
+          ", \"samples\": " + std::to_string(b.samples) + ", \"area\": " + format_double(b.area) + "}");
+  }
+  j.end_array();
+  j.end_object();
+  return out + "\n";
+}
+
+namespace {
+
+class Canvas {
+public:
+  Canvas(int w, int h) : w_(w), h_(h), px_(static_cast<std::size_t>(3) * w * h, 255) {}
+  void set(int x, int y, const std::array<std::uint8_t, 3>& c) {
+    if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
+    const std::size_t at = 3 * (static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) + static_cast<std::size_t>(x));
+    px_[at] = c[0];
+    px_[at + 1] = c[1];
+    px_[at + 2] = c[2];
+  }
+  void rect(int x0, int y0, int x1, int y1, const std::array<std::uint8_t, 3>& c) {
+    for (int y = std::min(y0, y1); y <= std::max(y0, y1); ++y)
+      for (int x = std::min(x0, x1); x <= std::max(x0, x1); ++x) set(x, y, c);
+  }
+  // Text at (x, y) top-left, each font pixel `scale` x `scale`.
+  int text(int x, int y, const std::string& s, int scale = 2, std::array<std::uint8_t, 3> c = {0, 0, 0}) {
+    for (char ch : s) {
+      const std::uint8_t* g = detail::glyph(ch);
+      for (int r = 0; r < 7; ++r)
+        for (int col = 0; col < 5; ++col)
+          if (g[r] & (0x10 >> col)) rect(x + col * scale, y + r * scale, x + col * scale + scale - 1, y + r * scale + scale - 1, c);
+      x += 6 * scale;
+    }
+    return x;
+  }
+  static int text_width(const std::string& s, int scale = 2) { return static_cast<int>(s.size()) * 6 * scale; }
+  void write(const std::string& path) const {
+    detail::PngWriter png(path, static_cast<std::uint32_t>(w_), static_cast<std::uint32_t>(h_));
+    for (int y = 0; y < h_; ++y) png.row(px_.data() + static_cast<std::size_t>(3) * w_ * y);
+    png.close();
+  }
+
+private:
+  int w_, h_;
+  std::vector<std::uint8_t> px_;
+};
+
+std::string short_num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
+}  // namespace
+
+void plot_histogram(const HistogramResult& h, const std::string& title, const std::string& png, int width, int height) {
+  Canvas c(width, height);
+  const int left = 90, right = 60, top = 50, bottom = 70;
+  const int pw = width - left - right, ph = height - top - bottom;
+  double peak = 0;
+  for (const auto& b : h.bins) peak = std::max(peak, h.area > 0 ? b.area / h.area : 0.0);
+  if (!(peak > 0)) peak = 1;
+  const std::array<std::uint8_t, 3> grey{200, 200, 200}, black{0, 0, 0};
+  // Grid and y ticks: % of the sampled area.
+  for (int t = 0; t <= 4; ++t) {
+    const int y = top + ph - ph * t / 4;
+    c.rect(left, y, left + pw, y, grey);
+    const std::string label = short_num(100 * peak * t / 4) + "%";
+    c.text(left - 8 - Canvas::text_width(label), y - 7, label);
+  }
+  // Bars, coloured with the error ramp.
+  const std::size_t n = h.bins.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& b = h.bins[i];
+    const double fi = static_cast<double>(i), fn = static_cast<double>(n);
+    const int x0 = left + static_cast<int>(pw * fi / fn);
+    const int x1 = std::max(x0, left + static_cast<int>(pw * (fi + 1) / fn) - 1);
+    const double f = h.area > 0 ? b.area / h.area / peak : 0.0;
+    const int bar = static_cast<int>(std::lround(f * ph));
+    if (bar <= 0) continue;
+    const double mid = 0.5 * (b.lower + b.upper);
+    const auto col = h.signed_errors ? signed_error_color(mid, h.top) : error_color(mid, h.top);
+    c.rect(x0, top + ph - bar, x1, top + ph, col);
+  }
+  // Axes and x ticks: the error, in model units.
+  c.rect(left, top, left + 1, top + ph, black);
+  c.rect(left, top + ph, left + pw, top + ph + 1, black);
+  const double lo = h.bins.empty() ? 0 : h.bins.front().lower, hi = h.bins.empty() ? 0 : h.bins.back().upper;
+  for (int t = 0; t <= 4; ++t) {
+    const int x = left + pw * t / 4;
+    c.rect(x, top + ph, x + 1, top + ph + 6, black);
+    const std::string label = short_num(lo + (hi - lo) * t / 4);
+    c.text(x - Canvas::text_width(label) / 2, top + ph + 12, label);
+  }
+  const std::string xlabel = std::string(h.signed_errors ? "signed error" : "error") + " (model units)";
+  c.text(left + pw / 2 - Canvas::text_width(xlabel) / 2, height - 26, xlabel);
+  c.text(8, top - 30, "area", 2);
+  c.text(left, 12, title, 2);
+  c.write(png);
+}
+
+// ---- region ----
+
+SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
+                             const Control& ctl) {
+  // The box rounded outwards to float: a sample whose exact position is inside the box is
+  // inside for its float32 position too.
+  auto down = [](double x) {
+    float f = static_cast<float>(x);
+    return static_cast<double>(f) > x ? std::nextafter(f, -INFINITY) : f;
+  };
+  auto up = [](double x) {
+    float f = static_cast<float>(x);
+    return static_cast<double>(f) < x ? std::nextafter(f, INFINITY) : f;
+  };
+  const float flo[3] = {down(lo.x), down(lo.y), down(lo.z)}, fhi[3] = {up(hi.x), up(hi.y), up(hi.z)};
+  SideAccumulator acc;
+  std::uint64_t read = 0;
+  RunFile::SampleBlock b;
+  const auto chunks = run.chunks(side);
+  ctl.begin("region", chunks.size(), "chunks");
+  for (std::size_t k = 0; k < chunks.size(); ++k) {
+    const auto& c = chunks[k];
+    const bool misses = c.bounds[0] > hi.x || c.bounds[1] > hi.y || c.bounds[2] > hi.z || c.bounds[3] < lo.x ||
+                        c.bounds[4] < lo.y || c.bounds[5] < lo.z;
+    if (misses || c.samples == 0) continue;
+    ++read;
+    for (std::uint64_t first = c.first_sample; first < c.first_sample + c.samples; first += kBlock) {
+      const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, c.first_sample + c.samples - first));
+      run.read_samples(side, first, n, b, 1 | 2 | 4);
+      for (std::size_t i = 0; i < n; ++i) {
+        const float* p = &b.position[3 * i];
+        if (p[0] < flo[0] || p[1] < flo[1] || p[2] < flo[2] || p[0] > fhi[0] || p[1] > fhi[1] || p[2] > fhi[2]) continue;
+        acc.add(b.distance[i], b.weight[i]);
+      }
+      ctl.check();
+    }
+    ctl.update(k + 1);
+  }
+  ctl.end();
+  if (chunks_read) *chunks_read = read;
+  return acc;
+}
+
+// ---- above ----
+
+namespace {
+template <class Visit>
+void for_faces_above(const RunFile& run, int side, double threshold, std::size_t memory, const std::string& tmp_dir,
+                     const Control& ctl, ExactSum* area, std::uint64_t* samples, Visit&& visit) {
+  TempDir tmp(tmp_dir, "metro-above");
+  ExternalSorter<std::uint64_t> faces(memory, tmp, "faces");
+  const std::uint64_t n = run.samples(side);
+  RunFile::SampleBlock b;
+  ctl.begin("above", n, "samples");
+  for (std::uint64_t first = 0; first < n; first += kBlock) {
+    const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
+    run.read_samples(side, first, k, b, 2 | 4 | 8);
+    for (std::size_t i = 0; i < k; ++i) {
+      if (!(std::fabs(b.distance[i]) > threshold)) continue;
+      if (area) area->add(b.weight[i]);
+      if (samples) ++*samples;
+      faces.push(b.face[i]);
+    }
+    ctl.update(first + k);
+    ctl.check();
+  }
+  ctl.end();
+  faces.finish();
+  std::uint64_t f, last = ~std::uint64_t(0);
+  while (faces.next(f)) {
+    if (f != last) visit(f);
+    last = f;
+  }
+}
+}  // namespace
+
+AboveResult query_above(const RunFile& run, int side, double threshold, std::uint64_t max_ids, std::size_t memory,
+                        const std::string& tmp_dir, const Control& ctl) {
+  AboveResult r;
+  ExactSum area;
+  for_faces_above(run, side, threshold, memory, tmp_dir, ctl, &area, &r.samples, [&](std::uint64_t f) {
+    ++r.faces;
+    if (r.face_ids.size() < max_ids) r.face_ids.push_back(f);
+  });
+  r.area = area.value();
+  return r;
+}
+
+void write_faces_above(const RunFile& run, int side, double threshold, const std::string& mesh, const std::string& out,
+                       std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+  const RunSummary sum = run.summary();
+  const MeshStats& stats = side == 0 ? sum.a : sum.b;
+  TempDir tmp(tmp_dir, "metro-above-out");
+  RecordWriter<std::uint64_t> ids(tmp.file("ids"), std::size_t(1) << 20);
+  for_faces_above(run, side, threshold, memory / 2, tmp_dir, ctl, nullptr, nullptr, [&](std::uint64_t f) { ids.push(f); });
+  const std::uint64_t selected = ids.count();
+  ids.close();
+  detail::PlyLayout layout;
+  layout.double_coords = !stats.float_coordinates;
+  layout.comments = {"metro: the faces of " + base_name(mesh) + " with a sample farther than " + format_double(threshold)};
+  auto reader = open_mesh(mesh);
+  const bool soup = reader->soup();
+  detail::PlyWriter w(out, layout, soup ? 3 * selected : stats.vertices, selected);
+  RecordReader<std::uint64_t> sel(tmp.file("ids"), std::size_t(1) << 20);
+  std::uint64_t next = 0, face = 0, written = 0;
+  bool have = sel.next(next);
+  RecordWriter<Face> faces(tmp.file("faces"), std::size_t(1) << 20);
+  MeshChunk c;
+  while (reader->next(c, 1 << 16)) {
+    for (const Vec3& p : c.vertices) w.vertex(p);
+    for (const Face& f : c.faces) {
+      if (have && next == face) {
+        faces.push(f);
+        have = sel.next(next);
+      }
+      ++face;
+    }
+    for (const Triangle& t : c.soup) {
+      if (have && next == face) {
+        for (const Vec3& p : t) w.vertex(p);
+        faces.push({static_cast<std::uint32_t>(3 * written), static_cast<std::uint32_t>(3 * written + 1),
+                    static_cast<std::uint32_t>(3 * written + 2)});
+        ++written;
+        have = sel.next(next);
+      }
+      ++face;
+    }
+    ctl.check();
+  }
+  faces.close();
+  RecordReader<Face> fr(tmp.file("faces"), std::size_t(1) << 20);
+  Face f;
+  while (fr.next(f)) w.face(f.data());
+  w.close();
+}
+
+}  // namespace metro

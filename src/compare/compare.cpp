@@ -1,0 +1,282 @@
+#include "metro/compare/compare.h"
+
+#include <malloc.h>
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/info.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "metro/answers/colorize.h"
+#include "metro/core/error.h"
+#include "metro/ingest/ingest.h"
+#include "metro/core/json.h"
+#include "metro/core/memory_budget.h"
+#include "metro/run/run_file.h"
+#include "metro/core/temp_dir.h"
+#include "compare/side_runner.h"
+
+namespace metro {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Chunks go to the run file from a writer thread, so that HDF5's compression and I/O
+// overlap the next chunk's queries. One chunk in flight at most (the memory plan counts
+// two chunks of samples: one computed, one written).
+class RunSink final : public ChunkSink {
+public:
+  explicit RunSink(RunFile& run) : run_(run), thread_([this] { loop(); }) {}
+  ~RunSink() override {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  std::uint64_t committed(int side) const override { return run_.committed(side); }
+  SideAccumulator committed_accumulator(int side) const override { return run_.committed_accumulator(side); }
+  std::vector<ChunkRange> plan(int side, std::vector<ChunkRange> proposed) override {
+    flush();
+    return run_.plan(side, std::move(proposed));
+  }
+  void write(ChunkSamples&& c) override {
+    std::unique_lock<std::mutex> l(m_);
+    cv_.wait(l, [&] { return queue_.empty() || error_; });
+    rethrow();
+    queue_.push_back(std::move(c));
+    cv_.notify_all();
+  }
+  void flush() override {
+    std::unique_lock<std::mutex> l(m_);
+    cv_.wait(l, [&] { return (queue_.empty() && !busy_) || error_; });
+    rethrow();
+  }
+
+private:
+  void rethrow() {
+    if (error_) std::rethrow_exception(error_);
+  }
+  void loop() {
+    std::unique_lock<std::mutex> l(m_);
+    for (;;) {
+      cv_.wait(l, [&] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;
+      ChunkSamples c = std::move(queue_.front());
+      queue_.pop_front();
+      busy_ = true;
+      l.unlock();
+      std::exception_ptr e;
+      try {
+        if (!error_) run_.commit(std::move(c));
+      } catch (...) {
+        e = std::current_exception();
+      }
+      l.lock();
+      busy_ = false;
+      if (e && !error_) error_ = e;
+      cv_.notify_all();
+    }
+  }
+
+  RunFile& run_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<ChunkSamples> queue_;
+  bool busy_ = false, stop_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
+
+std::string command_line(const CompareOptions& o) {
+  std::string c = "metro";
+  for (const auto& a : o.argv) c += " " + a;
+  return c;
+}
+
+// An ingest whose store went to disk leaves a manifest beside it; a resume that finds one
+// for the same input file reuses the store instead of reading the mesh again.
+std::string manifest_text(const std::string& input, const MeshStats& stats, bool float_coords) {
+  struct stat st {};
+  ::stat(input.c_str(), &st);
+  std::ostringstream o;
+  o << "input_size " << st.st_size << "\ninput_mtime " << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec
+    << "\nstore_float " << (float_coords ? 1 : 0) << "\n";
+  return o.str() + stats.serialize();
+}
+
+IngestResult ingest_cached(const std::string& input, const IngestOptions& base, const std::string& dir,
+                           const std::string& tag, TempDir& scratch, const Control& ctl) {
+  IngestOptions io = base;
+  if (!dir.empty()) {
+    const std::string store = dir + "/" + tag + ".store", manifest = dir + "/" + tag + ".manifest";
+    if (file_exists(store) && file_exists(manifest)) {
+      std::ifstream in(manifest);
+      std::stringstream text;
+      text << in.rdbuf();
+      const std::string t = text.str();
+      const std::string head = t.substr(0, t.find("store_float"));
+      const MeshStats probe = MeshStats::deserialize(t);
+      if (manifest_text(input, probe, false).substr(0, head.size()) == head && probe.crease_angle == base.crease_angle) {
+        IngestResult r;
+        r.stats = probe;
+        r.store = open_store(store, t.find("store_float 1") != std::string::npos);
+        if (r.store->size() == r.stats.faces) return r;
+      }
+    }
+    io.store_path = store;
+  }
+  IngestResult r = ingest_mesh(input, io, scratch, ctl);
+  if (!dir.empty() && !r.store->in_memory()) {
+    const std::string manifest = dir + "/" + tag + ".manifest", part = manifest + ".part";
+    std::ofstream(part) << manifest_text(input, r.stats, r.store->float_coords());
+    rename_file(part, manifest);
+  }
+  return r;
+}
+
+}  // namespace
+
+std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& b) {
+  const double da = a.bbox_diagonal, db = b.bbox_diagonal;
+  if (std::max(da, db) > 1.1 * std::min(da, db))
+    return {"the bounding-box diagonals differ by more than 10% (" + format_double(da) + " and " + format_double(db) +
+            "): the meshes may not describe the same surface"};
+  return {};
+}
+
+std::optional<VerifyResult> CompareResult::verify() const {
+  if (!forward.verify) return std::nullopt;
+  VerifyResult v = *forward.verify;
+  if (backward && backward->verify) {
+    v.samples += backward->verify->samples;
+    v.max_abs_diff = std::max(v.max_abs_diff, backward->verify->max_abs_diff);
+  }
+  return v;
+}
+
+double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const std::string& name) {
+  if (pivot.faces == 0) throw InputError(name + ": no faces (a point cloud?): there is no surface to sample");
+  if (!(pivot.area > 0)) throw InputError(name + ": every face has zero area: there is no surface to sample");
+  if (o.samples) return std::sqrt(pivot.area / static_cast<double>(*o.samples));
+  if (!(pivot.bbox_diagonal > 0)) throw InputError(name + ": the bounding box has zero diagonal");
+  return o.step / 100.0 * pivot.bbox_diagonal;
+}
+
+CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
+  const auto t0 = Clock::now();
+  CompareResult r;
+  r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
+  r.threads = o.threads ? o.threads : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency()));
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, r.threads);
+  const MemoryPlan plan = plan_memory(r.memory_limit);
+  const RunIdentity id = identity_of(o);
+
+  // An earlier run to continue?
+  std::unique_ptr<RunFile> run;
+  if (!o.output.empty() && o.resume && file_exists(o.output)) {
+    run = RunFile::resume(o.output, id);
+    if (run->complete()) {
+      r = run->summary().result();
+      r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
+      r.threads = o.threads ? o.threads : r.threads;
+      r.seconds = since(t0);
+      write_visual_outputs(o, *run, plan.total, ctl);
+      return r;
+    }
+  }
+
+  // Temporary files: beside the run file (kept for a resume until the run completes), else
+  // a private directory.
+  const bool visual = !o.text_only && (!o.color.empty() || o.color_mode != ColorMode::vertex);
+  std::unique_ptr<TempDir> persistent;
+  std::string keep_dir;
+  if (!o.output.empty()) {
+    keep_dir = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
+    persistent = std::make_unique<TempDir>(keep_dir);
+  }
+  TempDir scratch(o.tmp_dir.empty() && !keep_dir.empty() ? keep_dir : o.tmp_dir, "metro");
+
+  IngestOptions io;
+  io.memory_bytes = plan.ingest;
+  io.crease_angle = o.crease_angle;
+  io.build_store = true;
+  io.store_memory_max = plan.store_in_memory;
+  // Between phases, what the allocator kept of the last one goes back to the system:
+  // the budget is the process's, not malloc's.
+  IngestResult a = ingest_cached(o.mesh_a, io, keep_dir, "a", scratch, ctl);
+  malloc_trim(0);
+  IngestResult b = ingest_cached(o.mesh_b, io, keep_dir, "b", scratch, ctl);
+  malloc_trim(0);
+  r.a = a.stats;
+  r.b = b.stats;
+  r.read_seconds = since(t0);
+  if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
+  if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
+  r.warnings = diagonal_warnings(r.a, r.b);
+
+  SideSpec spec[2];
+  spec[0].side = 0;
+  spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
+  spec[0].diagonal = r.a.bbox_diagonal;
+  if (o.symmetric) {
+    spec[1].side = 1;
+    spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
+    spec[1].diagonal = r.b.bbox_diagonal;
+  }
+
+  // Visual outputs come from a run file: a temporary one if -o was not given.
+  std::string run_path = o.output;
+  if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
+  if (!run && !run_path.empty()) {
+    const double h[2] = {spec[0].h, spec[1].h};
+    const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
+    run = RunFile::create(run_path, id, command_line(o), r.a, r.b, h, step);
+  }
+
+  for (int s = 0; s < (o.symmetric ? 2 : 1); ++s) {
+    const TriangleStore& pivot = s == 0 ? *a.store : *b.store;
+    const TriangleStore& other = s == 0 ? *b.store : *a.store;
+    SideResult res;
+    if (run && run->side_done(s)) {
+      RunSummary sum = run->summary();
+      res.accumulator = sum.accumulator[s];
+      res.stats = res.accumulator.stats();
+      res.h = sum.h[s];
+      res.step = sum.step[s];
+      res.verify = sum.verify[s];
+    } else if (run) {
+      RunSink sink(*run);
+      res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
+      run->finish_side(s, res.verify, plan.chunk, scratch.path());
+    } else {
+      res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
+    }
+    (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
+    malloc_trim(0);
+  }
+  if (o.symmetric) r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
+  if (run) {
+    run->finish(report_json(r, false));
+    write_visual_outputs(o, *run, plan.total, ctl);
+  }
+  a.store.reset();
+  b.store.reset();
+  if (persistent) persistent->set_remove(true);  // complete: nothing left to resume
+  r.seconds = since(t0);
+  return r;
+}
+
+}  // namespace metro

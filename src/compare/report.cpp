@@ -1,0 +1,204 @@
+// The report of a comparison: SPEC.md's JSON and the text of the paper's Figure 4.
+
+#include <cstdio>
+
+#include "metro/compare/compare.h"
+#include "metro/core/json.h"
+#include "metro/core/version.h"
+
+namespace metro {
+
+namespace {
+
+std::string side_object(const SideResult& s) {
+  // SPEC.md's SIDE keys, then how the side was sampled.
+  std::string out;
+  JsonWriter j(out, 0);
+  j.begin_object();
+  s.stats.write_fields(j);
+  j.field("step", s.step);
+  j.field("lattice_spacing", s.h);
+  j.end_object();
+  return out;
+}
+
+std::string g(double v, const char* fmt = "%.6g") {
+  char b[64];
+  std::snprintf(b, sizeof b, fmt, v);
+  return b;
+}
+
+std::string pct(double v, double diag) { return diag > 0 ? "(" + g(100.0 * v / diag, "%.4f") + "%)" : "(-)"; }
+
+std::string base_name(const std::string& p) {
+  auto s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+
+void side_text(std::string& out, const char* title, const SideResult& s, const MeshStats& pivot, const MeshStats& other,
+               Verbosity v, const MeshStats& a, const MeshStats& b) {
+  const double da = a.bbox_diagonal, db = b.bbox_diagonal;
+  auto row = [&](const char* label, double value) {
+    char line[160];
+    std::snprintf(line, sizeof line, "| %-4s %-13s %-12s %-12s |\n", label, g(value).c_str(), pct(value, da).c_str(),
+                  pct(value, db).c_str());
+    out += line;
+  };
+  const SideStats& st = s.stats;
+  if (v == Verbosity::quiet) {
+    char line[320];
+    std::snprintf(line, sizeof line, "%s: samples %llu  max %s  mean %s  rms %s  E+ %s  E- %s\n", title,
+                  static_cast<unsigned long long>(st.samples), g(st.max).c_str(), g(st.mean).c_str(),
+                  g(st.rms).c_str(), g(st.max_positive).c_str(), g(st.max_negative).c_str());
+    out += line;
+    return;
+  }
+  out += std::string(title) + ": " + base_name(pivot.file) + " sampled, distances to " + base_name(other.file) + "\n";
+  const std::string rule = "+----------------------------------------------+\n";
+  auto heading = [&](const char* h) {
+    std::string t = std::string("+--- ") + h + " ";
+    t += std::string(rule.size() - 2 - t.size(), '-') + "+\n";
+    out += t;
+  };
+  out += rule;
+  char line[160];
+  std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Samples", static_cast<unsigned long long>(st.samples));
+  out += line;
+  std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Area sampled", g(st.area_sampled).c_str());
+  out += line;
+  std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Step (% of diag)", (g(s.step, "%.4g") + "% = " + g(s.h)).c_str());
+  out += line;
+  std::snprintf(line, sizeof line, "| %-18s %12s %12s |\n", "", "% of Mesh1", "% of Mesh2");
+  out += line;
+  heading("Maximal Error");
+  row("E+ :", st.max_positive);
+  row("E- :", st.max_negative);
+  row("Et :", st.max);
+  heading("Mean Error");
+  row("E+ :", st.mean_positive);
+  row("E- :", st.mean_negative);
+  row("Et :", st.mean);
+  heading("Mean Square Error (RMS)");
+  row("E+ :", st.rms_positive);
+  row("E- :", st.rms_negative);
+  row("Et :", st.rms);
+  heading("Volume of Difference");
+  std::snprintf(line, sizeof line, "| %-4s %-39s |\n", "V+ :", g(st.volume_positive).c_str());
+  out += line;
+  std::snprintf(line, sizeof line, "| %-4s %-39s |\n", "V- :", g(st.volume_negative).c_str());
+  out += line;
+  std::snprintf(line, sizeof line, "| %-4s %-39s |\n", "Vt :", g(st.volume_total).c_str());
+  out += line;
+  if (v == Verbosity::verbose) {
+    heading("Work");
+    double sps = s.seconds > 0 ? static_cast<double>(st.samples) / s.seconds : 0;
+    double fps = st.samples ? static_cast<double>(s.faces_tested) / static_cast<double>(st.samples) : 0;
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Time (s)", g(s.seconds, "%.3f").c_str());
+    out += line;
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Samples / s", g(sps, "%.4g").c_str());
+    out += line;
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Faces tested / s.", g(fps, "%.3f").c_str());
+    out += line;
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Index build (s)", g(s.index_seconds, "%.3f").c_str());
+    out += line;
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Cell size", g(s.cell_size).c_str());
+    out += line;
+    std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Index bricks", static_cast<unsigned long long>(s.bricks));
+    out += line;
+    if (s.bricks > 1) {
+      std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Brick loads", static_cast<unsigned long long>(s.brick_loads));
+      out += line;
+    }
+    if (s.verify) {
+      std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Embree check",
+                    (std::to_string(s.verify->samples) + " max diff " + g(s.verify->max_abs_diff, "%.3g")).c_str());
+      out += line;
+    }
+  }
+  out += rule;
+}
+
+}  // namespace
+
+std::string report_json(const CompareResult& r, bool with_timing) {
+  std::string out;
+  JsonWriter j(out, 2);
+  j.begin_object();
+  j.field("version", version());
+  j.key("meshes").begin_array().raw(r.a.to_json(0)).raw(r.b.to_json(0)).end_array();
+  j.key("forward").raw(side_object(r.forward));
+  j.key("backward");
+  if (r.backward) j.raw(side_object(*r.backward));
+  else j.null();
+  j.key("hausdorff");
+  if (r.hausdorff) j.value(*r.hausdorff);
+  else j.null();
+  j.key("verify");
+  if (auto v = r.verify()) {
+    j.begin_object().field("samples", v->samples).field("max_abs_diff", v->max_abs_diff).end_object();
+  } else {
+    j.null();
+  }
+  j.key("warnings").begin_array();
+  for (const auto& w : r.warnings) j.value(w);
+  j.end_array();
+  if (!with_timing) {
+    j.end_object();
+    out += "\n";
+    return out;
+  }
+  // Everything that may change from run to run lives here.
+  j.key("timing").begin_object();
+  j.field("seconds", r.seconds);
+  j.field("samples_per_second", r.seconds > 0 ? static_cast<double>(r.samples()) / r.seconds : 0.0);
+  j.field("read_seconds", r.read_seconds);
+  j.field("threads", static_cast<std::uint64_t>(r.threads));
+  j.field("memory_limit", r.memory_limit);
+  auto side_timing = [&](const char* name, const SideResult& s) {
+    j.key(name).begin_object();
+    j.field("seconds", s.seconds);
+    j.field("index_seconds", s.index_seconds);
+    j.field("samples_per_second", s.seconds > 0 ? static_cast<double>(s.stats.samples) / s.seconds : 0.0);
+    j.field("faces_tested_per_sample",
+            s.stats.samples ? static_cast<double>(s.faces_tested) / static_cast<double>(s.stats.samples) : 0.0);
+    j.field("cell_size", s.cell_size);
+    j.field("chunks", s.chunks);
+    j.field("bricks", s.bricks);
+    j.field("brick_loads", s.brick_loads);
+    j.end_object();
+  };
+  side_timing("forward", r.forward);
+  if (r.backward) side_timing("backward", *r.backward);
+  j.end_object();
+  j.end_object();
+  out += "\n";
+  return out;
+}
+
+std::string report_text(const CompareResult& r, Verbosity v) {
+  std::string out;
+  if (v != Verbosity::quiet) {
+    out += std::string("metro ") + version() + "\n";
+    out += stats_table(&r.a, &r.b);
+    out += "\n";
+  }
+  side_text(out, "Forward", r.forward, r.a, r.b, v, r.a, r.b);
+  if (r.backward) {
+    if (v != Verbosity::quiet) out += "\n";
+    side_text(out, "Backward", *r.backward, r.b, r.a, v, r.a, r.b);
+  }
+  if (r.hausdorff) {
+    out += (v == Verbosity::quiet ? "" : "\n") + std::string("Hausdorff distance: ") + g(*r.hausdorff) + " " +
+           pct(*r.hausdorff, r.a.bbox_diagonal) + " " + pct(*r.hausdorff, r.b.bbox_diagonal) + "\n";
+  }
+  if (v == Verbosity::verbose) {
+    char line[200];
+    std::snprintf(line, sizeof line, "\nTotal %.3f s (reading %.3f s), %llu samples, %s samples/s, %u threads\n", r.seconds,
+                  r.read_seconds, static_cast<unsigned long long>(r.samples()),
+                  g(r.seconds > 0 ? static_cast<double>(r.samples()) / r.seconds : 0, "%.4g").c_str(), r.threads);
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace metro

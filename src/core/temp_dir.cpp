@@ -1,0 +1,133 @@
+#include "metro/core/temp_dir.h"
+
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "metro/core/error.h"
+
+namespace metro {
+
+std::string default_temp_parent() {
+  const char* t = std::getenv("TMPDIR");
+  if (t && *t) return t;
+  return "/tmp";
+}
+
+TempDir::TempDir(const std::string& parent, const std::string& prefix) {
+  std::string base = parent.empty() ? default_temp_parent() : parent;
+  std::string tmpl = base + "/" + prefix + ".XXXXXX";
+  std::vector<char> buf(tmpl.begin(), tmpl.end());
+  buf.push_back('\0');
+  if (!::mkdtemp(buf.data())) throw IoError(errno_message(base, errno) + " (cannot create a temporary directory)");
+  path_ = buf.data();
+}
+
+TempDir::TempDir(const std::string& path) : path_(path), remove_(false) {
+  if (::mkdir(path.c_str(), 0700) != 0 && errno != EEXIST)
+    throw IoError(errno_message(path, errno) + " (cannot create the temporary directory)");
+}
+
+TempDir::~TempDir() {
+  if (remove_) remove_tree(path_);
+}
+
+std::string TempDir::unique(const std::string& stem) { return file(stem + "." + std::to_string(counter_++)); }
+
+void remove_tree(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return;
+  if (S_ISDIR(st.st_mode)) {
+    if (DIR* d = ::opendir(path.c_str())) {
+      while (dirent* e = ::readdir(d)) {
+        if (std::strcmp(e->d_name, ".") == 0 || std::strcmp(e->d_name, "..") == 0) continue;
+        remove_tree(path + "/" + e->d_name);
+      }
+      ::closedir(d);
+    }
+    ::rmdir(path.c_str());
+  } else {
+    ::unlink(path.c_str());
+  }
+}
+
+int open_for_write(const std::string& path, bool truncate) {
+  int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | (truncate ? O_TRUNC : 0), 0644);
+  if (fd < 0) throw IoError(errno_message(path, errno));
+  return fd;
+}
+
+int open_for_read(const std::string& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError(errno_message(path, errno));
+  return fd;
+}
+
+void write_all(int fd, const void* data, std::size_t n, const std::string& path) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    ssize_t w = ::write(fd, p, n);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw IoError(errno_message(path, errno));
+    }
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+}
+
+void pwrite_all(int fd, const void* data, std::size_t n, std::uint64_t offset, const std::string& path) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    ssize_t w = ::pwrite(fd, p, n, static_cast<off_t>(offset));
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw IoError(errno_message(path, errno));
+    }
+    p += w;
+    n -= static_cast<std::size_t>(w);
+    offset += static_cast<std::uint64_t>(w);
+  }
+}
+
+void pread_all(int fd, void* data, std::size_t n, std::uint64_t offset, const std::string& path) {
+  char* p = static_cast<char*>(data);
+  while (n > 0) {
+    ssize_t r = ::pread(fd, p, n, static_cast<off_t>(offset));
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      throw IoError(errno_message(path, errno));
+    }
+    if (r == 0) throw IoError(path + ": unexpected end of a temporary file (was it changed by another process?)");
+    p += r;
+    n -= static_cast<std::size_t>(r);
+    offset += static_cast<std::uint64_t>(r);
+  }
+}
+
+std::uint64_t file_size(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return 0;
+  return static_cast<std::uint64_t>(st.st_size);
+}
+
+bool file_exists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+void rename_file(const std::string& from, const std::string& to) {
+  if (::rename(from.c_str(), to.c_str()) != 0) throw IoError(errno_message(to, errno));
+}
+
+void close_fd(int fd, const std::string& path) {
+  if (fd >= 0 && ::close(fd) != 0 && errno != EINTR) throw IoError(errno_message(path, errno));
+}
+
+}  // namespace metro

@@ -1,0 +1,544 @@
+// The out-of-core index of a non-pivot mesh larger than its share of the budget:
+// bricks on disk (a brick = the faces overlapping one cube of space, with a FaceGrid of
+// its own over the cells of that cube), a small directory in memory, and an LRU cache of
+// loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
+// so that a query whose search ball stays inside the halo needs no other brick; one whose
+// ball leaves it visits the neighbours, nearest first. The answer is the same as the
+// in-memory index's, bit for bit (same lattice, same exact distances, ties to the lowest
+// face id).
+
+#include <malloc.h>
+
+#include <algorithm>
+#include <atomic>
+#include <functional>
+#include <cmath>
+#include <list>
+#include <mutex>
+#include <optional>
+#include <unordered_map>
+
+#include "metro/core/error.h"
+#include "metro/ingest/external_sort.h"
+#include "metro/core/morton.h"
+#include "metro/ingest/record_file.h"
+#include "index/nearest_index.h"
+
+namespace metro {
+
+namespace {
+
+#pragma pack(push, 1)
+template <class T>
+struct BrickRec {
+  std::uint64_t brick;  // Morton code of the brick's coordinates
+  std::uint32_t face;
+  std::uint8_t core;  // the face touches the brick's cube, not only its halo
+  T p[9];
+  bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
+};
+#pragma pack(pop)
+
+std::uint64_t brick_key(int x, int y, int z) {
+  return morton3(static_cast<std::uint64_t>(x), static_cast<std::uint64_t>(y), static_cast<std::uint64_t>(z));
+}
+
+struct Brick {
+  std::unique_ptr<FaceGrid> grid;
+  std::uint64_t serial = 0;
+  std::size_t bytes = 0;
+};
+
+struct BrickInfo {
+  int x, y, z;
+  std::uint64_t offset = 0, count = 0;
+  Box3 region;  // the brick's cube: the cubes partition space
+  Box3 grown;   // the cube and its halo: every face touching it is in the brick
+};
+
+// Whether the ball of centre p and radius r lies inside the box.
+bool ball_inside(const Box3& b, const Vec3& p, double r) {
+  for (int a = 0; a < 3; ++a)
+    if (!(p[a] - r >= b.lo[a] && p[a] + r <= b.hi[a])) return false;
+  return true;
+}
+
+// A census bin: the cell of side `bin` (21 bits an axis, wrapped) of point p.
+std::uint64_t bin_key(const Vec3& p, double bin) {
+  auto c = [&](double v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v / bin))) & 0x1fffff; };
+  return c(p.x) | c(p.y) << 21 | c(p.z) << 42;
+}
+
+// The faces a brick of side `side` holds, on average over the faces: the census bins
+// gathered into bricks by their corner.
+double faces_per_brick(const std::unordered_map<std::uint64_t, std::uint32_t>& census, double bin, double side) {
+  std::unordered_map<std::uint64_t, std::uint64_t> bricks;
+  const double r = bin / side;
+  auto up = [&](std::uint64_t k, int shift) {
+    std::int64_t v = static_cast<std::int64_t>((k >> shift) & 0x1fffff);
+    if (v >= (1 << 20)) v -= 1 << 21;  // the wrapped negatives
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor((static_cast<double>(v) + 0.5) * r))) & 0x1fffff;
+  };
+  for (const auto& [k, count] : census) bricks[up(k, 0) | up(k, 21) << 21 | up(k, 42) << 42] += count;
+  double sum = 0, sum2 = 0;
+  for (const auto& [k, count] : bricks) {
+    sum += static_cast<double>(count);
+    sum2 += static_cast<double>(count) * static_cast<double>(count);
+  }
+  return sum > 0 ? sum2 / sum : 0;
+}
+
+class BrickIndex final : public NearestIndex {
+public:
+  BrickIndex(const TriangleStore& store, double cell_factor, std::size_t cache_bytes, TempDir& tmp, const Control& ctl)
+      : cache_bytes_(cache_bytes), float_(store.float_coords()) {
+    // Pass 1: the lattice, from the same totals the in-memory index uses, and a census of
+    // the faces' centroids in bins of 16 mean edges of the first triangles read (about
+    // one bin per 600 faces of a scan), to measure how many faces a brick of a given side holds.
+    MeshTotals totals;
+    std::vector<StoredTriangle> tris;
+    const std::uint64_t n = store.size();
+    std::unordered_map<std::uint64_t, std::uint32_t> census;
+    double bin = 0;
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
+      for (const auto& t : tris) totals.add(t.v);
+      if (bin == 0 && totals.edges > 0) bin = 16 * totals.edges / (3.0 * static_cast<double>(totals.faces));
+      if (bin > 0)
+        for (const auto& t : tris) ++census[bin_key((t.v[0] + t.v[1] + t.v[2]) / 3.0, bin)];
+    }
+    origin_ = totals.box.lo;
+    scale_ = std::max({std::fabs(totals.box.lo.x), std::fabs(totals.box.lo.y), std::fabs(totals.box.lo.z),
+                       std::fabs(totals.box.hi.x), std::fabs(totals.box.hi.y), std::fabs(totals.box.hi.z)});
+    cell_ = cell_size_for(totals, cell_factor);
+    // Bricks (cube and halo) of about 1/12 of the cache each. A first side from the
+    // area, S^2 = target / (1.5 faces / area), then corrected from the census: a rough or
+    // folded surface (a scan's noise) has far more area than its extent, and a brick of
+    // side S then holds many more faces than the area says. The measure is what a face's
+    // brick holds, on average over the faces (sum of n^2 over sum of n).
+    const double per_face = 260.0;
+    const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / per_face);
+    const double density = totals.area > 0 ? static_cast<double>(totals.faces) / totals.area : 1.0;
+    double side = std::sqrt(target / (1.5 * density));
+    for (int round = 0; round < 3 && bin > 0 && side > 2 * bin; ++round) {
+      const double held = faces_per_brick(census, bin, side);
+      if (!(held > 0)) break;
+      side *= std::clamp(std::sqrt(target / held), 0.5, 2.0);
+    }
+    census = {};
+    // A halo of m cells around a cube of k: the range of a sample group spans about two
+    // cells (docs/algorithms.md), and samples far from the other mesh want more. The cube
+    // and its halo together, k + 2 m cells a side, hold the target.
+    const int total = static_cast<int>(std::ceil(side / cell_));
+    const int m = std::max(3, total / 32);
+    k_ = std::max(8, total - 2 * m);
+    brick_size_ = k_ * cell_;
+    halo_ = m * cell_;
+    if (float_) build<float>(store, tmp, ctl);
+    else build<double>(store, tmp, ctl);
+  }
+
+  struct BrickScratch final : Scratch {
+    struct Entry {
+      std::uint64_t serial = 0;
+      FaceGrid::ScratchPtr s;
+    };
+    std::unordered_map<std::uint32_t, Entry> grids;
+    std::unordered_map<std::uint32_t, std::shared_ptr<Brick>> pinned;
+    std::vector<FaceGrid::RangeHit> range;
+    std::vector<std::pair<double, std::uint32_t>> order;
+    std::vector<std::pair<std::uint32_t, std::size_t>> seen;  // (face id, candidate)
+    std::vector<Candidate> keep;
+    std::uint32_t last = std::numeric_limits<std::uint32_t>::max();  // the brick of the last one-brick range
+  };
+  std::unique_ptr<Scratch> make_scratch() const override { return std::make_unique<BrickScratch>(); }
+
+  NearestHit nearest(const Vec3& p, Hint& hint, Scratch& sc, std::uint64_t& tested) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    if (s.pinned.size() > 4) s.pinned.clear();  // let bricks of earlier queries go
+    NearestHit best;
+    const double tol = 64 * std::numeric_limits<double>::epsilon() *
+                       (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+    // The hint only if its brick is at hand: reading a brick back for a first bound costs
+    // more than a query without one. If the hint's ball lies in that brick's halo, the
+    // brick alone holds the answer, even when p is in a neighbour (which need not be read).
+    bool hint_brick_suffices = false;
+    if (hint.part < bricks_.size()) {
+      Brick* hb = at_hand(s, hint.part);
+      if (hb && hint.local < hb->grid->triangles()) {
+        hb->grid->test(p, hint.local, best);
+        best.part = hint.part;
+        ++tested;
+        hint_brick_suffices = ball_inside(bricks_[hint.part].grown, p, std::sqrt(best.d2) + 2 * tol);
+      }
+    }
+    if (hint_brick_suffices) s.order.assign(1, {0.0, hint.part});
+    else candidate_bricks(p, best.d2, s.order);
+    for (const auto& [d2, id] : s.order) {
+      if (d2 > best.d2 + tol * (2 * std::sqrt(best.d2) + tol)) break;
+      Brick& b = pin(s, id);
+      NearestHit h = best;
+      b.grid->nearest(p, id == hint.part ? hint.local : std::numeric_limits<std::uint32_t>::max(), h, *scratch_of(s, id, b),
+                      tested);
+      if (h.d2 != best.d2 || h.face != best.face) {
+        best = h;
+        best.part = id;
+      }
+      // Every face within reach (ties and roundings included) is in this brick.
+      if (ball_inside(bricks_[id].grown, p, std::sqrt(best.d2) + 2 * tol)) break;
+    }
+    hint.part = best.part;
+    hint.local = best.local;
+    return best;
+  }
+
+  void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& sc, std::uint64_t& tested) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    s.pinned.clear();  // a new group: what the last one pinned may go
+    const std::uint32_t home = brick_of(c);
+    // One brick when the range lies in its halo: the last group's if it is at hand, else
+    // the centre's own.
+    const double reach = std::sqrt(r2) * (1 + 1e-9) + 1e-150;
+    if (s.last < bricks_.size() && ball_inside(bricks_[s.last].grown, c, reach) && at_hand(s, s.last)) {
+      s.order.assign(1, {0.0, s.last});
+    } else if (home < bricks_.size() && ball_inside(bricks_[home].grown, c, reach)) {
+      s.order.assign(1, {0.0, home});
+      s.last = home;
+    } else {
+      candidate_bricks(c, r2, s.order);
+    }
+    const std::size_t first = out.size();
+    for (const auto& [d2, id] : s.order) {
+      if (d2 > r2 * (1 + 1e-9) + 1e-300) break;
+      Brick& b = pin(s, id);
+      s.range.clear();
+      b.grid->within(c, r2, s.range, *scratch_of(s, id, b), tested);
+      for (const auto& h : s.range) out.push_back({h.d2, std::sqrt(h.d2), id, h.local, h.point});
+    }
+    if (s.order.size() > 1) {
+      // A face in several bricks (across a border, or in a halo) is a candidate once.
+      s.seen.clear();
+      for (std::size_t i = first; i < out.size(); ++i) s.seen.push_back({pinned_grid(s, out[i].part).face_id(out[i].local), i});
+      std::sort(s.seen.begin(), s.seen.end());
+      std::size_t w = first;
+      for (std::size_t i = 0; i < s.seen.size(); ++i)
+        if (i == 0 || s.seen[i].first != s.seen[i - 1].first) s.keep.push_back(out[s.seen[i].second]);
+      for (const auto& cand : s.keep) out[w++] = cand;
+      out.resize(w);
+      s.keep.clear();
+    }
+  }
+
+  void test(const Vec3& p, const Candidate& cand, NearestHit& best, Scratch& sc) const override {
+    // The group's candidates are pinned by within() until the next group.
+    const double d2 = best.d2;
+    const std::uint32_t face = best.face;
+    Brick& b = pin(static_cast<BrickScratch&>(sc), cand.part);
+    b.grid->test(p, cand.local, best);
+    if (best.d2 != d2 || best.face != face) best.part = cand.part;
+  }
+
+  Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& sc) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    Brick& own = pin(s, hit.part);
+    const GridTriangle t = own.grid->triangle(hit.local);
+    // Every face through the point touches the point's cell, which one brick holds.
+    std::uint32_t id = brick_of(hit.point);
+    if (id >= bricks_.size()) id = hit.part;
+    Brick& b = pin(s, id);
+    return b.grid->pseudo_normal(t, hit.feature, hit.point, *scratch_of(s, id, b));
+  }
+
+  double cell_size() const override { return cell_; }
+  std::uint64_t parts() const override { return bricks_.size(); }
+  // Strips of kStrip x kStrip bricks across y and z, each walked along x, one way then
+  // the other: a brick's neighbours are in the column before or after it in its strip,
+  // so with about 3 kStrip^2 bricks in the cache each brick is read about once (plus
+  // once more for the faces of samples across a strip's border), where a Morton order
+  // would read the bricks along its seams again and again.
+  std::uint64_t locality(const Vec3& p) const override {
+    std::int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = static_cast<std::int64_t>(std::clamp(std::floor((p[a] - origin_[a]) / brick_size_), 0.0, static_cast<double>(extent_[a] - 1)));
+    const std::int64_t sy = c[1] / kStrip, sz = c[2] / kStrip;
+    const std::int64_t ny = (extent_[1] + kStrip - 1) / kStrip;
+    const std::int64_t strip = sz * ny + (sz % 2 ? ny - 1 - sy : sy);
+    const std::int64_t x = strip % 2 ? extent_[0] - 1 - c[0] : c[0];
+    const std::int64_t column = (c[2] % kStrip) * kStrip + (x % 2 ? kStrip - 1 - c[1] % kStrip : c[1] % kStrip);
+    return static_cast<std::uint64_t>((strip * extent_[0] + x) * kStrip * kStrip + column);
+  }
+  std::uint64_t loads() const override {
+    std::lock_guard<std::mutex> l(m_);
+    return loads_;
+  }
+  std::uint64_t memory_bytes() const override {
+    std::lock_guard<std::mutex> l(m_);
+    return used_;
+  }
+
+private:
+  template <class T>
+  void build(const TriangleStore& store, TempDir& tmp, const Control& ctl) {
+    ExternalSorter<BrickRec<T>> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
+    std::vector<StoredTriangle> tris;
+    const std::uint64_t n = store.size();
+    const double eps = 1e-9 * cell_;
+    const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
+    const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
+    ctl.begin("bricks: sorting faces into bricks", n, "faces");
+    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
+      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
+      for (const auto& t : tris) {
+        int lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+          const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
+          lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
+          hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
+        }
+        BrickRec<T> r;
+        r.face = t.face;
+        for (int k = 0; k < 3; ++k)
+          for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
+        const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+        std::optional<CellOverlap> in_grown, in_core;
+        if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x) {
+              r.core = 1;
+              if (!single) {
+                const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
+                if (!(*in_grown)(ctr)) continue;
+                r.core = (*in_core)(ctr) ? 1 : 0;
+              }
+              r.brick = brick_key(x, y, z);
+              sorter.push(r);
+            }
+      }
+      ctl.update(first + tris.size());
+      ctl.check();
+    }
+    ctl.end();
+    sorter.finish();
+    path_ = tmp.unique("bricks");
+    RecordWriter<BrickRec<T>> w(path_, std::size_t(4) << 20);
+    // A brick whose cube no face touches (only its halo) is not kept: its faces are in the
+    // bricks they touch. A brick's records are held until that is known (a brick is about
+    // 1/12 of the cache).
+    std::vector<BrickRec<T>> pending;
+    bool pending_core = false;
+    auto flush = [&] {
+      if (!pending.empty() && pending_core) {
+        const std::uint64_t key = pending.front().brick;
+        BrickInfo b;
+        b.offset = w.count();
+        b.count = pending.size();
+        // Decode the Morton key.
+        int c[3] = {0, 0, 0};
+        for (int bit = 0; bit < 21; ++bit)
+          for (int a = 0; a < 3; ++a) c[a] |= static_cast<int>((key >> (3 * bit + a)) & 1u) << bit;
+        b.x = c[0];
+        b.y = c[1];
+        b.z = c[2];
+        for (int a = 0; a < 3; ++a) extent_[a] = std::max<std::int64_t>(extent_[a], c[a] + 1);
+        b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
+        b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
+        b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
+        b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
+        index_[key] = static_cast<std::uint32_t>(bricks_.size());
+        bricks_.push_back(b);
+        for (const auto& rec : pending) w.push(rec);
+      }
+      pending.clear();
+      pending_core = false;
+    };
+    BrickRec<T> r;
+    while (sorter.next(r)) {
+      if (!pending.empty() && r.brick != pending.front().brick) flush();
+      pending.push_back(r);
+      pending_core = pending_core || r.core;
+    }
+    flush();
+    w.close();
+    record_bytes_ = sizeof(BrickRec<T>);
+    load_ = [this](const BrickInfo& info, std::vector<StoredTriangle>& out) {
+      RecordFile<BrickRec<T>> f(path_);
+      std::vector<BrickRec<T>> buf(static_cast<std::size_t>(info.count));
+      f.read(info.offset, buf.size(), buf.data());
+      out.resize(buf.size());
+      for (std::size_t i = 0; i < buf.size(); ++i) {
+        out[i].face = buf[i].face;
+        for (int k = 0; k < 3; ++k)
+          out[i].v[k] = {static_cast<double>(buf[i].p[3 * k]), static_cast<double>(buf[i].p[3 * k + 1]),
+                         static_cast<double>(buf[i].p[3 * k + 2])};
+      }
+    };
+  }
+
+  std::uint32_t brick_of(const Vec3& p) const {
+    int c[3];
+    for (int a = 0; a < 3; ++a) c[a] = static_cast<int>(std::floor((p[a] - origin_[a]) / brick_size_));
+    if (c[0] < 0 || c[1] < 0 || c[2] < 0) return std::numeric_limits<std::uint32_t>::max();
+    auto it = index_.find(brick_key(c[0], c[1], c[2]));
+    return it == index_.end() ? std::numeric_limits<std::uint32_t>::max() : it->second;
+  }
+
+  // The bricks that may hold a face within sqrt(r2) of p, nearest first.
+  void candidate_bricks(const Vec3& p, double r2, std::vector<std::pair<double, std::uint32_t>>& out) const {
+    out.clear();
+    if (std::isfinite(r2)) {
+      const double r = std::sqrt(r2);
+      int lo[3], hi[3];
+      double span = 1;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::max(0, static_cast<int>(std::floor((p[a] - r - origin_[a]) / brick_size_)));
+        hi[a] = static_cast<int>(std::floor((p[a] + r - origin_[a]) / brick_size_));
+        span *= std::max(0, hi[a] - lo[a] + 1);
+      }
+      if (span <= 64) {
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x) {
+              auto it = index_.find(brick_key(x, y, z));
+              if (it == index_.end()) continue;
+              const double d2 = box_distance2(bricks_[it->second].region, p);
+              if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, it->second});
+            }
+        std::sort(out.begin(), out.end());
+        return;
+      }
+    }
+    for (std::uint32_t id = 0; id < bricks_.size(); ++id) {
+      const double d2 = box_distance2(bricks_[id].region, p);
+      if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, id});
+    }
+    std::sort(out.begin(), out.end());
+  }
+
+  FaceGrid::Scratch* scratch_of(BrickScratch& s, std::uint32_t id, const Brick& b) const {
+    auto& e = s.grids[id];
+    if (e.serial != b.serial || !e.s) {
+      if (s.grids.size() > 8) {  // forget bricks long gone
+        for (auto it = s.grids.begin(); it != s.grids.end();) it = it->first == id ? std::next(it) : s.grids.erase(it);
+      }
+      e.serial = b.serial;
+      e.s = b.grid->make_scratch();
+    }
+    return e.s.get();
+  }
+
+  // The grid of a brick this query has pinned.
+  const FaceGrid& pinned_grid(BrickScratch& s, std::uint32_t id) const { return *s.pinned.at(id)->grid; }
+
+  Brick& pin(BrickScratch& s, std::uint32_t id) const {
+    auto it = s.pinned.find(id);
+    if (it != s.pinned.end()) return *it->second;
+    std::shared_ptr<Brick> b = get(id);
+    Brick& ref = *b;
+    s.pinned[id] = std::move(b);
+    return ref;
+  }
+
+  // The brick if this query holds it or the cache has it (then pinned), else null.
+  Brick* at_hand(BrickScratch& s, std::uint32_t id) const {
+    auto it = s.pinned.find(id);
+    if (it != s.pinned.end()) return it->second.get();
+    std::shared_ptr<Brick> b;
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto c = cache_.find(id);
+      if (c == cache_.end()) return nullptr;
+      lru_.splice(lru_.begin(), lru_, c->second.second);
+      b = c->second.first;
+    }
+    Brick* ref = b.get();
+    s.pinned[id] = std::move(b);
+    return ref;
+  }
+
+  // The LRU cache.
+  std::shared_ptr<Brick> get(std::uint32_t id) const {
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto it = cache_.find(id);
+      if (it != cache_.end()) {
+        lru_.splice(lru_.begin(), lru_, it->second.second);
+        return it->second.first;
+      }
+    }
+    std::vector<StoredTriangle> tris;
+    load_(bricks_[id], tris);
+    auto b = std::make_shared<Brick>();
+    b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].grown);
+    b->bytes = b->grid->memory_bytes();
+    b->serial = ++serial_;
+    bool trim = false;
+    {
+      std::lock_guard<std::mutex> l(m_);
+      auto it = cache_.find(id);
+      if (it != cache_.end()) return it->second.first;  // another thread was faster
+      lru_.push_front(id);
+      cache_[id] = {b, lru_.begin()};
+      used_ += b->bytes;
+      ++loads_;
+      while (used_ > cache_bytes_ && lru_.size() > 1) {
+        const std::uint32_t old = lru_.back();
+        lru_.pop_back();
+        used_ -= cache_[old].first->bytes;
+        evicted_ += cache_[old].first->bytes;
+        cache_.erase(old);
+      }
+      // Bricks freed and loaded again leave holes in the heap that would count against the
+      // budget (glibc serves blocks of this size from the heap once it has freed one);
+      // give them back now and then, outside the lock (a 10M-face scan at --memory-limit
+      // 64M: 82 MB peak without, 74 MB with; 40M faces at 128M: 168 MB, 138 MB).
+      if (evicted_ > cache_bytes_ / 2) {
+        evicted_ = 0;
+        trim = true;
+      }
+    }
+    if (trim) malloc_trim(0);
+    return b;
+  }
+
+  std::size_t cache_bytes_;
+  bool float_;
+  Vec3 origin_;
+  double scale_ = 0;
+  double cell_ = 1, brick_size_ = 1, halo_ = 0;
+  static constexpr std::int64_t kStrip = 3;
+  std::int64_t extent_[3] = {1, 1, 1};  // of the brick lattice
+  int k_ = 8;
+  std::string path_;
+  std::size_t record_bytes_ = 0;
+  std::vector<BrickInfo> bricks_;
+  std::unordered_map<std::uint64_t, std::uint32_t> index_;
+  std::function<void(const BrickInfo&, std::vector<StoredTriangle>&)> load_;
+  mutable std::mutex m_;
+  mutable std::list<std::uint32_t> lru_;
+  mutable std::unordered_map<std::uint32_t, std::pair<std::shared_ptr<Brick>, std::list<std::uint32_t>::iterator>> cache_;
+  mutable std::size_t used_ = 0;
+  mutable std::atomic<std::uint64_t> serial_{0};
+  mutable std::uint64_t loads_ = 0;
+  mutable std::size_t evicted_ = 0;  // bytes evicted since the last trim
+};
+
+}  // namespace
+
+std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
+                                               TempDir& tmp, const Control& ctl) {
+  return std::make_unique<BrickIndex>(store, cell_factor, cache_bytes, tmp, ctl);
+}
+
+std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
+                                         const Control& ctl) {
+  // About 300 bytes a triangle at the peak of an in-memory build: the prepared triangles
+  // (152) and their ids, and some 2.2 cell references each, held three times over while
+  // they are sorted (about 110), then the final references and the tree.
+  if (store.size() * 300 <= budget) return make_memory_index(store, cell_factor);
+  // The cache gets 3/4 of the share: the rest is for the bricks pinned by queries, the
+  // threads' visit stamps and a brick being loaded.
+  return make_brick_index(store, cell_factor, budget / 4 * 3, tmp, ctl);
+}
+
+}  // namespace metro

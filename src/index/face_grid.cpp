@@ -1,0 +1,614 @@
+// The only translation unit that includes OpenVDB (its headers are slow to compile).
+
+#include "metro/index/face_grid.h"
+#include "metro/core/morton.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tree/ValueAccessor.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+#include <stdexcept>
+
+namespace metro {
+
+using CellTree = openvdb::tree::Tree4<std::uint32_t, 5, 4, 3>::Type;
+using RootT = CellTree::RootNodeType;
+using Internal5 = RootT::ChildNodeType;
+using Internal4 = Internal5::ChildNodeType;
+using LeafT = CellTree::LeafNodeType;
+using Accessor = openvdb::tree::ValueAccessor<const CellTree, false>;
+
+struct FaceGrid::Impl {
+  CellTree tree{std::numeric_limits<std::uint32_t>::max()};
+};
+
+class FaceGrid::Scratch {
+public:
+  explicit Scratch(const FaceGrid& g) : acc(g.impl_->tree), stamp(g.tris_.size(), 0) {}
+  Accessor acc;
+  std::vector<std::uint32_t> stamp;
+  std::uint32_t query = 0;
+  struct Entry {
+    double d2;
+    int level;  // 3: Internal5, 2: Internal4, 1: leaf, 0: cell
+    const void* node;
+    std::uint32_t cell;
+    bool operator>(const Entry& o) const { return d2 > o.d2; }
+  };
+  std::vector<Entry> heap;
+  std::vector<std::pair<double, std::uint32_t>> cells;
+  std::vector<std::pair<double, const void*>> leaves;
+
+  // Starts a query: a fresh stamp value (stamps are reset when the counter wraps).
+  void begin() {
+    if (++query == 0) {
+      std::fill(stamp.begin(), stamp.end(), 0);
+      query = 1;
+    }
+  }
+};
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Integer cell coordinate of x, clamped far inside int32 so that conversions never overflow.
+inline int cell_of(double x, double origin, double inv_cell) {
+  double t = std::floor((x - origin) * inv_cell);
+  return static_cast<int>(std::clamp(t, -1.0e9, 1.0e9));
+}
+
+inline double axis_gap(double p, double lo, double hi) { return p < lo ? lo - p : (p > hi ? p - hi : 0.0); }
+
+}  // namespace
+
+CellOverlap::CellOverlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& h) : a_(a), b_(b), c_(c), half_(h) {
+  lo_box_ = min(min(a, b), c);
+  hi_box_ = max(max(a, b), c);
+  const Vec3 e[3] = {b - a, c - b, a - c};
+  // Projections relative to corner a, as the cells' centres will be: a scan far from the
+  // origin keeps the precision of its offsets, not of its absolute coordinates.
+  const Vec3 ab = b - a, ac = c - a;
+  int k = 0;
+  auto axis = [&](const Vec3& u) {
+    const double pa = 0, pb = dot(u, ab), pc = dot(u, ac);
+    axis_[k] = u;
+    lo_[k] = std::min({pa, pb, pc});
+    hi_[k] = std::max({pa, pb, pc});
+    r_[k] = h.x * std::fabs(u.x) + h.y * std::fabs(u.y) + h.z * std::fabs(u.z);
+    ++k;
+  };
+  axis(cross(e[0], e[1]));
+  for (const Vec3& ed : e) {
+    axis({0, -ed.z, ed.y});
+    axis({ed.z, 0, -ed.x});
+    axis({-ed.y, ed.x, 0});
+  }
+}
+
+bool CellOverlap::operator()(const Vec3& center) const {
+  for (int k = 0; k < 3; ++k)
+    if (lo_box_[k] - center[k] > half_[k] || hi_box_[k] - center[k] < -half_[k]) return false;
+  if (inside(a_, center) || inside(b_, center) || inside(c_, center)) return true;
+  const Vec3 d = center - a_;
+  for (int k = 0; k < 10; ++k) {
+    const double p = dot(axis_[k], d);
+    if (lo_[k] - p > r_[k] || hi_[k] - p < -r_[k]) return false;
+  }
+  return true;
+}
+
+bool triangle_box_overlap(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, const Vec3& half) {
+  return CellOverlap(a, b, c, half)(center);
+}
+
+double cell_size_for(const MeshTotals& t, double factor) {
+  if (t.faces == 0) return 1.0;
+  const double extent = std::max({t.box.size().x, t.box.size().y, t.box.size().z});
+  const double n = static_cast<double>(t.faces);
+  double c = factor * t.edges / (3.0 * n);
+  c = std::max({c, extent / 1048576.0, 1e-300});
+  if (!(c > 0) || !std::isfinite(c)) c = 1.0;
+  // A mesh with a few huge triangles among small ones would make those touch millions of
+  // cells: grow the cell until the estimated references stay within 16 per triangle.
+  for (int iter = 0; iter < 200 && 2 * t.area / (c * c) + t.edges / c + n > 16.0 * n; ++iter) c *= 1.25;
+  return c;
+}
+
+double choose_cell_size(const std::vector<StoredTriangle>& tris, double factor) {
+  MeshTotals t;
+  for (const auto& x : tris) t.add(x.v);
+  return cell_size_for(t, factor);
+}
+
+namespace {
+
+struct CellRef {
+  std::uint64_t key;  // Morton code of the cell (coordinates from the lowest cell): the cells
+                      // of an 8^3 leaf, and their faces, end up next to each other
+  std::uint32_t local;
+};
+
+// Stable LSD radix sort by key (the keys' `bits` low bits), 11 bits a pass.
+void radix_sort(std::vector<CellRef>& v, int bits) {
+  std::vector<CellRef> tmp(v.size());
+  constexpr int kDigit = 11;
+  for (int shift = 0; shift < bits; shift += kDigit) {
+    std::vector<std::size_t> count((1u << kDigit) + 1, 0);
+    for (const CellRef& r : v) ++count[((r.key >> shift) & ((1u << kDigit) - 1)) + 1];
+    for (std::size_t i = 1; i < count.size(); ++i) count[i] += count[i - 1];
+    for (const CellRef& r : v) tmp[count[(r.key >> shift) & ((1u << kDigit) - 1)]++] = r;
+    v.swap(tmp);
+  }
+}
+
+}  // namespace
+
+FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, double cell, const Box3& region)
+    : FaceGrid(
+          triangles.size(),
+          [&triangles](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
+            out.assign(triangles.begin() + static_cast<std::ptrdiff_t>(first),
+                       triangles.begin() + static_cast<std::ptrdiff_t>(first + count));
+          },
+          origin, cell, region) {}
+
+FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region)
+    : origin_(origin), cell_(cell), inv_cell_(1.0 / cell), impl_(std::make_unique<Impl>()) {
+  tris_.resize(n);
+  ids_.resize(n);
+  // Cell range of the region (cells whose box lies in the region's cell range).
+  int rlo[3] = {std::numeric_limits<int>::min(), std::numeric_limits<int>::min(), std::numeric_limits<int>::min()};
+  int rhi[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  if (!region.empty()) {
+    for (int k = 0; k < 3; ++k) {
+      rlo[k] = static_cast<int>(std::llround((region.lo[k] - origin_[k]) * inv_cell_));
+      rhi[k] = static_cast<int>(std::llround((region.hi[k] - origin_[k]) * inv_cell_)) - 1;
+    }
+  }
+  const double eps = 1e-9 * cell_;  // closed cells, a little larger: a face on a cell's border is in both
+  const Vec3 half{0.5 * cell_ + eps, 0.5 * cell_ + eps, 0.5 * cell_ + eps};
+  // Blocks of triangles, each prepared and cut into cell references on its own (in
+  // parallel; the caller may hold no lock a stolen task would need, hence the isolation),
+  // then joined in block order: the same references in the same order for any threads.
+  constexpr std::size_t kBlock = 8192;
+  const std::size_t nblocks = (n + kBlock - 1) / kBlock;
+  struct BlockRefs {
+    std::vector<int> cells;  // x, y, z per reference
+    std::vector<std::uint32_t> local;
+    double scale = 0;
+    int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  };
+  std::vector<BlockRefs> blocks(nblocks);
+  tbb::this_task_arena::isolate([&] {
+    tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
+      BlockRefs& out = blocks[bi];
+      const std::size_t i0 = bi * kBlock, i1 = std::min(n, i0 + kBlock);
+      std::vector<StoredTriangle> triangles;
+      source(i0, i1 - i0, triangles);
+      for (std::size_t i = i0; i < i1; ++i) {
+        const StoredTriangle& st = triangles[i - i0];
+        tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
+        ids_[i] = st.face;
+        const GridTriangle& t = tris_[i];
+        for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+        int lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+          double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
+          lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
+          hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
+        }
+        if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+        for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
+        auto add = [&](int x, int y, int z) {
+          out.cells.insert(out.cells.end(), {x, y, z});
+          out.local.push_back(static_cast<std::uint32_t>(i));
+        };
+        if (lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2]) {
+          add(lo[0], lo[1], lo[2]);
+          continue;
+        }
+        const CellOverlap overlaps(t.a, t.b, t.c, half);
+        for (int z = lo[2]; z <= hi[2]; ++z)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x)
+              if (overlaps({origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_}))
+                add(x, y, z);
+      }
+    });
+  });
+  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
+  int glo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  std::size_t total = 0;
+  for (const BlockRefs& b : blocks) {
+    scale_ = std::max(scale_, b.scale);
+    for (int k = 0; k < 3; ++k) glo[k] = std::min(glo[k], b.lo[k]);
+    total += b.local.size();
+  }
+  // Sorted by cell (Morton order), faces in increasing local index within a cell.
+  std::vector<CellRef> refs;
+  refs.reserve(total);
+  std::int64_t span = 1;
+  for (const BlockRefs& b : blocks)
+    for (std::size_t r = 0; r < b.local.size(); ++r) {
+      const std::int64_t x = std::int64_t(b.cells[3 * r]) - glo[0], y = std::int64_t(b.cells[3 * r + 1]) - glo[1],
+                         z = std::int64_t(b.cells[3 * r + 2]) - glo[2];
+      span = std::max({span, x + 1, y + 1, z + 1});
+      refs.push_back({morton3(static_cast<std::uint64_t>(x), static_cast<std::uint64_t>(y), static_cast<std::uint64_t>(z)),
+                      b.local[r]});
+    }
+  blocks.clear();
+  blocks.shrink_to_fit();
+  int bits = 0;
+  while ((std::int64_t(1) << bits) < span) ++bits;
+  // cell_size_for() keeps a mesh within 2^20 cells an axis.
+  if (bits > 21) throw std::logic_error("FaceGrid: more than 2^21 cells along an axis");
+  radix_sort(refs, 3 * bits);
+  refs_.reserve(refs.size());
+  openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
+  for (std::size_t i = 0; i < refs.size();) {
+    const std::uint64_t key = refs[i].key;
+    const openvdb::Coord ijk(glo[0] + static_cast<int>(morton_compact(key)), glo[1] + static_cast<int>(morton_compact(key >> 1)),
+                             glo[2] + static_cast<int>(morton_compact(key >> 2)));
+    acc.setValueOn(ijk, static_cast<std::uint32_t>(cell_begin_.size()));
+    cell_begin_.push_back(static_cast<std::uint32_t>(refs_.size()));
+    for (; i < refs.size() && refs[i].key == key; ++i) refs_.push_back(refs[i].local);
+  }
+  cell_begin_.push_back(static_cast<std::uint32_t>(refs_.size()));
+}
+
+FaceGrid::~FaceGrid() = default;
+
+FaceGrid::ScratchPtr FaceGrid::make_scratch() const { return ScratchPtr(new Scratch(*this)); }
+void FaceGrid::ScratchDeleter::operator()(Scratch* s) const { delete s; }
+
+std::size_t FaceGrid::memory_bytes() const {
+  return tris_.capacity() * sizeof(GridTriangle) + ids_.capacity() * 4 + refs_.capacity() * 4 +
+         cell_begin_.capacity() * 4 + impl_->tree.memUsage();
+}
+
+void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scratch& s, std::uint64_t& tested) const {
+  s.begin();
+  const std::uint32_t q = s.query;
+  // Lower bounds (cell and box distances) prune only when they exceed the best by more
+  // than their rounding at the scale of the coordinates: a face as near as the best is
+  // always tested, so ties are settled by face id whatever the order of the visit.
+  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+  // The pruning limit, refreshed whenever the best improves (not at every comparison).
+  double limit = kInf;
+  auto refresh = [&] { limit = best.found() ? best.d2 + tol * (2 * std::sqrt(best.d2) + tol) : kInf; };
+  refresh();
+  auto beyond = [&](double bound2) { return bound2 > limit; };
+  auto visit_cell = [&](std::uint32_t cell) {
+    for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+      const std::uint32_t t = refs_[k];
+      if (s.stamp[t] == q) continue;
+      s.stamp[t] = q;
+      if (beyond(box_lower_bound2(p, tris_[t]))) continue;
+      const double before = best.d2;
+      test(p, t, best);
+      ++tested;
+      if (best.d2 != before) refresh();
+    }
+  };
+  if (hint < tris_.size()) {
+    s.stamp[hint] = q;
+    test(p, hint, best);
+    ++tested;
+    refresh();
+  }
+
+  // Fast path: the ball of the best hit spans at most 4 x 4 x 4 cells.
+  if (best.found()) {
+    const double r = std::sqrt(best.d2);
+    int lo[3], hi[3];
+    double n = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = cell_of(p[k] - r, origin_[k], inv_cell_);
+      hi[k] = cell_of(p[k] + r, origin_[k], inv_cell_);
+      n *= static_cast<double>(hi[k] - lo[k] + 1);
+    }
+    if (n <= 64) {
+      std::uint32_t cell;
+      for (int z = lo[2]; z <= hi[2]; ++z) {
+        const double gz = axis_gap(p.z, origin_.z + z * cell_, origin_.z + (z + 1) * cell_);
+        for (int y = lo[1]; y <= hi[1]; ++y) {
+          const double gy = axis_gap(p.y, origin_.y + y * cell_, origin_.y + (y + 1) * cell_);
+          for (int x = lo[0]; x <= hi[0]; ++x) {
+            const double gx = axis_gap(p.x, origin_.x + x * cell_, origin_.x + (x + 1) * cell_);
+            if (beyond(gx * gx + gy * gy + gz * gz)) continue;
+            if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) visit_cell(cell);
+          }
+        }
+      }
+      return;
+    }
+  }
+
+  auto box_d2 = [&](const openvdb::Coord& o, int dim) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      double g = axis_gap(p[k], origin_[k] + o[k] * cell_, origin_[k] + (o[k] + dim) * cell_);
+      d2 += g * g;
+    }
+    return d2;
+  };
+  auto& cells = s.cells;
+  auto visit_leaf = [&](const LeafT* leaf) {
+    cells.clear();
+    for (auto it = leaf->cbeginValueOn(); it; ++it) {
+      const double d2 = box_d2(it.getCoord(), 1);
+      if (!beyond(d2)) cells.push_back({d2, *it});
+    }
+    std::sort(cells.begin(), cells.end());
+    for (const auto& [d2, cell] : cells) {
+      if (beyond(d2)) break;
+      visit_cell(cell);
+    }
+  };
+
+  // A bounded ball of moderate size: the leaves (8^3 cells) it overlaps, nearest first.
+  if (best.found()) {
+    const double r = std::sqrt(best.d2);
+    int lo[3], hi[3];
+    double n = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = cell_of(p[k] - r, origin_[k], inv_cell_) & ~(LeafT::DIM - 1);
+      hi[k] = cell_of(p[k] + r, origin_[k], inv_cell_);
+      n *= static_cast<double>((hi[k] - lo[k]) / LeafT::DIM + 1);
+    }
+    if (n <= 512) {
+      auto& leaves = s.leaves;
+      leaves.clear();
+      for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
+        for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
+          for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
+            const openvdb::Coord o(x, y, z);
+            const double d2 = box_d2(o, LeafT::DIM);
+            if (beyond(d2)) continue;
+            if (const LeafT* leaf = s.acc.probeConstLeaf(o)) leaves.push_back({d2, leaf});
+          }
+      std::sort(leaves.begin(), leaves.end(), [](const auto& u, const auto& v) { return u.first < v.first; });
+      for (const auto& [d2, leaf] : leaves) {
+        if (beyond(d2)) break;
+        visit_leaf(static_cast<const LeafT*>(leaf));
+      }
+      return;
+    }
+  }
+
+  // Best-first over the tree: nodes and cells in order of distance, pruned by the best.
+  using Entry = Scratch::Entry;
+  auto& heap = s.heap;
+  heap.clear();
+  auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
+    if (beyond(d2)) return;
+    heap.push_back({d2, level, node, cell});
+    std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
+  };
+  const RootT& root = impl_->tree.root();
+  // A first bound, cheaply: descend greedily to the nearest leaf and visit it. The
+  // best-first search below then prunes nearly everything it would otherwise push.
+  {
+    const Internal5* n5 = nullptr;
+    double b5 = kInf;
+    for (auto it = root.cbeginChildOn(); it; ++it) {
+      const double d2 = box_d2(it->origin(), Internal5::DIM);
+      if (d2 < b5) b5 = d2, n5 = &*it;
+    }
+    const Internal4* n4 = nullptr;
+    double b4 = kInf;
+    if (n5)
+      for (auto it = n5->cbeginChildOn(); it; ++it) {
+        const double d2 = box_d2(it->origin(), Internal4::DIM);
+        if (d2 < b4) b4 = d2, n4 = &*it;
+      }
+    const LeafT* nl = nullptr;
+    double bl = kInf;
+    if (n4)
+      for (auto it = n4->cbeginChildOn(); it; ++it) {
+        const double d2 = box_d2(it->origin(), LeafT::DIM);
+        if (d2 < bl) bl = d2, nl = &*it;
+      }
+    if (nl && !beyond(bl)) visit_leaf(nl);
+  }
+  for (auto it = root.cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal5::DIM), 3, &*it, 0);
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), std::greater<Entry>());
+    Entry e = heap.back();
+    heap.pop_back();
+    if (beyond(e.d2)) break;
+    switch (e.level) {
+      case 3: {
+        const auto* n = static_cast<const Internal5*>(e.node);
+        for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal4::DIM), 2, &*it, 0);
+        break;
+      }
+      case 2: {
+        const auto* n = static_cast<const Internal4*>(e.node);
+        for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), LeafT::DIM), 1, &*it, 0);
+        break;
+      }
+      case 1:
+        // A leaf's cells are visited here, nearest first, rather than pushed one by one.
+        visit_leaf(static_cast<const LeafT*>(e.node));
+        break;
+      default: visit_cell(e.cell);
+    }
+  }
+}
+
+bool FaceGrid::gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& s) const {
+  int lo[3], hi[3];
+  double n = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = cell_of(box.lo[k], origin_[k], inv_cell_);
+    hi[k] = cell_of(box.hi[k], origin_[k], inv_cell_);
+    n *= static_cast<double>(hi[k] - lo[k] + 1);
+  }
+  if (!(n <= max_cells)) return false;
+  s.begin();
+  const std::uint32_t q = s.query;
+  std::uint32_t cell;
+  for (int z = lo[2]; z <= hi[2]; ++z)
+    for (int y = lo[1]; y <= hi[1]; ++y)
+      for (int x = lo[0]; x <= hi[0]; ++x) {
+        if (!s.acc.probeValue(openvdb::Coord(x, y, z), cell)) continue;
+        for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+          const std::uint32_t t = refs_[k];
+          if (s.stamp[t] == q) continue;
+          s.stamp[t] = q;
+          out.push_back(t);
+        }
+      }
+  return true;
+}
+
+void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scratch& s, std::uint64_t& tested) const {
+  s.begin();
+  const std::uint32_t q = s.query;
+  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(c.x), std::fabs(c.y), std::fabs(c.z)}) + scale_);
+  const double limit = r2 + tol * (2 * std::sqrt(r2) + tol);
+  auto visit_cell = [&](std::uint32_t cell) {
+    for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+      const std::uint32_t t = refs_[k];
+      if (s.stamp[t] == q) continue;
+      s.stamp[t] = q;
+      const GridTriangle& g = tris_[t];
+      if (box_lower_bound2(c, g) > limit) continue;
+      const ClosestPoint cp = closest_point(c, g);
+      ++tested;
+      if (cp.distance2 <= r2) out.push_back({cp.distance2, t, cp.point});
+    }
+  };
+  const double r = std::sqrt(r2);
+  int lo[3], hi[3];
+  double n = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = cell_of(c[k] - r, origin_[k], inv_cell_);
+    hi[k] = cell_of(c[k] + r, origin_[k], inv_cell_);
+    n *= static_cast<double>(hi[k] - lo[k] + 1);
+  }
+  auto box_d2 = [&](const openvdb::Coord& o, int dim) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      double g = axis_gap(c[k], origin_[k] + o[k] * cell_, origin_[k] + (o[k] + dim) * cell_);
+      d2 += g * g;
+    }
+    return d2;
+  };
+  if (n <= 512) {
+    std::uint32_t cell;
+    for (int z = lo[2]; z <= hi[2]; ++z)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          openvdb::Coord ijk(x, y, z);
+          if (box_d2(ijk, 1) > r2) continue;
+          if (s.acc.probeValue(ijk, cell)) visit_cell(cell);
+        }
+    return;
+  }
+  // A larger ball: the leaves it overlaps, if not too many.
+  double leaves = 1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] &= ~(LeafT::DIM - 1);
+    leaves *= static_cast<double>((hi[k] - lo[k]) / LeafT::DIM + 1);
+  }
+  if (leaves <= 4096) {
+    for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
+      for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
+        for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
+          const openvdb::Coord o(x, y, z);
+          if (box_d2(o, LeafT::DIM) > r2) continue;
+          if (const LeafT* leaf = s.acc.probeConstLeaf(o))
+            for (auto v = leaf->cbeginValueOn(); v; ++v)
+              if (box_d2(v.getCoord(), 1) <= r2) visit_cell(*v);
+        }
+    return;
+  }
+  // A large ball: walk the tree, entering only nodes that reach into it.
+  const RootT& root = impl_->tree.root();
+  for (auto i5 = root.cbeginChildOn(); i5; ++i5) {
+    if (box_d2(i5->origin(), Internal5::DIM) > r2) continue;
+    for (auto i4 = i5->cbeginChildOn(); i4; ++i4) {
+      if (box_d2(i4->origin(), Internal4::DIM) > r2) continue;
+      for (auto lf = i4->cbeginChildOn(); lf; ++lf) {
+        if (box_d2(lf->origin(), LeafT::DIM) > r2) continue;
+        for (auto v = lf->cbeginValueOn(); v; ++v)
+          if (box_d2(v.getCoord(), 1) <= r2) visit_cell(*v);
+      }
+    }
+  }
+}
+
+Vec3 FaceGrid::pseudo_normal(const NearestHit& hit, Scratch& s) const {
+  return pseudo_normal(tris_[hit.local], hit.feature, hit.point, s);
+}
+
+Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
+  auto unit_normal = [](const GridTriangle& g) {
+    Vec3 n = cross(g.b - g.a, g.c - g.a);
+    double l = norm(n);
+    return l > 0 ? n / l : Vec3{};
+  };
+  if (feature == Feature::face) return unit_normal(t);
+  const Vec3 corner[3] = {t.a, t.b, t.c};
+  int va = -1, vb = -1;  // the feature's corners
+  switch (feature) {
+    case Feature::vertex0: va = 0; break;
+    case Feature::vertex1: va = 1; break;
+    case Feature::vertex2: va = 2; break;
+    case Feature::edge01: va = 0, vb = 1; break;
+    case Feature::edge12: va = 1, vb = 2; break;
+    case Feature::edge20: va = 2, vb = 0; break;
+    default: break;
+  }
+  std::uint32_t cell;
+  openvdb::Coord ijk(cell_of(point.x, origin_.x, inv_cell_), cell_of(point.y, origin_.y, inv_cell_),
+                     cell_of(point.z, origin_.z, inv_cell_));
+  Vec3 sum;
+  bool any = false;
+  // The point may sit on a cell border: look in the neighbours it touches too.
+  s.begin();
+  const std::uint32_t q = s.query;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        openvdb::Coord c = ijk.offsetBy(dx, dy, dz);
+        bool touches = true;
+        for (int k = 0; k < 3; ++k) {
+          double lo = origin_[k] + c[k] * cell_, hi = lo + cell_;
+          if (point[k] < lo - 1e-9 * cell_ || point[k] > hi + 1e-9 * cell_) touches = false;
+        }
+        if (!touches || !s.acc.probeValue(c, cell)) continue;
+        for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+          const std::uint32_t f = refs_[k];
+          if (s.stamp[f] == q) continue;
+          s.stamp[f] = q;
+          const GridTriangle& g = tris_[f];
+          const Vec3 gc[3] = {g.a, g.b, g.c};
+          int ia = -1, ib = -1;
+          for (int m = 0; m < 3; ++m) {
+            if (gc[m] == corner[va]) ia = m;
+            if (vb >= 0 && gc[m] == corner[vb]) ib = m;
+          }
+          if (ia < 0 || (vb >= 0 && ib < 0)) continue;
+          const Vec3 n = unit_normal(g);
+          if (vb >= 0) {
+            sum += n;
+          } else {
+            const Vec3 e1 = gc[(ia + 1) % 3] - gc[ia], e2 = gc[(ia + 2) % 3] - gc[ia];
+            const double l1 = norm(e1), l2 = norm(e2);
+            if (l1 > 0 && l2 > 0) sum += n * std::acos(std::clamp(dot(e1, e2) / (l1 * l2), -1.0, 1.0));
+          }
+          any = true;
+        }
+      }
+  return any ? sum : unit_normal(t);
+}
+
+}  // namespace metro

@@ -1,0 +1,736 @@
+#include "metro/ingest/ingest.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "metro/accumulate/exact_sum.h"
+#include "metro/ingest/external_sort.h"
+#include "metro/io/mesh_reader.h"
+#include "metro/core/morton.h"
+#include "metro/ingest/record_file.h"
+#include "metro/ingest/union_find.h"
+
+namespace metro {
+
+namespace {
+
+// ---- records of the sorts (packed: they are what the disk holds) ----
+#pragma pack(push, 1)
+struct CornerRec {  // a face corner, by vertex
+  std::uint32_t v;
+  std::uint64_t fc;  // 3 * face + corner
+  bool operator<(const CornerRec& o) const { return v != o.v ? v < o.v : fc < o.fc; }
+};
+
+struct WeldRec {  // a soup corner, by position
+  double p[3];
+  std::uint64_t fc;
+  bool operator<(const WeldRec& o) const {
+    for (int k = 0; k < 3; ++k) {
+      if (p[k] != o.p[k]) return p[k] < o.p[k];
+    }
+    return fc < o.fc;
+  }
+};
+
+template <class T>
+struct DerefRec {  // a corner with its vertex and coordinates, by face
+  std::uint64_t fc;
+  std::uint32_t v;
+  T p[3];
+  bool operator<(const DerefRec& o) const { return fc < o.fc; }
+};
+
+struct StarRec {  // one face around vertex v: v -> next -> prev -> v
+  std::uint32_t v, next, prev, face;
+  float n[3];         // unit normal of the face (0 if degenerate)
+  double len_next;    // |v next|
+  double len_prev;    // |prev v|
+  bool operator<(const StarRec& o) const {
+    if (v != o.v) return v < o.v;
+    if (next != o.next) return next < o.next;
+    if (prev != o.prev) return prev < o.prev;
+    return face < o.face;
+  }
+};
+
+struct DupRec {  // a face's sorted vertex triple
+  std::uint32_t a, b, c;
+  bool operator<(const DupRec& o) const {
+    if (a != o.a) return a < o.a;
+    if (b != o.b) return b < o.b;
+    return c < o.c;
+  }
+  bool operator==(const DupRec& o) const { return a == o.a && b == o.b && c == o.c; }
+};
+
+struct PairRec {  // two faces sharing an edge
+  std::uint32_t f1, f2;
+  std::uint8_t flags;  // bit 0: a two-face edge (orientation constraint), bit 1: same direction
+  bool operator<(const PairRec& o) const {
+    if (f1 != o.f1) return f1 < o.f1;
+    if (f2 != o.f2) return f2 < o.f2;
+    return flags < o.flags;
+  }
+};
+
+template <class T>
+struct SoupRec {  // a stored triangle, by Morton key
+  std::uint64_t key;
+  std::uint32_t face;
+  T p[9];
+  bool operator<(const SoupRec& o) const { return key != o.key ? key < o.key : face < o.face; }
+};
+#pragma pack(pop)
+
+constexpr std::uint64_t kMaxFaces = 0x7ffffffeull;  // the parity union-find's limit
+
+bool float_exact(double x) { return static_cast<double>(static_cast<float>(x)) == x; }
+
+double canonical(double x) { return x == 0.0 ? 0.0 : x; }
+
+// Length of the edge between vertices (ia, pa) and (ib, pb), computed in an order fixed
+// by the indices so that every face sharing the edge gets the same bits.
+double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, const Vec3& pb) {
+  return ia < ib ? norm(pa - pb) : norm(pb - pa);
+}
+
+// EPOS-13 + Ritter: an approximate minimal bounding sphere (Larsson, "Fast and tight
+// fitting bounding spheres", 2008). Deterministic: points are taken in vertex order.
+class SphereFit {
+public:
+  void extremes(const Vec3& p) {
+    for (int k = 0; k < 13; ++k) {
+      double d = dot(p, kDir[k]);
+      if (!have_ || d < lo_[k]) {
+        lo_[k] = d;
+        lop_[k] = p;
+      }
+      if (!have_ || d > hi_[k]) {
+        hi_[k] = d;
+        hip_[k] = p;
+      }
+    }
+    have_ = true;
+  }
+  void start() {
+    if (!have_) return;
+    double best = -1;
+    for (int k = 0; k < 13; ++k) {
+      double d = norm2(hip_[k] - lop_[k]);
+      if (d > best) {
+        best = d;
+        c_ = (hip_[k] + lop_[k]) * 0.5;
+        r_ = 0.5 * std::sqrt(d);
+      }
+    }
+  }
+  void grow(const Vec3& p) {
+    double d = norm(p - c_);
+    if (d <= r_) return;
+    double nr = 0.5 * (r_ + d);
+    c_ = c_ + (p - c_) * ((nr - r_) / d);
+    r_ = nr;
+  }
+  double diameter() const { return have_ ? 2 * r_ : 0.0; }
+
+private:
+  static constexpr Vec3 kDir[13] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},  {1, 1, 1},  {1, 1, -1},
+                                    {1, -1, 1}, {1, -1, -1}, {1, 1, 0},  {1, -1, 0}, {1, 0, 1},
+                                    {1, 0, -1}, {0, 1, 1},  {0, 1, -1}};
+  bool have_ = false;
+  double lo_[13] = {}, hi_[13] = {};
+  Vec3 lop_[13], hip_[13];
+  Vec3 c_;
+  double r_ = 0;
+};
+
+// ---- the triangle stores ----
+template <class T>
+void to_stored(const SoupRec<T>& r, StoredTriangle& t) {
+  t.face = r.face;
+  for (int k = 0; k < 3; ++k) t.v[k] = {static_cast<double>(r.p[3 * k]), static_cast<double>(r.p[3 * k + 1]), static_cast<double>(r.p[3 * k + 2])};
+}
+
+template <class T>
+class MemoryStore final : public TriangleStore {
+public:
+  explicit MemoryStore(std::vector<SoupRec<T>> recs) : recs_(std::move(recs)) {}
+  std::uint64_t size() const override { return recs_.size(); }
+  void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const override {
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i) to_stored(recs_[first + i], out[i]);
+  }
+  bool in_memory() const override { return true; }
+  std::uint64_t memory_bytes() const override { return recs_.capacity() * sizeof(SoupRec<T>); }
+  bool float_coords() const override { return std::is_same_v<T, float>; }
+  std::string path() const override { return ""; }
+
+private:
+  std::vector<SoupRec<T>> recs_;
+};
+
+template <class T>
+class FileStore final : public TriangleStore {
+public:
+  explicit FileStore(const std::string& path) : file_(path) {}
+  std::uint64_t size() const override { return file_.size(); }
+  void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const override {
+    std::vector<SoupRec<T>> buf(std::min<std::size_t>(n, 8192));
+    out.resize(n);
+    for (std::size_t done = 0; done < n;) {
+      std::size_t k = std::min(buf.size(), n - done);
+      file_.read(first + done, k, buf.data());
+      for (std::size_t i = 0; i < k; ++i) to_stored(buf[i], out[done + i]);
+      done += k;
+    }
+  }
+  bool in_memory() const override { return false; }
+  std::uint64_t memory_bytes() const override { return 0; }
+  bool float_coords() const override { return std::is_same_v<T, float>; }
+  std::string path() const override { return file_.path(); }
+
+private:
+  RecordFile<SoupRec<T>> file_;
+};
+
+// ---- the ingest proper ----
+struct Shares {
+  // Fractions of the budget given to the buffers that are alive at the same time.
+  static constexpr double read_sort = 0.80;   // pass 1: corners by vertex
+  static constexpr double join_merge = 0.25;  // pass 2: merging them...
+  static constexpr double deref_sort = 0.55;  // ...into corners by face
+  static constexpr double deref_merge = 0.15; // pass 3: merging those...
+  static constexpr double star_sort = 0.35;   // ...into stars,
+  static constexpr double dup_sort = 0.05;    // duplicate keys,
+  static constexpr double soup_sort = 0.30;   // and the store
+  static constexpr double star_merge = 0.15;  // pass 4: stars...
+  static constexpr double pair_sort = 0.20;   // ...into face pairs
+  static constexpr double pair_merge = 0.10;  // pass 5: union-find
+  static constexpr double union_find = 0.20;  // each of the two
+};
+
+class Ingest {
+public:
+  Ingest(const std::string& path, const IngestOptions& o, TempDir& scratch, const Control& c)
+      : path_(path), opt_(o), tmp_(scratch), ctl_(c), M_(static_cast<double>(o.memory_bytes)) {}
+
+  // The first passes only: triangles in face order, to `visit`.
+  void stream(const FaceVisitor& visit) {
+    auto reader = open_mesh(path_);
+    soup_input_ = reader->soup();
+    read_pass(*reader);
+    reader.reset();
+    if (all_float_) stream_faces_as<float>(visit);
+    else stream_faces_as<double>(visit);
+    remove_tree(vertex_path_);
+  }
+
+  IngestResult run() {
+    auto reader = open_mesh(path_);
+    stats_.file = path_;
+    stats_.format = format_name(reader->format());
+    stats_.crease_angle = opt_.crease_angle;
+    soup_input_ = reader->soup();
+    read_pass(*reader);
+    reader.reset();
+    stats_.float_coordinates = all_float_;
+    if (all_float_) return finish<float>();
+    return finish<double>();
+  }
+
+private:
+  std::size_t share(double f) const { return static_cast<std::size_t>(M_ * f); }
+
+  // Pass 1: the file, once. Vertices to a file, corners to a sort.
+  void read_pass(MeshReader& reader) {
+    vertex_path_ = tmp_.unique("vertices");
+    RecordWriter<Vec3> vertices(vertex_path_, std::size_t(1) << 20);
+    if (soup_input_) weld_ = std::make_unique<ExternalSorter<WeldRec>>(share(Shares::read_sort), tmp_, "weld");
+    else corners_ = std::make_unique<ExternalSorter<CornerRec>>(share(Shares::read_sort), tmp_, "corners");
+    MeshChunk chunk;
+    ctl_.begin("reading " + path_, reader.bytes_total(), "bytes");
+    while (reader.next(chunk, 1 << 16)) {
+      for (const Vec3& v : chunk.vertices) {
+        all_float_ = all_float_ && float_exact(v.x) && float_exact(v.y) && float_exact(v.z);
+        all_box_.add(v);
+        vertices.push(v);
+      }
+      for (const Face& f : chunk.faces) {
+        std::uint64_t id = next_face();
+        for (int k = 0; k < 3; ++k) corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
+      }
+      for (const Triangle& t : chunk.soup) {
+        std::uint64_t id = next_face();
+        for (int k = 0; k < 3; ++k) {
+          all_float_ = all_float_ && float_exact(t[k].x) && float_exact(t[k].y) && float_exact(t[k].z);
+          all_box_.add(t[k]);
+          weld_->push({{canonical(t[k].x), canonical(t[k].y), canonical(t[k].z)}, 3 * id + static_cast<std::uint64_t>(k)});
+        }
+      }
+      ctl_.update(reader.bytes_read());
+      ctl_.check();
+    }
+    ctl_.end();
+    vertices.close();
+    stats_.vertices = reader.vertices_read();
+  }
+
+  std::uint64_t next_face() {
+    if (faces_ == kMaxFaces) throw InputError(path_ + ": more than " + std::to_string(kMaxFaces) + " triangles");
+    return faces_++;
+  }
+
+  template <class T>
+  void stream_faces_as(const FaceVisitor& visit) {
+    stats_.faces = faces_;
+    ExternalSorter<DerefRec<T>> deref(share(Shares::deref_sort), tmp_, "deref");
+    join_pass<T>(deref);
+    deref.finish(share(Shares::deref_merge));
+    DerefRec<T> r[3];
+    for (std::uint64_t f = 0; f < faces_; ++f) {
+      Face v;
+      Triangle t;
+      for (int k = 0; k < 3; ++k) {
+        if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
+          throw IoError("internal error: corner records out of order");
+        v[k] = soup_input_ ? static_cast<std::uint32_t>(3 * f + static_cast<std::uint64_t>(k)) : r[k].v;
+        t[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+      }
+      visit(static_cast<std::uint32_t>(f), v, t);
+      if ((f & 0xffff) == 0) ctl_.check();
+    }
+  }
+
+  template <class T>
+  IngestResult finish() {
+    stats_.faces = faces_;
+    auto deref = std::make_unique<ExternalSorter<DerefRec<T>>>(share(Shares::deref_sort), tmp_, "deref");
+    join_pass<T>(*deref);
+    face_pass<T>(*deref);
+    deref.reset();
+    star_pass();
+    union_pass();
+    duplicate_pass();
+    sphere_pass();
+    IngestResult r;
+    if (opt_.build_store) r.store = store_pass<T>();
+    soup_.reset();
+    remove_tree(vertex_path_);
+    finalize();
+    r.stats = stats_;
+    return r;
+  }
+
+  // Pass 2: every corner gets its vertex's coordinates (indexed input: merge-join with the
+  // vertex file; soup: corners with equal positions become one vertex).
+  template <class T>
+  void join_pass(ExternalSorter<DerefRec<T>>& deref) {
+    auto cast = [](const Vec3& p, T* out) {
+      out[0] = static_cast<T>(p.x);
+      out[1] = static_cast<T>(p.y);
+      out[2] = static_cast<T>(p.z);
+    };
+    ctl_.begin("joining corners with vertices", 3 * faces_, "corners");
+    std::uint64_t done = 0;
+    if (!soup_input_) {
+      corners_->finish(share(Shares::join_merge));
+      referenced_.assign((stats_.vertices + 63) / 64, 0);
+      RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
+      std::int64_t vi = -1;
+      Vec3 p;
+      CornerRec c;
+      std::uint64_t referenced = 0;
+      while (corners_->next(c)) {
+        while (vi < static_cast<std::int64_t>(c.v)) {
+          if (!vr.next(p)) throw IoError(vertex_path_ + ": vertex file shorter than expected");
+          ++vi;
+        }
+        std::uint64_t& word = referenced_[c.v >> 6];
+        std::uint64_t bit = std::uint64_t(1) << (c.v & 63);
+        if (!(word & bit)) {
+          word |= bit;
+          ++referenced;
+          ref_box_.add(p);
+          sphere_.extremes(p);
+        }
+        DerefRec<T> d;
+        d.fc = c.fc;
+        d.v = c.v;
+        cast(p, d.p);
+        deref.push(d);
+        if ((++done & 0xfffff) == 0) {
+          ctl_.update(done);
+          ctl_.check();
+        }
+      }
+      corners_.reset();
+      stats_.unreferenced_vertices = stats_.vertices - referenced;
+    } else {
+      weld_->finish(share(Shares::join_merge));
+      // Welded vertices replace the (empty) vertex file, in position order.
+      RecordWriter<Vec3> vw(vertex_path_, std::size_t(1) << 20);
+      WeldRec w;
+      std::uint64_t id = 0;
+      bool have = false;
+      Vec3 last;
+      while (weld_->next(w)) {
+        Vec3 p{w.p[0], w.p[1], w.p[2]};
+        if (!have || p != last) {
+          if (have) ++id;
+          if (id > std::numeric_limits<std::uint32_t>::max()) throw InputError(path_ + ": more than 4294967295 vertices");
+          have = true;
+          last = p;
+          vw.push(p);
+          ref_box_.add(p);
+          sphere_.extremes(p);
+        }
+        DerefRec<T> d;
+        d.fc = w.fc;
+        d.v = static_cast<std::uint32_t>(id);
+        cast(p, d.p);
+        deref.push(d);
+        if ((++done & 0xfffff) == 0) {
+          ctl_.update(done);
+          ctl_.check();
+        }
+      }
+      vw.close();
+      weld_.reset();
+      stats_.vertices = have ? id + 1 : 0;
+      stats_.unreferenced_vertices = 0;
+    }
+    ctl_.end();
+  }
+
+  // Pass 3: faces in file order with their corners: area, volume, degenerate faces, and the
+  // records of the topology sorts and of the store.
+  template <class T>
+  void face_pass(ExternalSorter<DerefRec<T>>& deref) {
+    deref.finish(share(Shares::deref_merge));
+    stars_ = std::make_unique<ExternalSorter<StarRec>>(share(Shares::star_sort), tmp_, "stars");
+    dups_ = std::make_unique<ExternalSorter<DupRec>>(share(Shares::dup_sort), tmp_, "dups");
+    if (opt_.build_store) soup_ = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
+    auto* soup = static_cast<ExternalSorter<SoupRec<T>>*>(soup_.get());
+    const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
+    ExactSum area2, volume6;
+    ctl_.begin("faces", faces_, "faces");
+    DerefRec<T> r[3];
+    for (std::uint64_t f = 0; f < faces_; ++f) {
+      for (int k = 0; k < 3; ++k) {
+        if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
+          throw IoError("internal error: corner records out of order");
+      }
+      const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
+      Vec3 p[3];
+      for (int k = 0; k < 3; ++k) p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+      const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
+      const double c_len = norm(c);
+      area2.add(c_len);
+      if (c.x == 0 && c.y == 0 && c.z == 0) ++stats_.degenerate_faces;
+      volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
+      const auto face = static_cast<std::uint32_t>(f);
+
+      if (v[0] != v[1] && v[1] != v[2] && v[0] != v[2]) {
+        float n[3] = {0, 0, 0};
+        if (c_len > 0) {
+          n[0] = static_cast<float>(c.x / c_len);
+          n[1] = static_cast<float>(c.y / c_len);
+          n[2] = static_cast<float>(c.z / c_len);
+        }
+        for (int k = 0; k < 3; ++k) {
+          int kn = (k + 1) % 3, kp = (k + 2) % 3;
+          StarRec s;
+          s.v = v[k];
+          s.next = v[kn];
+          s.prev = v[kp];
+          s.face = face;
+          std::memcpy(s.n, n, sizeof n);
+          s.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
+          s.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
+          stars_->push(s);
+        }
+      }
+      std::uint32_t s[3] = {v[0], v[1], v[2]};
+      std::sort(s, s + 3);
+      dups_->push({s[0], s[1], s[2]});
+
+      if (soup) {
+        SoupRec<T> sr;
+        sr.key = morton_key((p[0] + p[1] + p[2]) / 3.0, all_box_);
+        sr.face = face;
+        for (int k = 0; k < 3; ++k)
+          for (int a = 0; a < 3; ++a) sr.p[3 * k + a] = r[k].p[a];
+        soup->push(sr);
+      }
+      if ((f & 0xffff) == 0) {
+        ctl_.update(f);
+        ctl_.check();
+      }
+    }
+    ctl_.end();
+    stats_.area = 0.5 * area2.value();
+    volume_ = volume6.value() / 6.0;
+  }
+
+  // Pass 4: around each vertex, its star: the edges to higher-numbered neighbours (each
+  // undirected edge is seen once, at its lower end) and the vertex's manifoldness.
+  void star_pass() {
+    stars_->finish(share(Shares::star_merge));
+    pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
+    const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
+    ExactSum feature;
+    std::vector<StarRec> star;
+    struct Use {
+      std::uint32_t b;
+      std::uint32_t face;
+      bool out;  // v -> b
+      const float* n;
+      double len;
+      bool operator<(const Use& o) const {
+        if (b != o.b) return b < o.b;
+        if (face != o.face) return face < o.face;
+        return out < o.out;
+      }
+    };
+    std::vector<Use> uses;
+    std::vector<std::uint32_t> link;
+    ctl_.begin("edges", stars_->size(), "corners");
+    std::uint64_t done = 0;
+    StarRec s;
+    bool have = stars_->next(s);
+    while (have) {
+      star.clear();
+      const std::uint32_t v = s.v;
+      while (have && s.v == v) {
+        star.push_back(s);
+        have = stars_->next(s);
+      }
+      done += star.size();
+      uses.clear();
+      for (const StarRec& r : star) {
+        if (r.next > v) uses.push_back({r.next, r.face, true, r.n, r.len_next});
+        if (r.prev > v) uses.push_back({r.prev, r.face, false, r.n, r.len_prev});
+      }
+      std::sort(uses.begin(), uses.end());
+      for (std::size_t i = 0; i < uses.size();) {
+        std::size_t j = i;
+        while (j < uses.size() && uses[j].b == uses[i].b) ++j;
+        const std::size_t k = j - i;
+        ++stats_.edges;
+        // A directed edge used more than once: faces wound against each other there.
+        std::size_t outs = 0;
+        for (std::size_t m = i; m < j; ++m) outs += uses[m].out;
+        stats_.misoriented_edges += (outs >= 2) + (k - outs >= 2);
+        if (k == 1) {
+          ++stats_.boundary_edges;
+          feature.add(uses[i].len);
+        } else if (k == 2) {
+          const Use& a = uses[i];
+          const Use& b = uses[i + 1];
+          const bool same = a.out == b.out;
+          pairs_->push({std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
+          double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
+          double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
+          if (la > 0 && lb > 0) {
+            double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
+            if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
+            if (cosang <= cos_crease) feature.add(a.len);
+          }
+        } else {
+          ++stats_.non_manifold_edges;
+          feature.add(uses[i].len);
+          for (std::size_t m = i + 1; m < j; ++m)
+            pairs_->push({std::min(uses[i].face, uses[m].face), std::max(uses[i].face, uses[m].face), 0});
+        }
+        i = j;
+      }
+      if (!star_is_fan(star, link)) ++stats_.non_manifold_vertices;
+      if ((done & 0xfffff) < star.size()) {
+        ctl_.update(done);
+        ctl_.check();
+      }
+    }
+    ctl_.end();
+    stars_.reset();
+    stats_.feature_edge_length = feature.value();
+  }
+
+  // A vertex is manifold when the link of its star (one edge prev-next per face) is a
+  // single path or cycle: no neighbour in more than two faces, and connected.
+  static bool star_is_fan(const std::vector<StarRec>& star, std::vector<std::uint32_t>& nodes) {
+    nodes.clear();
+    for (const StarRec& r : star) {
+      nodes.push_back(r.next);
+      nodes.push_back(r.prev);
+    }
+    std::sort(nodes.begin(), nodes.end());
+    for (std::size_t i = 0; i + 2 < nodes.size(); ++i)
+      if (nodes[i] == nodes[i + 2]) return false;  // in three faces or more
+    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    // Connectivity of the link graph: a small union-find over the neighbours.
+    std::vector<std::uint32_t> up(nodes.size());
+    for (std::size_t i = 0; i < up.size(); ++i) up[i] = static_cast<std::uint32_t>(i);
+    auto id = [&](std::uint32_t x) {
+      return static_cast<std::uint32_t>(std::lower_bound(nodes.begin(), nodes.end(), x) - nodes.begin());
+    };
+    auto find = [&](std::uint32_t x) {
+      while (up[x] != x) x = up[x] = up[up[x]];
+      return x;
+    };
+    std::size_t sets = nodes.size();
+    for (const StarRec& r : star) {
+      std::uint32_t a = find(id(r.next)), b = find(id(r.prev));
+      if (a != b) {
+        up[std::max(a, b)] = std::min(a, b);
+        --sets;
+      }
+    }
+    return sets == 1;
+  }
+
+  // Pass 5: components and orientability from the face pairs, in face order.
+  void union_pass() {
+    pairs_->finish(share(Shares::pair_merge));
+    UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
+    ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
+    ctl_.begin("components", pairs_->size(), "edges");
+    PairRec p;
+    std::uint64_t done = 0;
+    while (pairs_->next(p)) {
+      comps.unite(p.f1, p.f2);
+      if (p.flags & 1) orient.unite(p.f1, p.f2, (p.flags & 2) != 0);
+      if ((++done & 0xfffff) == 0) {
+        ctl_.update(done);
+        ctl_.check();
+      }
+    }
+    ctl_.end();
+    pairs_.reset();
+    stats_.components = comps.count_roots();
+    stats_.orientable = orient.consistent();
+  }
+
+  void duplicate_pass() {
+    dups_->finish();
+    DupRec d, last{};
+    bool have = false;
+    while (dups_->next(d)) {
+      if (have && d == last) ++stats_.duplicate_faces;
+      last = d;
+      have = true;
+    }
+    dups_.reset();
+  }
+
+  // The sphere's growth pass over the referenced vertices, in vertex order.
+  void sphere_pass() {
+    sphere_.start();
+    RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
+    Vec3 p;
+    std::uint64_t i = 0;
+    while (vr.next(p)) {
+      if (soup_input_ || (referenced_[i >> 6] >> (i & 63) & 1)) sphere_.grow(p);
+      ++i;
+    }
+    std::vector<std::uint64_t>().swap(referenced_);
+  }
+
+  template <class T>
+  std::unique_ptr<TriangleStore> store_pass() {
+    auto* soup = static_cast<ExternalSorter<SoupRec<T>>*>(soup_.get());
+    soup->finish();
+    std::vector<SoupRec<T>> mem;
+    if (!opt_.force_store_file && soup->size() * sizeof(SoupRec<T>) <= opt_.store_memory_max && soup->take_in_memory(mem))
+      return std::make_unique<MemoryStore<T>>(std::move(mem));
+    std::string path = opt_.store_path.empty() ? tmp_.unique("store") : opt_.store_path;
+    std::string part = path + ".part";
+    {
+      RecordWriter<SoupRec<T>> w(part, std::size_t(4) << 20);
+      SoupRec<T> r;
+      ctl_.begin("writing the triangle store", soup->size(), "faces");
+      std::uint64_t done = 0;
+      while (soup->next(r)) {
+        w.push(r);
+        if ((++done & 0xfffff) == 0) {
+          ctl_.update(done);
+          ctl_.check();
+        }
+      }
+      ctl_.end();
+      w.close();
+    }
+    rename_file(part, path);
+    return std::make_unique<FileStore<T>>(path);
+  }
+
+  void finalize() {
+    stats_.bbox = ref_box_;
+    stats_.bbox_diagonal = ref_box_.diagonal();
+    stats_.diameter = sphere_.diameter();
+    stats_.closed = faces_ > 0 && stats_.boundary_edges == 0;
+    stats_.edge_manifold = stats_.non_manifold_edges == 0;
+    stats_.vertex_manifold = stats_.non_manifold_vertices == 0;
+    stats_.manifold = stats_.edge_manifold && stats_.vertex_manifold;
+    if (faces_ > 0 && stats_.closed && stats_.edge_manifold && stats_.misoriented_edges == 0) stats_.volume = volume_;
+  }
+
+  std::string path_;
+  IngestOptions opt_;
+  TempDir& tmp_;
+  const Control& ctl_;
+  double M_;
+  MeshStats stats_;
+  bool soup_input_ = false;
+  bool all_float_ = true;
+  Box3 all_box_, ref_box_;
+  std::uint64_t faces_ = 0;
+  std::string vertex_path_;
+  std::vector<std::uint64_t> referenced_;
+  SphereFit sphere_;
+  double volume_ = 0;
+  std::unique_ptr<ExternalSorter<CornerRec>> corners_;
+  std::unique_ptr<ExternalSorter<WeldRec>> weld_;
+  std::unique_ptr<ExternalSorter<StarRec>> stars_;
+  std::unique_ptr<ExternalSorter<DupRec>> dups_;
+  std::unique_ptr<ExternalSorter<PairRec>> pairs_;
+  std::shared_ptr<void> soup_;
+};
+
+}  // namespace
+
+std::size_t TriangleStore::record_bytes(bool float_coords) {
+  return float_coords ? sizeof(SoupRec<float>) : sizeof(SoupRec<double>);
+}
+
+std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords) {
+  if (float_coords) return std::make_unique<FileStore<float>>(path);
+  return std::make_unique<FileStore<double>>(path);
+}
+
+std::uint64_t morton_key(const Vec3& p, const Box3& box) {
+  std::uint64_t q[3];
+  for (int a = 0; a < 3; ++a) {
+    double ext = box.hi[a] - box.lo[a];
+    double t = ext > 0 ? (p[a] - box.lo[a]) / ext : 0.0;
+    double s = std::floor(t * 2097152.0);
+    q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
+  }
+  return morton3(q[0], q[1], q[2]);
+}
+
+IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
+                         const Control& control) {
+  return Ingest(path, options, scratch, control).run();
+}
+
+void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& scratch, const Control& control,
+                  const FaceVisitor& visit) {
+  IngestOptions o;
+  o.memory_bytes = memory_bytes;
+  Ingest(path, o, scratch, control).stream(visit);
+}
+
+}  // namespace metro

@@ -1,0 +1,104 @@
+#include "metro/sampling/sample_faces.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "metro/core/error.h"
+
+namespace metro {
+
+FaceFrame face_frame(const Triangle& t) {
+  FaceFrame f;
+  double l2[3];
+  for (int k = 0; k < 3; ++k) l2[k] = norm2(t[(k + 1) % 3] - t[k]);
+  int k = 0;
+  if (l2[1] > l2[k]) k = 1;
+  if (l2[2] > l2[k]) k = 2;
+  f.base = k;
+  f.o = t[k];
+  f.L = std::sqrt(l2[k]);
+  if (!(f.L > 0)) return f;  // all three corners coincide
+  f.U = (t[(k + 1) % 3] - t[k]) / f.L;
+  const Vec3 w = t[(k + 2) % 3] - t[k];
+  // The longest edge's angles are acute, so the third corner projects onto the edge;
+  // clamp what rounding may push past its ends.
+  f.cu = std::clamp(dot(w, f.U), 0.0, f.L);
+  const Vec3 perp = w - f.U * dot(w, f.U);
+  f.H = norm(perp);
+  f.V = f.H > 0 ? perp / f.H : Vec3{};
+  f.valid = true;
+  return f;
+}
+
+void raster_size(const FaceFrame& f, double h, std::int32_t& width, std::int32_t& height) {
+  width = std::max<std::int32_t>(1, static_cast<std::int32_t>(std::ceil(f.L / h)));
+  height = std::max<std::int32_t>(1, static_cast<std::int32_t>(std::ceil(f.H / h)));
+}
+
+namespace {
+
+double area_of(const Triangle& t) { return 0.5 * norm(cross(t[1] - t[0], t[2] - t[0])); }
+
+Vec3 uniform_point(const Triangle& t, double r1, double r2) {
+  const double s = std::sqrt(r1);
+  return t[0] * (1 - s) + t[1] * (s * (1 - r2)) + t[2] * (s * r2);
+}
+
+}  // namespace
+
+void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams& sp, std::vector<Sample>& out) {
+  const double h = sp.h, h2 = h * h;
+  const double area = area_of(t);
+  if (sp.montecarlo) {
+    const double expected = area / h2;
+    if (!(expected > 0)) return;
+    if (expected > 1e9) throw InputError("face " + std::to_string(face) + " would take over 10^9 samples: the step is too fine");
+    auto k = static_cast<std::uint32_t>(std::floor(expected));
+    if (sp.rng.uniform(face, 0) < expected - std::floor(expected)) ++k;
+    if (k == 0) return;
+    const double w = area / k;
+    for (std::uint32_t s = 0; s < k; ++s)
+      out.push_back({uniform_point(t, sp.rng.uniform(face, 1 + 2 * s), sp.rng.uniform(face, 2 + 2 * s)), w, -1, -1});
+    return;
+  }
+  const FaceFrame f = face_frame(t);
+  const std::size_t before = out.size();
+  if (f.valid && f.H > 0) {
+    if (f.L / h * (f.H / h) > 2e9) throw InputError("face " + std::to_string(face) + " would take over 10^9 samples: the step is too fine");
+    for (std::int32_t j = 0;; ++j) {
+      const double v = (j + 0.5) * h;
+      if (v > f.H) break;
+      const double ulo = f.cu * v / f.H;
+      const double uhi = f.L - (f.L - f.cu) * v / f.H;
+      const auto ilo = static_cast<std::int32_t>(std::ceil(ulo / h - 0.5));
+      const auto ihi = static_cast<std::int32_t>(std::floor(uhi / h - 0.5));
+      for (std::int32_t i = std::max(ilo, 0); i <= ihi; ++i) {
+        const double u = (i + 0.5) * h;
+        out.push_back({f.o + f.U * u + f.V * v, h2, i, j});
+      }
+    }
+  }
+  if (out.size() != before) return;
+  // No lattice point inside: one sample with probability min(1, area / h^2).
+  if (!(area > 0) || sp.rng.uniform(face, 0) >= area / h2) return;
+  const Vec3 p = uniform_point(t, sp.rng.uniform(face, 1), sp.rng.uniform(face, 2));
+  std::int32_t i = 0, j = 0;
+  if (f.valid) {
+    std::int32_t w, hh;
+    raster_size(f, h, w, hh);
+    i = std::clamp(static_cast<std::int32_t>(std::floor(dot(p - f.o, f.U) / h)), 0, w - 1);
+    j = std::clamp(static_cast<std::int32_t>(std::floor(dot(p - f.o, f.V) / h)), 0, hh - 1);
+  }
+  out.push_back({p, h2, i, j});
+}
+
+std::uint64_t max_samples(const Triangle& t, const SamplingParams& sp) {
+  const double h = sp.h;
+  if (sp.montecarlo) return static_cast<std::uint64_t>(std::ceil(area_of(t) / (h * h))) + 1;
+  const FaceFrame f = face_frame(t);
+  if (!f.valid) return 1;
+  const double rows = std::floor(f.H / h + 0.5) + 1, cols = std::floor(f.L / h) + 2;
+  return static_cast<std::uint64_t>(rows * cols) + 1;
+}
+
+}  // namespace metro
