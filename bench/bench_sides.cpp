@@ -18,7 +18,7 @@
 
 #include "metro/compare/compare.h"
 #include "metro/ingest/ingest.h"
-#include "compare/side_runner.h"
+#include "metro/compare/side_runner.h"
 
 using namespace metro;
 
@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
     if (only >= 0 && side != only) continue;
     const MeshStats& ps = side == 0 ? a.stats : b.stats;
     SideSpec spec;
-    spec.side = side;
+    spec.side = side_of(static_cast<std::size_t>(side));
     spec.h = o.samples ? std::sqrt(ps.area / static_cast<double>(*o.samples)) : o.step / 100.0 * ps.bbox_diagonal;
     spec.diagonal = ps.bbox_diagonal;
     double best = 1e300, best_index = 0;

@@ -22,10 +22,14 @@ add_library(metro_core STATIC
   index/face_grid.cpp
   index/embree_index.cpp
   accumulate/side_stats.cpp
-  index/nearest_index.cpp
+  index/memory_index.cpp
+  index/bin_query.cpp
   index/brick_index.cpp
+  sampling/chunk.cpp
   compare/side_runner.cpp
-  compare/compare.cpp
+  compare/verify.cpp
+  compare/compare_result.cpp
+  pipeline/run_compare.cpp
   compare/report.cpp
   run/run_file.cpp
   answers/colorize.cpp

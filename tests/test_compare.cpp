@@ -1,8 +1,9 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
-#include "metro/compare/compare.h"
-#include "compare/side_runner.h"
+#include "metro/compare/side_runner.h"
+#include "metro/ingest/ingest.h"
+#include "metro/pipeline/run_compare.h"
 
 using namespace metro;
 using namespace metro::test;
@@ -21,11 +22,12 @@ CompareOptions options(const std::string& a, const std::string& b) {
 class Collect final : public ChunkSink {
 public:
   std::vector<double> distance[2];
-  std::uint64_t committed(int) const override { return 0; }
-  SideAccumulator committed_accumulator(int) const override { return {}; }
-  std::vector<ChunkRange> plan(int, std::vector<ChunkRange> p) override { return p; }
+  std::uint64_t committed(Side) const override { return 0; }
+  SideAccumulator committed_accumulator(Side) const override { return {}; }
+  std::vector<ChunkRange> plan(Side, std::vector<ChunkRange> p) override { return p; }
   void write(ChunkSamples&& c) override {
-    distance[c.side].insert(distance[c.side].end(), c.distance.begin(), c.distance.end());
+    auto& d = distance[side_index(c.side)];
+    d.insert(d.end(), c.samples.distance.begin(), c.samples.distance.end());
   }
 };
 

@@ -60,10 +60,10 @@ struct VertexValue {  // one face's value at one of its corners
 // The pivot mesh of a side: where the run file says, unless --mesh says otherwise; it must
 // still have the faces the run sampled.
 std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
-  const std::string p = !o.mesh.empty() ? o.mesh : (o.side == 0 ? s.identity.mesh_a : s.identity.mesh_b);
+  const std::string p = !o.mesh.empty() ? o.mesh : (o.side == Side::forward ? s.identity.mesh_a : s.identity.mesh_b);
   if (o.mesh.empty()) {
     struct stat st {};
-    const std::uint64_t size = o.side == 0 ? s.identity.size_a : s.identity.size_b;
+    const std::uint64_t size = o.side == Side::forward ? s.identity.size_a : s.identity.size_b;
     if (::stat(p.c_str(), &st) != 0)
       throw ParseError(p, ParseError::Where::none, 0, "cannot open the run's pivot mesh (moved? give --mesh PATH)");
     if (static_cast<std::uint64_t>(st.st_size) != size)
@@ -76,7 +76,7 @@ std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
 // is done; for a partial run, the committed chunks' rows, sorted.
 class FaceRows {
 public:
-  FaceRows(const RunFile& run, int side, bool done, std::size_t memory, TempDir& tmp)
+  FaceRows(const RunFile& run, Side side, bool done, std::size_t memory, TempDir& tmp)
       : run_(run), side_(side), done_(done), sorter_(memory, tmp, "face-rows") {
     if (done) return;
     std::vector<std::uint64_t> f;
@@ -113,7 +113,7 @@ public:
 
 private:
   const RunFile& run_;
-  int side_;
+  Side side_;
   bool done_;
   ExternalSorter<FaceRow> sorter_;
   FaceRow next_{};
@@ -123,9 +123,9 @@ private:
 
 void colorize_vertices(const RunFile& run, const RunSummary& sum, const ColorizeOptions& o, double top, const Control& ctl) {
   const std::string mesh = pivot_path(sum, o);
-  const MeshStats& stats = o.side == 0 ? sum.a : sum.b;
+  const MeshStats& stats = o.side == Side::forward ? sum.a : sum.b;
   TempDir tmp(o.tmp_dir, "metro-color");
-  FaceRows rows(run, o.side, sum.side_done[o.side], static_cast<std::size_t>(o.memory / 4), tmp);
+  FaceRows rows(run, o.side, sum.side_done[side_index(o.side)], static_cast<std::size_t>(o.memory / 4), tmp);
   ExternalSorter<VertexValue> values(static_cast<std::size_t>(o.memory / 4), tmp, "values");
   // Pass 1: each face's mean error to its corners. Soups (STL) have no shared vertices:
   // their corners are written apart, each with its face's colour.
@@ -230,12 +230,12 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
 
 void colorize(const RunFile& run, const ColorizeOptions& o, const Control& ctl) {
   const RunSummary sum = run.summary();
-  if (o.side == 1 && !sum.identity.symmetric)
+  if (o.side == Side::backward && !sum.identity.symmetric)
     throw UsageError("the run has no backward side (it was not made with -s)");
-  if (!sum.side_done[o.side] && !o.partial)
-    throw MismatchError(run.path() + ": the " + std::string(o.side ? "backward" : "forward") +
+  if (!sum.side_done[side_index(o.side)] && !o.partial)
+    throw MismatchError(run.path() + ": the " + std::string(side_name(o.side)) +
                         " side is not complete (resume it, or colour what is committed with --partial)");
-  const double top = o.max_error ? *o.max_error : sum.accumulator[o.side].stats().max;
+  const double top = o.max_error ? *o.max_error : sum.accumulator[side_index(o.side)].stats().max;
   if (o.mode == ColorMode::vertex) return colorize_vertices(run, sum, o, top, ctl);
   if (sum.identity.montecarlo)
     throw UsageError("error textures need the raster of scan conversion; this run used Monte Carlo sampling (-r)");

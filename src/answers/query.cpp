@@ -19,12 +19,11 @@ namespace metro {
 
 namespace {
 constexpr std::size_t kBlock = 1 << 16;
-const char* side_name(int side) { return side == 0 ? "forward" : "backward"; }
 }  // namespace
 
-RunSummary query_summary(const RunFile& run, int side, bool partial) {
+RunSummary query_summary(const RunFile& run, Side side, bool partial) {
   RunSummary s = run.summary();
-  if (side == 1 && !s.identity.symmetric)
+  if (side == Side::backward && !s.identity.symmetric)
     throw UsageError(run.path() + ": the run has no backward side (it was made without -s)");
   if (!s.complete && !partial)
     throw MismatchError(run.path() + ": the run is not complete (" + std::to_string(s.chunks_committed[0]) + " of " +
@@ -35,7 +34,7 @@ RunSummary query_summary(const RunFile& run, int side, bool partial) {
 
 // ---- histogram ----
 
-HistogramResult query_histogram(const RunFile& run, int side, unsigned nbins, std::optional<double> max_error,
+HistogramResult query_histogram(const RunFile& run, Side side, unsigned nbins, std::optional<double> max_error,
                                 bool signed_errors, const Control& ctl) {
   HistogramResult h;
   h.side = side;
@@ -43,22 +42,21 @@ HistogramResult query_histogram(const RunFile& run, int side, unsigned nbins, st
   const SideAccumulator acc = run.committed_accumulator(side);
   h.top = max_error ? *max_error : acc.stats().max;
   const double lo = signed_errors ? -h.top : 0.0;
-  const double width = (h.top - lo) / nbins;
+  const HistogramBinning binning(lo, h.top, nbins);
   std::vector<std::uint64_t> counts(nbins, 0);
   std::vector<ExactSum> area(nbins);
   ExactSum total;
   const std::uint64_t n = run.samples(side);
-  RunFile::SampleBlock b;
+  SampleColumns b;
   ctl.begin("histogram", n, "samples");
   for (std::uint64_t first = 0; first < n; first += kBlock) {
     const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
-    run.read_samples(side, first, k, b, 2 | 4);
+    run.read_samples(side, first, k, b, Column::distance | Column::weight);
     for (std::size_t i = 0; i < k; ++i) {
       const double e = signed_errors ? b.distance[i] : std::fabs(b.distance[i]);
-      long bin = width > 0 ? static_cast<long>(std::floor((e - lo) / width)) : 0;
-      bin = std::clamp<long>(bin, 0, static_cast<long>(nbins) - 1);
-      ++counts[static_cast<std::size_t>(bin)];
-      area[static_cast<std::size_t>(bin)].add(b.weight[i]);
+      const std::size_t bin = binning.bin(e);
+      ++counts[bin];
+      area[bin].add(b.weight[i]);
       total.add(b.weight[i]);
     }
     ctl.update(first + k);
@@ -66,7 +64,7 @@ HistogramResult query_histogram(const RunFile& run, int side, unsigned nbins, st
   }
   ctl.end();
   for (unsigned i = 0; i < nbins; ++i) {
-    h.bins.push_back({lo + width * i, i + 1 == nbins ? h.top : lo + width * (i + 1), counts[i], area[i].value()});
+    h.bins.push_back({binning.edge(i), binning.edge(i + 1), counts[i], area[i].value()});
     h.samples += counts[i];
   }
   h.area = total.value();
@@ -194,7 +192,7 @@ void plot_histogram(const HistogramResult& h, const std::string& title, const st
 
 // ---- region ----
 
-SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
+SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
                              const Control& ctl) {
   // The box rounded outwards to float: a sample whose exact position is inside the box is
   // inside for its float32 position too.
@@ -209,7 +207,7 @@ SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const
   const float flo[3] = {down(lo.x), down(lo.y), down(lo.z)}, fhi[3] = {up(hi.x), up(hi.y), up(hi.z)};
   SideAccumulator acc;
   std::uint64_t read = 0;
-  RunFile::SampleBlock b;
+  SampleColumns b;
   const auto chunks = run.chunks(side);
   ctl.begin("region", chunks.size(), "chunks");
   for (std::size_t k = 0; k < chunks.size(); ++k) {
@@ -220,7 +218,7 @@ SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const
     ++read;
     for (std::uint64_t first = c.first_sample; first < c.first_sample + c.samples; first += kBlock) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, c.first_sample + c.samples - first));
-      run.read_samples(side, first, n, b, 1 | 2 | 4);
+      run.read_samples(side, first, n, b, Column::position | Column::distance | Column::weight);
       for (std::size_t i = 0; i < n; ++i) {
         const float* p = &b.position[3 * i];
         if (p[0] < flo[0] || p[1] < flo[1] || p[2] < flo[2] || p[0] > fhi[0] || p[1] > fhi[1] || p[2] > fhi[2]) continue;
@@ -239,16 +237,16 @@ SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const
 
 namespace {
 template <class Visit>
-void for_faces_above(const RunFile& run, int side, double threshold, std::size_t memory, const std::string& tmp_dir,
+void for_faces_above(const RunFile& run, Side side, double threshold, std::size_t memory, const std::string& tmp_dir,
                      const Control& ctl, ExactSum* area, std::uint64_t* samples, Visit&& visit) {
   TempDir tmp(tmp_dir, "metro-above");
   ExternalSorter<std::uint64_t> faces(memory, tmp, "faces");
   const std::uint64_t n = run.samples(side);
-  RunFile::SampleBlock b;
+  SampleColumns b;
   ctl.begin("above", n, "samples");
   for (std::uint64_t first = 0; first < n; first += kBlock) {
     const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
-    run.read_samples(side, first, k, b, 2 | 4 | 8);
+    run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::face);
     for (std::size_t i = 0; i < k; ++i) {
       if (!(std::fabs(b.distance[i]) > threshold)) continue;
       if (area) area->add(b.weight[i]);
@@ -268,7 +266,7 @@ void for_faces_above(const RunFile& run, int side, double threshold, std::size_t
 }
 }  // namespace
 
-AboveResult query_above(const RunFile& run, int side, double threshold, std::uint64_t max_ids, std::size_t memory,
+AboveResult query_above(const RunFile& run, Side side, double threshold, std::uint64_t max_ids, std::size_t memory,
                         const std::string& tmp_dir, const Control& ctl) {
   AboveResult r;
   ExactSum area;
@@ -280,10 +278,10 @@ AboveResult query_above(const RunFile& run, int side, double threshold, std::uin
   return r;
 }
 
-void write_faces_above(const RunFile& run, int side, double threshold, const std::string& mesh, const std::string& out,
+void write_faces_above(const RunFile& run, Side side, double threshold, const std::string& mesh, const std::string& out,
                        std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
   const RunSummary sum = run.summary();
-  const MeshStats& stats = side == 0 ? sum.a : sum.b;
+  const MeshStats& stats = side == Side::forward ? sum.a : sum.b;
   TempDir tmp(tmp_dir, "metro-above-out");
   RecordWriter<std::uint64_t> ids(tmp.file("ids"), std::size_t(1) << 20);
   for_faces_above(run, side, threshold, memory / 2, tmp_dir, ctl, nullptr, nullptr, [&](std::uint64_t f) { ids.push(f); });

@@ -235,9 +235,9 @@ std::string fmt(double v) {
 
 void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOptions& o, const std::string& mesh,
                    double top, const Control& ctl) {
-  const int side = o.side;
-  const double h = sum.h[side];
-  const MeshStats& stats = side == 0 ? sum.a : sum.b;
+  const Side side = o.side;
+  const double h = sum.h[side_index(side)];
+  const MeshStats& stats = side == Side::forward ? sum.a : sum.b;
   const bool obj = o.out.size() > 4 && (o.out.compare(o.out.size() - 4, 4, ".obj") == 0 || o.out.compare(o.out.size() - 4, 4, ".OBJ") == 0);
   const std::string stem = stem_of(o.out);
   TempDir tmp(o.tmp_dir, "metro-texture");
@@ -246,11 +246,11 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   ExternalSorter<TexelRec> texels(static_cast<std::size_t>(o.memory / 3), tmp, "texels");
   {
     const std::uint64_t n = run.samples(side);
-    RunFile::SampleBlock b;
+    SampleColumns b;
     ctl.begin("texture: reading samples", n, "samples");
     for (std::uint64_t first = 0; first < n; first += 1 << 16) {
       const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first));
-      run.read_samples(side, first, k, b, 2 | 8 | 16);
+      run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster);
       for (std::size_t i = 0; i < k; ++i)
         texels.push({static_cast<std::uint32_t>(b.face[i]), b.raster[2 * i + 1], b.raster[2 * i], static_cast<float>(b.distance[i])});
       ctl.update(first + k);

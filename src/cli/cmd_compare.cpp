@@ -4,7 +4,7 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "metro/compare/compare.h"
+#include "metro/pipeline/run_compare.h"
 #include "metro/core/error.h"
 #include "progress_bar.h"
 

@@ -5,7 +5,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "metro/answers/colorize.h"
-#include "metro/compare/compare.h"
+#include "metro/pipeline/run_compare.h"
 #include "metro/core/error.h"
 #include "metro/core/json.h"
 #include "metro/core/memory_budget.h"
@@ -34,10 +34,11 @@ std::string side_table(const SideStats& s, const std::string& title) {
   return out;
 }
 
-std::string partial_note(const RunSummary& s, int side) {
+std::string partial_note(const RunSummary& s, Side side) {
   if (s.complete) return "";
-  return "partial: " + std::to_string(s.chunks_committed[side]) + " of " + std::to_string(s.chunks_planned[side]) +
-         " chunks of the " + (side == 0 ? "forward" : "backward") + " side committed";
+  const std::size_t i = side_index(side);
+  return "partial: " + std::to_string(s.chunks_committed[i]) + " of " + std::to_string(s.chunks_planned[i]) +
+         " chunks of the " + side_name(side) + " side committed";
 }
 
 }  // namespace
@@ -48,13 +49,13 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   Control control{&bar, ctx.cancel};
   const std::uint64_t memory = q.memory_limit ? q.memory_limit : default_memory_limit();
   auto run = RunFile::open_read(q.run_file);
-  const int side = q.side == "backward" ? 1 : 0;
+  const Side side = q.side == "backward" ? Side::backward : Side::forward;
   const RunSummary sum = query_summary(*run, side, q.partial);
   const std::string note = partial_note(sum, side);
   if (!note.empty()) std::fprintf(stderr, "metro: %s\n", note.c_str());
 
   if (q.what == "summary") {
-    CompareResult r = sum.result();
+    CompareResult r = result_of(sum);
     std::string json = report_json(r, false);
     if (!note.empty()) json.insert(json.find_last_of('}'), ",\n  \"partial\": \"" + note + "\"\n");
     if (!q.json.empty()) write_text_output(q.json, json);
@@ -67,9 +68,9 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     if (!q.csv.empty()) write_text_output(q.csv, h.to_csv());
     if (!q.json.empty()) write_text_output(q.json, h.to_json());
     if (!q.png.empty()) {
-      const MeshStats& p = side == 0 ? sum.a : sum.b;
-      const MeshStats& other = side == 0 ? sum.b : sum.a;
-      plot_histogram(h, std::string(side == 0 ? "forward: " : "backward: ") + base_name(p.file) + " to " +
+      const MeshStats& p = side == Side::forward ? sum.a : sum.b;
+      const MeshStats& other = side == Side::forward ? sum.b : sum.a;
+      plot_histogram(h, std::string(side == Side::forward ? "forward: " : "backward: ") + base_name(p.file) + " to " +
                             base_name(other.file) + ", " + std::to_string(h.samples) + " samples",
                      q.png);
     }
@@ -105,12 +106,12 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     j.begin_object();
     st.write_fields(j);
     j.field("chunks_read", read);
-    j.field("chunks", static_cast<std::uint64_t>(sum.chunks_committed[side]));
+    j.field("chunks", static_cast<std::uint64_t>(sum.chunks_committed[side_index(side)]));
     j.end_object();
     json += "\n";
     if (!q.json.empty()) write_text_output(q.json, json);
     if (q.json != "-") std::fputs(side_table(st, "region of the " + q.side + " side (" + std::to_string(read) + " of " +
-                                                     std::to_string(sum.chunks_committed[side]) + " chunks read)").c_str(),
+                                                     std::to_string(sum.chunks_committed[side_index(side)]) + " chunks read)").c_str(),
                                   stdout);
     return 0;
   }
@@ -119,7 +120,7 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   AboveResult a = query_above(*run, side, q.threshold, max_ids, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
   bar.end();
   if (!q.out.empty()) {
-    std::string mesh = !q.mesh.empty() ? q.mesh : (side == 0 ? sum.identity.mesh_a : sum.identity.mesh_b);
+    std::string mesh = !q.mesh.empty() ? q.mesh : (side == Side::forward ? sum.identity.mesh_a : sum.identity.mesh_b);
     write_faces_above(*run, side, q.threshold, mesh, q.out, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
   }
   if (!q.json.empty()) {

@@ -89,4 +89,16 @@ std::uint64_t peak_rss_bytes() {
   return static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
 }
 
+MemoryPlan plan_memory(std::uint64_t total) {
+  MemoryPlan m;
+  m.total = total;
+  const double t = static_cast<double>(total);
+  m.ingest = static_cast<std::size_t>(MemoryShares::ingest * t);
+  m.store_in_memory = static_cast<std::size_t>(MemoryShares::store_in_memory * t);
+  m.index = static_cast<std::size_t>(MemoryShares::index * t);
+  m.chunk = static_cast<std::size_t>(MemoryShares::chunk * t);
+  m.verify = static_cast<std::size_t>(MemoryShares::verify * t);
+  return m;
+}
+
 }  // namespace metro

@@ -18,11 +18,15 @@
 #include <optional>
 #include <unordered_map>
 
+#include "index/engine_state.h"
+#include "index/group_query.h"
 #include "metro/core/error.h"
-#include "metro/ingest/external_sort.h"
+#include "metro/core/memory_budget.h"
 #include "metro/core/morton.h"
+#include "metro/core/tolerances.h"
+#include "metro/index/nearest_index.h"
+#include "metro/ingest/external_sort.h"
 #include "metro/ingest/record_file.h"
-#include "index/nearest_index.h"
 
 namespace metro {
 
@@ -97,16 +101,14 @@ public:
     // one bin per 600 faces of a scan), to measure how many faces a brick of a given side holds.
     MeshTotals totals;
     std::vector<StoredTriangle> tris;
-    const std::uint64_t n = store.size();
     std::unordered_map<std::uint64_t, std::uint32_t> census;
     double bin = 0;
-    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
-      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
-      for (const auto& t : tris) totals.add(t.v);
+    for_each_block(store, tris, [&](std::uint64_t, const std::vector<StoredTriangle>& block) {
+      for (const auto& t : block) totals.add(t.v);
       if (bin == 0 && totals.edges > 0) bin = 16 * totals.edges / (3.0 * static_cast<double>(totals.faces));
       if (bin > 0)
-        for (const auto& t : tris) ++census[bin_key((t.v[0] + t.v[1] + t.v[2]) / 3.0, bin)];
-    }
+        for (const auto& t : block) ++census[bin_key((t.v[0] + t.v[1] + t.v[2]) / 3.0, bin)];
+    });
     origin_ = totals.box.lo;
     scale_ = std::max({std::fabs(totals.box.lo.x), std::fabs(totals.box.lo.y), std::fabs(totals.box.lo.z),
                        std::fabs(totals.box.hi.x), std::fabs(totals.box.hi.y), std::fabs(totals.box.hi.z)});
@@ -116,8 +118,7 @@ public:
     // folded surface (a scan's noise) has far more area than its extent, and a brick of
     // side S then holds many more faces than the area says. The measure is what a face's
     // brick holds, on average over the faces (sum of n^2 over sum of n).
-    const double per_face = 260.0;
-    const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / per_face);
+    const double target = std::max(4096.0, static_cast<double>(cache_bytes) / 12.0 / kBrickBytesPerFace);
     const double density = totals.area > 0 ? static_cast<double>(totals.faces) / totals.area : 1.0;
     double side = std::sqrt(target / (1.5 * density));
     for (int round = 0; round < 3 && bin > 0 && side > 2 * bin; ++round) {
@@ -150,15 +151,32 @@ public:
     std::vector<std::pair<std::uint32_t, std::size_t>> seen;  // (face id, candidate)
     std::vector<Candidate> keep;
     std::uint32_t last = std::numeric_limits<std::uint32_t>::max();  // the brick of the last one-brick range
+    EngineState engine;
   };
-  std::unique_ptr<Scratch> make_scratch() const override { return std::make_unique<BrickScratch>(); }
+  std::unique_ptr<Scratch> make_scratch(bool check) const override {
+    auto s = std::make_unique<BrickScratch>();
+    s->engine.scratch = s.get();
+    s->engine.check = check;
+    return s;
+  }
+  // Groups by range queries only (the bins need one grid's cells); groups of small faces
+  // up to a tile, as the bricks' halos allow.
+  void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
+                     std::uint64_t& tested) const override {
+    EngineState& es = static_cast<BrickScratch&>(s).engine;
+    settle_block(*this, es, block, sign, tile, kMergeGroups * tile, error,
+                 [&](const std::vector<std::uint32_t>& g, const BinFrame&, bool, auto& finish) {
+                   settle_group(*this, es, g, tile, finish);
+                 });
+    tested += es.tested;
+    es.tested = 0;
+  }
 
   NearestHit nearest(const Vec3& p, Hint& hint, Scratch& sc, std::uint64_t& tested) const override {
     auto& s = static_cast<BrickScratch&>(sc);
     if (s.pinned.size() > 4) s.pinned.clear();  // let bricks of earlier queries go
     NearestHit best;
-    const double tol = 64 * std::numeric_limits<double>::epsilon() *
-                       (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+    const double tol = rounding_tolerance(p, scale_);
     // The hint only if its brick is at hand: reading a brick back for a first bound costs
     // more than a query without one. If the hint's ball lies in that brick's halo, the
     // brick alone holds the answer, even when p is in a neighbour (which need not be read).
@@ -198,7 +216,7 @@ public:
     const std::uint32_t home = brick_of(c);
     // One brick when the range lies in its halo: the last group's if it is at hand, else
     // the centre's own.
-    const double reach = std::sqrt(r2) * (1 + 1e-9) + 1e-150;
+    const double reach = std::sqrt(r2) * kRangeSlack + kRangeFloor;
     if (s.last < bricks_.size() && ball_inside(bricks_[s.last].grown, c, reach) && at_hand(s, s.last)) {
       s.order.assign(1, {0.0, s.last});
     } else if (home < bricks_.size() && ball_inside(bricks_[home].grown, c, reach)) {
@@ -209,7 +227,7 @@ public:
     }
     const std::size_t first = out.size();
     for (const auto& [d2, id] : s.order) {
-      if (d2 > r2 * (1 + 1e-9) + 1e-300) break;
+      if (d2 > r2 * kRangeSlack + kRangeFloor2) break;
       Brick& b = pin(s, id);
       s.range.clear();
       b.grid->within(c, r2, s.range, *scratch_of(s, id, b), tested);
@@ -282,13 +300,12 @@ private:
     ExternalSorter<BrickRec<T>> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
     std::vector<StoredTriangle> tris;
     const std::uint64_t n = store.size();
-    const double eps = 1e-9 * cell_;
+    const double eps = kCellSlack * cell_;
     const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
     const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
     ctl.begin("bricks: sorting faces into bricks", n, "faces");
-    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
-      store.read(first, static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first)), tris);
-      for (const auto& t : tris) {
+    for_each_block(store, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
+      for (const auto& t : block) {
         int lo[3], hi[3];
         for (int a = 0; a < 3; ++a) {
           const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
@@ -315,9 +332,9 @@ private:
               sorter.push(r);
             }
       }
-      ctl.update(first + tris.size());
+      ctl.update(first + block.size());
       ctl.check();
-    }
+    });
     ctl.end();
     sorter.finish();
     path_ = tmp.unique("bricks");
@@ -402,7 +419,7 @@ private:
               auto it = index_.find(brick_key(x, y, z));
               if (it == index_.end()) continue;
               const double d2 = box_distance2(bricks_[it->second].region, p);
-              if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, it->second});
+              if (d2 <= r2 * kRangeSlack + kRangeFloor2) out.push_back({d2, it->second});
             }
         std::sort(out.begin(), out.end());
         return;
@@ -410,7 +427,7 @@ private:
     }
     for (std::uint32_t id = 0; id < bricks_.size(); ++id) {
       const double d2 = box_distance2(bricks_[id].region, p);
-      if (d2 <= r2 * (1 + 1e-9) + 1e-300) out.push_back({d2, id});
+      if (d2 <= r2 * kRangeSlack + kRangeFloor2) out.push_back({d2, id});
     }
     std::sort(out.begin(), out.end());
   }
@@ -528,17 +545,6 @@ private:
 std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
                                                TempDir& tmp, const Control& ctl) {
   return std::make_unique<BrickIndex>(store, cell_factor, cache_bytes, tmp, ctl);
-}
-
-std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
-                                         const Control& ctl) {
-  // About 300 bytes a triangle at the peak of an in-memory build: the prepared triangles
-  // (152) and their ids, and some 2.2 cell references each, held three times over while
-  // they are sorted (about 110), then the final references and the tree.
-  if (store.size() * 300 <= budget) return make_memory_index(store, cell_factor);
-  // The cache gets 3/4 of the share: the rest is for the bricks pinned by queries, the
-  // threads' visit stamps and a brick being loaded.
-  return make_brick_index(store, cell_factor, budget / 4 * 3, tmp, ctl);
 }
 
 }  // namespace metro

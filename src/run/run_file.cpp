@@ -2,6 +2,8 @@
 
 #include "metro/run/run_file.h"
 
+#include "metro/accumulate/histogram.h"
+
 #include <hdf5.h>
 #include <sys/stat.h>
 
@@ -18,7 +20,6 @@
 #include "metro/ingest/external_sort.h"
 #include "metro/core/temp_dir.h"
 #include "metro/core/version.h"
-#include "compare/side_runner.h"
 
 namespace metro {
 
@@ -205,7 +206,7 @@ enum State {
   st_side_done = 9,   // + side
 };
 
-const char* side_name(int side) { return side == 0 ? "forward" : "backward"; }
+const char* side_name(int side) { return metro::side_name(side_of(static_cast<std::size_t>(side))); }
 
 // Datasets of a side, by name under /forward or /backward.
 struct DatasetSpec {
@@ -319,29 +320,6 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
   return "";
 }
 
-RunIdentity identity_of(const CompareOptions& o) {
-  RunIdentity id;
-  id.mesh_a = o.mesh_a;
-  id.mesh_b = o.mesh_b;
-  struct stat st {};
-  if (::stat(o.mesh_a.c_str(), &st) == 0) {
-    id.size_a = static_cast<std::uint64_t>(st.st_size);
-    id.mtime_a = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
-  }
-  if (::stat(o.mesh_b.c_str(), &st) == 0) {
-    id.size_b = static_cast<std::uint64_t>(st.st_size);
-    id.mtime_b = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
-  }
-  id.step = o.samples ? 0.0 : o.step;
-  id.samples = o.samples ? *o.samples : 0;
-  id.montecarlo = o.montecarlo;
-  id.symmetric = o.symmetric;
-  id.seed = o.seed;
-  id.sign_from = o.sign_from == SignFrom::pivot ? "pivot" : "reference";
-  id.crease_angle = o.crease_angle;
-  id.verify = o.verify;
-  return id;
-}
 
 // ---------------------------------------------------------------------------------------
 // The file
@@ -354,7 +332,7 @@ struct RunFile::Impl {
   Id state_ds;
   std::array<std::int64_t, kStateWords> state{};
   Id report_ds;
-  struct Side {
+  struct SideSets {
     bool present = false;
     Id group;
     std::vector<Id> ds;  // kSideDatasets order
@@ -413,7 +391,7 @@ struct RunFile::Impl {
   }
 
   void open_side_datasets(int s) {
-    Side& sd = side[s];
+    SideSets& sd = side[s];
     std::string base = std::string("/") + side_name(s);
     sd.present = H5Lexists(file, base.c_str(), H5P_DEFAULT) > 0;
     if (!sd.present) return;
@@ -492,7 +470,7 @@ void create_fixed(hid_t file, const std::string& path, const std::string& name, 
   Id ds(check_id(H5Dcreate2(file, name.c_str(), type, space, lcpl, H5P_DEFAULT, H5P_DEFAULT), path, "create " + name));
 }
 
-constexpr int kHistogramBins = 256;
+constexpr unsigned kHistogramBins = 256;
 
 void write_identity(hid_t root, const RunIdentity& id, const std::string& path) {
   write_string_attr(root, "mesh_a", id.mesh_a, path);
@@ -651,23 +629,30 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
 }
 
 bool RunFile::complete() const { return impl_->state[st_complete] != 0; }
-bool RunFile::side_done(int side) const { return impl_->state[st_side_done + side] != 0; }
-std::uint64_t RunFile::committed(int side) const { return static_cast<std::uint64_t>(impl_->state[st_committed + side]); }
-std::uint64_t RunFile::samples(int side) const { return static_cast<std::uint64_t>(impl_->state[st_samples + side]); }
+bool RunFile::side_done(Side side) const { return impl_->state[st_side_done + static_cast<int>(side)] != 0; }
+std::uint64_t RunFile::committed(Side side) const {
+  return static_cast<std::uint64_t>(impl_->state[st_committed + static_cast<int>(side)]);
+}
+std::uint64_t RunFile::samples(Side side) const {
+  return static_cast<std::uint64_t>(impl_->state[st_samples + static_cast<int>(side)]);
+}
 
-SideAccumulator RunFile::chunk_accumulator(int side, std::uint64_t chunk) const {
+SideAccumulator RunFile::chunk_accumulator(Side which_side, std::uint64_t chunk) const {
+  const int side = static_cast<int>(which_side);
   std::array<std::int64_t, SideAccumulator::kStateWords> st;
   impl_->read_rows(impl_->dataset(side, "chunks/accumulator"), H5T_NATIVE_INT64, chunk, 1, SideAccumulator::kStateWords, st.data());
   return SideAccumulator::from_state(st);
 }
 
-SideAccumulator RunFile::committed_accumulator(int side) const {
+SideAccumulator RunFile::committed_accumulator(Side which_side) const {
+  const int side = static_cast<int>(which_side);
   SideAccumulator a;
-  for (std::uint64_t k = 0; k < committed(side); ++k) a.merge(chunk_accumulator(side, k));
+  for (std::uint64_t k = 0; k < committed(which_side); ++k) a.merge(chunk_accumulator(which_side, k));
   return a;
 }
 
-std::vector<ChunkRange> RunFile::plan(int side, std::vector<ChunkRange> proposed) {
+std::vector<ChunkRange> RunFile::plan(Side which_side, std::vector<ChunkRange> proposed) {
+  const int side = static_cast<int>(which_side);
   Impl& m = *impl_;
   const hid_t ds = m.dataset(side, "chunks/plan");
   const auto planned = static_cast<std::uint64_t>(m.state[st_planned + side]);
@@ -703,20 +688,20 @@ void RunFile::commit(ChunkSamples&& c) {
       if (!ok) m.failed = true;
     }
   } guard{m};
-  const int s = c.side;
-  if (c.index != committed(s)) throw IoError(path_ + ": internal error: chunk " + std::to_string(c.index) + " out of order");
-  const auto n0 = static_cast<std::uint64_t>(m.state[st_samples + s]), n = c.samples();
-  const auto a0 = static_cast<std::uint64_t>(m.state[st_aggregates + s]), na = c.agg_face.size();
-  m.write_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, n0, n, 3, c.position.data());
-  m.write_rows(m.dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, n0, n, 0, c.distance.data());
-  m.write_rows(m.dataset(s, "samples/face"), H5T_NATIVE_UINT64, n0, n, 0, c.face.data());
-  m.write_rows(m.dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, n0, n, 0, c.weight.data());
-  m.write_rows(m.dataset(s, "samples/raster"), H5T_NATIVE_INT32, n0, n, 2, c.raster.data());
-  m.write_rows(m.dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, a0, na, 0, c.agg_face.data());
-  m.write_rows(m.dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, a0, na, 0, c.agg_sum.data());
-  m.write_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, a0, na, 0, c.agg_weight.data());
-  m.write_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, c.agg_max.data());
-  m.write_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, c.agg_count.data());
+  const int s = static_cast<int>(c.side);
+  if (c.index != committed(side_of(s))) throw IoError(path_ + ": internal error: chunk " + std::to_string(c.index) + " out of order");
+  const auto n0 = static_cast<std::uint64_t>(m.state[st_samples + s]), n = c.samples.size();
+  const auto a0 = static_cast<std::uint64_t>(m.state[st_aggregates + s]), na = c.faces.face.size();
+  m.write_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, n0, n, 3, c.samples.position.data());
+  m.write_rows(m.dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, n0, n, 0, c.samples.distance.data());
+  m.write_rows(m.dataset(s, "samples/face"), H5T_NATIVE_UINT64, n0, n, 0, c.samples.face.data());
+  m.write_rows(m.dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, n0, n, 0, c.samples.weight.data());
+  m.write_rows(m.dataset(s, "samples/raster"), H5T_NATIVE_INT32, n0, n, 2, c.samples.raster.data());
+  m.write_rows(m.dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, a0, na, 0, c.faces.face.data());
+  m.write_rows(m.dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.sum.data());
+  m.write_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.weight.data());
+  m.write_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.max.data());
+  m.write_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, c.faces.count.data());
   const std::uint64_t samples_row[2] = {n0, n}, faces_row[2] = {a0, na};
   m.write_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, c.index, 1, 2, samples_row);
   m.write_rows(m.dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, c.index, 1, 2, faces_row);
@@ -747,7 +732,8 @@ struct FaceAgg {
 #pragma pack(pop)
 }  // namespace
 
-void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir) {
+void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir) {
+  const int s = static_cast<int>(which_side);
   Impl& m = *impl_;
   struct Guard {
     Impl& m;
@@ -767,7 +753,7 @@ void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std:
     std::vector<std::uint32_t> count(block);
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      read_chunk_faces(s, first, n, face, sum, weight, mx, count);
+      read_chunk_faces(which_side, first, n, face, sum, weight, mx, count);
       for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], count[i]});
     }
     sorter.finish();
@@ -796,25 +782,24 @@ void RunFile::finish_side(int s, const std::optional<VerifyResult>& verify, std:
   }
   // The histogram of |e| over [0, max].
   {
-    const double top = committed_accumulator(s).stats().max;
+    const double top = committed_accumulator(side_of(s)).stats().max;
     std::vector<std::uint64_t> counts(kHistogramBins, 0);
     std::vector<ExactSum> area(kHistogramBins);
-    const std::uint64_t total = samples(s);
-    SampleBlock b;
+    const std::uint64_t total = samples(side_of(s));
+    SampleColumns b;
+    const HistogramBinning binning(0.0, top, kHistogramBins);
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      read_samples(s, first, n, b, 2 | 4);
+      read_samples(side_of(s), first, n, b, Column::distance | Column::weight);
       for (std::size_t i = 0; i < n; ++i) {
-        const double e = std::fabs(b.distance[i]);
-        int k = top > 0 ? static_cast<int>(e / top * kHistogramBins) : 0;
-        k = std::clamp(k, 0, kHistogramBins - 1);
+        const std::size_t k = binning.bin(std::fabs(b.distance[i]));
         ++counts[k];
         area[k].add(b.weight[i]);
       }
     }
     std::vector<double> a(kHistogramBins), edges(kHistogramBins + 1);
-    for (int k = 0; k < kHistogramBins; ++k) a[k] = area[k].value();
-    for (int k = 0; k <= kHistogramBins; ++k) edges[k] = top * k / kHistogramBins;
+    for (unsigned k = 0; k < kHistogramBins; ++k) a[k] = area[k].value();
+    for (unsigned k = 0; k <= kHistogramBins; ++k) edges[k] = binning.edge(k);
     check(H5Dwrite(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), path_, "histogram");
@@ -843,7 +828,7 @@ void RunFile::finish(const std::string& report) {
   // A clean close clears the "open for writing" flags.
   for (auto& sd : m.side) {
     sd.ds.clear();
-    sd = Impl::Side();
+    sd = Impl::SideSets();
   }
   m.state_ds = Id();
   m.report_ds = Id();
@@ -855,33 +840,35 @@ void RunFile::finish(const std::string& report) {
   m.open_datasets();
 }
 
-void RunFile::read_samples(int s, std::uint64_t first, std::size_t n, SampleBlock& out, unsigned what) const {
+void RunFile::read_samples(Side which_side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
+  const int s = static_cast<int>(which_side);
   const Impl& m = *impl_;
-  if (what & 1) {
+  if (what.has(Column::position)) {
     out.position.resize(3 * n);
     m.read_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, first, n, 3, out.position.data());
   }
-  if (what & 2) {
+  if (what.has(Column::distance)) {
     out.distance.resize(n);
     m.read_rows(m.dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, first, n, 0, out.distance.data());
   }
-  if (what & 4) {
+  if (what.has(Column::weight)) {
     out.weight.resize(n);
     m.read_rows(m.dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, first, n, 0, out.weight.data());
   }
-  if (what & 8) {
+  if (what.has(Column::face)) {
     out.face.resize(n);
     m.read_rows(m.dataset(s, "samples/face"), H5T_NATIVE_UINT64, first, n, 0, out.face.data());
   }
-  if (what & 16) {
+  if (what.has(Column::raster)) {
     out.raster.resize(2 * n);
     m.read_rows(m.dataset(s, "samples/raster"), H5T_NATIVE_INT32, first, n, 2, out.raster.data());
   }
 }
 
-std::vector<RunFile::ChunkInfo> RunFile::chunks(int s) const {
+std::vector<RunFile::ChunkInfo> RunFile::chunks(Side which_side) const {
+  const int s = static_cast<int>(which_side);
   const Impl& m = *impl_;
-  const std::uint64_t n = committed(s);
+  const std::uint64_t n = committed(side_of(s));
   std::vector<std::uint64_t> rows(2 * n);
   std::vector<double> bounds(6 * n);
   m.read_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, 0, n, 2, rows.data());
@@ -895,8 +882,9 @@ std::vector<RunFile::ChunkInfo> RunFile::chunks(int s) const {
   return out;
 }
 
-void RunFile::read_faces(int s, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+void RunFile::read_faces(Side which_side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
                          std::vector<double>& max, std::vector<std::uint32_t>& count) const {
+  const int s = static_cast<int>(which_side);
   const Impl& m = *impl_;
   sum.resize(n);
   weight.resize(n);
@@ -908,11 +896,14 @@ void RunFile::read_faces(int s, std::uint64_t first, std::size_t n, std::vector<
   m.read_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
 }
 
-std::uint64_t RunFile::chunk_face_rows(int s) const { return static_cast<std::uint64_t>(impl_->state[st_aggregates + s]); }
+std::uint64_t RunFile::chunk_face_rows(Side side) const {
+  return static_cast<std::uint64_t>(impl_->state[st_aggregates + static_cast<int>(side)]);
+}
 
-void RunFile::read_chunk_faces(int s, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+void RunFile::read_chunk_faces(Side which_side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
                                std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
                                std::vector<std::uint32_t>& count) const {
+  const int s = static_cast<int>(which_side);
   const Impl& m = *impl_;
   face.resize(n);
   sum.resize(n);
@@ -926,7 +917,8 @@ void RunFile::read_chunk_faces(int s, std::uint64_t first, std::size_t n, std::v
   m.read_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
 }
 
-Histogram RunFile::histogram(int s) const {
+Histogram RunFile::histogram(Side which_side) const {
+  const int s = static_cast<int>(which_side);
   const Impl& m = *impl_;
   Histogram h;
   h.counts.resize(kHistogramBins);
@@ -955,13 +947,13 @@ RunSummary RunFile::summary() const {
   r.complete = complete();
   for (int s = 0; s < 2; ++s) {
     if (!m.side[s].present) continue;
-    r.side_done[s] = side_done(s);
-    r.chunks_committed[s] = committed(s);
+    r.side_done[s] = side_done(side_of(s));
+    r.chunks_committed[s] = committed(side_of(s));
     r.chunks_planned[s] = static_cast<std::uint64_t>(m.state[st_planned + s]);
-    r.samples[s] = samples(s);
+    r.samples[s] = samples(side_of(s));
     r.h[s] = read_num_attr<double>(m.side[s].group, "lattice_spacing", path_);
     r.step[s] = read_num_attr<double>(m.side[s].group, "step", path_);
-    r.accumulator[s] = committed_accumulator(s);
+    r.accumulator[s] = committed_accumulator(side_of(s));
     if (r.side_done[s]) {
       double v[2];
       check(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
@@ -971,26 +963,5 @@ RunSummary RunFile::summary() const {
   return r;
 }
 
-CompareResult RunSummary::result() const {
-  CompareResult r;
-  r.a = a;
-  r.b = b;
-  auto side = [&](int s) {
-    SideResult x;
-    x.accumulator = accumulator[s];
-    x.stats = accumulator[s].stats();
-    x.h = h[s];
-    x.step = step[s];
-    x.verify = verify[s];
-    return x;
-  };
-  r.forward = side(0);
-  if (identity.symmetric) {
-    r.backward = side(1);
-    r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
-  }
-  r.warnings = diagonal_warnings(a, b);
-  return r;
-}
 
 }  // namespace metro

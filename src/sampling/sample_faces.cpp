@@ -92,6 +92,18 @@ void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams
   out.push_back({p, h2, i, j});
 }
 
+void sample_block(const StoredTriangle* faces, std::size_t n, const SamplingParams& sp, SampleBlock& out) {
+  out.samples.clear();
+  out.face_begin.clear();
+  out.normals.clear();
+  for (std::size_t f = 0; f < n; ++f) {
+    out.face_begin.push_back(static_cast<std::uint32_t>(out.samples.size()));
+    sample_triangle(faces[f].v, faces[f].face, sp, out.samples);
+    out.normals.push_back(cross(faces[f].v[1] - faces[f].v[0], faces[f].v[2] - faces[f].v[0]));
+  }
+  out.face_begin.push_back(static_cast<std::uint32_t>(out.samples.size()));
+}
+
 std::uint64_t max_samples(const Triangle& t, const SamplingParams& sp) {
   const double h = sp.h;
   if (sp.montecarlo) return static_cast<std::uint64_t>(std::ceil(area_of(t) / (h * h))) + 1;

@@ -37,6 +37,12 @@ struct SideStats {
   void write_fields(JsonWriter& j) const;
 };
 
+// --verify's result for a side: samples rechecked with Embree, and the largest difference.
+struct VerifyResult {
+  std::uint64_t samples = 0;
+  double max_abs_diff = 0;  // largest |grid distance - Embree distance|, model units
+};
+
 class SideAccumulator {
 public:
   enum Class { zero = 0, positive = 1, negative = 2 };

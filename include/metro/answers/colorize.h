@@ -28,7 +28,7 @@ std::array<std::uint8_t, 3> error_color(double e, double top);
 std::array<std::uint8_t, 3> signed_error_color(double e, double top);
 
 struct ColorizeOptions {
-  int side = 0;
+  Side side = Side::forward;
   std::string out;
   ColorMode mode = ColorMode::vertex;
   std::optional<double> max_error;

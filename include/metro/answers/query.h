@@ -17,7 +17,7 @@ namespace metro {
 
 // The run's state for a query: throws MismatchError (exit 4) for an unfinished run unless
 // `partial`, UsageError (exit 1) for a side the run does not have.
-RunSummary query_summary(const RunFile& run, int side, bool partial);
+RunSummary query_summary(const RunFile& run, Side side, bool partial);
 
 // N bins over [0, top] of |e| (top: max_error, else the side's max), or over
 // [-top, top] of the signed error; a value beyond the range counts in the end bin, so
@@ -28,7 +28,7 @@ struct HistogramBin {
   double area;  // exact sum of the samples' weights
 };
 struct HistogramResult {
-  int side = 0;
+  Side side = Side::forward;
   bool signed_errors = false;
   double top = 0;
   std::vector<HistogramBin> bins;
@@ -37,7 +37,7 @@ struct HistogramResult {
   std::string to_csv() const;
   std::string to_json() const;
 };
-HistogramResult query_histogram(const RunFile& run, int side, unsigned bins, std::optional<double> max_error,
+HistogramResult query_histogram(const RunFile& run, Side side, unsigned bins, std::optional<double> max_error,
                                 bool signed_errors, const Control& ctl = Control());
 // A bar plot of the histogram (area per bin, % of the sampled area), axes, labels, the
 // scale and the side named: a PNG of width x height pixels.
@@ -47,7 +47,7 @@ void plot_histogram(const HistogramResult& h, const std::string& title, const st
 // The SIDE statistics of the samples inside the box (lo, hi). A sample's float32
 // position is compared with the box rounded outwards to float32; chunks whose bounds miss
 // the box are not read.
-SideAccumulator query_region(const RunFile& run, int side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
+SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
                              const Control& ctl = Control());
 
 // The samples with |e| > threshold: their count and area, and the sorted ids of their
@@ -58,11 +58,11 @@ struct AboveResult {
   std::uint64_t faces = 0;
   std::vector<std::uint64_t> face_ids;
 };
-AboveResult query_above(const RunFile& run, int side, double threshold, std::uint64_t max_ids, std::size_t memory,
+AboveResult query_above(const RunFile& run, Side side, double threshold, std::uint64_t max_ids, std::size_t memory,
                         const std::string& tmp_dir, const Control& ctl = Control());
 // Writes the faces with |e| > threshold of the pivot `mesh` as a PLY (all the pivot's
 // vertices, the selected faces).
-void write_faces_above(const RunFile& run, int side, double threshold, const std::string& mesh, const std::string& out,
+void write_faces_above(const RunFile& run, Side side, double threshold, const std::string& mesh, const std::string& out,
                        std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
 
 }  // namespace metro

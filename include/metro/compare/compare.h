@@ -1,9 +1,7 @@
 #pragma once
-// compare: `metro A B` — the whole comparison, as the paper's section 3 describes it:
-// ingest both meshes, then per side (A sampled against B; with -s also B against A) build
-// the spatial index of the other mesh, scan-convert the pivot chunk by chunk (Morton order,
-// bounded memory), find each sample's nearest point, and accumulate the signed errors.
-// Every sample and per-face aggregate can go to a run file (run_file.h).
+// compare: what a comparison gives — each side's figures (SideResult) and the whole
+// comparison's (CompareResult) — and its report (report.cpp). The comparison itself runs in
+// pipeline/run_compare.h; one side in side_runner.h.
 
 #include <cstdint>
 #include <optional>
@@ -16,11 +14,6 @@
 #include "metro/accumulate/side_stats.h"
 
 namespace metro {
-
-struct VerifyResult {
-  std::uint64_t samples = 0;
-  double max_abs_diff = 0;  // largest |grid distance - Embree distance|, model units
-};
 
 struct SideResult {
   SideStats stats;
@@ -51,11 +44,6 @@ struct CompareResult {
   std::uint64_t samples() const { return forward.stats.samples + (backward ? backward->stats.samples : 0); }
   std::optional<VerifyResult> verify() const;
 };
-
-// Runs the comparison. Throws ParseError / InputError (inputs), IoError (outputs, temporary
-// files), MismatchError (--resume on another run), Interrupted (Control's cancel flag;
-// with a run file, what was committed stays resumable).
-CompareResult run_compare(const CompareOptions& options, const Control& control = Control());
 
 // The warning of the paper: the bounding-box diagonals differ by more than 10% (empty
 // when they do not).

@@ -7,10 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "metro/core/side.h"
+
 namespace metro {
 
 enum class ColorMode { vertex, texture, signed_texture };
-enum class SignFrom { pivot, reference };
 enum class Verbosity { quiet, normal, verbose };
 
 struct CompareOptions {

@@ -21,6 +21,33 @@ std::uint64_t parse_size(const std::string& text, const std::string& option);
 // 1536 MiB -> "1.5G"
 std::string format_size(std::uint64_t bytes);
 
+// How the budget (--memory-limit) is shared (docs/memory.md). The ingest runs alone; the
+// sampling phase holds the index, up to four chunk buffers (triangles read ahead, samples
+// computed, samples being written) and the stores that stayed in memory; --verify adds
+// Embree over a piece of the other mesh at the end.
+struct MemoryShares {
+  static constexpr double ingest = 0.60;           // sorts and buffers of the ingest
+  static constexpr double store_in_memory = 0.12;  // a triangle store this small stays in memory
+  static constexpr double index = 0.45;            // the other mesh's grid, or its brick cache
+  static constexpr double chunk = 0.05;            // one pivot chunk: triangles and sample buffers
+  static constexpr double verify = 0.30;           // Embree over a piece of the other mesh
+};
+struct MemoryPlan {
+  std::uint64_t total = 0;
+  std::size_t ingest = 0, store_in_memory = 0, index = 0, chunk = 0, verify = 0;  // bytes, as MemoryShares
+};
+MemoryPlan plan_memory(std::uint64_t total);
+
+// What one triangle costs where the plan must guess it:
+// - an in-memory grid at the peak of its build: the prepared triangles (152 bytes) and
+//   their ids, and some 2.2 cell references each, held three times over while they are
+//   sorted (about 110), then the final references and the tree;
+constexpr std::uint64_t kGridBuildBytesPerTriangle = 300;
+// - a brick's face: its prepared triangle, id and cell references in the brick's grid;
+constexpr double kBrickBytesPerFace = 260.0;
+// - Embree (--verify) with its BVH.
+constexpr std::uint64_t kEmbreeBytesPerTriangle = 160;
+
 // The process's peak resident set so far (getrusage), in bytes.
 std::uint64_t peak_rss_bytes();
 

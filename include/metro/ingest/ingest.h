@@ -26,35 +26,9 @@
 #include "metro/ingest/mesh_stats.h"
 #include "metro/core/temp_dir.h"
 #include "metro/core/vec.h"
+#include "metro/ingest/triangle_store.h"
 
 namespace metro {
-
-// A triangle of a store: its index in the file's face numbering and its corners.
-struct StoredTriangle {
-  std::uint32_t face;
-  Triangle v;
-};
-
-class TriangleStore {
-public:
-  virtual ~TriangleStore() = default;
-  // Triangles in the store (the mesh's face count).
-  virtual std::uint64_t size() const = 0;
-  // Triangles [first, first + n) in store order, converted to double. Thread-safe.
-  virtual void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const = 0;
-  virtual bool in_memory() const = 0;
-  // Bytes the store itself holds in memory.
-  virtual std::uint64_t memory_bytes() const = 0;
-  // Whether coordinates are stored as float32 (they are then exactly the input's).
-  virtual bool float_coords() const = 0;
-  // The file backing the store ("" in memory).
-  virtual std::string path() const = 0;
-  // Bytes per stored triangle.
-  static std::size_t record_bytes(bool float_coords);
-};
-
-// Reopens a store file written by an earlier ingest (store_path), e.g. on --resume.
-std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords);
 
 struct IngestOptions {
   // Budget of the whole ingest, buffers and sorts included.

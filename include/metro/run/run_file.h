@@ -22,15 +22,14 @@
 #include <string>
 #include <vector>
 
-#include "metro/compare/compare.h"
-#include "metro/compare/compare_options.h"
-#include "metro/ingest/mesh_stats.h"
+#include "metro/accumulate/histogram.h"
 #include "metro/accumulate/side_stats.h"
+#include "metro/core/side.h"
+#include "metro/ingest/mesh_stats.h"
+#include "metro/sampling/chunk.h"
+#include "metro/sampling/sample_columns.h"
 
 namespace metro {
-
-struct ChunkRange;
-struct ChunkSamples;
 
 // What a resumed run must share with the one that made the file: the inputs (path, size,
 // modification time) and every option that changes the results.
@@ -49,15 +48,6 @@ struct RunIdentity {
   // The first difference between two identities, "" if they match.
   std::string difference(const RunIdentity& o) const;
 };
-RunIdentity identity_of(const CompareOptions& o);
-
-// Histogram of one side: `bins` bins over [lo, hi] of the distance (|e|, or the signed
-// error), counts and exact sums of the weights.
-struct Histogram {
-  double lo = 0, hi = 0;
-  std::vector<std::uint64_t> counts;
-  std::vector<double> area;
-};
 
 // The finished (or partial) contents of a run file, as queries need them.
 struct RunSummary {
@@ -73,9 +63,6 @@ struct RunSummary {
   double h[2] = {0, 0}, step[2] = {0, 0};
   SideAccumulator accumulator[2];
   std::optional<VerifyResult> verify[2];
-
-  // The comparison's result as far as the file goes (no timing).
-  CompareResult result() const;
 };
 
 class RunFile {
@@ -99,46 +86,39 @@ public:
   RunSummary summary() const;
 
   // ---- writing (the sink of side_runner; one thread) ----
-  std::uint64_t committed(int side) const;
-  SideAccumulator committed_accumulator(int side) const;
+  std::uint64_t committed(Side side) const;
+  SideAccumulator committed_accumulator(Side side) const;
   // The chunk plan: the stored one if the side was planned before, else `proposed`,
   // stored.
-  std::vector<ChunkRange> plan(int side, std::vector<ChunkRange> proposed);
+  std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed);
   // Appends a chunk and commits it.
   void commit(ChunkSamples&& chunk);
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
   // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
   // the side done.
-  void finish_side(int side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir);
+  void finish_side(Side side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir);
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
-  bool side_done(int side) const;
+  bool side_done(Side side) const;
   bool complete() const;
 
   // ---- reading (queries) ----
-  std::uint64_t samples(int side) const;  // committed
-  struct SampleBlock {
-    std::vector<float> position;  // 3 per sample
-    std::vector<double> distance, weight;
-    std::vector<std::uint64_t> face;
-    std::vector<std::int32_t> raster;  // 2 per sample
-  };
-  // Samples [first, first + n) of a side; `what` selects the datasets read (bit 0 position,
-  // 1 distance, 2 weight, 3 face, 4 raster).
-  void read_samples(int side, std::uint64_t first, std::size_t n, SampleBlock& out, unsigned what) const;
+  std::uint64_t samples(Side side) const;  // committed
+  // Samples [first, first + n) of a side, the columns `what` (the others are left as they are).
+  void read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const;
   struct ChunkInfo {
     std::uint64_t first_sample, samples;
     std::array<double, 6> bounds;  // lo xyz, hi xyz of the chunk's samples
   };
-  std::vector<ChunkInfo> chunks(int side) const;
-  SideAccumulator chunk_accumulator(int side, std::uint64_t chunk) const;
+  std::vector<ChunkInfo> chunks(Side side) const;
+  SideAccumulator chunk_accumulator(Side side, std::uint64_t chunk) const;
   // Per-face aggregates (face order) [first, first + n): sum |e| w, sum w, max |e|, count.
-  void read_faces(int side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+  void read_faces(Side side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
                   std::vector<double>& max, std::vector<std::uint32_t>& count) const;
-  Histogram histogram(int side) const;
+  Histogram histogram(Side side) const;
   // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
-  std::uint64_t chunk_face_rows(int side) const;
-  void read_chunk_faces(int side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+  std::uint64_t chunk_face_rows(Side side) const;
+  void read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
                         std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
                         std::vector<std::uint32_t>& count) const;
 

@@ -20,6 +20,7 @@
 
 #include "metro/core/rng.h"
 #include "metro/core/vec.h"
+#include "metro/ingest/triangle_store.h"
 
 namespace metro {
 
@@ -49,6 +50,16 @@ struct SamplingParams {
 
 // Appends the samples of triangle `t`, face `face`, to `out`.
 void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams& params, std::vector<Sample>& out);
+
+// The samples of a block of consecutive faces of a store, as the side loop takes them:
+// face f's samples are samples[face_begin[f], face_begin[f + 1]), its normal
+// cross(v1 - v0, v2 - v0) (not normalised) normals[f].
+struct SampleBlock {
+  std::vector<Sample> samples;
+  std::vector<std::uint32_t> face_begin;
+  std::vector<Vec3> normals;
+};
+void sample_block(const StoredTriangle* faces, std::size_t n, const SamplingParams& params, SampleBlock& out);
 
 // An upper bound of the samples sample_triangle can give a face (for memory planning).
 std::uint64_t max_samples(const Triangle& t, const SamplingParams& params);

@@ -1,4 +1,4 @@
-#include "metro/compare/compare.h"
+#include "metro/pipeline/run_compare.h"
 
 #include <malloc.h>
 #include <oneapi/tbb/global_control.h>
@@ -23,14 +23,12 @@
 #include "metro/core/memory_budget.h"
 #include "metro/run/run_file.h"
 #include "metro/core/temp_dir.h"
-#include "compare/side_runner.h"
+#include "metro/compare/side_runner.h"
+#include "metro/core/timer.h"
 
 namespace metro {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // Chunks go to the run file from a writer thread, so that HDF5's compression and I/O
 // overlap the next chunk's queries. One chunk in flight at most (the memory plan counts
@@ -46,9 +44,9 @@ public:
     cv_.notify_all();
     thread_.join();
   }
-  std::uint64_t committed(int side) const override { return run_.committed(side); }
-  SideAccumulator committed_accumulator(int side) const override { return run_.committed_accumulator(side); }
-  std::vector<ChunkRange> plan(int side, std::vector<ChunkRange> proposed) override {
+  std::uint64_t committed(Side side) const override { return run_.committed(side); }
+  SideAccumulator committed_accumulator(Side side) const override { return run_.committed_accumulator(side); }
+  std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) override {
     flush();
     return run_.plan(side, std::move(proposed));
   }
@@ -149,22 +147,50 @@ IngestResult ingest_cached(const std::string& input, const IngestOptions& base, 
 
 }  // namespace
 
-std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& b) {
-  const double da = a.bbox_diagonal, db = b.bbox_diagonal;
-  if (std::max(da, db) > 1.1 * std::min(da, db))
-    return {"the bounding-box diagonals differ by more than 10% (" + format_double(da) + " and " + format_double(db) +
-            "): the meshes may not describe the same surface"};
-  return {};
+RunIdentity identity_of(const CompareOptions& o) {
+  RunIdentity id;
+  id.mesh_a = o.mesh_a;
+  id.mesh_b = o.mesh_b;
+  struct stat st {};
+  if (::stat(o.mesh_a.c_str(), &st) == 0) {
+    id.size_a = static_cast<std::uint64_t>(st.st_size);
+    id.mtime_a = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  }
+  if (::stat(o.mesh_b.c_str(), &st) == 0) {
+    id.size_b = static_cast<std::uint64_t>(st.st_size);
+    id.mtime_b = static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  }
+  id.step = o.samples ? 0.0 : o.step;
+  id.samples = o.samples ? *o.samples : 0;
+  id.montecarlo = o.montecarlo;
+  id.symmetric = o.symmetric;
+  id.seed = o.seed;
+  id.sign_from = o.sign_from == SignFrom::pivot ? "pivot" : "reference";
+  id.crease_angle = o.crease_angle;
+  id.verify = o.verify;
+  return id;
 }
 
-std::optional<VerifyResult> CompareResult::verify() const {
-  if (!forward.verify) return std::nullopt;
-  VerifyResult v = *forward.verify;
-  if (backward && backward->verify) {
-    v.samples += backward->verify->samples;
-    v.max_abs_diff = std::max(v.max_abs_diff, backward->verify->max_abs_diff);
+CompareResult result_of(const RunSummary& run) {
+  CompareResult r;
+  r.a = run.a;
+  r.b = run.b;
+  auto side = [&](int s) {
+    SideResult x;
+    x.accumulator = run.accumulator[s];
+    x.stats = run.accumulator[s].stats();
+    x.h = run.h[s];
+    x.step = run.step[s];
+    x.verify = run.verify[s];
+    return x;
+  };
+  r.forward = side(0);
+  if (run.identity.symmetric) {
+    r.backward = side(1);
+    r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
   }
-  return v;
+  r.warnings = diagonal_warnings(run.a, run.b);
+  return r;
 }
 
 double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const std::string& name) {
@@ -176,7 +202,7 @@ double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const st
 }
 
 CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
-  const auto t0 = Clock::now();
+  const Stopwatch t0;
   CompareResult r;
   r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
   r.threads = o.threads ? o.threads : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency()));
@@ -189,10 +215,10 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   if (!o.output.empty() && o.resume && file_exists(o.output)) {
     run = RunFile::resume(o.output, id);
     if (run->complete()) {
-      r = run->summary().result();
+      r = result_of(run->summary());
       r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
       r.threads = o.threads ? o.threads : r.threads;
-      r.seconds = since(t0);
+      r.seconds = t0.seconds();
       write_visual_outputs(o, *run, plan.total, ctl);
       return r;
     }
@@ -222,17 +248,17 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   malloc_trim(0);
   r.a = a.stats;
   r.b = b.stats;
-  r.read_seconds = since(t0);
+  r.read_seconds = t0.seconds();
   if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
   if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
   r.warnings = diagonal_warnings(r.a, r.b);
 
   SideSpec spec[2];
-  spec[0].side = 0;
+  spec[0].side = Side::forward;
   spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
   spec[0].diagonal = r.a.bbox_diagonal;
   if (o.symmetric) {
-    spec[1].side = 1;
+    spec[1].side = Side::backward;
     spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
     spec[1].diagonal = r.b.bbox_diagonal;
   }
@@ -250,7 +276,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     const TriangleStore& pivot = s == 0 ? *a.store : *b.store;
     const TriangleStore& other = s == 0 ? *b.store : *a.store;
     SideResult res;
-    if (run && run->side_done(s)) {
+    if (run && run->side_done(side_of(s))) {
       RunSummary sum = run->summary();
       res.accumulator = sum.accumulator[s];
       res.stats = res.accumulator.stats();
@@ -260,7 +286,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-      run->finish_side(s, res.verify, plan.chunk, scratch.path());
+      run->finish_side(side_of(s), res.verify, plan.chunk, scratch.path());
     } else {
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
     }
@@ -275,7 +301,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   a.store.reset();
   b.store.reset();
   if (persistent) persistent->set_remove(true);  // complete: nothing left to resume
-  r.seconds = since(t0);
+  r.seconds = t0.seconds();
   return r;
 }
 

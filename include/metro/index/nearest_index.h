@@ -1,18 +1,39 @@
 #pragma once
-// NearestIndex: the non-pivot mesh as the comparison sees it — one FaceGrid in memory, or
-// bricks on disk (brick_index.cpp) when it is larger than its share of the budget.
+// NearestIndex: the other mesh as a comparison queries it — one FaceGrid in memory
+// (memory_index.cpp), or bricks on disk (brick_index.cpp) when it is larger than its share
+// of the budget. Both answer single queries (nearest, within) and whole blocks of samples
+// at once (signed_errors: the nearest-point engine of group_query.h and bin_query.cpp),
+// so that the side loop never asks which one it has.
+//
+// Every answer is exact: the nearest face in double precision, ties to the lowest face id,
+// the same whichever index, query or grouping gives it.
 
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <vector>
 
-#include "metro/index/face_grid.h"
 #include "metro/core/control.h"
-#include "metro/ingest/ingest.h"
+#include "metro/core/side.h"
 #include "metro/core/temp_dir.h"
+#include "metro/index/face_grid.h"
+#include "metro/ingest/triangle_store.h"
+#include "metro/sampling/sample_faces.h"
 
 namespace metro {
+
+// The samples of a block of consecutive pivot faces (store order), as sample_block gives
+// them: face f's samples are samples[face_begin[f], face_begin[f + 1]).
+struct SampleBlockView {
+  const StoredTriangle* faces = nullptr;
+  std::size_t count = 0;                 // faces
+  const Sample* samples = nullptr;
+  const std::uint32_t* face_begin = nullptr;  // count + 1 entries
+  const Vec3* normals = nullptr;         // per face: cross(v1 - v0, v2 - v0), not normalised
+  bool lattice = false;                  // scan conversion: each face's samples row after row of j
+  double h = 0;                          // the lattice spacing
+};
 
 class NearestIndex {
 public:
@@ -21,6 +42,8 @@ public:
     std::uint32_t part = std::numeric_limits<std::uint32_t>::max();
     std::uint32_t local = std::numeric_limits<std::uint32_t>::max();
   };
+  // Per-thread state of the queries (the grid's accessors, the engine's buffers and
+  // caches). Made by make_scratch, used by one thread at a time.
   class Scratch {
   public:
     virtual ~Scratch() = default;
@@ -36,15 +59,23 @@ public:
   };
 
   virtual ~NearestIndex() = default;
-  virtual std::unique_ptr<Scratch> make_scratch() const = 0;
+  // `check`: every answer of a group or bin is checked against the sample's own query
+  // (std::logic_error if one differs; tests and bench_sides --check).
+  virtual std::unique_ptr<Scratch> make_scratch(bool check = false) const = 0;
   // The nearest face (ties: lowest face id); updates `hint`.
   virtual NearestHit nearest(const Vec3& p, Hint& hint, Scratch& s, std::uint64_t& tested) const = 0;
   // Every face within sqrt(r2) of c, with its exact squared distance (unsorted).
   virtual void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& s, std::uint64_t& tested) const = 0;
   // Tests p against one candidate, updating best.
   virtual void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch& s) const = 0;
-  // The pseudo-normal at the last hit (for --sign-from reference).
+  // The pseudo-normal at a hit (for --sign-from reference).
   virtual Vec3 pseudo_normal(const NearestHit& hit, const Hint& hint, Scratch& s) const = 0;
+  // The signed error of every sample of the block into error[0, samples): its distance to
+  // the nearest face, negative where the sign's normal points away from the nearest point
+  // (SPEC.md). `tile` is the side of a sample group (about the other mesh's mean edge);
+  // exact distance evaluations are counted into `tested`.
+  virtual void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
+                             std::uint64_t& tested) const = 0;
   virtual double cell_size() const = 0;
   virtual std::uint64_t parts() const = 0;
   // Bricks read from disk so far (0 in memory): more than parts() means reloads.
@@ -55,54 +86,12 @@ public:
   virtual std::uint64_t memory_bytes() const = 0;
 };
 
-// The whole store in one grid. Declared here so that the sampling loop can call it
-// without virtual dispatch (side_runner.cpp).
-class MemoryIndex final : public NearestIndex {
-public:
-  MemoryIndex(const TriangleStore& store, double cell_factor);
-
-  struct GridScratch final : Scratch {
-    FaceGrid::ScratchPtr s;
-    std::vector<FaceGrid::RangeHit> range;
-  };
-  std::unique_ptr<Scratch> make_scratch() const override;
-  NearestHit nearest(const Vec3& p, Hint& hint, Scratch& s, std::uint64_t& tested) const override {
-    NearestHit best;
-    grid_->nearest(p, hint.local, best, *static_cast<GridScratch&>(s).s, tested);
-    hint.part = 0;
-    hint.local = best.local;
-    return best;
-  }
-  void within(const Vec3& c, double r2, std::vector<Candidate>& out, Scratch& s, std::uint64_t& tested) const override {
-    auto& gs = static_cast<GridScratch&>(s);
-    gs.range.clear();
-    grid_->within(c, r2, gs.range, *gs.s, tested);
-    for (const auto& h : gs.range) out.push_back({h.d2, std::sqrt(h.d2), 0, h.local, h.point});
-  }
-  void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch&) const override { grid_->test(p, c.local, best); }
-  // The grid's own, for the sampling loop's bins (side_runner.cpp).
-  bool gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& s) const {
-    return grid_->gather(box, max_cells, out, *static_cast<GridScratch&>(s).s);
-  }
-  const GridTriangle& triangle(std::uint32_t local) const { return grid_->triangle(local); }
-  double scale() const { return grid_->scale(); }
-  void test(const Vec3& p, std::uint32_t local, NearestHit& best) const { grid_->test(p, local, best); }
-  Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
-    return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
-  }
-  double cell_size() const override { return grid_->cell_size(); }
-  std::uint64_t parts() const override { return 1; }
-  std::uint64_t memory_bytes() const override { return grid_->memory_bytes(); }
-
-private:
-  std::unique_ptr<FaceGrid> grid_;
-};
-
+// The whole store in one grid.
 std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor = 1.0);
 // Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp).
 std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
                                                TempDir& tmp, const Control& ctl);
-// One grid if it fits `budget`, else bricks.
+// One grid if it fits `budget` (kGridBuildBytesPerTriangle a triangle), else bricks.
 std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
                                          const Control& ctl);
 

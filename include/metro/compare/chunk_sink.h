@@ -1,0 +1,26 @@
+#pragma once
+// ChunkSink: where a side's chunks go once computed (the run file, through the pipeline's
+// writer thread). Called from one thread, in chunk order.
+
+#include <cstdint>
+#include <vector>
+
+#include "metro/sampling/chunk.h"
+
+namespace metro {
+
+class ChunkSink {
+public:
+  virtual ~ChunkSink() = default;
+  // Chunks already committed by an earlier run (resume): they are skipped, and their
+  // accumulators are given back.
+  virtual std::uint64_t committed(Side side) const = 0;
+  virtual SideAccumulator committed_accumulator(Side side) const = 0;
+  // The plan of a side: the sink may keep the one of an earlier run (resume) and return it.
+  virtual std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) = 0;
+  virtual void write(ChunkSamples&& chunk) = 0;
+  // Returns once every chunk written so far is committed (or throws what went wrong).
+  virtual void flush() {}
+};
+
+}  // namespace metro

@@ -1,0 +1,40 @@
+#pragma once
+// Chunks: contiguous ranges of the pivot store, sampled, committed and resumed as one; the
+// plan that cuts a store into them within a memory share; what one chunk gives.
+
+#include <cstdint>
+#include <vector>
+
+#include "metro/accumulate/side_stats.h"
+#include "metro/core/control.h"
+#include "metro/core/side.h"
+#include "metro/core/vec.h"
+#include "metro/ingest/triangle_store.h"
+#include "metro/sampling/sample_columns.h"
+#include "metro/sampling/sample_faces.h"
+
+namespace metro {
+
+struct ChunkRange {
+  std::uint64_t first = 0, count = 0;
+  std::uint64_t max_samples = 0;  // upper bound, for buffer planning
+};
+
+// The store cut into chunks of at most `chunk_bytes` (the triangles, and with
+// `keep_samples` their samples' and faces' rows) and at most 2^22 faces.
+std::vector<ChunkRange> plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
+                                    bool keep_samples, const Control& ctl);
+
+// Every sample of a chunk, in store order (faces) and lattice order (within a face), and
+// the aggregates of its faces with samples.
+struct ChunkSamples {
+  Side side = Side::forward;
+  std::uint64_t index = 0;  // chunk number
+  ChunkRange range;
+  SampleColumns samples;
+  FaceColumns faces;
+  SideAccumulator accumulator;  // this chunk's
+  Box3 bounds;                  // of its samples
+};
+
+}  // namespace metro
