@@ -1,6 +1,7 @@
 # metro_core does all the work; the metro executable is a thin command-line front.
 add_library(metro_core STATIC
   core/error.cpp
+  core/parse_number.cpp
   io/input_file.cpp
   io/detect_format.cpp
   io/read_ply.cpp

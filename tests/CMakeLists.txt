@@ -30,3 +30,7 @@ gtest_discover_tests(metro_tests
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 600)
+
+# The layering of src/ and include/ (docs/architecture.md): no stage includes a higher one,
+# no include cycle.
+add_test(NAME Layering COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layering.py ${PROJECT_SOURCE_DIR})

@@ -218,15 +218,13 @@ TEST_F(Query, AnUnfinishedRunNeedsPartial) {
   const std::string d = datasets() + "/stanford_bunny/reconstruction/";
   const std::string run = path("partial.h5");
   std::string cmd = std::string(METRO_EXE) + " " + d + "bun_zipper.ply " + d + "bun_zipper_res3.ply -s -l0.05 -q --memory-limit 32M -o " + run;
-  // Start it, stop it half way with SIGKILL.
+  // Start it, stop it at its forward side's tenth chunk with SIGKILL (METRO_TEST_SIGNAL).
   pid_t pid = fork();
   if (pid == 0) {
+    setenv("METRO_TEST_SIGNAL", "KILL 10 forward: sampling", 1);
     execl("/bin/sh", "sh", "-c", ("exec " + cmd + " >/dev/null 2>&1").c_str(), nullptr);
     _exit(127);
   }
-  for (int i = 0; i < 200 && !file_exists(run); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  kill(pid, SIGKILL);
   int status;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be stopped";

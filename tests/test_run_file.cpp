@@ -27,7 +27,10 @@ using namespace metro::test;
 namespace {
 
 // Starts metro with `args` (no shell), stdout and stderr to files.
-pid_t spawn_metro(const std::vector<std::string>& args, const std::string& out, const std::string& err) {
+// `hook`: METRO_TEST_SIGNAL for the child ("KILL 3 forward: sampling": SIGKILL at the third
+// progress update of the forward side's sampling), so that a test interrupts a run at a point of its progress.
+pid_t spawn_metro(const std::vector<std::string>& args, const std::string& out, const std::string& err,
+                  const std::string& hook = "") {
   std::vector<std::string> all = {METRO_EXE};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -37,8 +40,15 @@ pid_t spawn_metro(const std::vector<std::string>& args, const std::string& out, 
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> env_text;
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind("METRO_TEST_SIGNAL=", 0) != 0) env_text.push_back(*e);
+  if (!hook.empty()) env_text.push_back("METRO_TEST_SIGNAL=" + hook);
+  std::vector<char*> env;
+  for (auto& e : env_text) env.push_back(e.data());
+  env.push_back(nullptr);
   pid_t pid = -1;
-  EXPECT_EQ(posix_spawn(&pid, METRO_EXE, &fa, nullptr, argv.data(), environ), 0);
+  EXPECT_EQ(posix_spawn(&pid, METRO_EXE, &fa, nullptr, argv.data(), env.data()), 0);
   posix_spawn_file_actions_destroy(&fa);
   return pid;
 }
@@ -126,21 +136,23 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
   Case c = bunny();
   c.step = "0.05";  // about 3.6 million samples a side: a few seconds of work to interrupt
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0) << read_file(s.path("e"));
-  std::mt19937 rng(20261213);
-  std::uniform_int_distribution<int> ms(250, 800);
+  // Kills at points of the run's progress (each run resumes the last one's file): in the
+  // ingest, before the run file exists, then in each side's sampling. A kill at a side's
+  // second chunk comes after its first is committed (the writer holds one chunk at most),
+  // so every run moves the file on.
+  const std::vector<std::string> points = {"KILL 1 reading", "KILL 2 reading",
+                                           "KILL 2 forward: sampling", "KILL 2 forward: sampling", "KILL 2 forward: sampling",
+                                           "KILL 2 backward: sampling", "KILL 2 backward: sampling", "KILL 2 backward: sampling",
+                                           "KILL 5 backward: sampling"};
   int kills = 0, killed_with_file = 0;
-  for (int k = 0; k < 10; ++k) {
-    const int delay = k == 0 ? 80 : ms(rng);  // the first one lands in the ingest
-    pid_t p = spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"));
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay));
-    kill(p, SIGKILL);
+  for (const std::string& point : points) {
+    pid_t p = spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"), point);
     int code = wait_exit(p);
-    if (code == 0) break;  // it finished first
-    EXPECT_EQ(code, 128 + SIGKILL);
-    ++kills;
+    EXPECT_EQ(code, 128 + SIGKILL) << point << ": " << read_file(s.path("e"));
+    kills += code == 128 + SIGKILL;
     killed_with_file += file_exists(s.path("k.h5"));
   }
-  EXPECT_EQ(kills, 10);
+  EXPECT_EQ(kills, 9);
   EXPECT_GE(killed_with_file, 7);
   const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e")));
   ASSERT_EQ(code, 0) << read_file(s.path("e"));
@@ -154,20 +166,14 @@ TEST(RunFile, SigintCommitsAndExits130) {
   Scratch s;
   const Case c = bunny();
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0);
-  pid_t p = spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"));
-  // Interrupt the sampling, not the ingest (which has no run file yet): wait for the file
-  // to appear, however loaded the machine, then a little more.
-  for (int i = 0; i < 6000 && !std::filesystem::exists(s.path("i.h5")); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  std::this_thread::sleep_for(std::chrono::milliseconds(150));
-  kill(p, SIGINT);
+  // Interrupt the sampling (the ingest has no run file yet), at its third chunk.
+  pid_t p = spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"), "INT 3 forward: sampling");
   const int code = wait_exit(p);
-  if (code != 0) {  // (a fast machine may finish first)
-    EXPECT_EQ(code, 130);
-    EXPECT_NE(read_file(s.path("e")).find("--resume"), std::string::npos) << read_file(s.path("e"));
-    RunSummary sum = RunFile::open_read(s.path("i.h5"))->summary();
-    EXPECT_FALSE(sum.complete);
-  }
+  EXPECT_EQ(code, 130) << read_file(s.path("e"));
+  EXPECT_NE(read_file(s.path("e")).find("--resume"), std::string::npos) << read_file(s.path("e"));
+  RunSummary sum = RunFile::open_read(s.path("i.h5"))->summary();
+  EXPECT_FALSE(sum.complete);
+  EXPECT_GE(sum.chunks_committed[0], 1u);
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("i.h5"), s.path("i.json")), s.path("o"), s.path("e"))), 0);
   expect_same_datasets(s.path("ref.h5"), s.path("i.h5"));
 }

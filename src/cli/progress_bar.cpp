@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 
+#include <csignal>
+#include <sstream>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -41,6 +44,14 @@ long rss_mb() {
 ProgressBar::ProgressBar(bool enabled)
     : active_(enabled && ::isatty(STDERR_FILENO)), log_(std::getenv("METRO_PROGRESS_LOG") != nullptr) {
   origin_ = std::chrono::steady_clock::now();
+  if (const char* hook = std::getenv("METRO_TEST_SIGNAL")) {
+    std::istringstream in(hook);
+    std::string sig;
+    in >> sig >> test_count_;
+    std::getline(in >> std::ws, test_phase_);
+    test_signal_ = sig == "KILL" ? SIGKILL : sig == "INT" ? SIGINT : sig == "TERM" ? SIGTERM : 0;
+    if (test_count_ == 0 || test_phase_.empty()) test_signal_ = 0;
+  }
 }
 
 ProgressBar::~ProgressBar() {
@@ -62,6 +73,7 @@ void ProgressBar::begin(const std::string& phase, std::uint64_t total, const cha
 
 void ProgressBar::update(std::uint64_t done) {
   done_ = done;
+  if (test_signal_ && phase_.find(test_phase_) != std::string::npos && ++test_updates_ == test_count_) std::raise(test_signal_);
   if (!active_) return;
   auto now = std::chrono::steady_clock::now();
   if (now - last_ < std::chrono::milliseconds(100)) return;

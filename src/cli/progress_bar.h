@@ -3,6 +3,11 @@
 // times a second on stderr, and only when stderr is a terminal. With the environment
 // variable METRO_PROGRESS_LOG set, each phase is also logged as a line with the elapsed
 // time and the resident set size, whatever stderr is (docs/cli.md).
+//
+// A test hook: with METRO_TEST_SIGNAL="SIGNAL N PHASE" (SIGNAL KILL, INT or TERM; PHASE the
+// rest, a part of a phase's name such as "forward: sampling"), the process sends itself
+// SIGNAL at the N-th progress update of a phase whose name contains PHASE: tests interrupt
+// a run at a point of its progress, never after a delay.
 
 #include <chrono>
 #include <cstdint>
@@ -33,6 +38,10 @@ private:
   std::uint64_t total_ = 0, done_ = 0;
   std::chrono::steady_clock::time_point start_, last_;
   bool drawn_ = false;
+  // METRO_TEST_SIGNAL
+  int test_signal_ = 0;
+  std::string test_phase_;
+  std::uint64_t test_count_ = 0, test_updates_ = 0;
 };
 
 }  // namespace metro::cli

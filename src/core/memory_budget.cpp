@@ -10,7 +10,7 @@
 #include <fstream>
 
 #include "metro/core/error.h"
-#include "metro/io/input_file.h"
+#include "metro/core/parse_number.h"
 
 namespace metro {
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "metro/core/error.h"
+#include "metro/core/parse_number.h"
 
 namespace metro {
 
@@ -77,10 +78,5 @@ private:
   std::uint64_t line_ = 1;
   std::string scratch_;
 };
-
-// Parsers of text numbers. Each accepts the whole token or fails; `value` is set on success.
-bool parse_double(std::string_view token, double& value);
-bool parse_int64(std::string_view token, std::int64_t& value);
-bool parse_uint64(std::string_view token, std::uint64_t& value);
 
 }  // namespace metro
