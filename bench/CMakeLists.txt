@@ -1,5 +1,5 @@
 # Benchmark programs (docs/performance.md). Never timed assertions in tests.
-add_executable(bench_sides bench_sides.cpp)
+add_executable(bench_sides bench_sides.cpp $<TARGET_OBJECTS:metro_huge_pages>)
 target_include_directories(bench_sides PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(bench_sides PRIVATE metro_core)
 set_target_properties(bench_sides PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

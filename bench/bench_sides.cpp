@@ -5,7 +5,7 @@
 //
 //   bench_sides A B [-n SAMPLES] [--threads T] [--reps R] [--side forward|backward]
 //               [--cell-factor F] [--tsv] [--check]
-// --check: every grouped answer rechecked by its own query (slow; a logic_error if one differs)
+// --check: every grouped answer rechecked by its own query (slow; an InternalError, exit 5, if one differs)
 
 #include <oneapi/tbb/global_control.h>
 

@@ -17,7 +17,6 @@ add_library(metro_core STATIC
   ingest/mesh_stats.cpp
   ingest/ingest.cpp
   core/memory_budget.cpp
-  core/huge_pages.cpp
   core/version.cpp
   sampling/sample_faces.cpp
   index/face_grid.cpp
@@ -64,7 +63,13 @@ target_include_directories(metro_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_compile_options(metro_cli PRIVATE ${METRO_WARNINGS})
 target_link_libraries(metro_cli PUBLIC metro_core Boost::program_options)
 
-add_executable(metro cli/main.cpp)
+# Big arrays in transparent huge pages (core/huge_pages.cpp replaces the global operator
+# new): an opt-in of the executables that want it (metro and bench_sides), not of the
+# library, so that the tests and other programs linking metro_core keep the standard one.
+add_library(metro_huge_pages OBJECT core/huge_pages.cpp)
+target_compile_options(metro_huge_pages PRIVATE ${METRO_WARNINGS})
+
+add_executable(metro cli/main.cpp $<TARGET_OBJECTS:metro_huge_pages>)
 set_target_properties(metro PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_compile_options(metro PRIVATE ${METRO_WARNINGS})
 target_link_libraries(metro PRIVATE metro_cli)

@@ -1,4 +1,5 @@
 #include "metro/answers/colorize.h"
+#include "metro/core/paths.h"
 
 #include <sys/stat.h>
 
@@ -14,10 +15,6 @@
 
 namespace metro {
 
-std::string base_name(const std::string& p) {
-  auto s = p.find_last_of('/');
-  return s == std::string::npos ? p : p.substr(s + 1);
-}
 
 std::array<std::uint8_t, 3> error_color(double e, double top) {
   double t = top > 0 ? std::clamp(e / top, 0.0, 1.0) : 0.0;
@@ -83,11 +80,10 @@ public:
     std::vector<double> s, w, m;
     std::vector<std::uint32_t> c;
     const std::uint64_t n = run.chunk_face_rows(side);
-    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
-      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first));
+    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
       run.read_chunk_faces(side, first, k, f, s, w, m, c);
       for (std::size_t i = 0; i < k; ++i) sorter_.push({f[i], s[i], w[i], c[i]});
-    }
+    });
     sorter_.finish();
     have_ = sorter_.next(next_);
   }
@@ -139,7 +135,7 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     std::vector<std::uint32_t> fcount;
     ctl.begin("colours: faces of " + mesh, reader->bytes_total(), "bytes");
     std::uint64_t face = 0;
-    while (reader->next(chunk, 1 << 16)) {
+    while (reader->next(chunk, kReadChunk)) {
       const std::size_t nf = chunk.faces.size() + chunk.soup.size();
       if (face + nf > stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
       rows.read(face, nf, fsum, fw, fcount);
@@ -189,7 +185,7 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
   ctl.begin("colours: writing " + o.out, reader->bytes_total(), "bytes");
   TempDir ftmp(o.tmp_dir, "metro-color-faces");
   RecordWriter<Face> face_file(ftmp.file("faces"), std::size_t(1) << 20);
-  while (reader->next(chunk, 1 << 16)) {
+  while (reader->next(chunk, kReadChunk)) {
     for (const Vec3& p : chunk.vertices) {
       double mean = 0;
       if (vertex_value(v++, mean)) {

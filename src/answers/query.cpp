@@ -18,7 +18,7 @@
 namespace metro {
 
 namespace {
-constexpr std::size_t kBlock = 1 << 16;
+constexpr std::size_t kBlock = kRunRowBlock;
 }  // namespace
 
 RunSummary query_summary(const RunFile& run, Side side, bool partial) {
@@ -298,7 +298,7 @@ void write_faces_above(const RunFile& run, Side side, double threshold, const st
   bool have = sel.next(next);
   RecordWriter<Face> faces(tmp.file("faces"), std::size_t(1) << 20);
   MeshChunk c;
-  while (reader->next(c, 1 << 16)) {
+  while (reader->next(c, kReadChunk)) {
     for (const Vec3& p : c.vertices) w.vertex(p);
     for (const Face& f : c.faces) {
       if (have && next == face) {

@@ -248,14 +248,13 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
     const std::uint64_t n = run.samples(side);
     SampleColumns b;
     ctl.begin("texture: reading samples", n, "samples");
-    for (std::uint64_t first = 0; first < n; first += 1 << 16) {
-      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(1 << 16, n - first));
+    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
       run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster);
       for (std::size_t i = 0; i < k; ++i)
         texels.push({static_cast<std::uint32_t>(b.face[i]), b.raster[2 * i + 1], b.raster[2 * i], static_cast<float>(b.distance[i])});
       ctl.update(first + k);
       ctl.check();
-    }
+    });
     ctl.end();
   }
   texels.finish();
@@ -265,7 +264,7 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   auto write_vertices = [&](auto&& emit) {
     auto reader = open_mesh(mesh);
     MeshChunk c;
-    while (reader->next(c, 1 << 16)) {
+    while (reader->next(c, kReadChunk)) {
       for (const Vec3& p : c.vertices) emit(p);
       for (const Triangle& t : c.soup)
         for (const Vec3& p : t) emit(p);

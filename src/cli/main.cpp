@@ -98,6 +98,8 @@ int main(int argc, char** argv) {
     return fail(3, e.what());
   } catch (const metro::MismatchError& e) {
     return fail(4, e.what());
+  } catch (const metro::InternalError& e) {
+    return fail(5, std::string("internal error: ") + e.what());
   } catch (const metro::Interrupted&) {
     std::fflush(stdout);
     std::fprintf(stderr, "metro: interrupted%s\n", ctx.interrupted_note.c_str());

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "metro/compare/compare.h"
+#include "metro/core/paths.h"
 #include "metro/core/json.h"
 #include "metro/core/version.h"
 
@@ -30,10 +31,6 @@ std::string g(double v, const char* fmt = "%.6g") {
 
 std::string pct(double v, double diag) { return diag > 0 ? "(" + g(100.0 * v / diag, "%.4f") + "%)" : "(-)"; }
 
-std::string base_name(const std::string& p) {
-  auto s = p.find_last_of('/');
-  return s == std::string::npos ? p : p.substr(s + 1);
-}
 
 void side_text(std::string& out, const char* title, const SideResult& s, const MeshStats& pivot, const MeshStats& other,
                Verbosity v, const MeshStats& a, const MeshStats& b) {

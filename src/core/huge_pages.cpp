@@ -8,7 +8,9 @@
 // with 2 MiB pages where it can, one fault per 2 MiB, when transparent huge pages are set
 // to "madvise" (Debian's default) or "always"; with "never" the advice is ignored.
 //
-// So the global operator new (which every std::vector uses) advises the 2 MiB-aligned
+// So the global operator new (which every std::vector uses) of the programs that link this
+// file (the metro executable and bench_sides: src/CMakeLists.txt's metro_huge_pages, an
+// opt-in, not part of metro_core) advises the 2 MiB-aligned
 // interior of any allocation of 4 MiB or more. Nothing else changes: the memory comes from
 // malloc and goes back through free as before. RSS can exceed what is used only inside a
 // reserved but untouched 2 MiB page, at most one per allocation's end, since touching any

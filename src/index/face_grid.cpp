@@ -1,7 +1,9 @@
 // The only translation unit that includes OpenVDB (its headers are slow to compile).
 
 #include "metro/index/face_grid.h"
+#include "metro/core/error.h"
 #include "metro/core/morton.h"
+#include "metro/core/tolerances.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/ValueAccessor.h>
@@ -170,7 +172,7 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
       rhi[k] = static_cast<int>(std::llround((region.hi[k] - origin_[k]) * inv_cell_)) - 1;
     }
   }
-  const double eps = 1e-9 * cell_;  // closed cells, a little larger: a face on a cell's border is in both
+  const double eps = kCellSlack * cell_;  // closed cells, a little larger: a face on a cell's border is in both
   const Vec3 half{0.5 * cell_ + eps, 0.5 * cell_ + eps, 0.5 * cell_ + eps};
   // Blocks of triangles, each prepared and cut into cell references on its own (in
   // parallel; the caller may hold no lock a stolen task would need, hence the isolation),
@@ -246,7 +248,7 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
   int bits = 0;
   while ((std::int64_t(1) << bits) < span) ++bits;
   // cell_size_for() keeps a mesh within 2^20 cells an axis.
-  if (bits > 21) throw std::logic_error("FaceGrid: more than 2^21 cells along an axis");
+  if (bits > 21) throw InternalError("FaceGrid: more than 2^21 cells along an axis");
   radix_sort(refs, 3 * bits);
   refs_.reserve(refs.size());
   openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
@@ -271,74 +273,54 @@ std::size_t FaceGrid::memory_bytes() const {
          cell_begin_.capacity() * 4 + impl_->tree.memUsage();
 }
 
-void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scratch& s, std::uint64_t& tested) const {
-  s.begin();
+template <class F>
+void FaceGrid::for_new_faces(std::uint32_t cell, Scratch& s, F&& f) const {
   const std::uint32_t q = s.query;
+  for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
+    const std::uint32_t t = refs_[k];
+    if (s.stamp[t] == q) continue;
+    s.stamp[t] = q;
+    f(t);
+  }
+}
+
+// nearest(): the point, the best so far and the pruning limit, and the three ways of
+// visiting the cells, from the cheapest: a ball of at most 4 x 4 x 4 cells, the leaves of
+// a ball of moderate size nearest first, else best-first over the tree.
+struct FaceGrid::NearestSearch {
+  const FaceGrid& g;
+  const Vec3& p;
+  NearestHit& best;
+  Scratch& s;
+  std::uint64_t& tested;
   // Lower bounds (cell and box distances) prune only when they exceed the best by more
   // than their rounding at the scale of the coordinates: a face as near as the best is
   // always tested, so ties are settled by face id whatever the order of the visit.
-  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) + scale_);
+  const double tol = rounding_tolerance(p, g.scale_);
   // The pruning limit, refreshed whenever the best improves (not at every comparison).
   double limit = kInf;
-  auto refresh = [&] { limit = best.found() ? best.d2 + tol * (2 * std::sqrt(best.d2) + tol) : kInf; };
-  refresh();
-  auto beyond = [&](double bound2) { return bound2 > limit; };
-  auto visit_cell = [&](std::uint32_t cell) {
-    for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
-      const std::uint32_t t = refs_[k];
-      if (s.stamp[t] == q) continue;
-      s.stamp[t] = q;
-      if (beyond(box_lower_bound2(p, tris_[t]))) continue;
+
+  void refresh() { limit = best.found() ? best.d2 + tol * (2 * std::sqrt(best.d2) + tol) : kInf; }
+  bool beyond(double bound2) const { return bound2 > limit; }
+  void visit_cell(std::uint32_t cell) {
+    g.for_new_faces(cell, s, [&](std::uint32_t t) {
+      if (beyond(box_lower_bound2(p, g.tris_[t]))) return;
       const double before = best.d2;
-      test(p, t, best);
+      g.test(p, t, best);
       ++tested;
       if (best.d2 != before) refresh();
-    }
-  };
-  if (hint < tris_.size()) {
-    s.stamp[hint] = q;
-    test(p, hint, best);
-    ++tested;
-    refresh();
+    });
   }
-
-  // Fast path: the ball of the best hit spans at most 4 x 4 x 4 cells.
-  if (best.found()) {
-    const double r = std::sqrt(best.d2);
-    int lo[3], hi[3];
-    double n = 1;
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = cell_of(p[k] - r, origin_[k], inv_cell_);
-      hi[k] = cell_of(p[k] + r, origin_[k], inv_cell_);
-      n *= static_cast<double>(hi[k] - lo[k] + 1);
-    }
-    if (n <= 64) {
-      std::uint32_t cell;
-      for (int z = lo[2]; z <= hi[2]; ++z) {
-        const double gz = axis_gap(p.z, origin_.z + z * cell_, origin_.z + (z + 1) * cell_);
-        for (int y = lo[1]; y <= hi[1]; ++y) {
-          const double gy = axis_gap(p.y, origin_.y + y * cell_, origin_.y + (y + 1) * cell_);
-          for (int x = lo[0]; x <= hi[0]; ++x) {
-            const double gx = axis_gap(p.x, origin_.x + x * cell_, origin_.x + (x + 1) * cell_);
-            if (beyond(gx * gx + gy * gy + gz * gz)) continue;
-            if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) visit_cell(cell);
-          }
-        }
-      }
-      return;
-    }
-  }
-
-  auto box_d2 = [&](const openvdb::Coord& o, int dim) {
+  double box_d2(const openvdb::Coord& o, int dim) const {
     double d2 = 0;
     for (int k = 0; k < 3; ++k) {
-      double g = axis_gap(p[k], origin_[k] + o[k] * cell_, origin_[k] + (o[k] + dim) * cell_);
-      d2 += g * g;
+      double gap = axis_gap(p[k], g.origin_[k] + o[k] * g.cell_, g.origin_[k] + (o[k] + dim) * g.cell_);
+      d2 += gap * gap;
     }
     return d2;
-  };
-  auto& cells = s.cells;
-  auto visit_leaf = [&](const LeafT* leaf) {
+  }
+  void visit_leaf(const LeafT* leaf) {
+    auto& cells = s.cells;
     cells.clear();
     for (auto it = leaf->cbeginValueOn(); it; ++it) {
       const double d2 = box_d2(it.getCoord(), 1);
@@ -349,51 +331,67 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
       if (beyond(d2)) break;
       visit_cell(cell);
     }
-  };
-
-  // A bounded ball of moderate size: the leaves (8^3 cells) it overlaps, nearest first.
-  if (best.found()) {
+  }
+  // The ball of the best hit, if it spans at most 4 x 4 x 4 cells: false, having done
+  // nothing, if it spans more.
+  bool small_ball() {
     const double r = std::sqrt(best.d2);
     int lo[3], hi[3];
     double n = 1;
     for (int k = 0; k < 3; ++k) {
-      lo[k] = cell_of(p[k] - r, origin_[k], inv_cell_) & ~(LeafT::DIM - 1);
-      hi[k] = cell_of(p[k] + r, origin_[k], inv_cell_);
+      lo[k] = cell_of(p[k] - r, g.origin_[k], g.inv_cell_);
+      hi[k] = cell_of(p[k] + r, g.origin_[k], g.inv_cell_);
+      n *= static_cast<double>(hi[k] - lo[k] + 1);
+    }
+    if (!(n <= 64)) return false;
+    std::uint32_t cell;
+    const Vec3& o = g.origin_;
+    const double c = g.cell_;
+    for (int z = lo[2]; z <= hi[2]; ++z) {
+      const double gz = axis_gap(p.z, o.z + z * c, o.z + (z + 1) * c);
+      for (int y = lo[1]; y <= hi[1]; ++y) {
+        const double gy = axis_gap(p.y, o.y + y * c, o.y + (y + 1) * c);
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          const double gx = axis_gap(p.x, o.x + x * c, o.x + (x + 1) * c);
+          if (beyond(gx * gx + gy * gy + gz * gz)) continue;
+          if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) visit_cell(cell);
+        }
+      }
+    }
+    return true;
+  }
+  // A bounded ball of moderate size: the leaves (8^3 cells) it overlaps, nearest first;
+  // false, having done nothing, if they are more than 512.
+  bool leaf_ball() {
+    const double r = std::sqrt(best.d2);
+    int lo[3], hi[3];
+    double n = 1;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = cell_of(p[k] - r, g.origin_[k], g.inv_cell_) & ~(LeafT::DIM - 1);
+      hi[k] = cell_of(p[k] + r, g.origin_[k], g.inv_cell_);
       n *= static_cast<double>((hi[k] - lo[k]) / LeafT::DIM + 1);
     }
-    if (n <= 512) {
-      auto& leaves = s.leaves;
-      leaves.clear();
-      for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
-        for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
-          for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
-            const openvdb::Coord o(x, y, z);
-            const double d2 = box_d2(o, LeafT::DIM);
-            if (beyond(d2)) continue;
-            if (const LeafT* leaf = s.acc.probeConstLeaf(o)) leaves.push_back({d2, leaf});
-          }
-      std::sort(leaves.begin(), leaves.end(), [](const auto& u, const auto& v) { return u.first < v.first; });
-      for (const auto& [d2, leaf] : leaves) {
-        if (beyond(d2)) break;
-        visit_leaf(static_cast<const LeafT*>(leaf));
-      }
-      return;
+    if (!(n <= 512)) return false;
+    auto& leaves = s.leaves;
+    leaves.clear();
+    for (int z = lo[2]; z <= hi[2]; z += LeafT::DIM)
+      for (int y = lo[1]; y <= hi[1]; y += LeafT::DIM)
+        for (int x = lo[0]; x <= hi[0]; x += LeafT::DIM) {
+          const openvdb::Coord o(x, y, z);
+          const double d2 = box_d2(o, LeafT::DIM);
+          if (beyond(d2)) continue;
+          if (const LeafT* leaf = s.acc.probeConstLeaf(o)) leaves.push_back({d2, leaf});
+        }
+    std::sort(leaves.begin(), leaves.end(), [](const auto& u, const auto& v) { return u.first < v.first; });
+    for (const auto& [d2, leaf] : leaves) {
+      if (beyond(d2)) break;
+      visit_leaf(static_cast<const LeafT*>(leaf));
     }
+    return true;
   }
-
-  // Best-first over the tree: nodes and cells in order of distance, pruned by the best.
-  using Entry = Scratch::Entry;
-  auto& heap = s.heap;
-  heap.clear();
-  auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
-    if (beyond(d2)) return;
-    heap.push_back({d2, level, node, cell});
-    std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
-  };
-  const RootT& root = impl_->tree.root();
   // A first bound, cheaply: descend greedily to the nearest leaf and visit it. The
-  // best-first search below then prunes nearly everything it would otherwise push.
-  {
+  // best-first search then prunes nearly everything it would otherwise push.
+  void greedy_leaf(const RootT& root) {
     const Internal5* n5 = nullptr;
     double b5 = kInf;
     for (auto it = root.cbeginChildOn(); it; ++it) {
@@ -416,30 +414,57 @@ void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scra
       }
     if (nl && !beyond(bl)) visit_leaf(nl);
   }
-  for (auto it = root.cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal5::DIM), 3, &*it, 0);
-  while (!heap.empty()) {
-    std::pop_heap(heap.begin(), heap.end(), std::greater<Entry>());
-    Entry e = heap.back();
-    heap.pop_back();
-    if (beyond(e.d2)) break;
-    switch (e.level) {
-      case 3: {
-        const auto* n = static_cast<const Internal5*>(e.node);
-        for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal4::DIM), 2, &*it, 0);
-        break;
+  // Best-first over the tree: nodes and cells in order of distance, pruned by the best.
+  void best_first() {
+    using Entry = Scratch::Entry;
+    auto& heap = s.heap;
+    heap.clear();
+    auto push = [&](double d2, int level, const void* node, std::uint32_t cell) {
+      if (beyond(d2)) return;
+      heap.push_back({d2, level, node, cell});
+      std::push_heap(heap.begin(), heap.end(), std::greater<Entry>());
+    };
+    const RootT& root = g.impl_->tree.root();
+    greedy_leaf(root);
+    for (auto it = root.cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal5::DIM), 3, &*it, 0);
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<Entry>());
+      Entry e = heap.back();
+      heap.pop_back();
+      if (beyond(e.d2)) break;
+      switch (e.level) {
+        case 3: {
+          const auto* n = static_cast<const Internal5*>(e.node);
+          for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), Internal4::DIM), 2, &*it, 0);
+          break;
+        }
+        case 2: {
+          const auto* n = static_cast<const Internal4*>(e.node);
+          for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), LeafT::DIM), 1, &*it, 0);
+          break;
+        }
+        case 1:
+          // A leaf's cells are visited here, nearest first, rather than pushed one by one.
+          visit_leaf(static_cast<const LeafT*>(e.node));
+          break;
+        default: visit_cell(e.cell);
       }
-      case 2: {
-        const auto* n = static_cast<const Internal4*>(e.node);
-        for (auto it = n->cbeginChildOn(); it; ++it) push(box_d2(it->origin(), LeafT::DIM), 1, &*it, 0);
-        break;
-      }
-      case 1:
-        // A leaf's cells are visited here, nearest first, rather than pushed one by one.
-        visit_leaf(static_cast<const LeafT*>(e.node));
-        break;
-      default: visit_cell(e.cell);
     }
   }
+};
+
+void FaceGrid::nearest(const Vec3& p, std::uint32_t hint, NearestHit& best, Scratch& s, std::uint64_t& tested) const {
+  s.begin();
+  NearestSearch search{*this, p, best, s, tested};
+  search.refresh();
+  if (hint < tris_.size()) {
+    s.stamp[hint] = s.query;
+    test(p, hint, best);
+    ++tested;
+    search.refresh();
+  }
+  if (best.found() && (search.small_ball() || search.leaf_ball())) return;
+  search.best_first();
 }
 
 bool FaceGrid::gather(const Box3& box, double max_cells, std::vector<std::uint32_t>& out, Scratch& s) const {
@@ -452,38 +477,28 @@ bool FaceGrid::gather(const Box3& box, double max_cells, std::vector<std::uint32
   }
   if (!(n <= max_cells)) return false;
   s.begin();
-  const std::uint32_t q = s.query;
   std::uint32_t cell;
   for (int z = lo[2]; z <= hi[2]; ++z)
     for (int y = lo[1]; y <= hi[1]; ++y)
       for (int x = lo[0]; x <= hi[0]; ++x) {
         if (!s.acc.probeValue(openvdb::Coord(x, y, z), cell)) continue;
-        for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
-          const std::uint32_t t = refs_[k];
-          if (s.stamp[t] == q) continue;
-          s.stamp[t] = q;
-          out.push_back(t);
-        }
+        for_new_faces(cell, s, [&](std::uint32_t t) { out.push_back(t); });
       }
   return true;
 }
 
 void FaceGrid::within(const Vec3& c, double r2, std::vector<RangeHit>& out, Scratch& s, std::uint64_t& tested) const {
   s.begin();
-  const std::uint32_t q = s.query;
-  const double tol = 64 * std::numeric_limits<double>::epsilon() * (std::max({std::fabs(c.x), std::fabs(c.y), std::fabs(c.z)}) + scale_);
+  const double tol = rounding_tolerance(c, scale_);
   const double limit = r2 + tol * (2 * std::sqrt(r2) + tol);
   auto visit_cell = [&](std::uint32_t cell) {
-    for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
-      const std::uint32_t t = refs_[k];
-      if (s.stamp[t] == q) continue;
-      s.stamp[t] = q;
+    for_new_faces(cell, s, [&](std::uint32_t t) {
       const GridTriangle& g = tris_[t];
-      if (box_lower_bound2(c, g) > limit) continue;
+      if (box_lower_bound2(c, g) > limit) return;
       const ClosestPoint cp = closest_point(c, g);
       ++tested;
       if (cp.distance2 <= r2) out.push_back({cp.distance2, t, cp.point});
-    }
+    });
   };
   const double r = std::sqrt(r2);
   int lo[3], hi[3];
@@ -582,7 +597,7 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
         bool touches = true;
         for (int k = 0; k < 3; ++k) {
           double lo = origin_[k] + c[k] * cell_, hi = lo + cell_;
-          if (point[k] < lo - 1e-9 * cell_ || point[k] > hi + 1e-9 * cell_) touches = false;
+          if (point[k] < lo - kCellSlack * cell_ || point[k] > hi + kCellSlack * cell_) touches = false;
         }
         if (!touches || !s.acc.probeValue(c, cell)) continue;
         for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "index/engine_state.h"
+#include "metro/core/error.h"
 #include "metro/core/tolerances.h"
 
 namespace metro {
@@ -57,7 +58,7 @@ __attribute__((noinline)) void recheck_answer(const Index& index, EngineState& e
   std::uint64_t unused = 0;
   const NearestHit ref = index.nearest(p, fresh, *es.scratch, unused);
   if (ref.d2 != best.d2 || ref.face != best.face)
-    throw std::logic_error(std::string("a sample's ") + what + " answer (face " + std::to_string(best.face) +
+    throw InternalError(std::string("a sample's ") + what + " answer (face " + std::to_string(best.face) +
                            ") differs from its own query's (face " + std::to_string(ref.face) + ")");
 }
 template <class Index>

@@ -252,7 +252,7 @@ private:
     else corners_ = std::make_unique<ExternalSorter<CornerRec>>(share(Shares::read_sort), tmp_, "corners");
     MeshChunk chunk;
     ctl_.begin("reading " + path_, reader.bytes_total(), "bytes");
-    while (reader.next(chunk, 1 << 16)) {
+    while (reader.next(chunk, kReadChunk)) {
       for (const Vec3& v : chunk.vertices) {
         all_float_ = all_float_ && float_exact(v.x) && float_exact(v.y) && float_exact(v.z);
         all_box_.add(v);
@@ -295,7 +295,7 @@ private:
       Triangle t;
       for (int k = 0; k < 3; ++k) {
         if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
-          throw IoError("internal error: corner records out of order");
+          throw InternalError("corner records out of order");
         v[k] = soup_input_ ? static_cast<std::uint32_t>(3 * f + static_cast<std::uint64_t>(k)) : r[k].v;
         t[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
       }
@@ -421,7 +421,7 @@ private:
     for (std::uint64_t f = 0; f < faces_; ++f) {
       for (int k = 0; k < 3; ++k) {
         if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
-          throw IoError("internal error: corner records out of order");
+          throw InternalError("corner records out of order");
       }
       const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
       Vec3 p[3];

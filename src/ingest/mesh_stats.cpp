@@ -1,4 +1,5 @@
 #include "metro/ingest/mesh_stats.h"
+#include "metro/core/paths.h"
 
 #include <cstdio>
 #include <map>
@@ -152,10 +153,6 @@ std::string g6(double v) {
   char b[64];
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
-}
-std::string base_name(const std::string& p) {
-  auto s = p.find_last_of('/');
-  return s == std::string::npos ? p : p.substr(s + 1);
 }
 }  // namespace
 

@@ -176,7 +176,7 @@ IndexedMesh read_mesh(const std::string& path) {
   IndexedMesh m;
   MeshChunk chunk;
   std::unordered_map<Vec3, std::uint32_t, Vec3Hash> weld;
-  while (reader->next(chunk, 1 << 16)) {
+  while (reader->next(chunk, kReadChunk)) {
     m.vertices.insert(m.vertices.end(), chunk.vertices.begin(), chunk.vertices.end());
     m.faces.insert(m.faces.end(), chunk.faces.begin(), chunk.faces.end());
     for (const Triangle& t : chunk.soup) {

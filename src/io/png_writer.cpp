@@ -77,13 +77,13 @@ PngWriter::~PngWriter() {
 }
 
 void PngWriter::row(const std::uint8_t* rgb) {
-  if (rows_ >= height_) throw IoError(part_ + ": internal error: too many PNG rows");
+  if (rows_ >= height_) throw InternalError(part_ + ": too many PNG rows");
   if (!png_row(s_->png, rgb) || std::ferror(s_->file)) throw IoError(errno_message(part_, errno ? errno : EIO));
   ++rows_;
 }
 
 void PngWriter::close() {
-  if (rows_ != height_) throw IoError(part_ + ": internal error: PNG rows missing");
+  if (rows_ != height_) throw InternalError(part_ + ": PNG rows missing");
   if (!png_end(s_->png, s_->info)) throw IoError(part_ + ": cannot finish the PNG: " + s_->message);
   png_destroy_write_struct(&s_->png, &s_->info);
   std::FILE* f = s_->file;

@@ -645,7 +645,6 @@ SideAccumulator RunFile::chunk_accumulator(Side which_side, std::uint64_t chunk)
 }
 
 SideAccumulator RunFile::committed_accumulator(Side which_side) const {
-  const int side = static_cast<int>(which_side);
   SideAccumulator a;
   for (std::uint64_t k = 0; k < committed(which_side); ++k) a.merge(chunk_accumulator(which_side, k));
   return a;
@@ -689,7 +688,7 @@ void RunFile::commit(ChunkSamples&& c) {
     }
   } guard{m};
   const int s = static_cast<int>(c.side);
-  if (c.index != committed(side_of(s))) throw IoError(path_ + ": internal error: chunk " + std::to_string(c.index) + " out of order");
+  if (c.index != committed(side_of(s))) throw InternalError(path_ + ": chunk " + std::to_string(c.index) + " committed out of order");
   const auto n0 = static_cast<std::uint64_t>(m.state[st_samples + s]), n = c.samples.size();
   const auto a0 = static_cast<std::uint64_t>(m.state[st_aggregates + s]), na = c.faces.face.size();
   m.write_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, n0, n, 3, c.samples.position.data());
@@ -742,7 +741,7 @@ void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& ve
       if (!ok) m.failed = true;
     }
   } guard{m};
-  const std::size_t block = 1 << 16;
+  const std::size_t block = kRunRowBlock;
   // Per-face aggregates, from chunk order to face order.
   {
     TempDir tmp(tmp_dir, "metro-faces");

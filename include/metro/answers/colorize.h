@@ -15,6 +15,7 @@
 
 #include "metro/compare/compare_options.h"
 #include "metro/core/control.h"
+#include "metro/core/paths.h"
 
 namespace metro {
 
@@ -43,6 +44,5 @@ void colorize(const RunFile& run, const ColorizeOptions& options, const Control&
 // compare's --color / -b / -bs: the same files, straight after the run.
 void write_visual_outputs(const CompareOptions& o, const RunFile& run, std::uint64_t memory, const Control& ctl);
 
-std::string base_name(const std::string& path);
 
 }  // namespace metro

@@ -1,7 +1,8 @@
 #pragma once
 // The exception family of the library. The library never prints and never exits;
 // the command-line front catches these once and maps them to SPEC.md's exit codes:
-//   UsageError 1, ParseError / InputError 2, IoError 3, MismatchError 4, Interrupted 130.
+//   UsageError 1, ParseError / InputError 2, IoError 3, MismatchError 4, InternalError 5,
+//   Interrupted 130.
 
 #include <cstdint>
 #include <stdexcept>
@@ -64,6 +65,14 @@ public:
 class MismatchError : public Error {
 public:
   explicit MismatchError(const std::string& message) : Error(message) {}
+};
+
+// A broken internal invariant (exit 5, "internal error: ..."): a bug of metro's, never a
+// fault of the inputs or the outputs. The one class for every such check, so that none
+// of them passes as an I/O error (exit 3).
+class InternalError : public Error {
+public:
+  explicit InternalError(const std::string& message) : Error(message) {}
 };
 
 // SIGINT or SIGTERM arrived; the work done so far has been committed (exit 130).

@@ -120,6 +120,10 @@ public:
 
 private:
   struct Impl;
+  struct NearestSearch;  // nearest()'s state and its three ways of visiting the cells
+  // Calls f(t) for each triangle t of `cell` not yet seen by the scratch's current query.
+  template <class F>
+  void for_new_faces(std::uint32_t cell, Scratch& s, F&& f) const;
   std::vector<GridTriangle> tris_;
   std::vector<std::uint32_t> ids_;
   std::vector<std::uint32_t> refs_;        // local triangle indices, cell by cell

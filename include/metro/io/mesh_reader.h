@@ -20,6 +20,10 @@
 
 namespace metro {
 
+// Elements (vertices or faces) a reader's caller asks for at a time: what bounds the
+// streaming passes' memory.
+constexpr std::size_t kReadChunk = std::size_t(1) << 16;
+
 enum class MeshFormat {
   ply_ascii,
   ply_binary_little_endian,

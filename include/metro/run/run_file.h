@@ -15,6 +15,7 @@
 //
 // Only this module (run_file.cpp) includes hdf5.h.
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -30,6 +31,17 @@
 #include "metro/sampling/sample_columns.h"
 
 namespace metro {
+
+// Rows of a run file's datasets read (or sorted) at a time by its readers: what bounds
+// their memory, whatever the run's size.
+constexpr std::size_t kRunRowBlock = std::size_t(1) << 16;
+
+// visit(first, count) for the rows [0, n) in blocks of kRunRowBlock.
+template <class Visit>
+void for_each_row_block(std::uint64_t n, Visit&& visit) {
+  for (std::uint64_t first = 0; first < n; first += kRunRowBlock)
+    visit(first, static_cast<std::size_t>(std::min<std::uint64_t>(kRunRowBlock, n - first)));
+}
 
 // What a resumed run must share with the one that made the file: the inputs (path, size,
 // modification time) and every option that changes the results.
