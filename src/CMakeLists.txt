@@ -16,6 +16,7 @@ add_library(metro_core STATIC
   core/json.cpp
   ingest/mesh_stats.cpp
   ingest/ingest.cpp
+  ingest/triangle_store.cpp
   core/memory_budget.cpp
   core/version.cpp
   sampling/sample_faces.cpp
@@ -32,6 +33,8 @@ add_library(metro_core STATIC
   pipeline/run_compare.cpp
   compare/report.cpp
   run/run_file.cpp
+  run/run_file_read.cpp
+  run/superblock.cpp
   answers/colorize.cpp
   answers/texture.cpp
   io/png_writer.cpp

@@ -11,9 +11,15 @@ add_executable(metro_tests
   test_rng.cpp
   test_sample_faces.cpp
   test_face_grid.cpp
+  test_brick_index.cpp
+  test_side_runner.cpp
   test_compare.cpp
   test_run_file.cpp
   test_query.cpp
+  test_colorize.cpp
+  test_texture.cpp
+  test_mesh_stats.cpp
+  test_report.cpp
 )
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
 target_compile_definitions(metro_tests PRIVATE

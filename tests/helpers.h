@@ -392,4 +392,61 @@ inline std::string without_timing(const std::string& json) {
   return k == std::string::npos ? json : json.substr(0, k);
 }
 
+// The vertex element of a PLY file (ascii or binary little endian) as columns of doubles
+// by property name, and the header's lines: for checking metro's coloured outputs.
+struct PlyColumns {
+  std::vector<std::string> header;
+  std::map<std::string, std::vector<double>> vertex;
+  std::uint64_t vertices = 0, faces = 0;
+};
+inline PlyColumns read_ply_columns(const std::string& path) {
+  PlyColumns out;
+  const std::string data = read_file(path);
+  std::size_t pos = 0;
+  std::string format, element;
+  std::vector<std::pair<std::string, std::string>> props;  // vertex properties: type, name
+  for (;;) {
+    const std::size_t e = data.find('\n', pos);
+    if (e == std::string::npos) return out;
+    std::string line = data.substr(pos, e - pos);
+    pos = e + 1;
+    out.header.push_back(line);
+    std::istringstream in(line);
+    std::string word;
+    in >> word;
+    if (word == "format") in >> format;
+    else if (word == "element") {
+      std::uint64_t n = 0;
+      in >> element >> n;
+      (element == "vertex" ? out.vertices : out.faces) = n;
+    } else if (word == "property" && element == "vertex") {
+      std::string type, name;
+      in >> type >> name;
+      props.push_back({type, name});
+    } else if (word == "end_header") break;
+  }
+  auto size_of = [](const std::string& type) -> std::size_t {
+    if (type == "uchar" || type == "uint8" || type == "char" || type == "int8") return 1;
+    if (type == "double" || type == "float64") return 8;
+    return 4;
+  };
+  std::istringstream text(format == "ascii" ? data.substr(pos) : std::string());
+  for (std::uint64_t v = 0; v < out.vertices; ++v)
+    for (const auto& [type, name] : props) {
+      double x = 0;
+      if (format == "ascii") {
+        text >> x;
+      } else {
+        const char* b = data.data() + pos;
+        if (type == "uchar" || type == "uint8") x = static_cast<unsigned char>(*b);
+        else if (type == "float" || type == "float32") { float f; std::memcpy(&f, b, 4); x = f; }
+        else if (type == "double" || type == "float64") std::memcpy(&x, b, 8);
+        else { std::int32_t i; std::memcpy(&i, b, 4); x = i; }
+        pos += size_of(type);
+      }
+      out.vertex[name].push_back(x);
+    }
+  return out;
+}
+
 }  // namespace metro::test

@@ -231,6 +231,56 @@ std::string fmt(double v) {
   return b;
 }
 
+// Every sample of the side into `texels`, sorted face by face in raster order.
+void sort_texels(const RunFile& run, Side side, ExternalSorter<TexelRec>& texels, const Control& ctl) {
+  const std::uint64_t n = run.samples(side);
+  SampleColumns b;
+  ctl.begin("texture: reading samples", n, "samples");
+  for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
+    run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster);
+    for (std::size_t i = 0; i < k; ++i)
+      texels.push({static_cast<std::uint32_t>(b.face[i]), b.raster[2 * i + 1], b.raster[2 * i], static_cast<float>(b.distance[i])});
+    ctl.update(first + k);
+    ctl.check();
+  });
+  ctl.end();
+  texels.finish();
+}
+
+// Face f (corners t) placed in the atlas with its texels (the next ones of the sorted
+// `texels`: `next`, while `have`): its page, and its corners' texture coordinates in uv.
+int place_face(Atlas& atlas, ExternalSorter<TexelRec>& texels, TexelRec& next, bool& have, std::uint32_t f,
+               const Triangle& t, double h, float uv[6]) {
+  Block b;
+  while (have && next.face < f) have = texels.next(next);
+  while (have && next.face == f) {
+    b.samples.push_back(next);
+    have = texels.next(next);
+  }
+  const FaceFrame fr = face_frame(t);
+  std::int32_t w = 1, hh = 1;
+  if (fr.valid) raster_size(fr, h, w, hh);
+  b.k = std::max(1, static_cast<int>(std::ceil(std::max(double(w) / (kPage - 2), double(hh) / kMaxBlock))));
+  b.w = std::max(1, (w + b.k - 1) / b.k);
+  b.h = std::max(1, (hh + b.k - 1) / b.k);
+  const int bw = b.w, bh = b.h, bk = b.k;
+  const Atlas::Placement placed = atlas.place(std::move(b));
+  const int page = placed.page;
+  for (int k = 0; k < 3; ++k) {
+    double X, Y;
+    if (fr.valid) {
+      X = placed.x + 1 + dot(t[k] - fr.o, fr.U) / (h * bk);
+      Y = placed.y + 1 + dot(t[k] - fr.o, fr.V) / (h * bk);
+    } else {
+      X = placed.x + 1 + 0.5 * bw;
+      Y = placed.y + 1 + 0.5 * bh;
+    }
+    uv[2 * k] = static_cast<float>(X / kPage);
+    uv[2 * k + 1] = static_cast<float>(1.0 - Y / kPage);
+  }
+  return page;
+}
+
 }  // namespace
 
 void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOptions& o, const std::string& mesh,
@@ -244,20 +294,7 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
 
   // The samples, face by face in raster order.
   ExternalSorter<TexelRec> texels(static_cast<std::size_t>(o.memory / 3), tmp, "texels");
-  {
-    const std::uint64_t n = run.samples(side);
-    SampleColumns b;
-    ctl.begin("texture: reading samples", n, "samples");
-    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
-      run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster);
-      for (std::size_t i = 0; i < k; ++i)
-        texels.push({static_cast<std::uint32_t>(b.face[i]), b.raster[2 * i + 1], b.raster[2 * i], static_cast<float>(b.distance[i])});
-      ctl.update(first + k);
-      ctl.check();
-    });
-    ctl.end();
-  }
-  texels.finish();
+  sort_texels(run, side, texels, ctl);
 
   // The vertices, as the pivot has them.
   std::unique_ptr<TextOut> objfile;
@@ -289,34 +326,8 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   stream_faces(mesh, static_cast<std::size_t>(o.memory / 2), tmp, ctl, [&](std::uint32_t f, const Face& v, const Triangle& t) {
     if (f >= stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
     ++faces;
-    Block b;
-    while (have && next.face < f) have = texels.next(next);
-    while (have && next.face == f) {
-      b.samples.push_back(next);
-      have = texels.next(next);
-    }
-    const FaceFrame fr = face_frame(t);
-    std::int32_t w = 1, hh = 1;
-    if (fr.valid) raster_size(fr, h, w, hh);
-    b.k = std::max(1, static_cast<int>(std::ceil(std::max(double(w) / (kPage - 2), double(hh) / kMaxBlock))));
-    b.w = std::max(1, (w + b.k - 1) / b.k);
-    b.h = std::max(1, (hh + b.k - 1) / b.k);
-    const int bw = b.w, bh = b.h, bk = b.k;
-    const Atlas::Placement placed = atlas.place(std::move(b));
-    const int page = placed.page;
     float uv[6];
-    for (int k = 0; k < 3; ++k) {
-      double X, Y;
-      if (fr.valid) {
-        X = placed.x + 1 + dot(t[k] - fr.o, fr.U) / (h * bk);
-        Y = placed.y + 1 + dot(t[k] - fr.o, fr.V) / (h * bk);
-      } else {
-        X = placed.x + 1 + 0.5 * bw;
-        Y = placed.y + 1 + 0.5 * bh;
-      }
-      uv[2 * k] = static_cast<float>(X / kPage);
-      uv[2 * k + 1] = static_cast<float>(1.0 - Y / kPage);
-    }
+    const int page = place_face(atlas, texels, next, have, f, t, h, uv);
     if (obj) {
       std::string s;
       for (int k = 0; k < 3; ++k) s += "vt " + fmt(uv[2 * k]) + " " + fmt(uv[2 * k + 1]) + "\n";

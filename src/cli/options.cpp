@@ -121,11 +121,10 @@ std::string compare_help() {
 
 std::string version_text() { return std::string("metro ") + version() + "\n" + library_versions(); }
 
-CompareOptions parse_compare(const std::vector<std::string>& raw) {
-  // -bs is one option (the signed texture), not -b -s.
-  std::vector<std::string> args;
-  for (const auto& a : raw) args.push_back(a == "-bs" ? "--signed-texture" : a);
+namespace {
 
+// The options of `metro A B` (their help is compare_help's text).
+po::options_description compare_options() {
   po::options_description desc;
   // clang-format off
   desc.add_options()
@@ -156,6 +155,36 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
     ("cell-factor", po::value<double>(), "")
     ("meshes", po::value<std::vector<std::string>>(), "");
   // clang-format on
+  return desc;
+}
+
+// The visual outputs asked for must go together.
+void check_visual_outputs(const CompareOptions& o) {
+  if (o.text_only && (!o.color.empty() || o.color_mode_given))
+    throw UsageError("-t/--text-only asks for no visual outputs: drop --color, -b and -bs, or -t");
+  if (o.montecarlo && o.color_mode != ColorMode::vertex)
+    throw UsageError("error textures need the raster of scan conversion: -b/-bs cannot go with -r/--montecarlo");
+  if (!o.color.empty()) {
+    auto ends = [&](const char* e) {
+      std::string s = o.color;
+      std::string x = e;
+      return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;
+    };
+    bool ply = ends(".ply") || ends(".PLY"), obj = ends(".obj") || ends(".OBJ");
+    if (o.color_mode == ColorMode::vertex && !ply) throw UsageError("--color writes a PLY: give a path ending in .ply");
+    if (o.color_mode != ColorMode::vertex && !ply && !obj)
+      throw UsageError("a textured --color output is an .obj (with .mtl and .png) or a .ply");
+  }
+}
+
+}  // namespace
+
+CompareOptions parse_compare(const std::vector<std::string>& raw) {
+  // -bs is one option (the signed texture), not -b -s.
+  std::vector<std::string> args;
+  for (const auto& a : raw) args.push_back(a == "-bs" ? "--signed-texture" : a);
+
+  const po::options_description desc = compare_options();
   po::positional_options_description pos;
   pos.add("meshes", -1);
   po::variables_map vm = run_parser(args, desc, pos);
@@ -225,21 +254,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   o.progress = !vm.count("no-progress");
   if (vm.count("cell-factor")) o.cell_factor = checked(vm["cell-factor"].as<double>(), "--cell-factor", 0.1, 16, false);
 
-  if (o.text_only && (!o.color.empty() || o.color_mode_given))
-    throw UsageError("-t/--text-only asks for no visual outputs: drop --color, -b and -bs, or -t");
-  if (o.montecarlo && o.color_mode != ColorMode::vertex)
-    throw UsageError("error textures need the raster of scan conversion: -b/-bs cannot go with -r/--montecarlo");
-  if (!o.color.empty()) {
-    auto ends = [&](const char* e) {
-      std::string s = o.color;
-      std::string x = e;
-      return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;
-    };
-    bool ply = ends(".ply") || ends(".PLY"), obj = ends(".obj") || ends(".OBJ");
-    if (o.color_mode == ColorMode::vertex && !ply) throw UsageError("--color writes a PLY: give a path ending in .ply");
-    if (o.color_mode != ColorMode::vertex && !ply && !obj)
-      throw UsageError("a textured --color output is an .obj (with .mtl and .png) or a .ply");
-  }
+  check_visual_outputs(o);
   return o;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "metro/accumulate/exact_sum.h"
 #include "metro/ingest/external_sort.h"
@@ -11,10 +12,15 @@
 #include "metro/core/morton.h"
 #include "metro/ingest/record_file.h"
 #include "metro/ingest/union_find.h"
+#include "ingest/store_impl.h"
 
 namespace metro {
 
 namespace {
+
+using detail::FileStore;
+using detail::MemoryStore;
+using detail::SoupRec;
 
 // ---- records of the sorts (packed: they are what the disk holds) ----
 #pragma pack(push, 1)
@@ -76,13 +82,6 @@ struct PairRec {  // two faces sharing an edge
   }
 };
 
-template <class T>
-struct SoupRec {  // a stored triangle, by Morton key
-  std::uint64_t key;
-  std::uint32_t face;
-  T p[9];
-  bool operator<(const SoupRec& o) const { return key != o.key ? key < o.key : face < o.face; }
-};
 #pragma pack(pop)
 
 constexpr std::uint64_t kMaxFaces = 0x7ffffffeull;  // the parity union-find's limit
@@ -145,55 +144,6 @@ private:
   Vec3 lop_[13], hip_[13];
   Vec3 c_;
   double r_ = 0;
-};
-
-// ---- the triangle stores ----
-template <class T>
-void to_stored(const SoupRec<T>& r, StoredTriangle& t) {
-  t.face = r.face;
-  for (int k = 0; k < 3; ++k) t.v[k] = {static_cast<double>(r.p[3 * k]), static_cast<double>(r.p[3 * k + 1]), static_cast<double>(r.p[3 * k + 2])};
-}
-
-template <class T>
-class MemoryStore final : public TriangleStore {
-public:
-  explicit MemoryStore(std::vector<SoupRec<T>> recs) : recs_(std::move(recs)) {}
-  std::uint64_t size() const override { return recs_.size(); }
-  void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const override {
-    out.resize(n);
-    for (std::size_t i = 0; i < n; ++i) to_stored(recs_[first + i], out[i]);
-  }
-  bool in_memory() const override { return true; }
-  std::uint64_t memory_bytes() const override { return recs_.capacity() * sizeof(SoupRec<T>); }
-  bool float_coords() const override { return std::is_same_v<T, float>; }
-  std::string path() const override { return ""; }
-
-private:
-  std::vector<SoupRec<T>> recs_;
-};
-
-template <class T>
-class FileStore final : public TriangleStore {
-public:
-  explicit FileStore(const std::string& path) : file_(path) {}
-  std::uint64_t size() const override { return file_.size(); }
-  void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const override {
-    std::vector<SoupRec<T>> buf(std::min<std::size_t>(n, 8192));
-    out.resize(n);
-    for (std::size_t done = 0; done < n;) {
-      std::size_t k = std::min(buf.size(), n - done);
-      file_.read(first + done, k, buf.data());
-      for (std::size_t i = 0; i < k; ++i) to_stored(buf[i], out[done + i]);
-      done += k;
-    }
-  }
-  bool in_memory() const override { return false; }
-  std::uint64_t memory_bytes() const override { return 0; }
-  bool float_coords() const override { return std::is_same_v<T, float>; }
-  std::string path() const override { return file_.path(); }
-
-private:
-  RecordFile<SoupRec<T>> file_;
 };
 
 // ---- the ingest proper ----
@@ -317,7 +267,8 @@ private:
     sphere_pass();
     IngestResult r;
     if (opt_.build_store) r.store = store_pass<T>();
-    soup_.reset();
+    soup_float_.reset();
+    soup_double_.reset();
     remove_tree(vertex_path_);
     finalize();
     r.stats = stats_;
@@ -412,8 +363,8 @@ private:
     deref.finish(share(Shares::deref_merge));
     stars_ = std::make_unique<ExternalSorter<StarRec>>(share(Shares::star_sort), tmp_, "stars");
     dups_ = std::make_unique<ExternalSorter<DupRec>>(share(Shares::dup_sort), tmp_, "dups");
-    if (opt_.build_store) soup_ = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
-    auto* soup = static_cast<ExternalSorter<SoupRec<T>>*>(soup_.get());
+    if (opt_.build_store) soup<T>() = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
+    ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
     ExactSum area2, volume6;
     ctl_.begin("faces", faces_, "faces");
@@ -640,7 +591,7 @@ private:
 
   template <class T>
   std::unique_ptr<TriangleStore> store_pass() {
-    auto* soup = static_cast<ExternalSorter<SoupRec<T>>*>(soup_.get());
+    ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     soup->finish();
     std::vector<SoupRec<T>> mem;
     if (!opt_.force_store_file && soup->size() * sizeof(SoupRec<T>) <= opt_.store_memory_max && soup->take_in_memory(mem))
@@ -696,19 +647,17 @@ private:
   std::unique_ptr<ExternalSorter<StarRec>> stars_;
   std::unique_ptr<ExternalSorter<DupRec>> dups_;
   std::unique_ptr<ExternalSorter<PairRec>> pairs_;
-  std::shared_ptr<void> soup_;
+  // The store's sort, of the coordinates' type (float when every one is a float).
+  std::unique_ptr<ExternalSorter<SoupRec<float>>> soup_float_;
+  std::unique_ptr<ExternalSorter<SoupRec<double>>> soup_double_;
+  template <class T>
+  std::unique_ptr<ExternalSorter<SoupRec<T>>>& soup() {
+    if constexpr (std::is_same_v<T, float>) return soup_float_;
+    else return soup_double_;
+  }
 };
 
 }  // namespace
-
-std::size_t TriangleStore::record_bytes(bool float_coords) {
-  return float_coords ? sizeof(SoupRec<float>) : sizeof(SoupRec<double>);
-}
-
-std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords) {
-  if (float_coords) return std::make_unique<FileStore<float>>(path);
-  return std::make_unique<FileStore<double>>(path);
-}
 
 std::uint64_t morton_key(const Vec3& p, const Box3& box) {
   std::uint64_t q[3];

@@ -1,0 +1,348 @@
+#pragma once
+// The run file's HDF5 plumbing and its in-memory state (RunFile::Impl), shared by
+// run_file.cpp (creating, resuming, committing) and run_file_read.cpp (reading). Private
+// to the run stage; only these files include hdf5.h.
+
+#include <hdf5.h>
+
+#include <array>
+#include <utility>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "metro/core/error.h"
+#include "metro/run/run_file.h"
+
+namespace metro {
+
+// ---------------------------------------------------------------------------------------
+// HDF5 plumbing
+
+namespace h5 {
+
+// The deepest message of HDF5's error stack (which names the system error, if any).
+inline herr_t walk(unsigned n, const H5E_error2_t* e, void* data) {
+  auto* out = static_cast<std::string*>(data);
+  if (n == 0 || out->empty()) *out = e->desc ? e->desc : "";
+  return 0;
+}
+
+inline std::string hdf5_message() {
+  std::string m;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, walk, &m);
+  H5Eclear2(H5E_DEFAULT);
+  return m;
+}
+
+// Before any other call: no error stack printed, and nothing flushed by an atexit
+// handler — a run file whose writes failed must stay as its last commit left it.
+struct Quiet {
+  Quiet() {
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+};
+const Quiet quiet_hdf5;
+
+// An hid_t that closes itself.
+class Id {
+public:
+  Id() = default;
+  explicit Id(hid_t id) : id_(id) {}
+  Id(Id&& o) noexcept : id_(o.id_) { o.id_ = -1; }
+  Id& operator=(Id&& o) noexcept {
+    std::swap(id_, o.id_);
+    return *this;
+  }
+  ~Id() {
+    if (id_ < 0) return;
+    switch (H5Iget_type(id_)) {
+      case H5I_FILE: H5Fclose(id_); break;
+      case H5I_GROUP: H5Gclose(id_); break;
+      case H5I_DATASET: H5Dclose(id_); break;
+      case H5I_DATASPACE: H5Sclose(id_); break;
+      case H5I_DATATYPE: H5Tclose(id_); break;
+      case H5I_ATTR: H5Aclose(id_); break;
+      case H5I_GENPROP_LST: H5Pclose(id_); break;
+      default: break;
+    }
+  }
+  // Closes now, reporting failure (a close flushes).
+  herr_t close() {
+    herr_t r = 0;
+    if (id_ >= 0 && H5Iget_type(id_) == H5I_FILE) r = H5Fclose(id_);
+    else if (id_ >= 0) Id(std::exchange(id_, -1));
+    id_ = -1;
+    return r;
+  }
+  // Forgets the object without closing it (see RunFile::~RunFile).
+  void abandon() { id_ = -1; }
+  hid_t get() const { return id_; }
+  operator hid_t() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+private:
+  hid_t id_ = -1;
+};
+
+[[noreturn]] inline void fail(const std::string& path, const std::string& what) {
+  std::string m = hdf5_message();
+  throw IoError(path + ": " + what + (m.empty() ? "" : ": " + m));
+}
+
+inline hid_t check_id(hid_t id, const std::string& path, const std::string& what) {
+  if (id < 0) fail(path, what);
+  return id;
+}
+inline void check(herr_t r, const std::string& path, const char* what) {
+  if (r < 0) fail(path, what);
+}
+
+constexpr hsize_t kSampleChunk = 16384;
+constexpr int kStateWords = 16;
+enum State {
+  st_complete = 0,
+  st_committed = 1,   // + side
+  st_samples = 3,     // + side
+  st_aggregates = 5,  // + side
+  st_planned = 7,     // + side
+  st_side_done = 9,   // + side
+};
+
+inline const char* side_name(int side) { return metro::side_name(side_of(static_cast<std::size_t>(side))); }
+
+// Datasets of a side, by name under /forward or /backward.
+struct DatasetSpec {
+  const char* name;
+  hid_t file_type;
+  int cols;  // 0: rank 1
+  hsize_t chunk;
+  bool compress;
+  bool extendable;
+};
+
+const DatasetSpec kSideDatasets[] = {
+    {"samples/position", H5T_IEEE_F32LE, 3, kSampleChunk, true, true},
+    {"samples/distance", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
+    {"samples/face", H5T_STD_U64LE, 0, kSampleChunk, true, true},
+    {"samples/weight", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
+    {"samples/raster", H5T_STD_I32LE, 2, kSampleChunk, true, true},
+    {"chunk_faces/face", H5T_STD_U64LE, 0, kSampleChunk, true, true},
+    {"chunk_faces/sum", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
+    {"chunk_faces/weight", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
+    {"chunk_faces/max", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
+    {"chunk_faces/count", H5T_STD_U32LE, 0, kSampleChunk, true, true},
+    {"chunks/plan", H5T_STD_U64LE, 3, 64, false, true},
+    {"chunks/samples", H5T_STD_U64LE, 2, 64, false, true},
+    {"chunks/faces", H5T_STD_U64LE, 2, 64, false, true},
+    {"chunks/bounds", H5T_IEEE_F64LE, 6, 64, false, true},
+    {"chunks/accumulator", H5T_STD_I64LE, SideAccumulator::kStateWords, 4, false, true},
+};
+
+inline Id file_access() {
+  Id fapl(H5Pcreate(H5P_FILE_ACCESS));
+  // SWMR needs the latest file format (superblock v3, extensible-array chunk indices).
+  H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  // A small metadata cache and no sieve buffer beyond 256 KiB: the budget is metro's.
+  H5Pset_sieve_buf_size(fapl, std::size_t(256) << 10);
+  return fapl;
+}
+
+inline void write_string_attr(hid_t loc, const char* name, const std::string& v, const std::string& path) {
+  Id type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type, std::max<std::size_t>(1, v.size()));
+  H5Tset_strpad(type, H5T_STR_NULLPAD);
+  Id space(H5Screate(H5S_SCALAR));
+  Id a(check_id(H5Acreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT), path, std::string("attribute ") + name));
+  check(H5Awrite(a, type, v.data()), path, name);
+}
+
+inline std::string read_string_attr(hid_t loc, const char* name, const std::string& path) {
+  if (H5Aexists(loc, name) <= 0) throw ParseError(path, ParseError::Where::none, 0, std::string("not a metro run file (no ") + name + ")");
+  Id a(check_id(H5Aopen(loc, name, H5P_DEFAULT), path, name));
+  Id type(H5Aget_type(a));
+  std::size_t n = H5Tget_size(type);
+  std::string v(n, '\0');
+  Id mem(H5Tcopy(H5T_C_S1));
+  H5Tset_size(mem, n);
+  H5Tset_strpad(mem, H5T_STR_NULLPAD);
+  check(H5Aread(a, mem, v.data()), path, name);
+  while (!v.empty() && v.back() == '\0') v.pop_back();
+  return v;
+}
+
+template <class T>
+inline void write_num_attr(hid_t loc, const char* name, T v, const std::string& path) {
+  hid_t t = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : (std::is_signed_v<T> ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64);
+  hid_t ft = std::is_same_v<T, double> ? H5T_IEEE_F64LE : (std::is_signed_v<T> ? H5T_STD_I64LE : H5T_STD_U64LE);
+  Id space(H5Screate(H5S_SCALAR));
+  Id a(check_id(H5Acreate2(loc, name, ft, space, H5P_DEFAULT, H5P_DEFAULT), path, std::string("attribute ") + name));
+  using W = std::conditional_t<std::is_same_v<T, double>, double, std::conditional_t<std::is_signed_v<T>, std::int64_t, std::uint64_t>>;
+  W w = static_cast<W>(v);
+  check(H5Awrite(a, t, &w), path, name);
+}
+
+template <class T>
+inline T read_num_attr(hid_t loc, const char* name, const std::string& path) {
+  if (H5Aexists(loc, name) <= 0) throw ParseError(path, ParseError::Where::none, 0, std::string("not a metro run file (no ") + name + ")");
+  Id a(check_id(H5Aopen(loc, name, H5P_DEFAULT), path, name));
+  hid_t t = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : (std::is_signed_v<T> ? H5T_NATIVE_INT64 : H5T_NATIVE_UINT64);
+  using W = std::conditional_t<std::is_same_v<T, double>, double, std::conditional_t<std::is_signed_v<T>, std::int64_t, std::uint64_t>>;
+  W w{};
+  check(H5Aread(a, t, &w), path, name);
+  return static_cast<T>(w);
+}
+
+}  // namespace h5
+
+
+using namespace h5;
+
+// The histogram stored per side.
+constexpr unsigned kHistogramBins = 256;
+
+// The identity as attributes of /.
+
+inline void write_identity(hid_t root, const RunIdentity& id, const std::string& path) {
+  write_string_attr(root, "mesh_a", id.mesh_a, path);
+  write_string_attr(root, "mesh_b", id.mesh_b, path);
+  write_num_attr(root, "mesh_a_size", id.size_a, path);
+  write_num_attr(root, "mesh_b_size", id.size_b, path);
+  write_num_attr(root, "mesh_a_mtime_ns", id.mtime_a, path);
+  write_num_attr(root, "mesh_b_mtime_ns", id.mtime_b, path);
+  write_num_attr(root, "step", id.step, path);
+  write_num_attr(root, "samples", id.samples, path);
+  write_num_attr(root, "montecarlo", static_cast<std::uint64_t>(id.montecarlo), path);
+  write_num_attr(root, "symmetric", static_cast<std::uint64_t>(id.symmetric), path);
+  write_num_attr(root, "seed", id.seed, path);
+  write_string_attr(root, "sign_from", id.sign_from, path);
+  write_num_attr(root, "crease_angle", id.crease_angle, path);
+  write_num_attr(root, "verify", id.verify, path);
+}
+
+inline RunIdentity read_identity(hid_t root, const std::string& path) {
+  RunIdentity id;
+  id.mesh_a = read_string_attr(root, "mesh_a", path);
+  id.mesh_b = read_string_attr(root, "mesh_b", path);
+  id.size_a = read_num_attr<std::uint64_t>(root, "mesh_a_size", path);
+  id.size_b = read_num_attr<std::uint64_t>(root, "mesh_b_size", path);
+  id.mtime_a = read_num_attr<std::int64_t>(root, "mesh_a_mtime_ns", path);
+  id.mtime_b = read_num_attr<std::int64_t>(root, "mesh_b_mtime_ns", path);
+  id.step = read_num_attr<double>(root, "step", path);
+  id.samples = read_num_attr<std::uint64_t>(root, "samples", path);
+  id.montecarlo = read_num_attr<std::uint64_t>(root, "montecarlo", path) != 0;
+  id.symmetric = read_num_attr<std::uint64_t>(root, "symmetric", path) != 0;
+  id.seed = read_num_attr<std::uint64_t>(root, "seed", path);
+  id.sign_from = read_string_attr(root, "sign_from", path);
+  id.crease_angle = read_num_attr<double>(root, "crease_angle", path);
+  id.verify = read_num_attr<std::uint64_t>(root, "verify", path);
+  return id;
+}
+
+
+
+// ---------------------------------------------------------------------------------------
+// The file
+
+struct RunFile::Impl {
+  std::string path;
+  Id file;
+  bool writable = false;
+  bool failed = false;  // a write failed: never flush again
+  Id state_ds;
+  std::array<std::int64_t, kStateWords> state{};
+  Id report_ds;
+  struct SideSets {
+    bool present = false;
+    Id group;
+    std::vector<Id> ds;  // kSideDatasets order
+    Id faces_sum, faces_weight, faces_max, faces_count;
+    Id hist_counts, hist_area, hist_edges;
+    Id verify;
+    std::uint64_t faces = 0;  // of the pivot
+  } side[2];
+
+  hid_t dataset(int s, const char* name) const {
+    for (std::size_t i = 0; i < std::size(kSideDatasets); ++i)
+      if (std::strcmp(kSideDatasets[i].name, name) == 0) return side[s].ds[i];
+    return -1;
+  }
+
+  void flush() { check(H5Fflush(file, H5F_SCOPE_GLOBAL), path, "flush"); }
+
+  void write_state() {
+    check(H5Dwrite(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()), path, "write the commit marker");
+  }
+  void read_state() {
+    check(H5Dread(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()), path, "read the commit marker");
+  }
+
+  static hsize_t rows(hid_t ds) {
+    Id space(H5Dget_space(ds));
+    hsize_t dims[2] = {0, 0};
+    H5Sget_simple_extent_dims(space, dims, nullptr);
+    return dims[0];
+  }
+
+  // Writes n rows at `first` (extending the dataset if needed, never shrinking it).
+  void write_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, const void* data) {
+    if (n == 0) return;
+    hsize_t have = rows(ds);
+    hsize_t need = first + n;
+    hsize_t c = static_cast<hsize_t>(std::max(cols, 1));
+    if (need > have) {
+      hsize_t dims[2] = {need, c};
+      check(H5Dset_extent(ds, dims), path, "extend a dataset");
+    }
+    Id space(H5Dget_space(ds));
+    hsize_t start[2] = {first, 0}, count[2] = {n, c};
+    H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+    Id mem(H5Screate_simple(cols ? 2 : 1, count, nullptr));
+    check(H5Dwrite(ds, mem_type, mem, space, H5P_DEFAULT, data), path, "write");
+  }
+  void read_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, void* data) const {
+    if (n == 0) return;
+    hsize_t c = static_cast<hsize_t>(std::max(cols, 1));
+    Id space(H5Dget_space(ds));
+    hsize_t start[2] = {first, 0}, count[2] = {n, c};
+    if (H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) fail(path, "read past a dataset's end");
+    Id mem(H5Screate_simple(cols ? 2 : 1, count, nullptr));
+    check(H5Dread(ds, mem_type, mem, space, H5P_DEFAULT, data), path, "read");
+  }
+
+  void open_side_datasets(int s) {
+    SideSets& sd = side[s];
+    std::string base = std::string("/") + side_name(s);
+    sd.present = H5Lexists(file, base.c_str(), H5P_DEFAULT) > 0;
+    if (!sd.present) return;
+    sd.group = Id(check_id(H5Gopen2(file, base.c_str(), H5P_DEFAULT), path, base));
+    Id dapl(H5Pcreate(H5P_DATASET_ACCESS));
+    // Room in the chunk cache for the partly filled last chunk of each dataset.
+    H5Pset_chunk_cache(dapl, 101, std::size_t(256) << 10, 1.0);
+    sd.ds.clear();
+    for (const auto& spec : kSideDatasets) {
+      std::string n = base + "/" + spec.name;
+      sd.ds.emplace_back(check_id(H5Dopen2(file, n.c_str(), dapl), path, "open " + n));
+    }
+    auto open = [&](const std::string& n) { return Id(check_id(H5Dopen2(file, (base + "/" + n).c_str(), dapl), path, "open " + base + "/" + n)); };
+    sd.faces_sum = open("faces/sum");
+    sd.faces_weight = open("faces/weight");
+    sd.faces_max = open("faces/max");
+    sd.faces_count = open("faces/count");
+    sd.hist_counts = open("histogram/counts");
+    sd.hist_area = open("histogram/area");
+    sd.hist_edges = open("histogram/edges");
+    sd.verify = open("verify");
+    sd.faces = rows(sd.faces_sum);
+  }
+
+  void open_datasets() {
+    state_ds = Id(check_id(H5Dopen2(file, "/run/state", H5P_DEFAULT), path, "open /run/state"));
+    report_ds = Id(check_id(H5Dopen2(file, "/run/report", H5P_DEFAULT), path, "open /run/report"));
+    read_state();
+    for (int s = 0; s < 2; ++s) open_side_datasets(s);
+  }
+};
+
+}  // namespace metro

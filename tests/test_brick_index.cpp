@@ -1,0 +1,127 @@
+// index/brick_index.cpp: bricks on disk answer exactly as the in-memory grid, bit for bit,
+// for single queries, ranges and whole blocks of samples, and agree with Embree.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "helpers.h"
+#include "metro/index/embree_index.h"
+#include "metro/index/nearest_index.h"
+#include "metro/ingest/ingest.h"
+#include "metro/sampling/sample_faces.h"
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+// A bumpy height field of 2 x 120 x 120 triangles: noisy enough that neighbouring answers
+// come from different faces, large enough for many bricks under a small cache.
+struct Fixture {
+  Scratch s;
+  IngestResult mesh;
+  std::unique_ptr<NearestIndex> memory, bricks;
+  Fixture() {
+    const std::string path = s.write("bumps.ply", ply_float(triangulated(grid(120, 120, 0, true))));
+    IngestOptions io;
+    io.build_store = true;
+    mesh = ingest_mesh(path, io, s.dir());
+    memory = make_memory_index(*mesh.store, 2.0);
+    // 48 kB of cache: bricks of a few hundred faces each.
+    bricks = make_brick_index(*mesh.store, 2.0, 48 << 10, s.dir(), Control());
+  }
+};
+
+std::vector<Vec3> random_points(std::size_t n, std::uint32_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-0.1, 1.1), z(-0.15, 0.15);
+  std::vector<Vec3> p(n);
+  for (auto& q : p) q = {u(rng), u(rng), z(rng)};
+  return p;
+}
+
+TEST(BrickIndex, ManyBricksUnderASmallCache) {
+  Fixture f;
+  EXPECT_EQ(f.memory->parts(), 1u);
+  EXPECT_GE(f.bricks->parts(), 16u);
+  EXPECT_EQ(f.memory->cell_size(), f.bricks->cell_size());  // one lattice
+}
+
+TEST(BrickIndex, NearestIsTheGridsBitForBitAndEmbrees) {
+  Fixture f;
+  auto ms = f.memory->make_scratch(), bs = f.bricks->make_scratch();
+  std::vector<StoredTriangle> all;
+  f.mesh.store->read(0, static_cast<std::size_t>(f.mesh.store->size()), all);
+  EmbreeIndex embree(all);
+  NearestIndex::Hint mh, bh;
+  std::uint64_t tested = 0;
+  std::size_t reloads_before = f.bricks->loads();
+  for (const Vec3& p : random_points(1500, 7)) {
+    const NearestHit a = f.memory->nearest(p, mh, *ms, tested);
+    const NearestHit b = f.bricks->nearest(p, bh, *bs, tested);
+    ASSERT_EQ(a.d2, b.d2) << p.x << " " << p.y << " " << p.z;
+    ASSERT_EQ(a.face, b.face);
+    const NearestHit e = embree.nearest(p);
+    ASSERT_NEAR(std::sqrt(a.d2), std::sqrt(e.d2), 1e-12);
+  }
+  EXPECT_GT(f.bricks->loads(), reloads_before);  // it did read bricks from disk
+}
+
+TEST(BrickIndex, RangesAreTheGridsBitForBit) {
+  Fixture f;
+  auto ms = f.memory->make_scratch(), bs = f.bricks->make_scratch();
+  std::uint64_t tested = 0;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> r(0.0, 0.08);
+  for (const Vec3& c : random_points(1000, 11)) {
+    const double r2 = r(rng) * r(rng);
+    std::vector<NearestIndex::Candidate> a, b;
+    f.memory->within(c, r2, a, *ms, tested);
+    f.bricks->within(c, r2, b, *bs, tested);
+    auto key = [&](const NearestIndex& index, const std::vector<NearestIndex::Candidate>& v, NearestIndex::Scratch& s) {
+      // The face ids through the index's own test (a candidate is a local index of its part).
+      std::vector<std::pair<double, std::uint32_t>> out;
+      for (const auto& cand : v) {
+        NearestHit h;
+        index.test(c, cand, h, s);
+        out.push_back({cand.d2, h.face});
+      }
+      std::sort(out.begin(), out.end());
+      return out;
+    };
+    ASSERT_EQ(key(*f.memory, a, *ms), key(*f.bricks, b, *bs));
+  }
+}
+
+TEST(BrickIndex, BlocksOfSamplesGiveTheGridsSignedErrors) {
+  Fixture f;
+  // The bumps sampled as the side loop does, shifted off the surface, against themselves.
+  std::vector<StoredTriangle> faces;
+  f.mesh.store->read(0, static_cast<std::size_t>(f.mesh.store->size()), faces);
+  for (auto& t : faces)
+    for (auto& v : t.v) v = v + Vec3{0.003, -0.002, 0.01};
+  for (bool lattice : {true, false}) {
+    SamplingParams sp;
+    sp.h = 0.006;
+    sp.montecarlo = !lattice;
+    for (SignFrom sign : {SignFrom::pivot, SignFrom::reference}) {
+      auto ms = f.memory->make_scratch(true), bs = f.bricks->make_scratch();
+      std::uint64_t tested = 0;
+      for (std::size_t f0 = 0; f0 < faces.size(); f0 += 64) {
+        const std::size_t n = std::min<std::size_t>(64, faces.size() - f0);
+        SampleBlock block;
+        sample_block(faces.data() + f0, n, sp, block);
+        const SampleBlockView view{faces.data() + f0, n, block.samples.data(), block.face_begin.data(),
+                                   block.normals.data(), lattice, sp.h};
+        std::vector<double> a(block.samples.size(), -1), b(block.samples.size(), -2);
+        f.memory->signed_errors(view, sign, f.memory->cell_size() / 2, *ms, a.data(), tested);
+        f.bricks->signed_errors(view, sign, f.bricks->cell_size() / 2, *bs, b.data(), tested);
+        ASSERT_EQ(a, b) << "block at face " << f0 << (lattice ? " (lattice)" : " (random)");
+      }
+    }
+  }
+}
+
+}  // namespace

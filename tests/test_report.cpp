@@ -1,0 +1,60 @@
+// compare/report.cpp: SPEC.md's JSON and the paper's Figure 4 text, from a comparison of
+// known figures (a cube inside one 1.1 times larger: every error 0.05 forward).
+
+#include <gtest/gtest.h>
+
+#include "helpers.h"
+#include "metro/pipeline/run_compare.h"
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+CompareResult cubes(bool symmetric) {
+  static Scratch s;
+  CompareOptions o;
+  o.mesh_a = s.write("a.ply", ply_ascii(cube()));
+  o.mesh_b = s.write("b.ply", ply_ascii(cube(1.1)));
+  o.symmetric = symmetric;
+  o.memory_limit = std::uint64_t(256) << 20;
+  return run_compare(o);
+}
+
+TEST(Report, JsonHasSpecsKeysAndTimingOnlyWhenAsked) {
+  const CompareResult r = cubes(true);
+  const std::string j = report_json(r), bare = report_json(r, false);
+  for (const char* key : {"\"version\"", "\"meshes\"", "\"forward\"", "\"backward\"", "\"hausdorff\"", "\"verify\"",
+                          "\"samples_positive\"", "\"area_sampled\"", "\"max_negative\"", "\"rms_positive\"",
+                          "\"volume_total\""})
+    EXPECT_NE(bare.find(key), std::string::npos) << key;
+  EXPECT_NE(j.find("\"timing\""), std::string::npos);
+  EXPECT_EQ(bare.find("\"timing\""), std::string::npos);
+  const std::size_t end = bare.rfind(']');  // the warnings' end: the rest is the same up to there
+  EXPECT_EQ(j.substr(0, end), bare.substr(0, end));
+  EXPECT_NEAR(r.forward.stats.max, 0.05, 1e-7);
+  EXPECT_NE(bare.find("\"hausdorff\": " + std::string("0.")), std::string::npos) << bare;
+}
+
+TEST(Report, OneSidedJsonHasNullBackwardAndHausdorff) {
+  const std::string j = report_json(cubes(false), false);
+  EXPECT_NE(j.find("\"backward\": null"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"hausdorff\": null"), std::string::npos) << j;
+}
+
+TEST(Report, TextIsThePapersTableAtEachVerbosity) {
+  const CompareResult r = cubes(true);
+  const std::string normal = report_text(r, Verbosity::normal), quiet = report_text(r, Verbosity::quiet),
+                    verbose = report_text(r, Verbosity::verbose);
+  for (const char* row : {"Maximal Error", "Mean Error", "Mean Square Error (RMS)", "Volume of Difference", "E+ :",
+                          "E- :", "Et :", "Hausdorff distance"})
+    EXPECT_NE(normal.find(row), std::string::npos) << row;
+  EXPECT_EQ(normal.find("Time (s)"), std::string::npos);
+  EXPECT_NE(verbose.find("Time (s)"), std::string::npos);
+  EXPECT_NE(verbose.find("Cell size"), std::string::npos);
+  EXPECT_LT(quiet.size(), normal.size());
+  EXPECT_NE(quiet.find("Forward: samples"), std::string::npos) << quiet;
+  EXPECT_NE(quiet.find("Backward: samples"), std::string::npos) << quiet;
+}
+
+}  // namespace

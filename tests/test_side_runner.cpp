@@ -1,0 +1,167 @@
+// compare/side_runner.cpp: one side's loop — chunks planned, committed in order and
+// resumed, the same bits whatever the chunking, threads or index, and cancellation.
+
+#include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
+
+#include <atomic>
+
+#include "helpers.h"
+#include "metro/compare/side_runner.h"
+#include "metro/ingest/ingest.h"
+
+using namespace metro;
+using namespace metro::test;
+
+namespace {
+
+// Keeps every chunk; `resume_from` pretends that an earlier run committed that many.
+class Keep final : public ChunkSink {
+public:
+  std::vector<ChunkSamples> chunks;
+  std::vector<ChunkRange> planned;
+  std::uint64_t resume_from = 0;
+  SideAccumulator resumed;
+  int flushes = 0;
+  std::uint64_t committed(Side) const override { return resume_from; }
+  SideAccumulator committed_accumulator(Side) const override { return resumed; }
+  std::vector<ChunkRange> plan(Side, std::vector<ChunkRange> p) override {
+    planned = p;
+    return p;
+  }
+  void write(ChunkSamples&& c) override { chunks.push_back(std::move(c)); }
+  void flush() override { ++flushes; }
+};
+
+struct Pair {
+  Scratch s;
+  IngestResult a, b;
+  explicit Pair(int sphere_levels = 3) {
+    IngestOptions io;
+    io.build_store = true;
+    // A coarse sphere just outside a finer one: every sample near the other mesh.
+    a = ingest_mesh(s.write("a.ply", ply_float(icosphere(3, 0.72))), io, s.dir());
+    b = ingest_mesh(s.write("b.ply", ply_float(icosphere(sphere_levels, 0.7))), io, s.dir());
+  }
+  SideResult run(const CompareOptions& o, std::uint64_t memory, ChunkSink* sink, const Control& ctl = Control()) {
+    SideSpec spec;
+    spec.h = 0.01;
+    spec.diagonal = a.stats.bbox_diagonal;
+    return run_side(*a.store, *b.store, spec, o, plan_memory(memory), s.dir(), ctl, sink);
+  }
+};
+
+CompareOptions options() {
+  CompareOptions o;
+  o.mesh_a = "a.ply";
+  o.mesh_b = "b.ply";
+  return o;
+}
+
+TEST(SideRunner, ChunksCoverThePivotInOrderAndAddUp) {
+  Pair p;
+  Keep sink;
+  // 8 MB: a chunk share of 400 kB, so several chunks.
+  const SideResult r = p.run(options(), 8 << 20, &sink);
+  ASSERT_GT(sink.chunks.size(), 2u);
+  EXPECT_EQ(r.chunks, sink.chunks.size());
+  std::uint64_t next_face = 0, samples = 0;
+  SideAccumulator sum;
+  for (std::size_t k = 0; k < sink.chunks.size(); ++k) {
+    const ChunkSamples& c = sink.chunks[k];
+    EXPECT_EQ(c.index, k);
+    EXPECT_EQ(c.range.first, next_face);
+    next_face += c.range.count;
+    samples += c.samples.size();
+    EXPECT_EQ(c.samples.position.size(), 3 * c.samples.size());
+    EXPECT_EQ(c.samples.raster.size(), 2 * c.samples.size());
+    EXPECT_EQ(c.samples.weight.size(), c.samples.size());
+    EXPECT_EQ(c.accumulator.samples(), c.samples.size());
+    // Faces in store order, each with its samples' count.
+    std::uint64_t counted = 0;
+    for (std::uint32_t n : c.faces.count) counted += n;
+    EXPECT_EQ(counted, c.samples.size());
+    sum.merge(c.accumulator);
+  }
+  EXPECT_EQ(next_face, p.a.store->size());
+  EXPECT_EQ(samples, r.stats.samples);
+  EXPECT_EQ(sum.stats().to_json(), r.stats.to_json());  // the same exact sums
+  EXPECT_GE(sink.flushes, 1);
+}
+
+TEST(SideRunner, SameBitsForAnyChunkingThreadsAndSink) {
+  Pair p;
+  Keep many, one;
+  const SideResult a = p.run(options(), 8 << 20, &many);
+  const SideResult b = p.run(options(), std::uint64_t(4) << 30, &one);
+  const SideResult c = p.run(options(), 8 << 20, nullptr);
+  SideResult d;
+  {
+    tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 1);
+    d = p.run(options(), 8 << 20, nullptr);
+  }
+  EXPECT_EQ(one.chunks.size(), 1u);
+  EXPECT_EQ(a.accumulator.state(), b.accumulator.state());
+  EXPECT_EQ(a.accumulator.state(), c.accumulator.state());
+  EXPECT_EQ(a.accumulator.state(), d.accumulator.state());
+  std::vector<double> da, db;
+  for (const auto& ch : many.chunks) da.insert(da.end(), ch.samples.distance.begin(), ch.samples.distance.end());
+  for (const auto& ch : one.chunks) db.insert(db.end(), ch.samples.distance.begin(), ch.samples.distance.end());
+  EXPECT_EQ(da, db);
+}
+
+TEST(SideRunner, ResumeSkipsCommittedChunksAndAddsTheirAccumulator) {
+  Pair p;
+  Keep full;
+  const SideResult whole = p.run(options(), 8 << 20, &full);
+  ASSERT_GT(full.chunks.size(), 2u);
+  Keep rest;
+  rest.resume_from = 2;
+  rest.resumed.merge(full.chunks[0].accumulator);
+  rest.resumed.merge(full.chunks[1].accumulator);
+  const SideResult resumed = p.run(options(), 8 << 20, &rest);
+  ASSERT_EQ(rest.chunks.size(), full.chunks.size() - 2);
+  EXPECT_EQ(rest.chunks.front().index, 2u);
+  EXPECT_EQ(rest.chunks.front().samples.distance, full.chunks[2].samples.distance);
+  EXPECT_EQ(resumed.stats.to_json(), whole.stats.to_json());
+}
+
+// Cancellation: the chunk in progress is finished and handed over, the sink flushed, and
+// Interrupted thrown.
+TEST(SideRunner, CancelCommitsWhatIsDoneThenThrows) {
+  Pair p;
+  class CancelAfterFirst final : public Progress {
+  public:
+    std::atomic<bool>* flag;
+    std::string phase;
+    explicit CancelAfterFirst(std::atomic<bool>* f) : flag(f) {}
+    void begin(const std::string& ph, std::uint64_t, const char*) override { phase = ph; }
+    void update(std::uint64_t) override {
+      if (phase.find("sampling") != std::string::npos) *flag = true;
+    }
+    void end() override {}
+  };
+  std::atomic<bool> cancel{false};
+  CancelAfterFirst progress(&cancel);
+  Control ctl{&progress, &cancel};
+  Keep sink;
+  EXPECT_THROW(p.run(options(), 8 << 20, &sink, ctl), Interrupted);
+  EXPECT_EQ(sink.chunks.size(), 1u);
+  EXPECT_GE(sink.flushes, 1);
+}
+
+TEST(SideRunner, BricksGiveTheSameBitsAsTheGrid) {
+  Pair p(6);  // 81,920 faces: about 25 MB for a grid in memory, bricks of 4,096 faces
+  Keep grid, bricks;
+  const SideResult a = p.run(options(), std::uint64_t(4) << 30, &grid);
+  const SideResult b = p.run(options(), 16 << 20, &bricks);  // an index share of 7.5 MB
+  EXPECT_EQ(a.bricks, 1u);
+  EXPECT_GT(b.bricks, 4u);
+  EXPECT_EQ(a.accumulator.state(), b.accumulator.state());
+  std::vector<double> da, db;
+  for (const auto& ch : grid.chunks) da.insert(da.end(), ch.samples.distance.begin(), ch.samples.distance.end());
+  for (const auto& ch : bricks.chunks) db.insert(db.end(), ch.samples.distance.begin(), ch.samples.distance.end());
+  EXPECT_EQ(da, db);
+}
+
+}  // namespace
