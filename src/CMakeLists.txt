@@ -23,6 +23,7 @@ add_library(metro_core STATIC
   index/face_grid.cpp
   index/embree_index.cpp
   accumulate/side_stats.cpp
+  index/nearest_index.cpp
   index/memory_index.cpp
   index/bin_query.cpp
   index/brick_index.cpp

@@ -4,7 +4,6 @@
 
 #include "index/bin_query.h"
 #include "index/group_query.h"
-#include "metro/core/memory_budget.h"
 
 namespace metro {
 
@@ -49,14 +48,6 @@ void MemoryIndex::signed_errors(const SampleBlockView& block, SignFrom sign, dou
 
 std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor) {
   return std::make_unique<MemoryIndex>(store, cell_factor);
-}
-
-std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
-                                         const Control& ctl) {
-  if (store.size() * kGridBuildBytesPerTriangle <= budget) return make_memory_index(store, cell_factor);
-  // The cache gets 3/4 of the share: the rest is for the bricks pinned by queries, the
-  // threads' visit stamps and a brick being loaded.
-  return make_brick_index(store, cell_factor, budget / 4 * 3, tmp, ctl);
 }
 
 }  // namespace metro
