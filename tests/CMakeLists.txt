@@ -1,6 +1,7 @@
 # One GoogleTest executable; each test_*.cpp mirrors a module of src/.
 add_executable(metro_tests
   test_exact_sum.cpp
+  test_side_stats.cpp
   test_readers.cpp
   test_external_sort.cpp
   test_union_find.cpp

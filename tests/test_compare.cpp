@@ -94,6 +94,42 @@ TEST(Compare, ParallelPlanes) {
   EXPECT_NEAR(*r.hausdorff, 0.01, 1e-9);
 }
 
+// SPEC.md's weights: the samples of a face share its area, so a mesh whose every face has
+// a lattice point is sampled over exactly its area, in both modes.
+TEST(Compare, AreaSampledIsTheAreaWhenEveryFaceHasASample) {
+  Scratch s;
+  std::string a = s.write("a.ply", ply_float(triangulated(grid(8, 8, 0.0, true)))), b = s.write("b.ply", ply_float(cube(2)));
+  for (bool mc : {false, true}) {
+    CompareOptions o = options(a, b);
+    o.montecarlo = mc;
+    o.step = 0.5;  // h = 0.007: every face of the 8 x 8 grid (area 0.0078) has samples
+    CompareResult r = run_compare(o);
+    EXPECT_NEAR(r.forward.stats.area_sampled, r.a.area, 1e-13 * r.a.area) << (mc ? "-r" : "scan conversion");
+  }
+}
+
+// More than 1% of the pivot's area in faces smaller than h^2: a warning naming the step
+// that gives every face a sample (the cube's faces have area 0.5: h = 0.707, 40.8% of the
+// diagonal), kept by the run file for a resume of the finished run.
+TEST(Compare, WarnsWhenFacesAreSmallerThanTheStep) {
+  Scratch s;
+  std::string a = s.write("a.ply", ply_ascii(cube())), b = s.write("b.ply", ply_ascii(cube(1.05)));
+  CompareOptions o = options(a, b);
+  o.step = 50;
+  o.output = s.path("r.h5");
+  CompareResult r = run_compare(o);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("forward: 100% of a.ply's area is in faces smaller than the step squared"),
+            std::string::npos) << r.warnings[0];
+  EXPECT_NE(r.warnings[0].find("-l 40.8 "), std::string::npos) << r.warnings[0];
+  o.resume = true;
+  EXPECT_EQ(run_compare(o).warnings, r.warnings);
+  o.output.clear();
+  o.resume = false;
+  o.step = 10;
+  EXPECT_TRUE(run_compare(o).warnings.empty());
+}
+
 // A reflex edge: two faces at right angles, normals +x and +y, meeting along x = y = 1.
 PolyMesh reflex_corner() {
   PolyMesh m;

@@ -24,14 +24,17 @@ TEST(SampleFaces, ScanConversionCoversTheFaceAtSpacingH) {
   sp.h = 0.01;
   std::vector<Sample> s;
   sample_triangle(t, 5, sp, s);
-  // About area / h^2 samples, each inside, each of weight h^2, raster indices unique.
+  // About area / h^2 samples, each inside, sharing the face's area, raster indices unique.
   EXPECT_NEAR(double(s.size()), area(t) / (sp.h * sp.h), 0.03 * area(t) / (sp.h * sp.h));
   std::set<std::pair<int, int>> raster;
+  double w = 0;
   for (const auto& x : s) {
     EXPECT_TRUE(inside(t, x.p));
-    EXPECT_DOUBLE_EQ(x.weight, sp.h * sp.h);
+    EXPECT_EQ(x.weight, s[0].weight);
+    w += x.weight;
     EXPECT_TRUE(raster.insert({x.i, x.j}).second);
   }
+  EXPECT_NEAR(w, area(t), 1e-12 * area(t));  // the weights add up to the area
   EXPECT_LE(s.size(), max_samples(t, sp));
   // The lattice is in the face's plane, aligned with its longest edge, spacing h.
   FaceFrame f = face_frame(t);
@@ -59,10 +62,63 @@ TEST(SampleFaces, SmallFacesGetOneSampleWithProbabilityAreaOverH2) {
     if (!s.empty()) {
       ++hits;
       EXPECT_TRUE(inside(t, s[0].p));
-      EXPECT_DOUBLE_EQ(s[0].weight, 1.0);
+      EXPECT_DOUBLE_EQ(s[0].weight, 1.0);  // max(area, h^2)
     }
   }
   EXPECT_NEAR(hits, total_area, 4 * std::sqrt(total_area));  // expected area / h^2 each
+}
+
+// A face with no lattice point but an area above h^2 (a sliver along the lattice's rows):
+// always one sample, and it weighs the face's area.
+TEST(SampleFaces, LongSliversAreAlwaysSampledAtTheirArea) {
+  SamplingParams sp;
+  sp.h = 0.1;
+  for (std::uint32_t f = 0; f < 200; ++f) {
+    // 10 long, 0.004 high: area 0.02 > h^2 = 0.01, and below the first row (v = h / 2).
+    const Triangle t = {Vec3{0, 0, 0}, Vec3{10, 0, 0}, Vec3{5, 0.004, 0}};
+    std::vector<Sample> s;
+    sample_triangle(t, f, sp, s);
+    ASSERT_EQ(s.size(), 1u);
+    EXPECT_DOUBLE_EQ(s[0].weight, area(t));
+    EXPECT_TRUE(inside(t, s[0].p));
+  }
+}
+
+// Every estimate is unbiased: over many small faces of one area, the weights' total
+// approaches the faces' total area, in both modes.
+TEST(SampleFaces, SmallFacesAreUnbiasedInBothModes) {
+  for (bool mc : {false, true}) {
+    SamplingParams sp;
+    sp.h = 1.0;
+    sp.montecarlo = mc;
+    double total_area = 0, total_weight = 0;
+    for (int f = 0; f < 40000; ++f) {
+      const Triangle t = {Vec3{f * 10.0 + 0.6, 0.6, 0}, Vec3{f * 10.0 + 0.9, 0.6, 0}, Vec3{f * 10.0 + 0.6, 0.9333333, 0}};
+      total_area += area(t);
+      std::vector<Sample> s;
+      sample_triangle(t, static_cast<std::uint32_t>(f), sp, s);
+      for (const auto& x : s) {
+        EXPECT_DOUBLE_EQ(x.weight, 1.0);  // h^2: the face is smaller
+        total_weight += x.weight;
+      }
+    }
+    // Binomial: about 4 standard deviations.
+    EXPECT_NEAR(total_weight, total_area, 4 * std::sqrt(total_area)) << (mc ? "-r" : "scan conversion");
+  }
+}
+
+// -r: a face of area between h^2 and 2 h^2 draws one or two samples, each area / k.
+TEST(SampleFaces, MonteCarloFacesAboveH2ShareTheirArea) {
+  SamplingParams sp;
+  sp.h = 0.1;
+  sp.montecarlo = true;
+  const Triangle t = {Vec3{0, 0, 0}, Vec3{0.15, 0, 0}, Vec3{0, 0.2, 0}};  // area 0.015
+  for (std::uint32_t f = 0; f < 200; ++f) {
+    std::vector<Sample> s;
+    sample_triangle(t, f, sp, s);
+    ASSERT_TRUE(s.size() == 1 || s.size() == 2);
+    for (const auto& x : s) EXPECT_DOUBLE_EQ(x.weight, area(t) / double(s.size()));
+  }
 }
 
 TEST(SampleFaces, MonteCarloCountsAndWeights) {

@@ -2,9 +2,12 @@
 // warning on the meshes' diagonals.
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 
 #include "metro/compare/compare.h"
 #include "metro/core/json.h"
+#include "metro/core/paths.h"
 
 namespace metro {
 
@@ -24,6 +27,49 @@ std::optional<VerifyResult> CompareResult::verify() const {
     v.max_abs_diff = std::max(v.max_abs_diff, backward->verify->max_abs_diff);
   }
   return v;
+}
+
+namespace {
+
+// v rounded down to 3 significant digits, as text: a step no larger than v.
+std::string down3(double v) {
+  if (!(v > 0)) return "0";
+  const double unit = std::pow(10.0, std::floor(std::log10(v)) - 2);
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", std::floor(v / unit) * unit);
+  return b;
+}
+
+}  // namespace
+
+std::vector<std::string> small_face_warnings(const CompareResult& r) {
+  std::vector<std::string> out;
+  auto side = [&](const char* name, const SideResult& s, const MeshStats& pivot) {
+    if (!s.small_faces || !(pivot.area > 0)) return;
+    const SmallFaces& f = *s.small_faces;
+    const double share = f.area / pivot.area;
+    if (!(share > 0.01)) return;
+    char h[32], n[32];
+    std::snprintf(h, sizeof h, "%.4g", s.h);
+    std::string w = std::string(name) + ": " + format_double(std::round(share * 1000) / 10) + "% of " +
+                    base_name(pivot.file) + "'s area is in faces smaller than the step squared (h = " + h +
+                    "): each gets one sample at most, drawn at random, so the maximum may miss them";
+    if (f.min_area > 0 && pivot.bbox_diagonal > 0) {
+      std::snprintf(n, sizeof n, "%.2g", pivot.area / f.min_area);
+      w += "; -l " + down3(100 * std::sqrt(f.min_area) / pivot.bbox_diagonal) + " (about " + n +
+           " samples) gives every face a sample";
+    }
+    out.push_back(w);
+  };
+  side("forward", r.forward, r.a);
+  if (r.backward) side("backward", *r.backward, r.b);
+  return out;
+}
+
+std::vector<std::string> compare_warnings(const CompareResult& r) {
+  std::vector<std::string> w = diagonal_warnings(r.a, r.b);
+  for (auto& s : small_face_warnings(r)) w.push_back(std::move(s));
+  return w;
 }
 
 }  // namespace metro

@@ -81,7 +81,8 @@ void plan_blocks(const NearestIndex& index, const std::vector<StoredTriangle>& t
 }
 
 // Samples the faces [0, n) of `faces`, locates every sample, accumulates its signed error
-// into the thread's accumulator and, with `out`, its row and its face's aggregates.
+// into the thread's accumulator (a face at a time: its samples share one weight) and, with
+// `out`, its row and its face's aggregates.
 void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n,
                        const SamplingParams& sp, SignFrom sign, double tile, BlockOut* out) {
   sample_block(faces, n, sp, ts.block);
@@ -93,33 +94,30 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
     const StoredTriangle& t = faces[f];
     const std::uint32_t s0 = b.face_begin[f], s1 = b.face_begin[f + 1];
     if (s0 == s1) continue;
+    ts.acc.add_face(ts.error.data() + s0, s1 - s0, b.samples[s0].weight);  // one weight a face
+    if (!out) continue;
     double sum = 0, wsum = 0, emax = 0;
+    SampleColumns& c = out->samples;
     for (std::uint32_t m = s0; m < s1; ++m) {
       const Sample& s = b.samples[m];
       const double se = ts.error[m];
-      ts.acc.add(se, s.weight);
       const double e = std::fabs(se);
       sum += e * s.weight;
       wsum += s.weight;
       emax = std::max(emax, e);
-      if (out) {
-        SampleColumns& c = out->samples;
-        c.position.insert(c.position.end(), {static_cast<float>(s.p.x), static_cast<float>(s.p.y), static_cast<float>(s.p.z)});
-        c.distance.push_back(se);
-        c.face.push_back(t.face);
-        c.weight.push_back(s.weight);
-        c.raster.insert(c.raster.end(), {s.i, s.j});
-        out->bounds.add(s.p);
-      }
-    }
-    if (out) {
-      FaceColumns& c = out->faces;
+      c.position.insert(c.position.end(), {static_cast<float>(s.p.x), static_cast<float>(s.p.y), static_cast<float>(s.p.z)});
+      c.distance.push_back(se);
       c.face.push_back(t.face);
-      c.sum.push_back(sum);
-      c.weight.push_back(wsum);
-      c.max.push_back(emax);
-      c.count.push_back(s1 - s0);
+      c.weight.push_back(s.weight);
+      c.raster.insert(c.raster.end(), {s.i, s.j});
+      out->bounds.add(s.p);
     }
+    FaceColumns& fc = out->faces;
+    fc.face.push_back(t.face);
+    fc.sum.push_back(sum);
+    fc.weight.push_back(wsum);
+    fc.max.push_back(emax);
+    fc.count.push_back(s1 - s0);
   }
 }
 
@@ -147,13 +145,16 @@ public:
 
   // The chunks, the sink's plan if it has one (resume), and what was committed before.
   void plan_chunks_and_resume(std::size_t chunk_bytes, const Control& ctl) {
-    chunks_ = plan_chunks(pivot_, sp_, chunk_bytes, sink_ != nullptr, ctl);
+    ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, sink_ != nullptr, ctl);
+    chunks_ = std::move(plan.ranges);
+    small_ = plan.small;
     if (sink_) chunks_ = sink_->plan(spec_.side, std::move(chunks_));
     start_ = sink_ ? sink_->committed(spec_.side) : 0;
     total_ = sink_ ? sink_->committed_accumulator(spec_.side) : SideAccumulator();
     total_.set_uniform_weight(uniform_);  // every scan-conversion sample's weight
   }
   const std::vector<ChunkRange>& chunks() const { return chunks_; }
+  const SmallFaces& small_faces() const { return small_; }
   std::uint64_t start() const { return start_; }
   bool direct() const { return direct_; }
   const SamplingParams& sampling() const { return sp_; }
@@ -239,6 +240,7 @@ private:
   const bool direct_;
   tbb::enumerable_thread_specific<ThreadState> tls_;
   std::vector<ChunkRange> chunks_;
+  SmallFaces small_;
   std::uint64_t start_ = 0;
   SideAccumulator total_;
   std::vector<StoredTriangle> buffer_[2];
@@ -276,6 +278,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   loop.plan_chunks_and_resume(plan.chunk, ctl);
   const std::vector<ChunkRange>& chunks = loop.chunks();
   res.chunks = chunks.size();
+  res.small_faces = loop.small_faces();
   std::uint64_t expected_faces = 0, faces_done = 0;
   for (const auto& c : chunks) expected_faces += c.count;
   for (std::uint64_t k = 0; k < loop.start(); ++k) faces_done += chunks[k].count;

@@ -189,7 +189,11 @@ CompareResult result_of(const RunSummary& run) {
     r.backward = side(1);
     r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
   }
-  r.warnings = diagonal_warnings(run.a, run.b);
+  for (int s = 0; s < 2; ++s) {
+    SideResult* x = s == 0 ? &r.forward : (r.backward ? &*r.backward : nullptr);
+    if (x && run.small_faces[s]) x->small_faces = run.small_faces[s];
+  }
+  r.warnings = compare_warnings(r);
   return r;
 }
 
@@ -251,7 +255,6 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   r.read_seconds = t0.seconds();
   if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
   if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
-  r.warnings = diagonal_warnings(r.a, r.b);
 
   SideSpec spec[2];
   spec[0].side = Side::forward;
@@ -286,7 +289,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-      run->finish_side(side_of(s), res.verify, plan.chunk, scratch.path());
+      run->finish_side(side_of(s), res.verify, res.small_faces, plan.chunk, scratch.path());
     } else {
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
     }
@@ -294,6 +297,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     malloc_trim(0);
   }
   if (o.symmetric) r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
+  r.warnings = compare_warnings(r);
   if (run) {
     run->finish(report_json(r, false));
     write_visual_outputs(o, *run, plan.total, ctl);

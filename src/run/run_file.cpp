@@ -64,7 +64,7 @@ RunFile::~RunFile() {
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
     for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.hist_counts,
-                  &sd.hist_area, &sd.hist_edges, &sd.verify})
+                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces})
       d->abandon();
   }
   impl_->state_ds.abandon();
@@ -149,6 +149,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/histogram/area", H5T_IEEE_F64LE, kHistogramBins);
       create_fixed(file, part, base + "/histogram/edges", H5T_IEEE_F64LE, kHistogramBins + 1);
       create_fixed(file, part, base + "/verify", H5T_IEEE_F64LE, 2);
+      create_fixed(file, part, base + "/small_faces", H5T_IEEE_F64LE, 2);
       Id grp(H5Gopen2(file, base.c_str(), H5P_DEFAULT));
       write_num_attr(grp, "lattice_spacing", h[s], part);
       write_num_attr(grp, "step", step[s], part);
@@ -301,7 +302,8 @@ struct FaceAgg {
 #pragma pack(pop)
 }  // namespace
 
-void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir) {
+void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& verify,
+                          const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir) {
   const int s = static_cast<int>(which_side);
   Impl& m = *impl_;
   struct Guard {
@@ -375,6 +377,10 @@ void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& ve
   }
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
   check(H5Dwrite(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
+  if (m.side[s].small_faces.valid()) {
+    const double f[2] = {small ? small->area : -1.0, small ? small->min_area : -1.0};
+    check(H5Dwrite(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
+  }
   m.flush();
   m.state[st_side_done + s] = 1;
   m.write_state();

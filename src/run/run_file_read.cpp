@@ -146,6 +146,11 @@ RunSummary RunFile::summary() const {
       double v[2];
       check(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
       if (v[0] >= 0) r.verify[s] = VerifyResult{static_cast<std::uint64_t>(v[0]), v[1]};
+      if (m.side[s].small_faces.valid()) {
+        double f[2];
+        check(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
+        if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
+      }
     }
   }
   return r;

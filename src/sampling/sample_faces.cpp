@@ -37,8 +37,6 @@ void raster_size(const FaceFrame& f, double h, std::int32_t& width, std::int32_t
 
 namespace {
 
-double area_of(const Triangle& t) { return 0.5 * norm(cross(t[1] - t[0], t[2] - t[0])); }
-
 Vec3 uniform_point(const Triangle& t, double r1, double r2) {
   const double s = std::sqrt(r1);
   return t[0] * (1 - s) + t[1] * (s * (1 - r2)) + t[2] * (s * r2);
@@ -48,7 +46,7 @@ Vec3 uniform_point(const Triangle& t, double r1, double r2) {
 
 void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams& sp, std::vector<Sample>& out) {
   const double h = sp.h, h2 = h * h;
-  const double area = area_of(t);
+  const double area = triangle_area(t);
   if (sp.montecarlo) {
     const double expected = area / h2;
     if (!(expected > 0)) return;
@@ -56,7 +54,9 @@ void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams
     auto k = static_cast<std::uint32_t>(std::floor(expected));
     if (sp.rng.uniform(face, 0) < expected - std::floor(expected)) ++k;
     if (k == 0) return;
-    const double w = area / k;
+    // A face of area >= h^2 shares its area among its k >= 1 samples; a smaller one's single
+    // sample (drawn with probability area / h^2) stands for h^2: unbiased either way.
+    const double w = expected >= 1 ? area / k : h2;
     for (std::uint32_t s = 0; s < k; ++s)
       out.push_back({uniform_point(t, sp.rng.uniform(face, 1 + 2 * s), sp.rng.uniform(face, 2 + 2 * s)), w, -1, -1});
     return;
@@ -78,8 +78,14 @@ void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams
       }
     }
   }
-  if (out.size() != before) return;
-  // No lattice point inside: one sample with probability min(1, area / h^2).
+  if (out.size() != before) {
+    // The face's samples share its area (SPEC.md): exact for the face.
+    const double w = area / static_cast<double>(out.size() - before);
+    for (std::size_t s = before; s < out.size(); ++s) out[s].weight = w;
+    return;
+  }
+  // No lattice point inside: one sample with probability min(1, area / h^2), standing for
+  // max(area, h^2) (a sliver larger than h^2 is always sampled, and weighs its area).
   if (!(area > 0) || sp.rng.uniform(face, 0) >= area / h2) return;
   const Vec3 p = uniform_point(t, sp.rng.uniform(face, 1), sp.rng.uniform(face, 2));
   std::int32_t i = 0, j = 0;
@@ -89,7 +95,7 @@ void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams
     i = std::clamp(static_cast<std::int32_t>(std::floor(dot(p - f.o, f.U) / h)), 0, w - 1);
     j = std::clamp(static_cast<std::int32_t>(std::floor(dot(p - f.o, f.V) / h)), 0, hh - 1);
   }
-  out.push_back({p, h2, i, j});
+  out.push_back({p, std::max(area, h2), i, j});
 }
 
 void sample_block(const StoredTriangle* faces, std::size_t n, const SamplingParams& sp, SampleBlock& out) {
@@ -106,7 +112,7 @@ void sample_block(const StoredTriangle* faces, std::size_t n, const SamplingPara
 
 std::uint64_t max_samples(const Triangle& t, const SamplingParams& sp) {
   const double h = sp.h;
-  if (sp.montecarlo) return static_cast<std::uint64_t>(std::ceil(area_of(t) / (h * h))) + 1;
+  if (sp.montecarlo) return static_cast<std::uint64_t>(std::ceil(triangle_area(t) / (h * h))) + 1;
   const FaceFrame f = face_frame(t);
   if (!f.valid) return 1;
   const double rows = std::floor(f.H / h + 0.5) + 1, cols = std::floor(f.L / h) + 2;

@@ -66,6 +66,34 @@ public:
     e2w_[k].add_nonnegative(e * e * weight);
     if (e > max_[k]) max_[k] = e;
   }
+  // The n samples of one face, of signed errors e[0, n) and all of weight w: the same
+  // figures as add(e[i], w) for each, with the weights' sums added once per face and
+  // class (count x w, an error-free product) instead of once per sample.
+  void add_face(const double* e, std::size_t n, double w) {
+    std::uint64_t c[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i) {
+      const double s = e[i];
+      const int k = s > 0 ? positive : (s < 0 ? negative : zero);
+      ++c[k];
+      const double a = std::fabs(s);
+      if (a == 0) continue;  // nothing to add to the sums (a NaN goes on, to make them NaN)
+      ew_[k].add_nonnegative(a * w);
+      e2w_[k].add_nonnegative(a * a * w);
+      if (a > max_[k]) max_[k] = a;
+    }
+    for (int k = 0; k < 3; ++k) {
+      if (!c[k]) continue;
+      count_[k] += c[k];
+      if (w == uniform_) {
+        uniform_count_[k] += c[k];
+        continue;
+      }
+      // c < 2^53 is exact as a double; p + fma(c, w, -p) is the exact product.
+      const double cd = static_cast<double>(c[k]), p = cd * w;
+      w_[k].add(p);
+      w_[k].add(std::fma(cd, w, -p));
+    }
+  }
   void merge(const SideAccumulator& o) {
     if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly
       SideAccumulator other = o;

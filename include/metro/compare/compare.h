@@ -12,6 +12,7 @@
 #include "metro/core/control.h"
 #include "metro/ingest/mesh_stats.h"
 #include "metro/accumulate/side_stats.h"
+#include "metro/sampling/chunk.h"
 
 namespace metro {
 
@@ -28,6 +29,7 @@ struct SideResult {
   std::uint64_t bricks = 0;        // 1: the index was in memory
   std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
   std::optional<VerifyResult> verify;
+  std::optional<SmallFaces> small_faces;  // the pivot's faces smaller than h^2
 };
 
 struct CompareResult {
@@ -48,6 +50,14 @@ struct CompareResult {
 // The warning of the paper: the bounding-box diagonals differ by more than 10% (empty
 // when they do not).
 std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& b);
+
+// For each side whose pivot has more than 1% of its area in faces smaller than h^2 (faces
+// that get one sample at most, drawn at random, so that the maximum may miss them): a
+// warning naming the step that would give every face a sample.
+std::vector<std::string> small_face_warnings(const CompareResult& r);
+
+// Every warning of a comparison, in the report's order.
+std::vector<std::string> compare_warnings(const CompareResult& r);
 
 // The report: SPEC.md's JSON (every fixed key, and more) and the text of Figure 4.
 // Without timing, the JSON is the same bits for the same inputs and options, whatever the

@@ -75,6 +75,7 @@ struct RunSummary {
   double h[2] = {0, 0}, step[2] = {0, 0};
   SideAccumulator accumulator[2];
   std::optional<VerifyResult> verify[2];
+  std::optional<SmallFaces> small_faces[2];  // absent in run files of metro before 0.2
 };
 
 class RunFile {
@@ -108,7 +109,8 @@ public:
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
   // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
   // the side done.
-  void finish_side(Side side, const std::optional<VerifyResult>& verify, std::size_t memory, const std::string& tmp_dir);
+  void finish_side(Side side, const std::optional<VerifyResult>& verify, const std::optional<SmallFaces>& small,
+                   std::size_t memory, const std::string& tmp_dir);
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
   bool side_done(Side side) const;

@@ -3,6 +3,7 @@
 // plan that cuts a store into them within a memory share; what one chunk gives.
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "metro/accumulate/side_stats.h"
@@ -20,10 +21,23 @@ struct ChunkRange {
   std::uint64_t max_samples = 0;  // upper bound, for buffer planning
 };
 
+// The faces smaller than h^2, which get one sample at most (sample_faces.h): their total
+// area, and the smallest nonzero face area (h^2 below it gives every face a sample).
+struct SmallFaces {
+  double area = 0;
+  double min_area = 0;  // 0 for a pivot with no face of nonzero area
+};
+
+struct ChunkPlan {
+  std::vector<ChunkRange> ranges;
+  SmallFaces small;
+};
+
 // The store cut into chunks of at most `chunk_bytes` (the triangles, and with
-// `keep_samples` their samples' and faces' rows) and at most 2^22 faces.
-std::vector<ChunkRange> plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
-                                    bool keep_samples, const Control& ctl);
+// `keep_samples` their samples' and faces' rows) and at most 2^22 faces; on the way, the
+// small faces' figures.
+ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes, bool keep_samples,
+                      const Control& ctl);
 
 // Every sample of a chunk, in store order (faces) and lattice order (within a face), and
 // the aggregates of its faces with samples.

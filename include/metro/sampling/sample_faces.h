@@ -5,12 +5,15 @@
 // aligned with its longest edge (the lattice origin is that edge's first vertex, u runs
 // along the edge, v towards the opposite vertex). Lattice point (i, j) sits at
 // ((i + 1/2) h, (j + 1/2) h): the centre of texel (i, j) of the face's error-texture block.
-// Every lattice point inside the closed triangle is a sample of weight h^2. A face with no
-// lattice point inside (area < h^2, or a sliver) gets one sample with probability
-// min(1, area / h^2), uniform in the triangle, weight h^2 (SPEC.md; the paper's rule).
+// Every lattice point inside the closed triangle is a sample; the n samples of a face share
+// its area (weight area / n each). A face with no lattice point inside (area < h^2, or a
+// sliver) gets one sample with probability min(1, area / h^2), uniform in the triangle, of
+// weight max(area, h^2) (SPEC.md). Unbiased, and exact wherever a face has a sample.
 //
-// Monte Carlo (-r): k = area / h^2 samples, the integer part plus one more with the
-// probability of the fraction, uniform in the triangle, each of weight area / k.
+// Monte Carlo (-r): a face of area >= h^2 draws k = floor(area / h^2) samples plus one more
+// with the probability of the fraction (k >= 1), uniform in the triangle, each of weight
+// area / k; a smaller face one sample with probability area / h^2, of weight h^2.
+// Every sample of a face has the same weight.
 //
 // Every random draw is CounterRng(seed, stream)(face, draw): the samples of a face depend
 // only on the face, h and the seed. Units: model units; h = step% x diagonal / 100.
@@ -50,6 +53,9 @@ struct SamplingParams {
 
 // Appends the samples of triangle `t`, face `face`, to `out`.
 void sample_triangle(const Triangle& t, std::uint32_t face, const SamplingParams& params, std::vector<Sample>& out);
+
+// A face's area as the sampler weighs it: |(b - a) x (c - a)| / 2 in double.
+inline double triangle_area(const Triangle& t) { return 0.5 * norm(cross(t[1] - t[0], t[2] - t[0])); }
 
 // The samples of a block of consecutive faces of a store, as the side loop takes them:
 // face f's samples are samples[face_begin[f], face_begin[f + 1]), its normal
