@@ -221,11 +221,11 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
   return r;
 }
 
-std::vector<ChunkRange> RunFile::plan(Side which_side, std::vector<ChunkRange> proposed) {
-  const int side = static_cast<int>(which_side);
+std::vector<ChunkRange> RunFile::plan(Side side, std::vector<ChunkRange> proposed) {
+  const int s = static_cast<int>(side);
   Impl& m = *impl_;
-  const hid_t ds = m.dataset(side, "chunks/plan");
-  const auto planned = static_cast<std::uint64_t>(m.state[st_planned + side]);
+  const hid_t ds = m.dataset(s, "chunks/plan");
+  const auto planned = static_cast<std::uint64_t>(m.state[st_planned + s]);
   if (planned > 0) {
     std::vector<std::uint64_t> rows(3 * planned);
     m.read_rows(ds, H5T_NATIVE_UINT64, 0, planned, 3, rows.data());
@@ -238,7 +238,7 @@ std::vector<ChunkRange> RunFile::plan(Side which_side, std::vector<ChunkRange> p
   try {
     m.write_rows(ds, H5T_NATIVE_UINT64, 0, proposed.size(), 3, rows.data());
     m.flush();
-    m.state[st_planned + side] = static_cast<std::int64_t>(proposed.size());
+    m.state[st_planned + s] = static_cast<std::int64_t>(proposed.size());
     m.write_state();
     m.flush();
   } catch (...) {
@@ -302,9 +302,9 @@ struct FaceAgg {
 #pragma pack(pop)
 }  // namespace
 
-void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& verify,
+void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
                           const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir) {
-  const int s = static_cast<int>(which_side);
+  const int s = static_cast<int>(side);
   Impl& m = *impl_;
   struct Guard {
     Impl& m;
@@ -324,7 +324,7 @@ void RunFile::finish_side(Side which_side, const std::optional<VerifyResult>& ve
     std::vector<std::uint32_t> count(block);
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      read_chunk_faces(which_side, first, n, face, sum, weight, mx, count);
+      read_chunk_faces(side, first, n, face, sum, weight, mx, count);
       for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], count[i]});
     }
     sorter.finish();

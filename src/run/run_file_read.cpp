@@ -15,21 +15,21 @@ std::uint64_t RunFile::samples(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_samples + static_cast<int>(side)]);
 }
 
-SideAccumulator RunFile::chunk_accumulator(Side which_side, std::uint64_t chunk) const {
-  const int side = static_cast<int>(which_side);
+SideAccumulator RunFile::chunk_accumulator(Side side, std::uint64_t chunk) const {
+  const int s = static_cast<int>(side);
   std::array<std::int64_t, SideAccumulator::kStateWords> st;
-  impl_->read_rows(impl_->dataset(side, "chunks/accumulator"), H5T_NATIVE_INT64, chunk, 1, SideAccumulator::kStateWords, st.data());
+  impl_->read_rows(impl_->dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, chunk, 1, SideAccumulator::kStateWords, st.data());
   return SideAccumulator::from_state(st);
 }
 
-SideAccumulator RunFile::committed_accumulator(Side which_side) const {
+SideAccumulator RunFile::committed_accumulator(Side side) const {
   SideAccumulator a;
-  for (std::uint64_t k = 0; k < committed(which_side); ++k) a.merge(chunk_accumulator(which_side, k));
+  for (std::uint64_t k = 0; k < committed(side); ++k) a.merge(chunk_accumulator(side, k));
   return a;
 }
 
-void RunFile::read_samples(Side which_side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
-  const int s = static_cast<int>(which_side);
+void RunFile::read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
+  const int s = static_cast<int>(side);
   const Impl& m = *impl_;
   if (what.has(Column::position)) {
     out.position.resize(3 * n);
@@ -53,8 +53,8 @@ void RunFile::read_samples(Side which_side, std::uint64_t first, std::size_t n, 
   }
 }
 
-std::vector<RunFile::ChunkInfo> RunFile::chunks(Side which_side) const {
-  const int s = static_cast<int>(which_side);
+std::vector<RunFile::ChunkInfo> RunFile::chunks(Side side) const {
+  const int s = static_cast<int>(side);
   const Impl& m = *impl_;
   const std::uint64_t n = committed(side_of(s));
   std::vector<std::uint64_t> rows(2 * n);
@@ -70,9 +70,9 @@ std::vector<RunFile::ChunkInfo> RunFile::chunks(Side which_side) const {
   return out;
 }
 
-void RunFile::read_faces(Side which_side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
+void RunFile::read_faces(Side side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
                          std::vector<double>& max, std::vector<std::uint32_t>& count) const {
-  const int s = static_cast<int>(which_side);
+  const int s = static_cast<int>(side);
   const Impl& m = *impl_;
   sum.resize(n);
   weight.resize(n);
@@ -88,10 +88,10 @@ std::uint64_t RunFile::chunk_face_rows(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_aggregates + static_cast<int>(side)]);
 }
 
-void RunFile::read_chunk_faces(Side which_side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+void RunFile::read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
                                std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
                                std::vector<std::uint32_t>& count) const {
-  const int s = static_cast<int>(which_side);
+  const int s = static_cast<int>(side);
   const Impl& m = *impl_;
   face.resize(n);
   sum.resize(n);
@@ -105,8 +105,8 @@ void RunFile::read_chunk_faces(Side which_side, std::uint64_t first, std::size_t
   m.read_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
 }
 
-Histogram RunFile::histogram(Side which_side) const {
-  const int s = static_cast<int>(which_side);
+Histogram RunFile::histogram(Side side) const {
+  const int s = static_cast<int>(side);
   const Impl& m = *impl_;
   Histogram h;
   h.counts.resize(kHistogramBins);
