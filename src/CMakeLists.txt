@@ -30,6 +30,7 @@ add_library(metro_core STATIC
   sampling/chunk.cpp
   compare/side_runner.cpp
   compare/verify.cpp
+  compare/vertex_pass.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp
   compare/report.cpp

@@ -130,6 +130,33 @@ TEST(Compare, WarnsWhenFacesAreSmallerThanTheStep) {
   EXPECT_TRUE(run_compare(o).warnings.empty());
 }
 
+// The pivot's worst point is a vertex (a spike's apex, 0.25 above the reference plane),
+// which no lattice point reaches: the maximum is the apex's distance exactly, signed by
+// the pivot's pseudo-normal there (up: the plane is inside), or by the reference's.
+TEST(Compare, EveryVertexEntersTheMaxima) {
+  Scratch s;
+  PolyMesh spike = grid(4, 4);
+  spike.vertices[12].z = 0.25;  // the centre of the 5 x 5 vertices
+  std::string a = s.write("spike.ply", ply_float(triangulated(spike)));
+  std::string b = s.write("plane.ply", ply_float(triangulated(grid(1, 1))));
+  CompareOptions o = options(a, b);
+  CompareResult r = run_compare(o);
+  EXPECT_EQ(r.forward.stats.max, 0.25);
+  EXPECT_EQ(r.forward.stats.max_negative, 0.25);
+  EXPECT_EQ(r.forward.stats.vertices_evaluated, 25u);
+  EXPECT_NE(report_json(r, false).find("\"vertices_evaluated\":25"), std::string::npos);
+  o.sign_from = SignFrom::reference;
+  r = run_compare(o);
+  EXPECT_EQ(r.forward.stats.max_positive, 0.25);
+  // The samples alone stay below: the means do not see the vertices.
+  EXPECT_LT(r.forward.stats.mean, 0.25);
+  // With a run file, resumed when done: the same figures.
+  o.output = s.path("spike.h5");
+  const std::string first = report_json(run_compare(o), false);
+  o.resume = true;
+  EXPECT_EQ(report_json(run_compare(o), false), first);
+}
+
 // A reflex edge: two faces at right angles, normals +x and +y, meeting along x = y = 1.
 PolyMesh reflex_corner() {
   PolyMesh m;

@@ -157,11 +157,12 @@ TEST_F(Query, RegionOverTheWholeBoxIsTheWholeSide) {
   std::snprintf(box, sizeof box, "%.17g %.17g %.17g %.17g %.17g %.17g", b.lo.x, b.lo.y, b.lo.z, b.hi.x, b.hi.y, b.hi.z);
   RunResult r = query(std::string("region --json - --box ") + box);
   ASSERT_EQ(r.code, 0) << r.err;
-  // The forward SIDE object of the report, key by key.
+  // The forward SIDE object of the report, key by key (a region has the samples alone: its
+  // maxima are the samples', the report's include the vertices, checked below).
   auto fwd = cmp.find("\"forward\"");
-  for (const char* k : {"samples", "samples_positive", "samples_negative", "area_sampled", "max", "max_positive",
-                        "max_negative", "mean", "mean_positive", "mean_negative", "rms", "rms_positive", "rms_negative",
-                        "volume_positive", "volume_negative", "volume_total"}) {
+  for (const char* k : {"samples", "samples_positive", "samples_negative", "area_sampled", "mean", "mean_positive",
+                        "mean_negative", "rms", "rms_positive", "rms_negative", "volume_positive", "volume_negative",
+                        "volume_total"}) {
     std::string key = std::string("\"") + k + "\":";
     auto a = cmp.find(key, fwd);
     auto v = r.out.find(std::string("\"") + k + "\": ");
@@ -169,6 +170,13 @@ TEST_F(Query, RegionOverTheWholeBoxIsTheWholeSide) {
     std::string expect = cmp.substr(a + key.size(), cmp.find_first_of(",}", a) - a - key.size());
     std::string got = r.out.substr(v + key.size() + 1, r.out.find_first_of(",\n", v) - v - key.size() - 1);
     EXPECT_EQ(got, expect) << k;
+  }
+  for (const char* k : {"max", "max_positive", "max_negative"}) {
+    const std::string key = std::string("\"") + k + "\":";
+    const double report = std::stod(cmp.substr(cmp.find(key, fwd) + key.size()));
+    const double region = std::stod(r.out.substr(r.out.find(std::string("\"") + k + "\": ") + key.size() + 1));
+    EXPECT_LE(region, report) << k;
+    EXPECT_GT(region, 0.5 * report) << k;
   }
   // A small box reads fewer chunks and finds fewer samples.
   std::snprintf(box, sizeof box, "%.17g %.17g %.17g %.17g %.17g %.17g", b.lo.x, b.lo.y, b.lo.z, b.center().x, b.center().y,

@@ -85,7 +85,12 @@ TEST(SideRunner, ChunksCoverThePivotInOrderAndAddUp) {
   }
   EXPECT_EQ(next_face, p.a.store->size());
   EXPECT_EQ(samples, r.stats.samples);
-  EXPECT_EQ(sum.stats().to_json(), r.stats.to_json());  // the same exact sums
+  ASSERT_TRUE(r.vertices);
+  sum.add_maxima(*r.vertices);  // the side's figures have its vertices' maxima too
+  SideStats figures = sum.stats();
+  figures.vertices_evaluated = r.vertices->evaluated;
+  EXPECT_EQ(figures.to_json(), r.stats.to_json());  // the same exact sums
+  EXPECT_EQ(r.vertices->evaluated, p.a.stats.vertices);
   EXPECT_GE(sink.flushes, 1);
 }
 

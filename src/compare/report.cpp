@@ -61,6 +61,9 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   char line[160];
   std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Samples", static_cast<unsigned long long>(st.samples));
   out += line;
+  std::snprintf(line, sizeof line, "| %-18s %25llu |\n", "Vertices evaluated",
+                static_cast<unsigned long long>(st.vertices_evaluated));
+  out += line;
   std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Area sampled", g(st.area_sampled).c_str());
   out += line;
   std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Step (% of diag)", (g(s.step, "%.4g") + "% = " + g(s.h)).c_str());

@@ -13,6 +13,7 @@
 #include <future>
 
 #include "compare/verify.h"
+#include "compare/vertex_pass.h"
 #include "metro/core/error.h"
 #include "metro/core/timer.h"
 #include "metro/index/nearest_index.h"
@@ -227,6 +228,8 @@ public:
   }
 
   const SideAccumulator& total() const { return total_; }
+  void add_vertices(const VertexMaxima& v) { total_.add_maxima(v); }
+  double tile() const { return tile_; }
 
 private:
   const TriangleStore& pivot_;
@@ -303,10 +306,22 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   }
   ctl.end();
   if (sink) sink->flush();
+  // Every pivot vertex, into the maxima (after the chunks: a resume recomputes it).
+  Box3 box = spec.box;
+  if (box.empty()) {
+    std::vector<StoredTriangle> tris;
+    for_each_block(pivot, tris, [&](std::uint64_t, const std::vector<StoredTriangle>& b) {
+      for (const auto& t : b)
+        for (const auto& v : t.v) box.add(v);
+    });
+  }
+  res.vertices = evaluate_vertices(pivot, box, *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
+  loop.add_vertices(*res.vertices);
   res.seconds = clock.seconds();
   res.brick_loads = index->loads();
   res.accumulator = loop.total();
   res.stats = loop.total().stats();
+  res.stats.vertices_evaluated = res.vertices->evaluated;
   if (o.verify > 0)
     res.verify = verify_side(pivot, other, *index, loop.sampling(), o.verify, o.seed, spec.side, plan, ctl);
   return res;

@@ -182,6 +182,8 @@ CompareResult result_of(const RunSummary& run) {
     x.h = run.h[s];
     x.step = run.step[s];
     x.verify = run.verify[s];
+    x.vertices = run.vertices[s];
+    if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
     return x;
   };
   r.forward = side(0);
@@ -260,10 +262,12 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   spec[0].side = Side::forward;
   spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
   spec[0].diagonal = r.a.bbox_diagonal;
+  spec[0].box = r.a.bbox;
   if (o.symmetric) {
     spec[1].side = Side::backward;
     spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
     spec[1].diagonal = r.b.bbox_diagonal;
+    spec[1].box = r.b.bbox;
   }
 
   // Visual outputs come from a run file: a temporary one if -o was not given.
@@ -283,13 +287,15 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
       RunSummary sum = run->summary();
       res.accumulator = sum.accumulator[s];
       res.stats = res.accumulator.stats();
+      res.vertices = sum.vertices[s];
+      if (res.vertices) res.stats.vertices_evaluated = res.vertices->evaluated;
       res.h = sum.h[s];
       res.step = sum.step[s];
       res.verify = sum.verify[s];
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-      run->finish_side(side_of(s), res.verify, res.small_faces, plan.chunk, scratch.path());
+      run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
     } else {
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
     }

@@ -64,7 +64,7 @@ RunFile::~RunFile() {
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
     for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.hist_counts,
-                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces})
+                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices})
       d->abandon();
   }
   impl_->state_ds.abandon();
@@ -150,6 +150,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/histogram/edges", H5T_IEEE_F64LE, kHistogramBins + 1);
       create_fixed(file, part, base + "/verify", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/small_faces", H5T_IEEE_F64LE, 2);
+      create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
       Id grp(H5Gopen2(file, base.c_str(), H5P_DEFAULT));
       write_num_attr(grp, "lattice_spacing", h[s], part);
       write_num_attr(grp, "step", step[s], part);
@@ -303,7 +304,8 @@ struct FaceAgg {
 }  // namespace
 
 void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
-                          const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir) {
+                          const std::optional<SmallFaces>& small, const std::optional<VertexMaxima>& vertices,
+                          std::size_t memory, const std::string& tmp_dir) {
   const int s = static_cast<int>(side);
   Impl& m = *impl_;
   struct Guard {
@@ -380,6 +382,11 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
   if (m.side[s].small_faces.valid()) {
     const double f[2] = {small ? small->area : -1.0, small ? small->min_area : -1.0};
     check(H5Dwrite(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
+  }
+  if (m.side[s].vertices.valid()) {
+    const double f[4] = {vertices ? static_cast<double>(vertices->evaluated) : -1.0, vertices ? vertices->max[0] : -1.0,
+                         vertices ? vertices->max[1] : -1.0, vertices ? vertices->max[2] : -1.0};
+    check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
   }
   m.flush();
   m.state[st_side_done + s] = 1;

@@ -260,7 +260,7 @@ struct RunFile::Impl {
     Id faces_sum, faces_weight, faces_max, faces_count;
     Id hist_counts, hist_area, hist_edges;
     Id verify;
-    Id small_faces;  // not in run files of metro before 0.2
+    Id small_faces, vertices;  // not in run files of metro before 0.2
     std::uint64_t faces = 0;  // of the pivot
   } side[2];
 
@@ -336,6 +336,7 @@ struct RunFile::Impl {
     sd.hist_edges = open("histogram/edges");
     sd.verify = open("verify");
     if (H5Lexists(file, (base + "/small_faces").c_str(), H5P_DEFAULT) > 0) sd.small_faces = open("small_faces");
+    if (H5Lexists(file, (base + "/vertices").c_str(), H5P_DEFAULT) > 0) sd.vertices = open("vertices");
     sd.faces = rows(sd.faces_sum);
   }
 

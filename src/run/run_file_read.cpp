@@ -151,6 +151,17 @@ RunSummary RunFile::summary() const {
         check(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
+      if (m.side[s].vertices.valid()) {
+        double f[4];
+        check(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
+        if (f[0] >= 0) {
+          VertexMaxima vm;
+          vm.evaluated = static_cast<std::uint64_t>(f[0]);
+          for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
+          r.vertices[s] = vm;
+          r.accumulator[s].add_maxima(vm);
+        }
+      }
     }
   }
   return r;

@@ -31,6 +31,7 @@ struct SideStats {
   double mean = 0, mean_positive = 0, mean_negative = 0;
   double rms = 0, rms_positive = 0, rms_negative = 0;
   double volume_positive = 0, volume_negative = 0, volume_total = 0;
+  std::uint64_t vertices_evaluated = 0;  // pivot vertices whose distance entered the maxima
 
   std::string to_json(int indent = 2) const;
   // The SIDE keys into an open JSON object.
@@ -41,6 +42,13 @@ struct SideStats {
 struct VerifyResult {
   std::uint64_t samples = 0;
   double max_abs_diff = 0;  // largest |grid distance - Embree distance|, model units
+};
+
+// The pivot's vertices evaluated (SPEC.md): how many, and the largest |e| of each class
+// (SideAccumulator::Class order: zero, positive, negative).
+struct VertexMaxima {
+  std::uint64_t evaluated = 0;
+  double max[3] = {0, 0, 0};
 };
 
 class SideAccumulator {
@@ -93,6 +101,11 @@ public:
       w_[k].add(p);
       w_[k].add(std::fma(cd, w, -p));
     }
+  }
+  // Points evaluated with no weight (the pivot's vertices): their maxima, nothing else.
+  void add_maxima(const VertexMaxima& v) {
+    for (int k = 0; k < 3; ++k)
+      if (v.max[k] > max_[k]) max_[k] = v.max[k];
   }
   void merge(const SideAccumulator& o) {
     if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly

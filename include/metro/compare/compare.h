@@ -30,6 +30,7 @@ struct SideResult {
   std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
   std::optional<VerifyResult> verify;
   std::optional<SmallFaces> small_faces;  // the pivot's faces smaller than h^2
+  std::optional<VertexMaxima> vertices;   // the pivot's vertices (in stats' maxima too)
 };
 
 struct CompareResult {

@@ -76,6 +76,8 @@ struct RunSummary {
   SideAccumulator accumulator[2];
   std::optional<VerifyResult> verify[2];
   std::optional<SmallFaces> small_faces[2];  // absent in run files of metro before 0.2
+  // The pivot's vertices, once the side is done; their maxima are in `accumulator` too.
+  std::optional<VertexMaxima> vertices[2];
 };
 
 class RunFile {
@@ -110,7 +112,7 @@ public:
   // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
   // the side done.
   void finish_side(Side side, const std::optional<VerifyResult>& verify, const std::optional<SmallFaces>& small,
-                   std::size_t memory, const std::string& tmp_dir);
+                   const std::optional<VertexMaxima>& vertices, std::size_t memory, const std::string& tmp_dir);
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
   bool side_done(Side side) const;

@@ -1,0 +1,27 @@
+#pragma once
+// Every referenced pivot vertex evaluated against the other mesh (SPEC.md, "Vertices"): its
+// distance enters the side's maxima, signed with the pivot's angle-weighted pseudo-normal
+// at the vertex (or the reference's at the nearest point), with no weight.
+
+#include <cstddef>
+#include <cstdint>
+
+#include "metro/compare/compare.h"
+#include "metro/core/control.h"
+#include "metro/core/temp_dir.h"
+#include "metro/index/nearest_index.h"
+#include "metro/ingest/triangle_store.h"
+
+namespace metro {
+
+// The pivot's vertices are its triangles' corners welded by exact coordinates (as the
+// pseudo-normals of face_grid.h match faces), found by an external sort of the corners in
+// the Morton order of their positions (within `memory` bytes, spilling to `tmp`); each
+// vertex's pseudo-normal is the sum, over its corners in (face, corner) order, of the
+// corner's angle times its face's unit normal. The vertices are then located in blocks
+// of that order, through the index's engine, on all threads. `box` is the pivot's
+// bounding box (the Morton keys' frame). Deterministic: maxima and a count.
+VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
+                               double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what);
+
+}  // namespace metro
