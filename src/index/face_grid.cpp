@@ -589,7 +589,6 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
   bool any = false;
   // The point may sit on a cell border: look in the neighbours it touches too.
   s.begin();
-  const std::uint32_t q = s.query;
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
@@ -600,10 +599,7 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
           if (point[k] < lo - kCellSlack * cell_ || point[k] > hi + kCellSlack * cell_) touches = false;
         }
         if (!touches || !s.acc.probeValue(c, cell)) continue;
-        for (std::uint32_t k = cell_begin_[cell], e = cell_begin_[cell + 1]; k < e; ++k) {
-          const std::uint32_t f = refs_[k];
-          if (s.stamp[f] == q) continue;
-          s.stamp[f] = q;
+        for_new_faces(cell, s, [&](std::uint32_t f) {
           const GridTriangle& g = tris_[f];
           const Vec3 gc[3] = {g.a, g.b, g.c};
           int ia = -1, ib = -1;
@@ -611,7 +607,7 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
             if (gc[m] == corner[va]) ia = m;
             if (vb >= 0 && gc[m] == corner[vb]) ib = m;
           }
-          if (ia < 0 || (vb >= 0 && ib < 0)) continue;
+          if (ia < 0 || (vb >= 0 && ib < 0)) return;
           const Vec3 n = unit_normal(g);
           if (vb >= 0) {
             sum += n;
@@ -621,7 +617,7 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
             if (l1 > 0 && l2 > 0) sum += n * std::acos(std::clamp(dot(e1, e2) / (l1 * l2), -1.0, 1.0));
           }
           any = true;
-        }
+        });
       }
   return any ? sum : unit_normal(t);
 }
