@@ -228,6 +228,13 @@ public:
   }
 
   const SideAccumulator& total() const { return total_; }
+  // After the last chunk: the threads' states (their index scratch, with the bricks they
+  // pin) and the chunk buffers go, before the vertex pass takes its share.
+  void release() {
+    tls_.clear();
+    for (auto& b : buffer_) std::vector<StoredTriangle>().swap(b);
+    std::vector<BlockOut>().swap(blocks_);
+  }
   void add_vertices(const VertexMaxima& v) { total_.add_maxima(v); }
   double tile() const { return tile_; }
 
@@ -307,6 +314,8 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   ctl.end();
   if (sink) sink->flush();
   // Every pivot vertex, into the maxima (after the chunks: a resume recomputes it).
+  loop.release();
+  malloc_trim(0);
   Box3 box = spec.box;
   if (box.empty()) {
     std::vector<StoredTriangle> tris;

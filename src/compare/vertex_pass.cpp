@@ -32,7 +32,7 @@ struct CornerRec {
 };
 #pragma pack(pop)
 
-constexpr std::size_t kVerticesPerBatch = std::size_t(1) << 16;  // located at once, on all threads
+constexpr std::size_t kVerticesPerBatch = std::size_t(1) << 14;  // located at once, on all threads
 constexpr std::size_t kVerticesPerBlock = 64;                    // a block of the engine
 
 void push_corners(const StoredTriangle& t, const Box3& box, ExternalSorter<CornerRec>& corners) {
