@@ -330,7 +330,7 @@ void settle_block(const Index& index, EngineState& es, const SampleBlockView& b,
     Box3 box;
     for (std::uint32_t k = s0; k < s1; ++k) box.add(es.samples[k].p);
     const Vec3 ext = box.size();
-    if (std::max({ext.x, ext.y, ext.z}) <= tile) {
+    if (std::max({ext.x, ext.y, ext.z}) <= tile || !b.faces) {  // (a view of points has no faces)
       Box3 merged = open;
       merged.add(box);
       const Vec3 m = merged.size();

@@ -26,7 +26,7 @@ namespace metro {
 // The samples of a block of consecutive pivot faces (store order), as sample_block gives
 // them: face f's samples are samples[face_begin[f], face_begin[f + 1]).
 struct SampleBlockView {
-  const StoredTriangle* faces = nullptr;
+  const StoredTriangle* faces = nullptr;  // null for points that are no face's samples (vertices)
   std::size_t count = 0;                 // faces
   const Sample* samples = nullptr;
   const std::uint32_t* face_begin = nullptr;  // count + 1 entries
