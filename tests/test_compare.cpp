@@ -124,6 +124,12 @@ TEST(Compare, WarnsWhenFacesAreSmallerThanTheStep) {
   EXPECT_NE(r.warnings[0].find("-l 40.8 "), std::string::npos) << r.warnings[0];
   o.resume = true;
   EXPECT_EQ(run_compare(o).warnings, r.warnings);
+  // Killed once the forward side is done, then resumed: the forward side comes from the
+  // run file, with its warning.
+  const std::string cmd = a + " " + b + " -s -l50 -q --json " + s.path("k.json") + " -o " + s.path("k.h5");
+  EXPECT_NE(run_metro(cmd, "METRO_TEST_SIGNAL='KILL 1 backward: sampling'").code, 0);
+  ASSERT_EQ(run_metro(cmd + " --resume").code, 0);
+  EXPECT_NE(read_file(s.path("k.json")).find("forward: 100% of a.ply"), std::string::npos) << read_file(s.path("k.json"));
   o.output.clear();
   o.resume = false;
   o.step = 10;

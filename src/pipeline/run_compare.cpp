@@ -171,29 +171,32 @@ RunIdentity identity_of(const CompareOptions& o) {
   return id;
 }
 
+namespace {
+
+// A done side of a run file, as run_side would have given it (no timing).
+SideResult side_result_of(const RunSummary& run, std::size_t s) {
+  SideResult x;
+  x.accumulator = run.accumulator[s];
+  x.stats = run.accumulator[s].stats();
+  x.h = run.h[s];
+  x.step = run.step[s];
+  x.verify = run.verify[s];
+  x.small_faces = run.small_faces[s];
+  x.vertices = run.vertices[s];
+  if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
+  return x;
+}
+
+}  // namespace
+
 CompareResult result_of(const RunSummary& run) {
   CompareResult r;
   r.a = run.a;
   r.b = run.b;
-  auto side = [&](int s) {
-    SideResult x;
-    x.accumulator = run.accumulator[s];
-    x.stats = run.accumulator[s].stats();
-    x.h = run.h[s];
-    x.step = run.step[s];
-    x.verify = run.verify[s];
-    x.vertices = run.vertices[s];
-    if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
-    return x;
-  };
-  r.forward = side(0);
+  r.forward = side_result_of(run, 0);
   if (run.identity.symmetric) {
-    r.backward = side(1);
+    r.backward = side_result_of(run, 1);
     r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
-  }
-  for (int s = 0; s < 2; ++s) {
-    SideResult* x = s == 0 ? &r.forward : (r.backward ? &*r.backward : nullptr);
-    if (x && run.small_faces[s]) x->small_faces = run.small_faces[s];
   }
   r.warnings = compare_warnings(r);
   return r;
@@ -284,14 +287,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     const TriangleStore& other = s == 0 ? *b.store : *a.store;
     SideResult res;
     if (run && run->side_done(side_of(s))) {
-      RunSummary sum = run->summary();
-      res.accumulator = sum.accumulator[s];
-      res.stats = res.accumulator.stats();
-      res.vertices = sum.vertices[s];
-      if (res.vertices) res.stats.vertices_evaluated = res.vertices->evaluated;
-      res.h = sum.h[s];
-      res.step = sum.step[s];
-      res.verify = sum.verify[s];
+      res = side_result_of(run->summary(), static_cast<std::size_t>(s));
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
