@@ -149,6 +149,7 @@ public:
     ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, sink_ != nullptr, ctl);
     chunks_ = std::move(plan.ranges);
     small_ = plan.small;
+    box_ = plan.box;
     if (sink_) chunks_ = sink_->plan(spec_.side, std::move(chunks_));
     start_ = sink_ ? sink_->committed(spec_.side) : 0;
     total_ = sink_ ? sink_->committed_accumulator(spec_.side) : SideAccumulator();
@@ -156,6 +157,7 @@ public:
   }
   const std::vector<ChunkRange>& chunks() const { return chunks_; }
   const SmallFaces& small_faces() const { return small_; }
+  const Box3& box() const { return box_; }
   std::uint64_t start() const { return start_; }
   bool direct() const { return direct_; }
   const SamplingParams& sampling() const { return sp_; }
@@ -251,6 +253,7 @@ private:
   tbb::enumerable_thread_specific<ThreadState> tls_;
   std::vector<ChunkRange> chunks_;
   SmallFaces small_;
+  Box3 box_;
   std::uint64_t start_ = 0;
   SideAccumulator total_;
   std::vector<StoredTriangle> buffer_[2];
@@ -316,15 +319,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   // Every pivot vertex, into the maxima (after the chunks: a resume recomputes it).
   loop.release();
   malloc_trim(0);
-  Box3 box = spec.box;
-  if (box.empty()) {
-    std::vector<StoredTriangle> tris;
-    for_each_block(pivot, tris, [&](std::uint64_t, const std::vector<StoredTriangle>& b) {
-      for (const auto& t : b)
-        for (const auto& v : t.v) box.add(v);
-    });
-  }
-  res.vertices = evaluate_vertices(pivot, box, *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
+  res.vertices = evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
   loop.add_vertices(*res.vertices);
   res.seconds = clock.seconds();
   res.brick_loads = index->loads();

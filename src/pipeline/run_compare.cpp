@@ -265,12 +265,10 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   spec[0].side = Side::forward;
   spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
   spec[0].diagonal = r.a.bbox_diagonal;
-  spec[0].box = r.a.bbox;
   if (o.symmetric) {
     spec[1].side = Side::backward;
     spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
     spec[1].diagonal = r.b.bbox_diagonal;
-    spec[1].box = r.b.bbox;
   }
 
   // Visual outputs come from a run file: a temporary one if -o was not given.

@@ -17,6 +17,7 @@ ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std:
   const std::uint64_t max_faces = std::uint64_t(1) << 22;
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
     for (std::size_t i = 0; i < block.size(); ++i) {
+      for (const Vec3& v : block[i].v) result.box.add(v);
       const double a = triangle_area(block[i].v);
       if (a > 0 && a < min_area) min_area = a;
       if (a < h2) small.add(a);

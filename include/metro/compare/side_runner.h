@@ -17,7 +17,6 @@ struct SideSpec {
   Side side = Side::forward;  // forward: A sampled; backward: B sampled
   double h = 0;
   double diagonal = 0;  // of the pivot
-  Box3 box;             // of the pivot (the frame of its vertices' order; empty: found by a pass)
 };
 
 // Throws what the index and the sink throw, Interrupted on Control's cancel flag (after

@@ -31,11 +31,12 @@ struct SmallFaces {
 struct ChunkPlan {
   std::vector<ChunkRange> ranges;
   SmallFaces small;
+  Box3 box;  // of every corner of the store
 };
 
 // The store cut into chunks of at most `chunk_bytes` (the triangles, and with
 // `keep_samples` their samples' and faces' rows) and at most 2^22 faces; on the way, the
-// small faces' figures.
+// small faces' figures and the store's bounding box.
 ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes, bool keep_samples,
                       const Control& ctl);
 
