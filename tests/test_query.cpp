@@ -35,17 +35,7 @@ protected:
   static std::string run() { return dir_->path("run.h5"); }
   static std::string path(const std::string& n) { return dir_->path(n); }
   static RunResult query(const std::string& args) { return run_metro("query " + run() + " " + args); }
-  static RunResult python(const std::string& code) {
-    std::string file = path("check.py");
-    write_file(file, code);
-    TempDir d("", "metro-py");
-    int status = std::system((std::string(METRO_PYTHON) + " " + file + " >" + d.file("o") + " 2>" + d.file("e")).c_str());
-    RunResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = read_file(d.file("o"));
-    r.err = read_file(d.file("e"));
-    return r;
-  }
+  static RunResult python(const std::string& code) { return run_python(code); }
   static Scratch* dir_;
 };
 Scratch* Query::dir_ = nullptr;

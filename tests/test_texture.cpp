@@ -20,15 +20,6 @@ std::vector<std::string> lines_starting(const std::string& text, const std::stri
   return out;
 }
 
-RunResult python(const Scratch& s, const std::string& code) {
-  const std::string file = s.write("check.py", code);
-  RunResult r;
-  const int status = std::system((std::string(METRO_PYTHON) + " " + file + " >" + s.path("py.out") + " 2>" + s.path("py.err")).c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_file(s.path("py.out"));
-  r.err = read_file(s.path("py.err"));
-  return r;
-}
 
 // A cube inside one 1.1 times larger: every sample's signed error is +0.05 (the outer
 // cube is outside), the top of the scale, so every sampled texel of the signed texture is
@@ -56,7 +47,7 @@ TEST(Texture, ObjMtlAndPngOfEveryFace) {
     EXPECT_LE(v, 1);
   }
   // The texels: blue (+0.05 at the top of the signed scale) wherever a sample is.
-  RunResult p = python(s, "import open3d as o3d, numpy as np\nim = np.asarray(o3d.io.read_image('" + s.path(maps[0].substr(7)) +
+  RunResult p = run_python("import open3d as o3d, numpy as np\nim = np.asarray(o3d.io.read_image('" + s.path(maps[0].substr(7)) +
                               "'))\nblue = np.all(im[:, :, :3] == [0, 0, 255], axis=2).sum()\n"
                               "red = np.all(im[:, :, :3] == [255, 0, 0], axis=2).sum()\nprint(blue > 1000, red)\n");
   EXPECT_EQ(p.out, "True 0\n") << p.err;
