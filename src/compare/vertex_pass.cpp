@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
@@ -55,7 +56,7 @@ void push_corners(const StoredTriangle& t, const Box3& box, ExternalSorter<Corne
 struct ThreadMaxima {
   std::unique_ptr<NearestIndex::Scratch> scratch;
   std::vector<double> error;
-  std::vector<std::uint32_t> begin;
+  std::vector<std::uint32_t> begin;  // 0, 1, ..., kVerticesPerBlock: a sample a "face"
   double max[3] = {0, 0, 0};
   std::uint64_t tested = 0;
 };
@@ -69,8 +70,6 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
     ThreadMaxima& t = tls.local();
     for (std::size_t b0 = r.begin(); b0 < r.end(); b0 += kVerticesPerBlock) {
       const std::size_t m = std::min(kVerticesPerBlock, r.end() - b0);
-      t.begin.resize(m + 1);
-      for (std::size_t i = 0; i <= m; ++i) t.begin[i] = static_cast<std::uint32_t>(i);
       t.error.resize(m);
       // A vertex is a "face" of one sample, never larger than a tile: the engine reads no
       // triangle of the view.
@@ -100,6 +99,8 @@ VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, cons
   tbb::enumerable_thread_specific<ThreadMaxima> tls([&] {
     ThreadMaxima t;
     t.scratch = index.make_scratch();
+    t.begin.resize(kVerticesPerBlock + 1);
+    std::iota(t.begin.begin(), t.begin.end(), 0u);
     return t;
   });
   VertexMaxima out;
