@@ -25,6 +25,21 @@
 
 namespace metro {
 
+namespace {
+
+// Before any other HDF5 call, once for the process (here, not in the shared header, so that
+// it runs once): no error stack printed, and nothing flushed by an atexit handler — a run
+// file whose writes failed must stay as its last commit left it.
+struct Quiet {
+  Quiet() {
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+};
+const Quiet quiet_hdf5;
+
+}  // namespace
+
 // ---------------------------------------------------------------------------------------
 // Identity
 

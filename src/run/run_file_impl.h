@@ -35,16 +35,6 @@ inline std::string hdf5_message() {
   return m;
 }
 
-// Before any other call: no error stack printed, and nothing flushed by an atexit
-// handler — a run file whose writes failed must stay as its last commit left it.
-struct Quiet {
-  Quiet() {
-    H5dont_atexit();
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-};
-const Quiet quiet_hdf5;
-
 // An hid_t that closes itself.
 class Id {
 public:
