@@ -23,6 +23,7 @@ add_library(metro_core STATIC
   index/face_grid.cpp
   index/embree_index.cpp
   accumulate/side_stats.cpp
+  accumulate/bound_stats.cpp
   index/nearest_index.cpp
   index/memory_index.cpp
   index/bin_query.cpp
@@ -31,6 +32,7 @@ add_library(metro_core STATIC
   compare/side_runner.cpp
   compare/verify.cpp
   compare/vertex_pass.cpp
+  compare/face_bounds.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp
   compare/report.cpp

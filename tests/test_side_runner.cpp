@@ -67,6 +67,7 @@ TEST(SideRunner, ChunksCoverThePivotInOrderAndAddUp) {
   EXPECT_EQ(r.chunks, sink.chunks.size());
   std::uint64_t next_face = 0, samples = 0;
   SideAccumulator sum;
+  BoundStats bounds;
   for (std::size_t k = 0; k < sink.chunks.size(); ++k) {
     const ChunkSamples& c = sink.chunks[k];
     EXPECT_EQ(c.index, k);
@@ -81,14 +82,25 @@ TEST(SideRunner, ChunksCoverThePivotInOrderAndAddUp) {
     std::uint64_t counted = 0;
     for (std::uint32_t n : c.faces.count) counted += n;
     EXPECT_EQ(counted, c.samples.size());
+    // With bounds, every face has a row, its certified bound at least its lower one.
+    EXPECT_EQ(c.faces.size(), c.range.count);
+    ASSERT_EQ(c.faces.upper.size(), c.faces.size());
+    for (std::size_t i = 0; i < c.faces.size(); ++i) EXPECT_GE(c.faces.upper[i], c.faces.max[i]);
     sum.merge(c.accumulator);
+    bounds.merge(c.certified);
   }
   EXPECT_EQ(next_face, p.a.store->size());
   EXPECT_EQ(samples, r.stats.samples);
   ASSERT_TRUE(r.vertices);
+  ASSERT_TRUE(r.bounds);
+  EXPECT_EQ(bounds.upper, r.bounds->upper);
+  EXPECT_EQ(bounds.points, r.bounds->points);
   sum.add_maxima(*r.vertices);  // the side's figures have its vertices' maxima too
+  sum.add_maxima(VertexMaxima{0, {bounds.max[0], bounds.max[1], bounds.max[2]}});  // and the bound's points'
   SideStats figures = sum.stats();
   figures.vertices_evaluated = r.vertices->evaluated;
+  figures.upper = bounds.upper;
+  EXPECT_GE(*figures.upper, figures.max);
   EXPECT_EQ(figures.to_json(), r.stats.to_json());  // the same exact sums
   EXPECT_EQ(r.vertices->evaluated, p.a.stats.vertices);
   EXPECT_GE(sink.flushes, 1);

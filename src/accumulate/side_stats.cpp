@@ -118,6 +118,9 @@ void SideStats::write_fields(JsonWriter& j) const {
   j.field("volume_positive", volume_positive);
   j.field("volume_negative", volume_negative);
   j.field("volume_total", volume_total);
+  j.key("upper");
+  if (upper) j.value(*upper);
+  else j.null();
   j.field("vertices_evaluated", vertices_evaluated);
 }
 

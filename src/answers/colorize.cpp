@@ -43,7 +43,7 @@ namespace {
 #pragma pack(push, 1)
 struct FaceRow {
   std::uint64_t face;
-  double sum, weight;
+  double sum, weight, upper;
   std::uint32_t count;
   bool operator<(const FaceRow& o) const { return face < o.face; }
 };
@@ -69,39 +69,42 @@ std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
   return p;
 }
 
-// Each face's sum |e| w, sum w and count, in face order: the side's face datasets once it
-// is done; for a partial run, the committed chunks' rows, sorted.
+// Each face's sum |e| w, sum w, count and certified upper bound, in face order: the side's
+// face datasets once it is done; for a partial run, the committed chunks' rows, sorted.
 class FaceRows {
 public:
   FaceRows(const RunFile& run, Side side, bool done, std::size_t memory, TempDir& tmp)
       : run_(run), side_(side), done_(done), sorter_(memory, tmp, "face-rows") {
     if (done) return;
     std::vector<std::uint64_t> f;
-    std::vector<double> s, w, m;
+    std::vector<double> s, w, m, u;
     std::vector<std::uint32_t> c;
     const std::uint64_t n = run.chunk_face_rows(side);
     for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
-      run.read_chunk_faces(side, first, k, f, s, w, m, c);
-      for (std::size_t i = 0; i < k; ++i) sorter_.push({f[i], s[i], w[i], c[i]});
+      run.read_chunk_faces(side, first, k, f, s, w, m, c, u);
+      for (std::size_t i = 0; i < k; ++i) sorter_.push({f[i], s[i], w[i], u[i], c[i]});
     });
     sorter_.finish();
     have_ = sorter_.next(next_);
   }
   // The rows of faces [first, first + n).
   void read(std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
-            std::vector<std::uint32_t>& count) {
+            std::vector<std::uint32_t>& count, std::vector<double>& upper) {
     if (done_) {
       run_.read_faces(side_, first, n, sum, weight, max_, count);
+      if (!run_.read_face_upper(side_, first, n, upper)) upper.assign(n, 0);
       return;
     }
     sum.assign(n, 0);
     weight.assign(n, 0);
     count.assign(n, 0);
+    upper.assign(n, 0);
     while (have_ && next_.face < first + n) {
       if (next_.face >= first) {
         sum[next_.face - first] = next_.sum;
         weight[next_.face - first] = next_.weight;
         count[next_.face - first] = next_.count;
+        upper[next_.face - first] = next_.upper;
       }
       have_ = sorter_.next(next_);
     }
@@ -123,25 +126,26 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
   TempDir tmp(o.tmp_dir, "metro-color");
   FaceRows rows(run, o.side, sum.side_done[side_index(o.side)], static_cast<std::size_t>(o.memory / 4), tmp);
   ExternalSorter<VertexValue> values(static_cast<std::size_t>(o.memory / 4), tmp, "values");
-  // Pass 1: each face's mean error to its corners. Soups (STL) have no shared vertices:
-  // their corners are written apart, each with its face's colour.
+  // Pass 1: each face's mean error (or its upper bound) to its corners. Soups (STL) have no
+  // shared vertices: their corners are written apart, each with its face's colour.
+  const bool by_upper = o.mode == ColorMode::upper;
   std::uint64_t corners = 0;
   bool soup = false;
   {
     auto reader = open_mesh(mesh);
     soup = reader->soup();
     MeshChunk chunk;
-    std::vector<double> fsum, fw;
+    std::vector<double> fsum, fw, fup;
     std::vector<std::uint32_t> fcount;
     ctl.begin("colours: faces of " + mesh, reader->bytes_total(), "bytes");
     std::uint64_t face = 0;
     while (reader->next(chunk, kReadChunk)) {
       const std::size_t nf = chunk.faces.size() + chunk.soup.size();
       if (face + nf > stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
-      rows.read(face, nf, fsum, fw, fcount);
+      rows.read(face, nf, fsum, fw, fcount, fup);
       for (std::size_t i = 0; i < nf; ++i) {
-        if (fcount[i] == 0) continue;
-        const double value = fsum[i] / fw[i];
+        if (!by_upper && fcount[i] == 0) continue;
+        const double value = by_upper ? fup[i] : fsum[i] / fw[i];
         for (int k = 0; k < 3; ++k) {
           const std::uint64_t v = soup ? 3 * (face + i) + static_cast<std::uint64_t>(k) : chunk.faces[i][k];
           values.push({static_cast<std::uint32_t>(v), value});
@@ -156,11 +160,14 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     if (face != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
   }
   values.finish();
-  // Pass 2: the mesh again, each vertex with the mean of its faces' values.
+  // Pass 2: the mesh again, each vertex with the mean of its faces' values (the largest, by
+  // upper bound: what no point of those faces exceeds).
   detail::PlyLayout layout;
   layout.double_coords = !stats.float_coordinates;
   layout.color = layout.quality = true;
-  layout.comments = {"metro per-vertex error: quality = mean error of the incident faces, colour top " + std::to_string(top)};
+  layout.comments = {std::string(by_upper ? "metro per-vertex certified bound: quality = largest upper bound of the incident faces"
+                                          : "metro per-vertex error: quality = mean error of the incident faces") +
+                     ", colour top " + std::to_string(top)};
   const std::uint64_t nv = soup ? corners : stats.vertices;
   detail::PlyWriter out(o.out, layout, nv, stats.faces);
   VertexValue next{};
@@ -170,11 +177,11 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     std::uint32_t n = 0;
     while (have && next.v < v) have = values.next(next);
     while (have && next.v == v) {
-      total += next.value;
+      total = by_upper ? std::max(total, next.value) : total + next.value;
       ++n;
       have = values.next(next);
     }
-    if (n) mean = total / n;
+    if (n) mean = by_upper ? total : total / n;
     return n > 0;
   };
   const std::uint8_t grey[3] = {128, 128, 128};
@@ -231,8 +238,12 @@ void colorize(const RunFile& run, const ColorizeOptions& o, const Control& ctl) 
   if (!sum.side_done[side_index(o.side)] && !o.partial)
     throw MismatchError(run.path() + ": the " + std::string(side_name(o.side)) +
                         " side is not complete (resume it, or colour what is committed with --partial)");
-  const double top = o.max_error ? *o.max_error : sum.accumulator[side_index(o.side)].stats().max;
-  if (o.mode == ColorMode::vertex) return colorize_vertices(run, sum, o, top, ctl);
+  const std::size_t s = side_index(o.side);
+  if (o.mode == ColorMode::upper && !sum.bounds[s])
+    throw UsageError("--mode upper needs the certified bounds, and this run was made with --no-bounds");
+  const double top = o.max_error ? *o.max_error
+                                 : (o.mode == ColorMode::upper ? sum.bounds[s]->upper : sum.accumulator[s].stats().max);
+  if (o.mode == ColorMode::vertex || o.mode == ColorMode::upper) return colorize_vertices(run, sum, o, top, ctl);
   if (sum.identity.montecarlo)
     throw UsageError("error textures need the raster of scan conversion; this run used Monte Carlo sampling (-r)");
   detail::write_texture(run, sum, o, pivot_path(sum, o), top, ctl);

@@ -236,27 +236,56 @@ SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, cons
 // ---- above ----
 
 namespace {
+// The faces with a sample above the threshold (visited in face order, each once) and the
+// samples' count and area; with `possible`, the faces whose certified upper bound is above
+// it instead (the committed chunks' rows for a partial run), a list that misses none.
 template <class Visit>
-void for_faces_above(const RunFile& run, Side side, double threshold, std::size_t memory, const std::string& tmp_dir,
-                     const Control& ctl, ExactSum* area, std::uint64_t* samples, Visit&& visit) {
+void for_faces_above(const RunFile& run, Side side, double threshold, bool possible, std::size_t memory,
+                     const std::string& tmp_dir, const Control& ctl, ExactSum* area, std::uint64_t* samples, Visit&& visit) {
   TempDir tmp(tmp_dir, "metro-above");
   ExternalSorter<std::uint64_t> faces(memory, tmp, "faces");
   const std::uint64_t n = run.samples(side);
   SampleColumns b;
-  ctl.begin("above", n, "samples");
-  for (std::uint64_t first = 0; first < n; first += kBlock) {
-    const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
-    run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::face);
-    for (std::size_t i = 0; i < k; ++i) {
-      if (!(std::fabs(b.distance[i]) > threshold)) continue;
-      if (area) area->add(b.weight[i]);
-      if (samples) ++*samples;
-      faces.push(b.face[i]);
+  if (area || samples || !possible) {
+    ctl.begin("above", n, "samples");
+    for (std::uint64_t first = 0; first < n; first += kBlock) {
+      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
+      run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::face);
+      for (std::size_t i = 0; i < k; ++i) {
+        if (!(std::fabs(b.distance[i]) > threshold)) continue;
+        if (area) area->add(b.weight[i]);
+        if (samples) ++*samples;
+        if (!possible) faces.push(b.face[i]);
+      }
+      ctl.update(first + k);
+      ctl.check();
     }
-    ctl.update(first + k);
-    ctl.check();
+    ctl.end();
   }
-  ctl.end();
+  if (possible) {
+    const RunSummary sum = run.summary();
+    const std::size_t s = side_index(side);
+    if (!sum.bounds[s]) throw UsageError("--possible needs the certified bounds, and this run was made with --no-bounds");
+    std::vector<double> upper, fs, fw, fm;
+    std::vector<std::uint64_t> ids;
+    std::vector<std::uint32_t> fc;
+    if (sum.side_done[s]) {
+      const MeshStats& pivot = side == Side::forward ? sum.a : sum.b;
+      for_each_row_block(pivot.faces, [&](std::uint64_t first, std::size_t k) {
+        run.read_face_upper(side, first, k, upper);
+        for (std::size_t i = 0; i < k; ++i)
+          if (!(upper[i] <= threshold)) faces.push(first + i);  // (a NaN bound excludes nothing)
+        ctl.check();
+      });
+    } else {
+      for_each_row_block(run.chunk_face_rows(side), [&](std::uint64_t first, std::size_t k) {
+        run.read_chunk_faces(side, first, k, ids, fs, fw, fm, fc, upper);
+        for (std::size_t i = 0; i < k; ++i)
+          if (!(upper[i] <= threshold)) faces.push(ids[i]);
+        ctl.check();
+      });
+    }
+  }
   faces.finish();
   std::uint64_t f, last = ~std::uint64_t(0);
   while (faces.next(f)) {
@@ -266,11 +295,11 @@ void for_faces_above(const RunFile& run, Side side, double threshold, std::size_
 }
 }  // namespace
 
-AboveResult query_above(const RunFile& run, Side side, double threshold, std::uint64_t max_ids, std::size_t memory,
-                        const std::string& tmp_dir, const Control& ctl) {
+AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
+                        std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
   AboveResult r;
   ExactSum area;
-  for_faces_above(run, side, threshold, memory, tmp_dir, ctl, &area, &r.samples, [&](std::uint64_t f) {
+  for_faces_above(run, side, threshold, possible, memory, tmp_dir, ctl, &area, &r.samples, [&](std::uint64_t f) {
     ++r.faces;
     if (r.face_ids.size() < max_ids) r.face_ids.push_back(f);
   });
@@ -278,18 +307,21 @@ AboveResult query_above(const RunFile& run, Side side, double threshold, std::ui
   return r;
 }
 
-void write_faces_above(const RunFile& run, Side side, double threshold, const std::string& mesh, const std::string& out,
-                       std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+void write_faces_above(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
+                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
   const RunSummary sum = run.summary();
   const MeshStats& stats = side == Side::forward ? sum.a : sum.b;
   TempDir tmp(tmp_dir, "metro-above-out");
   RecordWriter<std::uint64_t> ids(tmp.file("ids"), std::size_t(1) << 20);
-  for_faces_above(run, side, threshold, memory / 2, tmp_dir, ctl, nullptr, nullptr, [&](std::uint64_t f) { ids.push(f); });
+  for_faces_above(run, side, threshold, possible, memory / 2, tmp_dir, ctl, nullptr, nullptr,
+                  [&](std::uint64_t f) { ids.push(f); });
   const std::uint64_t selected = ids.count();
   ids.close();
   detail::PlyLayout layout;
   layout.double_coords = !stats.float_coordinates;
-  layout.comments = {"metro: the faces of " + base_name(mesh) + " with a sample farther than " + format_double(threshold)};
+  layout.comments = {"metro: the faces of " + base_name(mesh) +
+                     (possible ? " whose certified upper bound exceeds " : " with a sample farther than ") +
+                     format_double(threshold)};
   auto reader = open_mesh(mesh);
   const bool soup = reader->soup();
   detail::PlyWriter w(out, layout, soup ? 3 * selected : stats.vertices, selected);

@@ -39,6 +39,7 @@ struct QueryArgs {
   unsigned bins = 256;
   std::optional<double> max_error;
   bool signed_histogram = false;
+  bool possible = false;  // above --possible
   std::string png, csv;
   // colorize / above
   std::string out;

@@ -81,7 +81,10 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     ColorizeOptions c;
     c.side = side;
     c.out = q.out;
-    c.mode = q.mode == "texture" ? ColorMode::texture : q.mode == "signed-texture" ? ColorMode::signed_texture : ColorMode::vertex;
+    c.mode = q.mode == "texture"          ? ColorMode::texture
+             : q.mode == "signed-texture" ? ColorMode::signed_texture
+             : q.mode == "upper"          ? ColorMode::upper
+                                          : ColorMode::vertex;
     c.max_error = q.max_error;
     c.mesh = q.mesh;
     c.memory = memory / 2;
@@ -89,7 +92,8 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     c.partial = q.partial;
     const bool ply = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".ply") == 0;
     const bool obj = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".obj") == 0;
-    if (c.mode == ColorMode::vertex && !ply) throw UsageError("--mode vertex writes a PLY: give --out P.ply");
+    if ((c.mode == ColorMode::vertex || c.mode == ColorMode::upper) && !ply)
+      throw UsageError("--mode " + q.mode + " writes a PLY: give --out P.ply");
     if (c.mode != ColorMode::vertex && !ply && !obj) throw UsageError("a texture is written as P.obj (+ .mtl, .png) or P.ply");
     colorize(*run, c, control);
     bar.end();
@@ -117,11 +121,13 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   }
   // above
   const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
-  AboveResult a = query_above(*run, side, q.threshold, max_ids, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
+  AboveResult a = query_above(*run, side, q.threshold, q.possible, max_ids, static_cast<std::size_t>(memory / 4), q.tmp_dir,
+                              control);
   bar.end();
   if (!q.out.empty()) {
     std::string mesh = !q.mesh.empty() ? q.mesh : (side == Side::forward ? sum.identity.mesh_a : sum.identity.mesh_b);
-    write_faces_above(*run, side, q.threshold, mesh, q.out, static_cast<std::size_t>(memory / 4), q.tmp_dir, control);
+    write_faces_above(*run, side, q.threshold, q.possible, mesh, q.out, static_cast<std::size_t>(memory / 4), q.tmp_dir,
+                      control);
   }
   if (!q.json.empty()) {
     std::string json;
@@ -130,6 +136,7 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     j.field("threshold", q.threshold);
     j.field("samples", a.samples);
     j.field("area", a.area);
+    j.field("possible", q.possible);
     j.field("faces", a.faces);
     j.key("face_ids").begin_array();
     for (auto f : a.face_ids) j.value(f);
@@ -138,8 +145,13 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     write_text_output(q.json, json + "\n");
   }
   if (q.json != "-") {
-    std::printf("%llu samples (area %s) with |error| > %s on %llu faces\n", static_cast<unsigned long long>(a.samples),
-                format_double(a.area).c_str(), format_double(q.threshold).c_str(), static_cast<unsigned long long>(a.faces));
+    if (q.possible)
+      std::printf("%llu samples (area %s) with |error| > %s; %llu faces whose certified bound exceeds it\n",
+                  static_cast<unsigned long long>(a.samples), format_double(a.area).c_str(), format_double(q.threshold).c_str(),
+                  static_cast<unsigned long long>(a.faces));
+    else
+      std::printf("%llu samples (area %s) with |error| > %s on %llu faces\n", static_cast<unsigned long long>(a.samples),
+                  format_double(a.area).c_str(), format_double(q.threshold).c_str(), static_cast<unsigned long long>(a.faces));
     if (!a.face_ids.empty()) {
       std::string ids;
       for (auto f : a.face_ids) ids += " " + std::to_string(f);

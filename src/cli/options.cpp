@@ -86,6 +86,10 @@ std::string compare_help() {
        "  -v,  --verbose            adds seconds, samples/s and faces tested per sample\n"
        "       --json PATH          machine-readable report (- = stdout)\n"
        "       --verify N           recheck N random samples a side with Embree [0]\n"
+       "       --bound-tolerance PCT\n"
+       "                            largest gap between max and its certified upper bound,\n"
+       "                            % of the pivot's bbox diagonal [0.01]\n"
+       "       --no-bounds          no certified upper bound (\"upper\": null)\n"
        "Visual outputs:\n"
        "       --color PATH         A coloured by the error: PLY per vertex, or with -b/-bs\n"
        "                            a textured OBJ (+MTL+PNG) or PLY\n"
@@ -147,6 +151,8 @@ po::options_description compare_options() {
     ("threads", po::value<std::string>(), "")
     ("seed", po::value<std::string>(), "")
     ("verify", po::value<std::string>(), "")
+    ("bound-tolerance", po::value<double>(), "")
+    ("no-bounds", "")
     ("json", po::value<std::string>(), "")
     ("color", po::value<std::string>(), "")
     ("sign-from", po::value<std::string>(), "")
@@ -236,6 +242,11 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   }
   if (vm.count("seed")) o.seed = parse_count(vm["seed"].as<std::string>(), "--seed", 0);
   if (vm.count("verify")) o.verify = parse_count(vm["verify"].as<std::string>(), "--verify", 0);
+  // Below 1e-6 % of the diagonal, the subdivision would reach the coordinates' rounding.
+  if (vm.count("bound-tolerance"))
+    o.bound_tolerance = checked(vm["bound-tolerance"].as<double>(), "--bound-tolerance", 1e-6, 100, false);
+  o.bounds = !vm.count("no-bounds");
+  if (!o.bounds && vm.count("bound-tolerance")) throw UsageError("give either --bound-tolerance or --no-bounds, not both");
   if (vm.count("json")) {
     o.json = vm["json"].as<std::string>();
     if (o.json.empty()) throw UsageError("--json needs a path (or - for stdout)");
@@ -322,10 +333,12 @@ std::string query_help() {
          "  histogram [--bins N] [--max-error E] [--signed] [--csv P] [--png P]\n"
          "                                    error distribution: N bins over [0, max] (or\n"
          "                                    [-max, max] with --signed) [256]\n"
-         "  colorize --out P.ply|P.obj [--mode vertex|texture|signed-texture] [--max-error E]\n"
-         "                                    the pivot coloured by the error\n"
+         "  colorize --out P.ply|P.obj [--mode vertex|texture|signed-texture|upper] [--max-error E]\n"
+         "                                    the pivot coloured by the error (upper: by each\n"
+         "                                    face's certified bound, a vertex by its largest)\n"
          "  region --box X0 Y0 Z0 X1 Y1 Z1    statistics of the samples inside a box\n"
-         "  above E [--out P.ply]             samples with |error| > E, their area and faces\n"
+         "  above E [--possible] [--out P.ply] samples with |error| > E, their area and faces;\n"
+         "                                    --possible: every face whose certified bound > E\n"
          "\n"
          "Common options:\n"
          "  --side forward|backward           which side [forward]; backward needs a -s run\n"
@@ -373,6 +386,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       if (q.bins > 1000000) throw UsageError("--bins must be at most 1000000");
     } else if (a == "--max-error" || a == "-e") {
       q.max_error = checked(number(need(i, a), a), a, 0, INFINITY, true);
+    } else if (a == "--possible") {
+      q.possible = true;
     } else if (a == "--signed") {
       q.signed_histogram = true;
     } else if (a == "--png") {
@@ -383,8 +398,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       q.out = need(i, a);
     } else if (a == "--mode") {
       q.mode = need(i, a);
-      if (q.mode != "vertex" && q.mode != "texture" && q.mode != "signed-texture")
-        throw UsageError("--mode must be vertex, texture or signed-texture (got '" + q.mode + "')");
+      if (q.mode != "vertex" && q.mode != "texture" && q.mode != "signed-texture" && q.mode != "upper")
+        throw UsageError("--mode must be vertex, texture, signed-texture or upper (got '" + q.mode + "')");
     } else if (a == "--mesh") {
       q.mesh = need(i, a);
     } else if (a == "--box") {

@@ -69,7 +69,24 @@ std::vector<std::string> small_face_warnings(const CompareResult& r) {
 std::vector<std::string> compare_warnings(const CompareResult& r) {
   std::vector<std::string> w = diagonal_warnings(r.a, r.b);
   for (auto& s : small_face_warnings(r)) w.push_back(std::move(s));
+  auto bound = [&](const char* name, const SideResult& s) {
+    if (!s.bounds || s.bounds->unfinished == 0) return;
+    w.push_back(std::string(name) + ": " + std::to_string(s.bounds->unfinished) +
+                " faces reached the subdivision limit of the certified bound: \"upper\" holds, but may exceed "
+                "\"max\" by more than --bound-tolerance");
+  };
+  bound("forward", r.forward);
+  if (r.backward) bound("backward", *r.backward);
   return w;
+}
+
+void set_hausdorff(CompareResult& r) {
+  r.hausdorff.reset();
+  r.hausdorff_upper.reset();
+  if (!r.backward) return;
+  r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
+  if (r.forward.stats.upper && r.backward->stats.upper)
+    r.hausdorff_upper = std::max(*r.forward.stats.upper, *r.backward->stats.upper);
 }
 
 }  // namespace metro

@@ -19,6 +19,14 @@ std::string side_object(const SideResult& s) {
   s.stats.write_fields(j);
   j.field("step", s.step);
   j.field("lattice_spacing", s.h);
+  if (s.bounds) {
+    j.key("bound").begin_object();
+    j.field("tolerance", s.bound_tolerance);
+    j.field("points_evaluated", s.bounds->points);
+    j.field("faces_subdivided", s.bounds->refined);
+    j.field("faces_at_limit", s.bounds->unfinished);
+    j.end_object();
+  }
   j.end_object();
   return out;
 }
@@ -44,10 +52,12 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   const SideStats& st = s.stats;
   if (v == Verbosity::quiet) {
     char line[320];
-    std::snprintf(line, sizeof line, "%s: samples %llu  max %s  mean %s  rms %s  E+ %s  E- %s\n", title,
+    std::snprintf(line, sizeof line, "%s: samples %llu  max %s  mean %s  rms %s  E+ %s  E- %s", title,
                   static_cast<unsigned long long>(st.samples), g(st.max).c_str(), g(st.mean).c_str(),
                   g(st.rms).c_str(), g(st.max_positive).c_str(), g(st.max_negative).c_str());
     out += line;
+    if (st.upper) out += "  upper " + g(*st.upper);
+    out += "\n";
     return;
   }
   out += std::string(title) + ": " + base_name(pivot.file) + " sampled, distances to " + base_name(other.file) + "\n";
@@ -74,6 +84,7 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   row("E+ :", st.max_positive);
   row("E- :", st.max_negative);
   row("Et :", st.max);
+  if (st.upper) row("Et<=", *st.upper);  // certified
   heading("Mean Error");
   row("E+ :", st.mean_positive);
   row("E- :", st.mean_negative);
@@ -133,6 +144,9 @@ std::string report_json(const CompareResult& r, bool with_timing) {
   j.key("hausdorff");
   if (r.hausdorff) j.value(*r.hausdorff);
   else j.null();
+  j.key("hausdorff_upper");
+  if (r.hausdorff_upper) j.value(*r.hausdorff_upper);
+  else j.null();
   j.key("verify");
   if (auto v = r.verify()) {
     j.begin_object().field("samples", v->samples).field("max_abs_diff", v->max_abs_diff).end_object();
@@ -190,6 +204,9 @@ std::string report_text(const CompareResult& r, Verbosity v) {
   if (r.hausdorff) {
     out += (v == Verbosity::quiet ? "" : "\n") + std::string("Hausdorff distance: ") + g(*r.hausdorff) + " " +
            pct(*r.hausdorff, r.a.bbox_diagonal) + " " + pct(*r.hausdorff, r.b.bbox_diagonal) + "\n";
+    if (r.hausdorff_upper)
+      out += "  certified at most:  " + g(*r.hausdorff_upper) + " " + pct(*r.hausdorff_upper, r.a.bbox_diagonal) + " " +
+             pct(*r.hausdorff_upper, r.b.bbox_diagonal) + "\n";
   }
   if (v == Verbosity::verbose) {
     char line[200];

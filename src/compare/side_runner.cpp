@@ -12,6 +12,7 @@
 #include <cmath>
 #include <future>
 
+#include "compare/face_bounds.h"
 #include "compare/verify.h"
 #include "compare/vertex_pass.h"
 #include "metro/core/error.h"
@@ -31,6 +32,16 @@ struct ThreadState {
   SampleBlock block;                  // the block's samples
   std::vector<double> error;          // signed error of each sample
   std::vector<StoredTriangle> faces;  // the block's faces, when the thread reads them from the store
+  // With bounds: each sample's nearest face, the centroids of the faces without samples
+  // (their errors and nearest faces), and the thread's bounder and figures.
+  std::vector<NearestHit> hits;
+  std::vector<Sample> centroids;
+  std::vector<Vec3> centroid_normals;
+  std::vector<std::uint32_t> centroid_begin;
+  std::vector<double> centroid_error;
+  std::vector<NearestHit> centroid_hits;
+  std::unique_ptr<FaceBounder> bounder;
+  BoundStats bounds;
 };
 
 // What one block gives to its chunk's run-file rows.
@@ -84,17 +95,60 @@ void plan_blocks(const NearestIndex& index, const std::vector<StoredTriangle>& t
 // Samples the faces [0, n) of `faces`, locates every sample, accumulates its signed error
 // into the thread's accumulator (a face at a time: its samples share one weight) and, with
 // `out`, its row and its face's aggregates.
+// The centroids of the block's faces without samples, located (with the faces' normals
+// for the sign) into ts.centroid_error and ts.centroid_hits, in face order.
+void locate_centroids(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n, SignFrom sign,
+                      double tile) {
+  const SampleBlock& b = ts.block;
+  ts.centroids.clear();
+  ts.centroid_normals.clear();
+  for (std::size_t f = 0; f < n; ++f) {
+    if (b.face_begin[f] != b.face_begin[f + 1]) continue;
+    const Triangle& v = faces[f].v;
+    ts.centroids.push_back(Sample{(v[0] + v[1] + v[2]) / 3.0, 0.0, -1, -1});
+    ts.centroid_normals.push_back(b.normals[f]);
+  }
+  const std::size_t m = ts.centroids.size();
+  ts.centroid_error.resize(m);
+  ts.centroid_hits.resize(m);
+  if (m == 0) return;
+  ts.centroid_begin.resize(m + 1);
+  for (std::size_t i = 0; i <= m; ++i) ts.centroid_begin[i] = static_cast<std::uint32_t>(i);
+  const SampleBlockView view{nullptr, m, ts.centroids.data(), ts.centroid_begin.data(), ts.centroid_normals.data(), false, 0.0};
+  index.signed_errors(view, sign, tile, *ts.scratch, ts.centroid_error.data(), ts.tested, ts.centroid_hits.data());
+}
+
+// With bounds (ts.bounder), the faces without samples get their centroid evaluated (an
+// evaluated point of the bound, not a sample), and every face its certified bound
+// (face_bounds.h), which gives it a row even without samples.
 void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n,
                        const SamplingParams& sp, SignFrom sign, double tile, BlockOut* out) {
   sample_block(faces, n, sp, ts.block);
   const SampleBlock& b = ts.block;
   ts.error.resize(b.samples.size());
+  const bool bounds = ts.bounder != nullptr;
+  if (bounds) ts.hits.resize(b.samples.size());
   const SampleBlockView view{faces, n, b.samples.data(), b.face_begin.data(), b.normals.data(), !sp.montecarlo, sp.h};
-  index.signed_errors(view, sign, tile, *ts.scratch, ts.error.data(), ts.tested);
+  index.signed_errors(view, sign, tile, *ts.scratch, ts.error.data(), ts.tested, bounds ? ts.hits.data() : nullptr);
+  if (bounds) locate_centroids(index, ts, faces, n, sign, tile);
+  std::size_t next_centroid = 0;
   for (std::size_t f = 0; f < n; ++f) {
     const StoredTriangle& t = faces[f];
     const std::uint32_t s0 = b.face_begin[f], s1 = b.face_begin[f + 1];
-    if (s0 == s1) continue;
+    FaceBound fb;
+    if (bounds) {
+      const bool own = s0 != s1;
+      const std::size_t c = own ? 0 : next_centroid++;
+      if (!own) ts.bounds.add_point(ts.centroid_error[c]);
+      fb = ts.bounder->bound(t, b.normals[f], own ? b.samples.data() + s0 : &ts.centroids[c],
+                             own ? ts.error.data() + s0 : &ts.centroid_error[c],
+                             own ? ts.hits.data() + s0 : &ts.centroid_hits[c], own ? s1 - s0 : 1, ts.bounds, ts.tested);
+      ts.bounds.upper = std::max(ts.bounds.upper, fb.upper);
+    }
+    if (s0 == s1) {
+      if (bounds && out) out->faces.add(t.face, 0, 0, fb.lower, 0, fb.upper);
+      continue;
+    }
     ts.acc.add_face(ts.error.data() + s0, s1 - s0, b.samples[s0].weight);  // one weight a face
     if (!out) continue;
     double sum = 0, wsum = 0, emax = 0;
@@ -113,12 +167,7 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
       c.raster.insert(c.raster.end(), {s.i, s.j});
       out->bounds.add(s.p);
     }
-    FaceColumns& fc = out->faces;
-    fc.face.push_back(t.face);
-    fc.sum.push_back(sum);
-    fc.weight.push_back(wsum);
-    fc.max.push_back(emax);
-    fc.count.push_back(s1 - s0);
+    out->faces.add(t.face, sum, wsum, bounds ? fb.lower : emax, s1 - s0, bounds ? fb.upper : 0.0);
   }
 }
 
@@ -141,8 +190,24 @@ public:
           ThreadState t;
           t.scratch = index_.make_scratch(o_.check_groups);
           t.acc.set_uniform_weight(uniform_);
+          if (bounds_) t.bounder = std::make_unique<FaceBounder>(index_, *t.scratch, bp_);
           return t;
         }) {}
+
+  // The certified bound of every face, with the vertices' maximum as its threshold
+  // (before the first chunk).
+  void enable_bounds(const VertexMaxima& v) {
+    bounds_ = true;
+    bp_.tolerance = o_.bound_tolerance / 100.0 * spec_.diagonal;
+    bp_.threshold = std::max({v.max[0], v.max[1], v.max[2]});
+    // A midpoint (p + q) / 2 in double is within u |p + q| / 2 of the real one on each
+    // axis: within 4e-16 of the L1 norm of the largest coordinates, with room to spare.
+    double l1 = 0;
+    for (int k = 0; k < 3; ++k) l1 += std::max(std::fabs(box_.lo[k]), std::fabs(box_.hi[k]));
+    bp_.slack = 4e-16 * l1;
+    bp_.sign = o_.sign_from;
+    bp_.tile = tile_;
+  }
 
   // The chunks, the sink's plan if it has one (resume), and what was committed before.
   void plan_chunks_and_resume(std::size_t chunk_bytes, const Control& ctl) {
@@ -153,6 +218,7 @@ public:
     if (sink_) chunks_ = sink_->plan(spec_.side, std::move(chunks_));
     start_ = sink_ ? sink_->committed(spec_.side) : 0;
     total_ = sink_ ? sink_->committed_accumulator(spec_.side) : SideAccumulator();
+    bound_total_ = sink_ ? sink_->committed_bounds(spec_.side) : BoundStats();
     total_.set_uniform_weight(uniform_);  // every scan-conversion sample's weight
   }
   const std::vector<ChunkRange>& chunks() const { return chunks_; }
@@ -217,8 +283,11 @@ public:
       ts.acc.set_uniform_weight(uniform_);
       faces_tested += ts.tested;
       ts.tested = 0;
+      chunk.certified.merge(ts.bounds);
+      ts.bounds = BoundStats();
     }
     total_.merge(chunk.accumulator);
+    bound_total_.merge(chunk.certified);
     if (!sink_) return;
     for (BlockOut& b : blocks_) {
       chunk.samples.append(b.samples);
@@ -238,6 +307,13 @@ public:
     std::vector<BlockOut>().swap(blocks_);
   }
   void add_vertices(const VertexMaxima& v) { total_.add_maxima(v); }
+  // The bound's figures; its evaluated points into the maxima.
+  BoundStats finish_bounds() {
+    VertexMaxima points;
+    for (int k = 0; k < 3; ++k) points.max[k] = bound_total_.max[k];
+    total_.add_maxima(points);
+    return bound_total_;
+  }
   double tile() const { return tile_; }
 
 private:
@@ -256,6 +332,9 @@ private:
   Box3 box_;
   std::uint64_t start_ = 0;
   SideAccumulator total_;
+  bool bounds_ = false;
+  BoundParams bp_;
+  BoundStats bound_total_;
   std::vector<StoredTriangle> buffer_[2];
   std::vector<std::pair<std::size_t, std::size_t>> units_;  // the blocks of a chunk: face ranges
   std::vector<std::uint32_t> order_;                         // the order they are taken in
@@ -292,6 +371,14 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   const std::vector<ChunkRange>& chunks = loop.chunks();
   res.chunks = chunks.size();
   res.small_faces = loop.small_faces();
+  // Every pivot vertex, into the maxima, first: their maximum is the bound's threshold. A
+  // resume takes them from the run file.
+  if (sink) res.vertices = sink->stored_vertices(spec.side);
+  if (!res.vertices) {
+    res.vertices = evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
+    if (sink) sink->store_vertices(spec.side, *res.vertices);
+  }
+  if (o.bounds) loop.enable_bounds(*res.vertices);
   std::uint64_t expected_faces = 0, faces_done = 0;
   for (const auto& c : chunks) expected_faces += c.count;
   for (std::uint64_t k = 0; k < loop.start(); ++k) faces_done += chunks[k].count;
@@ -316,16 +403,19 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   }
   ctl.end();
   if (sink) sink->flush();
-  // Every pivot vertex, into the maxima (after the chunks: a resume recomputes it).
   loop.release();
   malloc_trim(0);
-  res.vertices = evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
   loop.add_vertices(*res.vertices);
+  if (o.bounds) res.bounds = loop.finish_bounds();
   res.seconds = clock.seconds();
   res.brick_loads = index->loads();
   res.accumulator = loop.total();
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;
+  if (res.bounds) {
+    res.stats.upper = res.bounds->upper;
+    res.bound_tolerance = o.bound_tolerance / 100.0 * spec.diagonal;
+  }
   if (o.verify > 0)
     res.verify = verify_side(pivot, other, *index, loop.sampling(), o.verify, o.seed, spec.side, plan, ctl);
   return res;

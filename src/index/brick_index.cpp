@@ -162,9 +162,9 @@ public:
   // Groups by range queries only (the bins need one grid's cells); groups of small faces
   // up to a tile, as the bricks' halos allow.
   void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
-                     std::uint64_t& tested) const override {
+                     std::uint64_t& tested, NearestHit* hits) const override {
     EngineState& es = static_cast<BrickScratch&>(s).engine;
-    settle_block(*this, es, block, sign, tile, kMergeGroups * tile, error,
+    settle_block(*this, es, block, sign, tile, kMergeGroups * tile, error, hits,
                  [&](const std::vector<std::uint32_t>& g, const BinFrame&, bool, auto& finish) {
                    settle_group(*this, es, g, tile, finish);
                  });
@@ -254,6 +254,12 @@ public:
     Brick& b = pin(static_cast<BrickScratch&>(sc), cand.part);
     b.grid->test(p, cand.local, best);
     if (best.d2 != d2 || best.face != face) best.part = cand.part;
+  }
+
+  PreparedTriangle triangle(const NearestHit& hit, Scratch& sc) const override {
+    auto& s = static_cast<BrickScratch&>(sc);
+    if (s.pinned.size() > 8 && !s.pinned.count(hit.part)) s.pinned.clear();  // (bricks of earlier groups)
+    return pin(s, hit.part).grid->triangle(hit.local);
   }
 
   Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& sc) const override {

@@ -307,7 +307,7 @@ void settle_random_bins(EngineState& es, const Triangle& t, std::uint32_t s0, st
 // which calls finish(k, hit) once for every sample k of it.
 template <class Index, class Settle>
 void settle_block(const Index& index, EngineState& es, const SampleBlockView& b, SignFrom sign, double tile, double merge,
-                  double* error, Settle&& settle) {
+                  double* error, NearestHit* hits, Settle&& settle) {
   es.samples = b.samples;
   const std::uint32_t* fb = b.face_begin;
   std::uint32_t face = 0;  // of the sample being finished (samples of a group may span faces)
@@ -315,6 +315,7 @@ void settle_block(const Index& index, EngineState& es, const SampleBlockView& b,
     while (fb[face + 1] <= k) ++face;
     while (fb[face] > k) --face;
     error[k] = signed_error(index, hit, es.hint, *es.scratch, es.samples[k].p, b.normals[face], sign);
+    if (hits) hits[k] = hit;
   };
   Box3 open;  // the group being formed from small faces
   auto flush = [&]() {

@@ -33,9 +33,9 @@ std::unique_ptr<NearestIndex::Scratch> MemoryIndex::make_scratch(bool check) con
 // A group: from the grid's cells (settle_bin), or by range queries when settle_bin
 // declines it (far from the mesh, or a reach over too many cells) or it is one sample.
 void MemoryIndex::signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
-                                std::uint64_t& tested) const {
+                                std::uint64_t& tested, NearestHit* hits) const {
   EngineState& es = static_cast<GridScratch&>(s).engine;
-  settle_block(*this, es, block, sign, tile, kMergeBins * tile, error,
+  settle_block(*this, es, block, sign, tile, kMergeBins * tile, error, hits,
                [&](const std::vector<std::uint32_t>& g, const BinFrame& frame, bool planar, auto& finish) {
                  if (g.size() > 1 && (planar ? settle_bin<true>(*this, es, g, frame, tile, finish)
                                              : settle_bin<false>(*this, es, g, frame, tile, finish)))

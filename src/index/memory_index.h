@@ -39,7 +39,8 @@ public:
     return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
   }
   void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
-                     std::uint64_t& tested) const override;
+                     std::uint64_t& tested, NearestHit* hits) const override;
+  PreparedTriangle triangle(const NearestHit& hit, Scratch&) const override { return grid_->triangle(hit.local); }
   double cell_size() const override { return grid_->cell_size(); }
   std::uint64_t parts() const override { return 1; }
   std::uint64_t memory_bytes() const override { return grid_->memory_bytes(); }

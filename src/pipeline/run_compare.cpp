@@ -46,6 +46,12 @@ public:
   }
   std::uint64_t committed(Side side) const override { return run_.committed(side); }
   SideAccumulator committed_accumulator(Side side) const override { return run_.committed_accumulator(side); }
+  BoundStats committed_bounds(Side side) const override { return run_.committed_bounds(side); }
+  std::optional<VertexMaxima> stored_vertices(Side side) const override { return run_.stored_vertices(side); }
+  void store_vertices(Side side, const VertexMaxima& v) override {
+    flush();
+    run_.store_vertices(side, v);
+  }
   std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) override {
     flush();
     return run_.plan(side, std::move(proposed));
@@ -168,6 +174,7 @@ RunIdentity identity_of(const CompareOptions& o) {
   id.sign_from = o.sign_from == SignFrom::pivot ? "pivot" : "reference";
   id.crease_angle = o.crease_angle;
   id.verify = o.verify;
+  id.bound_tolerance = o.bounds ? o.bound_tolerance : -1.0;
   return id;
 }
 
@@ -184,6 +191,11 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
   x.small_faces = run.small_faces[s];
   x.vertices = run.vertices[s];
   if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
+  x.bounds = run.bounds[s];
+  if (x.bounds) {
+    x.stats.upper = x.bounds->upper;
+    x.bound_tolerance = run.identity.bound_tolerance / 100.0 * (s == 0 ? run.a : run.b).bbox_diagonal;
+  }
   return x;
 }
 
@@ -194,10 +206,8 @@ CompareResult result_of(const RunSummary& run) {
   r.a = run.a;
   r.b = run.b;
   r.forward = side_result_of(run, 0);
-  if (run.identity.symmetric) {
-    r.backward = side_result_of(run, 1);
-    r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
-  }
+  if (run.identity.symmetric) r.backward = side_result_of(run, 1);
+  set_hausdorff(r);
   r.warnings = compare_warnings(r);
   return r;
 }
@@ -296,7 +306,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
     malloc_trim(0);
   }
-  if (o.symmetric) r.hausdorff = std::max(r.forward.stats.max, r.backward->stats.max);
+  set_hausdorff(r);
   r.warnings = compare_warnings(r);
   if (run) {
     run->finish(report_json(r, false));

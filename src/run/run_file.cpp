@@ -62,7 +62,9 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
         d("the sampling", montecarlo ? "montecarlo" : "scan conversion", o.montecarlo ? "montecarlo" : "scan conversion"),
         d("-s", symmetric ? "on" : "off", o.symmetric ? "on" : "off"), d("the seed", std::to_string(seed), std::to_string(o.seed)),
         d("--sign-from", sign_from, o.sign_from), d("the crease angle", num(crease_angle), num(o.crease_angle)),
-        d("--verify", std::to_string(verify), std::to_string(o.verify))}) {
+        d("--verify", std::to_string(verify), std::to_string(o.verify)),
+        d("the bound tolerance", bounds() ? num(bound_tolerance) : "none (--no-bounds)",
+          o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)")}) {
     if (!s.empty()) return s;
   }
   return "";
@@ -78,7 +80,7 @@ RunFile::~RunFile() {
   // left it (a resume clears its open-for-writing flags).
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
-    for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.hist_counts,
+    for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.faces_upper, &sd.hist_counts,
                   &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices})
       d->abandon();
   }
@@ -160,12 +162,18 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_dataset(file, part, base + "/faces/weight", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
       create_dataset(file, part, base + "/faces/max", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
       create_dataset(file, part, base + "/faces/count", H5T_STD_U32LE, 0, faces, kSampleChunk, true, false);
+      if (id.bounds()) create_dataset(file, part, base + "/faces/upper", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
       create_fixed(file, part, base + "/histogram/counts", H5T_STD_U64LE, kHistogramBins);
       create_fixed(file, part, base + "/histogram/area", H5T_IEEE_F64LE, kHistogramBins);
       create_fixed(file, part, base + "/histogram/edges", H5T_IEEE_F64LE, kHistogramBins + 1);
       create_fixed(file, part, base + "/verify", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/small_faces", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
+      {
+        Id v(H5Dopen2(file, (base + "/vertices").c_str(), H5P_DEFAULT));
+        const double none[4] = {-1, -1, -1, -1};  // not evaluated yet
+        check(H5Dwrite(v, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, none), part, "write vertices");
+      }
       Id grp(H5Gopen2(file, base.c_str(), H5P_DEFAULT));
       write_num_attr(grp, "lattice_spacing", h[s], part);
       write_num_attr(grp, "step", step[s], part);
@@ -219,6 +227,9 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
     Id root(H5Gopen2(reader->impl_->file, "/", H5P_DEFAULT));
     stored = read_identity(root, path);
     complete = reader->complete();
+    // A run file of metro before 0.3 stored its vertices after the chunks, and no bounds.
+    if (!complete && reader->impl_->dataset(0, "chunks/upper") < 0)
+      throw MismatchError(path + ": made by a metro before 0.3, which this one cannot continue: start the run again");
   } catch (const ParseError& e) {
     throw MismatchError(path + ": --resume needs a metro run file: " + e.detail());
   }
@@ -288,6 +299,7 @@ void RunFile::commit(ChunkSamples&& c) {
   m.write_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.weight.data());
   m.write_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.max.data());
   m.write_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, c.faces.count.data());
+  m.write_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.upper.data());
   const std::uint64_t samples_row[2] = {n0, n}, faces_row[2] = {a0, na};
   m.write_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, c.index, 1, 2, samples_row);
   m.write_rows(m.dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, c.index, 1, 2, faces_row);
@@ -297,6 +309,9 @@ void RunFile::commit(ChunkSamples&& c) {
   m.write_rows(m.dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, c.index, 1, 6, bounds);
   const auto acc = c.accumulator.state();
   m.write_rows(m.dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, c.index, 1, SideAccumulator::kStateWords, acc.data());
+  double bs[BoundStats::kStateWords];
+  c.certified.to_state(bs);
+  m.write_rows(m.dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, c.index, 1, BoundStats::kStateWords, bs);
   // The data first, then the marker that makes it count.
   m.flush();
   m.state[st_committed + s] = static_cast<std::int64_t>(c.index + 1);
@@ -311,7 +326,7 @@ namespace {
 #pragma pack(push, 1)
 struct FaceAgg {
   std::uint64_t face;
-  double sum, weight, max;
+  double sum, weight, max, upper;
   std::uint32_t count;
   bool operator<(const FaceAgg& o) const { return face < o.face; }
 };
@@ -337,12 +352,12 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
     ExternalSorter<FaceAgg> sorter(memory, tmp, "faces");
     const auto total = static_cast<std::uint64_t>(m.state[st_aggregates + s]);
     std::vector<std::uint64_t> face(block);
-    std::vector<double> sum(block), weight(block), mx(block);
+    std::vector<double> sum(block), weight(block), mx(block), upper(block);
     std::vector<std::uint32_t> count(block);
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      read_chunk_faces(side, first, n, face, sum, weight, mx, count);
-      for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], count[i]});
+      read_chunk_faces(side, first, n, face, sum, weight, mx, count, upper);
+      for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], upper[i], count[i]});
     }
     sorter.finish();
     const std::uint64_t faces = m.side[s].faces;
@@ -355,10 +370,11 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
           sum[i] = next.sum;
           weight[i] = next.weight;
           mx[i] = next.max;
+          upper[i] = next.upper;
           count[i] = next.count;
           have = sorter.next(next);
         } else {
-          sum[i] = weight[i] = mx[i] = 0;
+          sum[i] = weight[i] = mx[i] = upper[i] = 0;
           count[i] = 0;
         }
       }
@@ -366,6 +382,7 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
       m.write_rows(m.side[s].faces_weight, H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
       m.write_rows(m.side[s].faces_max, H5T_NATIVE_DOUBLE, first, n, 0, mx.data());
       m.write_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
+      if (m.side[s].faces_upper.valid()) m.write_rows(m.side[s].faces_upper, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
     }
   }
   // The histogram of |e| over [0, max].
@@ -408,6 +425,20 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
   m.write_state();
   m.flush();
   guard.ok = true;
+}
+
+void RunFile::store_vertices(Side side, const VertexMaxima& v) {
+  Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  if (!m.side[s].vertices.valid()) return;
+  const double f[4] = {static_cast<double>(v.evaluated), v.max[0], v.max[1], v.max[2]};
+  try {
+    check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
+    m.flush();
+  } catch (...) {
+    m.failed = true;
+    throw;
+  }
 }
 
 void RunFile::finish(const std::string& report) {

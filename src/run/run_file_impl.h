@@ -110,6 +110,7 @@ struct DatasetSpec {
   hsize_t chunk;
   bool compress;
   bool extendable;
+  bool since_0_3 = false;  // absent from older run files
 };
 
 const DatasetSpec kSideDatasets[] = {
@@ -123,10 +124,12 @@ const DatasetSpec kSideDatasets[] = {
     {"chunk_faces/weight", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
     {"chunk_faces/max", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
     {"chunk_faces/count", H5T_STD_U32LE, 0, kSampleChunk, true, true},
+    {"chunk_faces/upper", H5T_IEEE_F64LE, 0, kSampleChunk, true, true, true},
     {"chunks/plan", H5T_STD_U64LE, 3, 64, false, true},
     {"chunks/samples", H5T_STD_U64LE, 2, 64, false, true},
     {"chunks/faces", H5T_STD_U64LE, 2, 64, false, true},
     {"chunks/bounds", H5T_IEEE_F64LE, 6, 64, false, true},
+    {"chunks/upper", H5T_IEEE_F64LE, BoundStats::kStateWords, 64, false, true, true},
     {"chunks/accumulator", H5T_STD_I64LE, SideAccumulator::kStateWords, 4, false, true},
 };
 
@@ -209,6 +212,7 @@ inline void write_identity(hid_t root, const RunIdentity& id, const std::string&
   write_string_attr(root, "sign_from", id.sign_from, path);
   write_num_attr(root, "crease_angle", id.crease_angle, path);
   write_num_attr(root, "verify", id.verify, path);
+  write_num_attr(root, "bound_tolerance", id.bound_tolerance, path);
 }
 
 inline RunIdentity read_identity(hid_t root, const std::string& path) {
@@ -227,6 +231,8 @@ inline RunIdentity read_identity(hid_t root, const std::string& path) {
   id.sign_from = read_string_attr(root, "sign_from", path);
   id.crease_angle = read_num_attr<double>(root, "crease_angle", path);
   id.verify = read_num_attr<std::uint64_t>(root, "verify", path);
+  // Run files of metro before 0.3 have no bounds.
+  id.bound_tolerance = H5Aexists(root, "bound_tolerance") > 0 ? read_num_attr<double>(root, "bound_tolerance", path) : -1.0;
   return id;
 }
 
@@ -248,6 +254,7 @@ struct RunFile::Impl {
     Id group;
     std::vector<Id> ds;  // kSideDatasets order
     Id faces_sum, faces_weight, faces_max, faces_count;
+    Id faces_upper;  // with bounds
     Id hist_counts, hist_area, hist_edges;
     Id verify;
     Id small_faces, vertices;  // not in run files of metro before 0.2
@@ -314,13 +321,16 @@ struct RunFile::Impl {
     sd.ds.clear();
     for (const auto& spec : kSideDatasets) {
       std::string n = base + "/" + spec.name;
-      sd.ds.emplace_back(check_id(H5Dopen2(file, n.c_str(), dapl), path, "open " + n));
+      // (Run files of metro before 0.3 have no bounds' datasets.)
+      if (spec.since_0_3 && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
+      else sd.ds.emplace_back(check_id(H5Dopen2(file, n.c_str(), dapl), path, "open " + n));
     }
     auto open = [&](const std::string& n) { return Id(check_id(H5Dopen2(file, (base + "/" + n).c_str(), dapl), path, "open " + base + "/" + n)); };
     sd.faces_sum = open("faces/sum");
     sd.faces_weight = open("faces/weight");
     sd.faces_max = open("faces/max");
     sd.faces_count = open("faces/count");
+    if (H5Lexists(file, (base + "/faces/upper").c_str(), H5P_DEFAULT) > 0) sd.faces_upper = open("faces/upper");
     sd.hist_counts = open("histogram/counts");
     sd.hist_area = open("histogram/area");
     sd.hist_edges = open("histogram/edges");

@@ -84,15 +84,53 @@ void RunFile::read_faces(Side side, std::uint64_t first, std::size_t n, std::vec
   m.read_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
 }
 
+bool RunFile::read_face_upper(Side side, std::uint64_t first, std::size_t n, std::vector<double>& upper) const {
+  const Impl& m = *impl_;
+  const Id& ds = m.side[static_cast<int>(side)].faces_upper;
+  if (!ds.valid()) return false;
+  upper.resize(n);
+  m.read_rows(ds, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
+  return true;
+}
+
+BoundStats RunFile::committed_bounds(Side side) const {
+  const int s = static_cast<int>(side);
+  const Impl& m = *impl_;
+  BoundStats b;
+  const hid_t ds = m.dataset(s, "chunks/upper");
+  if (ds < 0) return b;
+  for (std::uint64_t k = 0; k < committed(side); ++k) {
+    double st[BoundStats::kStateWords];
+    m.read_rows(ds, H5T_NATIVE_DOUBLE, k, 1, BoundStats::kStateWords, st);
+    b.merge(BoundStats::from_state(st));
+  }
+  return b;
+}
+
+std::optional<VertexMaxima> RunFile::stored_vertices(Side side) const {
+  const Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  if (!m.side[s].vertices.valid()) return std::nullopt;
+  double f[4];
+  check(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
+  if (!(f[0] >= 0)) return std::nullopt;
+  VertexMaxima vm;
+  vm.evaluated = static_cast<std::uint64_t>(f[0]);
+  for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
+  return vm;
+}
+
 std::uint64_t RunFile::chunk_face_rows(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_aggregates + static_cast<int>(side)]);
 }
 
 void RunFile::read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
                                std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
-                               std::vector<std::uint32_t>& count) const {
+                               std::vector<std::uint32_t>& count, std::vector<double>& upper) const {
   const int s = static_cast<int>(side);
   const Impl& m = *impl_;
+  upper.assign(n, 0.0);
+  if (m.dataset(s, "chunk_faces/upper") >= 0) m.read_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
   face.resize(n);
   sum.resize(n);
   weight.resize(n);
@@ -151,16 +189,14 @@ RunSummary RunFile::summary() const {
         check(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
-      if (m.side[s].vertices.valid()) {
-        double f[4];
-        check(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
-        if (f[0] >= 0) {
-          VertexMaxima vm;
-          vm.evaluated = static_cast<std::uint64_t>(f[0]);
-          for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
-          r.vertices[s] = vm;
-          r.accumulator[s].add_maxima(vm);
-        }
+      if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
+    }
+    if (r.identity.bounds()) {
+      r.bounds[s] = committed_bounds(side_of(s));
+      if (r.side_done[s]) {
+        VertexMaxima points;
+        for (int k = 0; k < 3; ++k) points.max[k] = r.bounds[s]->max[k];
+        r.accumulator[s].add_maxima(points);
       }
     }
   }

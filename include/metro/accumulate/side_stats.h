@@ -16,6 +16,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "metro/accumulate/exact_sum.h"
@@ -32,6 +33,7 @@ struct SideStats {
   double rms = 0, rms_positive = 0, rms_negative = 0;
   double volume_positive = 0, volume_negative = 0, volume_total = 0;
   std::uint64_t vertices_evaluated = 0;  // pivot vertices whose distance entered the maxima
+  std::optional<double> upper;           // certified upper bound of the side's distance (none: --no-bounds)
 
   std::string to_json(int indent = 2) const;
   // The SIDE keys into an open JSON object.

@@ -51,18 +51,20 @@ SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, cons
                              const Control& ctl = Control());
 
 // The samples with |e| > threshold: their count and area, and the sorted ids of their
-// faces (kept in `face_ids` up to `max_ids`, all of them counted).
+// faces (kept in `face_ids` up to `max_ids`, all of them counted). With `possible`, the
+// faces are those whose certified upper bound exceeds the threshold: every face that may
+// have a point above it (UsageError for a run without bounds).
 struct AboveResult {
   std::uint64_t samples = 0;
   double area = 0;
   std::uint64_t faces = 0;
   std::vector<std::uint64_t> face_ids;
 };
-AboveResult query_above(const RunFile& run, Side side, double threshold, std::uint64_t max_ids, std::size_t memory,
-                        const std::string& tmp_dir, const Control& ctl = Control());
-// Writes the faces with |e| > threshold of the pivot `mesh` as a PLY (all the pivot's
-// vertices, the selected faces).
-void write_faces_above(const RunFile& run, Side side, double threshold, const std::string& mesh, const std::string& out,
-                       std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
+AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
+                        std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
+// Writes those faces of the pivot `mesh` as a PLY (all the pivot's vertices, the selected
+// faces).
+void write_faces_above(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
+                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
 
 }  // namespace metro

@@ -3,6 +3,7 @@
 // writer thread). Called from one thread, in chunk order.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "metro/sampling/chunk.h"
@@ -16,6 +17,11 @@ public:
   // accumulators are given back.
   virtual std::uint64_t committed(Side side) const = 0;
   virtual SideAccumulator committed_accumulator(Side side) const = 0;
+  virtual BoundStats committed_bounds(Side) const { return {}; }
+  // The pivot's vertices, evaluated before the first chunk: stored at once, given back to
+  // a resume (none yet: nullopt). A sink that keeps nothing across runs need not.
+  virtual std::optional<VertexMaxima> stored_vertices(Side) const { return std::nullopt; }
+  virtual void store_vertices(Side, const VertexMaxima&) {}
   // The plan of a side: the sink may keep the one of an earlier run (resume) and return it.
   virtual std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) = 0;
   virtual void write(ChunkSamples&& chunk) = 0;

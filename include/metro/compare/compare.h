@@ -31,6 +31,8 @@ struct SideResult {
   std::optional<VerifyResult> verify;
   std::optional<SmallFaces> small_faces;  // the pivot's faces smaller than h^2
   std::optional<VertexMaxima> vertices;   // the pivot's vertices (in stats' maxima too)
+  std::optional<BoundStats> bounds;       // the certified bound (its points in stats' maxima too)
+  double bound_tolerance = 0;             // its tolerance, model units
 };
 
 struct CompareResult {
@@ -38,6 +40,7 @@ struct CompareResult {
   SideResult forward;
   std::optional<SideResult> backward;
   std::optional<double> hausdorff;
+  std::optional<double> hausdorff_upper;  // certified (with -s and bounds)
   std::vector<std::string> warnings;
   double seconds = 0;       // the whole run
   double read_seconds = 0;  // ingest of both meshes
@@ -56,6 +59,9 @@ std::vector<std::string> diagonal_warnings(const MeshStats& a, const MeshStats& 
 // that get one sample at most, drawn at random, so that the maximum may miss them): a
 // warning naming the step that would give every face a sample.
 std::vector<std::string> small_face_warnings(const CompareResult& r);
+
+// hausdorff and hausdorff_upper from the sides (none without a backward side).
+void set_hausdorff(CompareResult& r);
 
 // Every warning of a comparison, in the report's order.
 std::vector<std::string> compare_warnings(const CompareResult& r);

@@ -11,7 +11,7 @@
 
 namespace metro {
 
-enum class ColorMode { vertex, texture, signed_texture };
+enum class ColorMode { vertex, texture, signed_texture, upper };  // upper: queries only
 enum class Verbosity { quiet, normal, verbose };
 
 struct CompareOptions {
@@ -33,6 +33,8 @@ struct CompareOptions {
   unsigned threads = 0;                  // --threads (0: all cores)
   std::uint64_t seed = 0;                // --seed
   std::uint64_t verify = 0;              // --verify N
+  bool bounds = true;                    // --no-bounds turns the certified upper bound off
+  double bound_tolerance = 0.01;         // --bound-tolerance, % of the pivot's diagonal
   std::string json;                      // --json PATH, "-" = stdout
   std::string color;                     // --color PATH.ply (or .obj in the texture modes)
   SignFrom sign_from = SignFrom::pivot;  // --sign-from

@@ -73,9 +73,16 @@ public:
   // The signed error of every sample of the block into error[0, samples): its distance to
   // the nearest face, negative where the sign's normal points away from the nearest point
   // (SPEC.md). `tile` is the side of a sample group (about the other mesh's mean edge);
-  // exact distance evaluations are counted into `tested`.
+  // exact distance evaluations are counted into `tested`. With `hits`, each sample's
+  // nearest face too (hits[0, samples)).
   virtual void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
-                             std::uint64_t& tested) const = 0;
+                             std::uint64_t& tested, NearestHit* hits = nullptr) const = 0;
+  // One point's signed error, as signed_errors gives it (`normal`: the pivot's at p, not
+  // normalised), and its nearest face.
+  double signed_error_at(const Vec3& p, const Vec3& normal, SignFrom sign, Hint& hint, Scratch& s, std::uint64_t& tested,
+                         NearestHit& hit) const;
+  // The triangle of a hit (as stored: its corners are the stored coordinates).
+  virtual PreparedTriangle triangle(const NearestHit& hit, Scratch& s) const = 0;
   virtual double cell_size() const = 0;
   virtual std::uint64_t parts() const = 0;
   // Bricks read from disk so far (0 in memory): more than parts() means reloads.

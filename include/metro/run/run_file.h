@@ -56,7 +56,9 @@ struct RunIdentity {
   std::string sign_from = "pivot";
   double crease_angle = 30;
   std::uint64_t verify = 0;
+  double bound_tolerance = 0.01;  // --bound-tolerance; -1: --no-bounds
 
+  bool bounds() const { return bound_tolerance >= 0; }
   // The first difference between two identities, "" if they match.
   std::string difference(const RunIdentity& o) const;
 };
@@ -78,6 +80,9 @@ struct RunSummary {
   std::optional<SmallFaces> small_faces[2];  // absent in run files of metro before 0.2
   // The pivot's vertices, once the side is done; their maxima are in `accumulator` too.
   std::optional<VertexMaxima> vertices[2];
+  // The certified bound's figures (with bounds), the committed chunks'; once the side is
+  // done, its points' maxima are in `accumulator` too.
+  std::optional<BoundStats> bounds[2];
 };
 
 class RunFile {
@@ -103,6 +108,11 @@ public:
   // ---- writing (the sink of side_runner; one thread) ----
   std::uint64_t committed(Side side) const;
   SideAccumulator committed_accumulator(Side side) const;
+  BoundStats committed_bounds(Side side) const;
+  // The pivot's vertices, written as soon as they are evaluated (before the chunks), and
+  // read back by a resume (nullopt: not yet).
+  void store_vertices(Side side, const VertexMaxima& v);
+  std::optional<VertexMaxima> stored_vertices(Side side) const;
   // The chunk plan: the stored one if the side was planned before, else `proposed`,
   // stored.
   std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed);
@@ -131,12 +141,15 @@ public:
   // Per-face aggregates (face order) [first, first + n): sum |e| w, sum w, max |e|, count.
   void read_faces(Side side, std::uint64_t first, std::size_t n, std::vector<double>& sum, std::vector<double>& weight,
                   std::vector<double>& max, std::vector<std::uint32_t>& count) const;
+  // Per-face certified upper bounds (face order) [first, first + n); false (nothing read)
+  // for a run without bounds.
+  bool read_face_upper(Side side, std::uint64_t first, std::size_t n, std::vector<double>& upper) const;
   Histogram histogram(Side side) const;
   // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
   std::uint64_t chunk_face_rows(Side side) const;
   void read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
                         std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
-                        std::vector<std::uint32_t>& count) const;
+                        std::vector<std::uint32_t>& count, std::vector<double>& upper) const;
 
   struct Impl;
 

@@ -6,6 +6,7 @@
 #include <limits>
 #include <vector>
 
+#include "metro/accumulate/bound_stats.h"
 #include "metro/accumulate/side_stats.h"
 #include "metro/core/control.h"
 #include "metro/core/side.h"
@@ -49,6 +50,7 @@ struct ChunkSamples {
   SampleColumns samples;
   FaceColumns faces;
   SideAccumulator accumulator;  // this chunk's
+  BoundStats certified;         // its certified bound's figures (with bounds)
   Box3 bounds;                  // of its samples
 };
 

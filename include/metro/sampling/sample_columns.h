@@ -50,16 +50,27 @@ struct SampleColumns {
 
 struct FaceColumns {
   std::vector<std::uint64_t> face;
-  std::vector<double> sum, weight, max;  // sum |e| w, sum w, max |e|
+  // sum |e| w, sum w, the largest |e| evaluated on the face (samples, and with bounds the
+  // bound's points), its certified upper bound (0 without bounds)
+  std::vector<double> sum, weight, max, upper;
   std::vector<std::uint32_t> count;
-  static constexpr std::size_t kRowBytes = 8 + 8 + 8 + 8 + 4;
+  static constexpr std::size_t kRowBytes = 8 + 8 + 8 + 8 + 8 + 4;
 
   std::uint64_t size() const { return face.size(); }
+  void add(std::uint64_t f, double s, double w, double m, std::uint32_t c, double u) {
+    face.push_back(f);
+    sum.push_back(s);
+    weight.push_back(w);
+    max.push_back(m);
+    count.push_back(c);
+    upper.push_back(u);
+  }
   void append(const FaceColumns& o) {
     append_to(face, o.face);
     append_to(sum, o.sum);
     append_to(weight, o.weight);
     append_to(max, o.max);
+    append_to(upper, o.upper);
     append_to(count, o.count);
   }
 };

@@ -1,0 +1,176 @@
+#include "compare/face_bounds.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "metro/accumulate/side_stats.h"
+#include "metro/index/certified_distance.h"
+
+namespace metro {
+
+std::uint32_t FaceBounder::candidate(const NearestHit& hit) {
+  if (!cands_.empty() && cands_.back().face == hit.face) return static_cast<std::uint32_t>(cands_.size() - 1);
+  for (std::size_t i = 0; i < cands_.size(); ++i)
+    if (cands_[i].face == hit.face) return static_cast<std::uint32_t>(i);
+  cands_.push_back({hit.face, certify(index_.triangle(hit, scratch_))});
+  return static_cast<std::uint32_t>(cands_.size() - 1);
+}
+
+double FaceBounder::corners_bound(const Vec3* corners, const std::uint32_t* c, std::size_t nc, std::uint32_t& best) const {
+  double u = INFINITY;
+  best = c[0];
+  for (std::size_t j = 0; j < nc; ++j) {
+    const CertifiedTriangle& g = cands_[c[j]].tri;
+    double m = 0;
+    for (int i = 0; i < 3 && m < u; ++i) m = std::max(m, distance_upper(corners[i], g));
+    if (m < u) {
+      u = m;
+      best = c[j];
+    }
+  }
+  return u;
+}
+
+void FaceBounder::evaluate(const Vec3* pts, std::size_t m, const Vec3& normal, std::uint64_t& tested) {
+  pts_.resize(m);
+  normals_.assign(m, normal);
+  begin_.resize(m + 1);
+  std::iota(begin_.begin(), begin_.end(), 0u);
+  for (std::size_t i = 0; i < m; ++i) pts_[i] = Sample{pts[i], 0.0, -1, -1};
+  err_.resize(m);
+  hits_.resize(m);
+  // Points, not a face's samples (the engine reads no triangle of the view); neighbours,
+  // which the engine settles in groups.
+  const SampleBlockView view{nullptr, m, pts_.data(), begin_.data(), normals_.data(), false, 0.0};
+  index_.signed_errors(view, p_.sign, p_.tile, scratch_, err_.data(), tested, hits_.data());
+}
+
+namespace {
+
+// Barycentric weights (of p0, of p1) of x's projection on the triangle's plane; any
+// approximation does (they only say which part a point falls in: docs/algorithms.md).
+void barycentric(const Vec3* p, const Vec3& x, double& w0, double& w1) {
+  const Vec3 ab = p[1] - p[0], ac = p[2] - p[0], ax = x - p[0];
+  const double d00 = dot(ab, ab), d01 = dot(ab, ac), d11 = dot(ac, ac), d20 = dot(ax, ab), d21 = dot(ax, ac);
+  const double det = d00 * d11 - d01 * d01;
+  const double v = det > 0 ? (d11 * d20 - d01 * d21) / det : 1.0 / 3;
+  const double w = det > 0 ? (d00 * d21 - d01 * d20) / det : 1.0 / 3;
+  w0 = 1 - v - w;
+  w1 = v;
+}
+
+// The part of a split (Node order: at p0, at p1, at p2, the middle one) of a point with
+// weights (a, b, 1 - a - b), and its weights in that part.
+int part_of(double& a, double& b) {
+  const double c = 1 - a - b;
+  if (a >= 0.5) {
+    a = 2 * a - 1;
+    b = 2 * b;
+    return 0;
+  }
+  if (b >= 0.5) {
+    a = 2 * a;
+    b = 2 * b - 1;
+    return 1;
+  }
+  if (c >= 0.5) {
+    a = 2 * a;
+    b = 2 * b;
+    return 2;
+  }
+  const double a2 = 1 - 2 * c, b2 = 1 - 2 * a;  // the middle part is upside down
+  a = a2;
+  b = b2;
+  return 3;
+}
+
+}  // namespace
+
+FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const Sample* samples, const double* err,
+                             const NearestHit* hits, std::size_t n, BoundStats& stats, std::uint64_t& tested) {
+  cands_.clear();
+  pick_.clear();
+  refs_.clear();
+  double lower = 0;
+  const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
+  for (std::size_t i = 0; i < n; ++i) {
+    lower = std::max(lower, std::fabs(err[i]));
+    Ref r;
+    r.cand = candidate(hits[i]);
+    barycentric(corners, samples[i].p, r.a, r.b);
+    refs_.push_back(r);
+    pick_.push_back(r.cand);
+  }
+  std::sort(pick_.begin(), pick_.end());
+  pick_.erase(std::unique(pick_.begin(), pick_.end()), pick_.end());
+  std::uint32_t best = 0;
+  const double u0 = corners_bound(corners, pick_.data(), pick_.size(), best);  // stored corners: exact, no slack
+  auto target = [&] { return std::max(p_.threshold, lower) + p_.tolerance; };
+  if (u0 <= target()) return {lower, u0};
+
+  // Subdivision, a level at a time. A part's candidates are its parent's best face and
+  // the nearest faces of the points evaluated inside it: the face's samples, or for a part
+  // without any, its centroid (located, with the other such parts' of its level, in one
+  // batch; an evaluated point, which raises the lower bound).
+  ++stats.refined;
+  level_.assign(1, Node{{corners[0], corners[1], corners[2]}, best, 0, 0, static_cast<std::uint32_t>(refs_.size())});
+  double upper = 0;
+  std::uint64_t nodes = 0;
+  bool capped = false;
+  while (!level_.empty()) {
+    mid_.clear();
+    for (const Node& nd : level_)
+      if (nd.r0 == nd.r1) mid_.push_back((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0);
+    if (!mid_.empty()) evaluate(mid_.data(), mid_.size(), normal, tested);
+    std::size_t next_mid = 0;
+    split_.clear();
+    for (std::size_t k = 0; k < level_.size(); ++k) {
+      Node& nd = level_[k];
+      pick_.assign(1, nd.best);
+      if (nd.r0 == nd.r1) {
+        const double e = err_[next_mid];
+        stats.add_point(e);
+        lower = std::max(lower, std::fabs(e));
+        pick_.push_back(candidate(hits_[next_mid++]));
+      }
+      for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r)
+        if (std::find(pick_.begin(), pick_.end(), refs_[r].cand) == pick_.end()) pick_.push_back(refs_[r].cand);
+      std::uint32_t b = 0;
+      // A part's corners are computed midpoints: each level may move them by `slack`.
+      const double u = corners_bound(nd.p, pick_.data(), pick_.size(), b) + nd.depth * p_.slack;
+      ++nodes;
+      if (u <= target() || nodes + 4 * split_.size() >= p_.node_cap) {
+        capped |= u > target();
+        upper = std::max(upper, u);
+        continue;
+      }
+      nd.best = b;
+      split_.push_back(k);
+    }
+    next_.clear();
+    next_refs_.clear();
+    for (std::size_t k : split_) {
+      const Node& nd = level_[k];
+      const Vec3 m[3] = {(nd.p[0] + nd.p[1]) * 0.5, (nd.p[1] + nd.p[2]) * 0.5, (nd.p[2] + nd.p[0]) * 0.5};
+      // (p0, m01, m20), (m01, p1, m12), (m20, m12, p2), (m01, m12, m20)
+      const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
+      for (int q = 0; q < 4; ++q) {
+        const auto r0 = static_cast<std::uint32_t>(next_refs_.size());
+        for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
+          Ref x = refs_[r];
+          if (part_of(x.a, x.b) == q) next_refs_.push_back(x);
+        }
+        next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, r0,
+                             static_cast<std::uint32_t>(next_refs_.size())});
+      }
+    }
+    level_.swap(next_);
+    refs_.swap(next_refs_);
+  }
+  if (capped) ++stats.unfinished;
+  // Both are certified; the parts' is the finer one but for roundings.
+  return {lower, std::min(u0, upper)};
+}
+
+}  // namespace metro

@@ -1,0 +1,92 @@
+#pragma once
+// The certified upper bound of a side's one-sided distance, face by face (SPEC.md,
+// "Bounds"; docs/algorithms.md, "Certified bounds").
+//
+// For one reference triangle g the distance d(., g) is convex, so over a pivot triangle T it
+// is largest at a corner, and e(x, S2) <= d(x, g) for every x: sup_T e <= min over
+// candidates g of max over T's corners of d(corner, g) (each d rounded up:
+// certified_distance.h). The candidates are the faces that T's samples found nearest (or,
+// for a face without samples, its centroid's). Where that bound exceeds the target
+// max(threshold, the face's own lower bound) + tolerance, T is split in four at its edges'
+// midpoints and each part bounded the same way, with its corners' nearest faces and its
+// parent's best face as candidates; each new corner is an evaluated point, which raises
+// the lower bound. `threshold` is a lower bound of the side's maximum known before any
+// face is bounded (the pivot's vertices), so that every face's result depends on that face
+// alone: the same bits for any chunking, thread count or resume.
+
+#include <cstdint>
+#include <vector>
+
+#include "metro/accumulate/bound_stats.h"
+#include "metro/core/side.h"
+#include "metro/index/certified_distance.h"
+#include "metro/index/nearest_index.h"
+
+namespace metro {
+
+struct BoundParams {
+  double tolerance = 0;  // model units (> 0)
+  double threshold = 0;  // a lower bound of the side's maximum: the vertices'
+  double slack = 0;      // per level of subdivision: how far a computed midpoint may be from the real one
+  SignFrom sign = SignFrom::pivot;
+  double tile = 0;
+  std::uint64_t node_cap = std::uint64_t(1) << 16;  // parts of one face bounded at most
+};
+
+struct FaceBound {
+  double lower = 0, upper = 0;
+};
+
+// One thread's bounder (its buffers are reused from face to face).
+class FaceBounder {
+public:
+  FaceBounder(const NearestIndex& index, NearestIndex::Scratch& scratch, const BoundParams& params)
+      : index_(index), scratch_(scratch), p_(params) {}
+
+  // Face t (unnormalised normal `normal`), whose n >= 1 evaluated points samples[0, n) (its
+  // samples, or its centroid) have signed errors err[0, n) and nearest faces hits[0, n).
+  FaceBound bound(const StoredTriangle& t, const Vec3& normal, const Sample* samples, const double* err,
+                  const NearestHit* hits, std::size_t n, BoundStats& stats, std::uint64_t& tested);
+
+private:
+  struct Candidate {
+    std::uint32_t face;
+    CertifiedTriangle tri;
+  };
+  struct Node {
+    Vec3 p[3];
+    std::uint32_t best;  // the parent's best candidate (index into cands_)
+    int depth;
+    std::uint32_t r0, r1;  // its evaluated points: refs_[r0, r1)
+  };
+  // An evaluated point of the face: its nearest face (index into cands_) and its weights
+  // (of the part's first and second corner) in the part it falls in.
+  struct Ref {
+    std::uint32_t cand;
+    double a, b;
+  };
+  static constexpr std::size_t kNodeCandidates = 16;  // a part's candidates, at most
+  std::uint32_t candidate(const NearestHit& hit);
+  // min over the candidates `c` of max over the corners of d_up(corner, g): the bound and
+  // the candidate that gives it.
+  double corners_bound(const Vec3* corners, const std::uint32_t* c, std::size_t nc, std::uint32_t& best) const;
+  // Evaluates m points (signed errors with the face's normal); their nearest faces into hits_.
+  void evaluate(const Vec3* pts, std::size_t m, const Vec3& normal, std::uint64_t& tested);
+
+  const NearestIndex& index_;
+  NearestIndex::Scratch& scratch_;
+  BoundParams p_;
+  std::vector<Candidate> cands_;
+  std::vector<std::uint32_t> pick_;
+  std::vector<Node> level_, next_;
+  std::vector<std::size_t> split_;  // the level's parts to split
+  std::vector<Ref> refs_, next_refs_;
+  std::vector<Vec3> mid_;
+  std::vector<Sample> pts_;
+  std::vector<Vec3> normals_;
+  std::vector<std::uint32_t> begin_;
+  std::vector<double> err_;
+  std::vector<NearestHit> hits_;
+};
+
+}  // namespace metro
