@@ -128,8 +128,8 @@ TEST(RunFile, SuperblockChecksumIsLookup3) {
   EXPECT_FALSE(clear_hdf5_status_flags(c));  // not HDF5
 }
 
-// SIGKILL at ten random instants (one during the ingest), each run resumed: the result
-// is bit for bit that of a run never interrupted.
+// SIGKILL at points of the run's progress (the ingest, a side's vertices, its chunks), each
+// run resumed: the result is bit for bit that of a run never interrupted, faces/upper too.
 TEST(RunFile, KilledRunsResumeToTheSameBits) {
   if (!have_datasets()) GTEST_SKIP();
   Scratch s;
@@ -142,6 +142,7 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
   // so every run moves the file on.
   const std::vector<std::string> points = {"KILL 1 reading", "KILL 2 reading",
                                            "KILL 2 forward: sampling", "KILL 2 forward: sampling", "KILL 2 forward: sampling",
+                                           "KILL 1 backward: vertices",
                                            "KILL 2 backward: sampling", "KILL 2 backward: sampling", "KILL 2 backward: sampling",
                                            "KILL 5 backward: sampling"};
   int kills = 0, killed_with_file = 0;
@@ -152,8 +153,8 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
     kills += code == 128 + SIGKILL;
     killed_with_file += file_exists(s.path("k.h5"));
   }
-  EXPECT_EQ(kills, 9);
-  EXPECT_GE(killed_with_file, 7);
+  EXPECT_EQ(kills, 10);
+  EXPECT_GE(killed_with_file, 8);
   const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e")));
   ASSERT_EQ(code, 0) << read_file(s.path("e"));
   expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
