@@ -24,6 +24,7 @@ add_library(metro_core STATIC
   index/embree_index.cpp
   accumulate/side_stats.cpp
   accumulate/bound_stats.cpp
+  accumulate/percentiles.cpp
   index/nearest_index.cpp
   index/memory_index.cpp
   index/bin_query.cpp

@@ -22,6 +22,7 @@ add_executable(metro_tests
   test_mesh_stats.cpp
   test_report.cpp
   test_bounds.cpp
+  test_percentiles.cpp
 )
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
 target_compile_definitions(metro_tests PRIVATE

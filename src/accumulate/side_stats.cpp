@@ -122,6 +122,14 @@ void SideStats::write_fields(JsonWriter& j) const {
   if (upper) j.value(*upper);
   else j.null();
   j.field("vertices_evaluated", vertices_evaluated);
+  j.key("percentiles");
+  if (percentiles.empty()) {
+    j.null();
+  } else {
+    j.begin_object();
+    for (const auto& [label, v] : percentiles) j.field(label, v);
+    j.end_object();
+  }
 }
 
 }  // namespace metro

@@ -56,6 +56,17 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
 
   if (q.what == "summary") {
     CompareResult r = result_of(sum);
+    if (!q.percentiles.empty()) {
+      std::vector<PercentileSpec> ps;
+      for (const auto& t : q.percentiles) ps.push_back(parse_percentile(t));
+      auto redo = [&](SideResult& s, Side which) {
+        const std::vector<double> v = run->percentiles(which, ps, static_cast<std::size_t>(memory / 2));
+        s.stats.percentiles.clear();
+        for (std::size_t k = 0; k < ps.size(); ++k) s.stats.percentiles.push_back({ps[k].label, v[k]});
+      };
+      redo(r.forward, Side::forward);
+      if (r.backward) redo(*r.backward, Side::backward);
+    }
     std::string json = report_json(r, false);
     if (!note.empty()) json.insert(json.find_last_of('}'), ",\n  \"partial\": \"" + note + "\"\n");
     if (!q.json.empty()) write_text_output(q.json, json);

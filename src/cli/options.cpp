@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "cli.h"
+#include "metro/accumulate/percentiles.h"
 #include "metro/core/error.h"
 #include "metro/io/input_file.h"
 #include "metro/core/memory_budget.h"
@@ -329,7 +330,8 @@ std::string query_help() {
          "Answers questions about a finished run (metro A B -o RUN.h5) from the file alone;\n"
          "colorize and above --out also read the pivot mesh named in the file (or --mesh).\n"
          "\n"
-         "  summary                           the report again (text, or --json)\n"
+         "  summary [--percentiles P,...]     the report again (text, or --json); with other\n"
+         "                                    percentiles of |e| than 50,90,95,99,99.9\n"
          "  histogram [--bins N] [--max-error E] [--signed] [--csv P] [--png P]\n"
          "                                    error distribution: N bins over [0, max] (or\n"
          "                                    [-max, max] with --signed) [256]\n"
@@ -386,6 +388,15 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       if (q.bins > 1000000) throw UsageError("--bins must be at most 1000000");
     } else if (a == "--max-error" || a == "-e") {
       q.max_error = checked(number(need(i, a), a), a, 0, INFINITY, true);
+    } else if (a == "--percentiles") {
+      const std::string list = need(i, a);
+      std::size_t from = 0;
+      while (from <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', from), list.size());
+        q.percentiles.push_back(list.substr(from, comma - from));
+        parse_percentile(q.percentiles.back());  // a usage error now, not after reading the file
+        from = comma + 1;
+      }
     } else if (a == "--possible") {
       q.possible = true;
     } else if (a == "--signed") {

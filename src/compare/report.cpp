@@ -93,6 +93,14 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   row("E+ :", st.rms_positive);
   row("E- :", st.rms_negative);
   row("Et :", st.rms);
+  if (!st.percentiles.empty()) {
+    heading("Percentiles of |e|, by area");
+    for (const auto& [label, value] : st.percentiles) {
+      std::snprintf(line, sizeof line, "| %-5s %-12s %-12s %-12s |\n", (label + "%").c_str(), g(value).c_str(),
+                    pct(value, da).c_str(), pct(value, db).c_str());
+      out += line;
+    }
+  }
   heading("Volume of Difference");
   std::snprintf(line, sizeof line, "| %-4s %-39s |\n", "V+ :", g(st.volume_positive).c_str());
   out += line;

@@ -13,6 +13,7 @@
 #include <future>
 
 #include "compare/face_bounds.h"
+#include "compare/value_spill.h"
 #include "compare/verify.h"
 #include "compare/vertex_pass.h"
 #include "metro/core/error.h"
@@ -42,6 +43,9 @@ struct ThreadState {
   std::vector<NearestHit> centroid_hits;
   std::unique_ptr<FaceBounder> bounder;
   BoundStats bounds;
+  // Without a run file: every sample's (e, w), for the percentiles.
+  bool keep_values = false;
+  std::vector<ErrorWeight> values;
 };
 
 // What one block gives to its chunk's run-file rows.
@@ -150,6 +154,8 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
       continue;
     }
     ts.acc.add_face(ts.error.data() + s0, s1 - s0, b.samples[s0].weight);  // one weight a face
+    if (ts.keep_values)
+      for (std::uint32_t m = s0; m < s1; ++m) ts.values.push_back({ts.error[m], b.samples[m].weight});
     if (!out) continue;
     double sum = 0, wsum = 0, emax = 0;
     SampleColumns& c = out->samples;
@@ -175,9 +181,10 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
 // buffers. Its steps are the member functions; run_side is the loop over chunks.
 class SideLoop {
 public:
+  // Without a sink, `spill` keeps the samples' errors and weights for the percentiles.
   SideLoop(const TriangleStore& pivot, const SideSpec& spec, const CompareOptions& o, ChunkSink* sink,
-           const NearestIndex& index)
-      : pivot_(pivot), spec_(spec), o_(o), sink_(sink), index_(index), sp_(sampling_params(spec, o)),
+           const NearestIndex& index, ValueSpill* spill)
+      : pivot_(pivot), spec_(spec), o_(o), sink_(sink), spill_(spill), index_(index), sp_(sampling_params(spec, o)),
         uniform_(o.montecarlo ? 0.0 : spec.h * spec.h),
         // Sample groups are tiles of about the other mesh's mean edge length
         // (docs/algorithms.md).
@@ -191,6 +198,7 @@ public:
           t.scratch = index_.make_scratch(o_.check_groups);
           t.acc.set_uniform_weight(uniform_);
           if (bounds_) t.bounder = std::make_unique<FaceBounder>(index_, *t.scratch, bp_);
+          t.keep_values = spill_ != nullptr;
           return t;
         }) {}
 
@@ -285,6 +293,10 @@ public:
       ts.tested = 0;
       chunk.certified.merge(ts.bounds);
       ts.bounds = BoundStats();
+      if (spill_) {
+        spill_->append(ts.values);
+        ts.values.clear();
+      }
     }
     total_.merge(chunk.accumulator);
     bound_total_.merge(chunk.certified);
@@ -321,6 +333,7 @@ private:
   const SideSpec& spec_;
   const CompareOptions& o_;
   ChunkSink* sink_;
+  ValueSpill* spill_;
   const NearestIndex& index_;
   const SamplingParams sp_;
   const double uniform_;
@@ -353,6 +366,17 @@ std::unique_ptr<NearestIndex> build_index(const TriangleStore& other, const Comp
 
 }  // namespace
 
+std::vector<std::pair<std::string, double>> side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl,
+                                                             const char* what) {
+  ctl.begin(std::string(what) + ": percentiles", 0, "");
+  const std::vector<PercentileSpec> ps = default_percentiles();
+  const std::vector<double> v = exact_percentiles(pass, ps, std::max<std::size_t>(memory / 16, std::size_t(1) << 16));
+  ctl.end();
+  std::vector<std::pair<std::string, double>> out;
+  for (std::size_t k = 0; k < ps.size(); ++k) out.push_back({ps[k].label, v[k]});
+  return out;
+}
+
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
                     const CompareOptions& o, const MemoryPlan& plan, TempDir& scratch, const Control& ctl,
                     ChunkSink* sink) {
@@ -366,7 +390,9 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   res.cell_size = index->cell_size();
   res.bricks = index->parts();
 
-  SideLoop loop(pivot, spec, o, sink, *index);
+  std::unique_ptr<ValueSpill> spill;
+  if (!sink) spill = std::make_unique<ValueSpill>(scratch, plan.chunk);
+  SideLoop loop(pivot, spec, o, sink, *index, spill.get());
   loop.plan_chunks_and_resume(plan.chunk, ctl);
   const std::vector<ChunkRange>& chunks = loop.chunks();
   res.chunks = chunks.size();
@@ -412,6 +438,8 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   res.accumulator = loop.total();
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;
+  // The percentiles: here from the spill; with a run file, from its samples (finish_side).
+  if (spill) res.stats.percentiles = side_percentiles(spill->pass(), plan.chunk, ctl, what);
   if (res.bounds) {
     res.stats.upper = res.bounds->upper;
     res.bound_tolerance = o.bound_tolerance / 100.0 * spec.diagonal;

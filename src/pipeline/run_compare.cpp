@@ -191,6 +191,7 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
   x.small_faces = run.small_faces[s];
   x.vertices = run.vertices[s];
   if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
+  x.stats.percentiles = run.percentiles[s];
   x.bounds = run.bounds[s];
   if (x.bounds) {
     x.stats.upper = x.bounds->upper;
@@ -299,7 +300,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-      run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
+      res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
     } else {
       res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
     }

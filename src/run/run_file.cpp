@@ -81,7 +81,7 @@ RunFile::~RunFile() {
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
     for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.faces_upper, &sd.hist_counts,
-                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices})
+                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices, &sd.percentiles})
       d->abandon();
   }
   impl_->state_ds.abandon();
@@ -169,6 +169,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/verify", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/small_faces", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
+      create_fixed(file, part, base + "/percentiles", H5T_IEEE_F64LE, default_percentiles().size());
       {
         Id v(H5Dopen2(file, (base + "/vertices").c_str(), H5P_DEFAULT));
         const double none[4] = {-1, -1, -1, -1};  // not evaluated yet
@@ -333,9 +334,10 @@ struct FaceAgg {
 #pragma pack(pop)
 }  // namespace
 
-void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
-                          const std::optional<SmallFaces>& small, const std::optional<VertexMaxima>& vertices,
-                          std::size_t memory, const std::string& tmp_dir) {
+std::vector<std::pair<std::string, double>> RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
+                                                                 const std::optional<SmallFaces>& small,
+                                                                 const std::optional<VertexMaxima>& vertices,
+                                                                 std::size_t memory, const std::string& tmp_dir) {
   const int s = static_cast<int>(side);
   Impl& m = *impl_;
   struct Guard {
@@ -409,6 +411,13 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
     check(H5Dwrite(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), path_, "histogram");
   }
+  // The percentiles of |e|.
+  const std::vector<PercentileSpec> ps = default_percentiles();
+  const std::vector<double> pv = percentiles(side_of(s), ps, memory);
+  std::vector<std::pair<std::string, double>> labelled;
+  for (std::size_t k = 0; k < ps.size(); ++k) labelled.push_back({ps[k].label, pv[k]});
+  if (m.side[s].percentiles.valid())
+    check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
   check(H5Dwrite(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
   if (m.side[s].small_faces.valid()) {
@@ -425,6 +434,7 @@ void RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
   m.write_state();
   m.flush();
   guard.ok = true;
+  return labelled;
 }
 
 void RunFile::store_vertices(Side side, const VertexMaxima& v) {

@@ -258,6 +258,7 @@ struct RunFile::Impl {
     Id hist_counts, hist_area, hist_edges;
     Id verify;
     Id small_faces, vertices;  // not in run files of metro before 0.2
+    Id percentiles;            // nor before 0.3
     std::uint64_t faces = 0;  // of the pivot
   } side[2];
 
@@ -337,6 +338,7 @@ struct RunFile::Impl {
     sd.verify = open("verify");
     if (H5Lexists(file, (base + "/small_faces").c_str(), H5P_DEFAULT) > 0) sd.small_faces = open("small_faces");
     if (H5Lexists(file, (base + "/vertices").c_str(), H5P_DEFAULT) > 0) sd.vertices = open("vertices");
+    if (H5Lexists(file, (base + "/percentiles").c_str(), H5P_DEFAULT) > 0) sd.percentiles = open("percentiles");
     sd.faces = rows(sd.faces_sum);
   }
 

@@ -93,6 +93,18 @@ bool RunFile::read_face_upper(Side side, std::uint64_t first, std::size_t n, std
   return true;
 }
 
+std::vector<double> RunFile::percentiles(Side side, const std::vector<PercentileSpec>& ps, std::size_t memory) const {
+  const std::uint64_t n = samples(side);
+  const SamplePass pass = [&](const std::function<void(const double*, const double*, std::size_t)>& visit) {
+    SampleColumns b;
+    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
+      read_samples(side, first, k, b, Column::distance | Column::weight);
+      visit(b.distance.data(), b.weight.data(), k);
+    });
+  };
+  return exact_percentiles(pass, ps, std::max<std::size_t>(memory / 32, kRunRowBlock));
+}
+
 BoundStats RunFile::committed_bounds(Side side) const {
   const int s = static_cast<int>(side);
   const Impl& m = *impl_;
@@ -190,6 +202,12 @@ RunSummary RunFile::summary() const {
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
       if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
+      if (m.side[s].percentiles.valid()) {
+        const std::vector<PercentileSpec> ps = default_percentiles();
+        std::vector<double> pv(ps.size());
+        check(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
+        for (std::size_t k = 0; k < ps.size(); ++k) r.percentiles[s].push_back({ps[k].label, pv[k]});
+      }
     }
     if (r.identity.bounds()) {
       r.bounds[s] = committed_bounds(side_of(s));

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <utility>
 
 namespace metro {
 
@@ -94,6 +95,17 @@ public:
     return *this;
   }
 
+  // This sum times k (|k| < 2^31), exactly: the digits multiplied, carries propagated later.
+  ExactSum scaled(std::int32_t k) const {
+    ExactSum r = *this;
+    r.adds_ = 1;
+    r.normalize();  // digits in [0, 2^32) but the top one: a product fits 63 bits
+    for (auto& c : r.chunk_) c *= k;
+    r.adds_ = 1;
+    if (k == 0) r.pos_inf_ = r.neg_inf_ = false;
+    if (k < 0) std::swap(r.pos_inf_, r.neg_inf_);
+    return r;
+  }
   // The correctly rounded sum.
   double value() const;
 

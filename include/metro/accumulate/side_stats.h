@@ -18,6 +18,8 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "metro/accumulate/exact_sum.h"
 
@@ -34,6 +36,9 @@ struct SideStats {
   double volume_positive = 0, volume_negative = 0, volume_total = 0;
   std::uint64_t vertices_evaluated = 0;  // pivot vertices whose distance entered the maxima
   std::optional<double> upper;           // certified upper bound of the side's distance (none: --no-bounds)
+  // Area-weighted percentiles of |e|, (label, value) in SPEC.md's order (empty: not known,
+  // JSON null).
+  std::vector<std::pair<std::string, double>> percentiles;
 
   std::string to_json(int indent = 2) const;
   // The SIDE keys into an open JSON object.

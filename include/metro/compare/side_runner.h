@@ -5,6 +5,7 @@
 // settle a block into columns, gather a chunk, commit it; the loop does read-ahead and
 // cancellation only.
 
+#include "metro/accumulate/percentiles.h"
 #include "metro/compare/chunk_sink.h"
 #include "metro/compare/compare.h"
 #include "metro/core/memory_budget.h"
@@ -18,6 +19,11 @@ struct SideSpec {
   double h = 0;
   double diagonal = 0;  // of the pivot
 };
+
+// SPEC.md's percentiles of a side (50, 90, 95, 99, 99.9), from passes over its samples, as
+// labelled values; `memory` bounds what a pass holds.
+std::vector<std::pair<std::string, double>> side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl,
+                                                             const char* what);
 
 // Throws what the index and the sink throw, Interrupted on Control's cancel flag (after
 // the sink has committed what was done).

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "metro/accumulate/histogram.h"
+#include "metro/accumulate/percentiles.h"
 #include "metro/accumulate/side_stats.h"
 #include "metro/core/side.h"
 #include "metro/ingest/mesh_stats.h"
@@ -83,6 +84,9 @@ struct RunSummary {
   // The certified bound's figures (with bounds), the committed chunks'; once the side is
   // done, its points' maxima are in `accumulator` too.
   std::optional<BoundStats> bounds[2];
+  // The side's default percentiles (labelled), once it is done; empty in run files of
+  // metro before 0.3.
+  std::vector<std::pair<std::string, double>> percentiles[2];
 };
 
 class RunFile {
@@ -121,8 +125,11 @@ public:
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
   // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
   // the side done.
-  void finish_side(Side side, const std::optional<VerifyResult>& verify, const std::optional<SmallFaces>& small,
-                   const std::optional<VertexMaxima>& vertices, std::size_t memory, const std::string& tmp_dir);
+  // Returns the side's default percentiles (stored too).
+  std::vector<std::pair<std::string, double>> finish_side(Side side, const std::optional<VerifyResult>& verify,
+                                                          const std::optional<SmallFaces>& small,
+                                                          const std::optional<VertexMaxima>& vertices, std::size_t memory,
+                                                          const std::string& tmp_dir);
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
   bool side_done(Side side) const;
@@ -145,6 +152,9 @@ public:
   // for a run without bounds.
   bool read_face_upper(Side side, std::uint64_t first, std::size_t n, std::vector<double>& upper) const;
   Histogram histogram(Side side) const;
+  // Exact percentiles of |e| over the committed samples (percentiles.h), reading them in
+  // passes within `memory` bytes.
+  std::vector<double> percentiles(Side side, const std::vector<PercentileSpec>& ps, std::size_t memory) const;
   // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
   std::uint64_t chunk_face_rows(Side side) const;
   void read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,

@@ -1,0 +1,68 @@
+#pragma once
+// ValueSpill: a side's samples' errors and weights, kept for its percentiles when there is
+// no run file to read them back from: in memory up to a cap, beyond it in a temporary file
+// (16 bytes a sample), read back in passes (percentiles.h).
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "metro/accumulate/percentiles.h"
+#include "metro/core/temp_dir.h"
+#include "metro/ingest/record_file.h"
+
+namespace metro {
+
+struct ErrorWeight {
+  double e, w;
+};
+
+class ValueSpill {
+public:
+  ValueSpill(TempDir& tmp, std::size_t memory_cap) : tmp_(tmp), cap_(std::max<std::size_t>(1, memory_cap / 16)) {}
+
+  void append(const std::vector<ErrorWeight>& v) {
+    if (!file_.path().empty()) {
+      file_.push(v.data(), v.size());
+      return;
+    }
+    if (mem_.size() + v.size() <= cap_) {
+      mem_.insert(mem_.end(), v.begin(), v.end());
+      return;
+    }
+    file_.open(tmp_.file("values"), std::size_t(1) << 20);
+    file_.push(mem_.data(), mem_.size());
+    file_.push(v.data(), v.size());
+    std::vector<ErrorWeight>().swap(mem_);
+  }
+
+  // After the last append: passes over every (e, w).
+  SamplePass pass() {
+    if (!file_.path().empty()) file_.close();
+    return [this](const std::function<void(const double*, const double*, std::size_t)>& visit) {
+      std::vector<double> e, w;
+      auto block = [&](const ErrorWeight* p, std::size_t n) {
+        e.resize(n);
+        w.resize(n);
+        for (std::size_t i = 0; i < n; ++i) e[i] = p[i].e, w[i] = p[i].w;
+        visit(e.data(), w.data(), n);
+      };
+      if (file_.path().empty()) {
+        for (std::size_t i = 0; i < mem_.size(); i += kBlock) block(mem_.data() + i, std::min(kBlock, mem_.size() - i));
+        return;
+      }
+      RecordReader<ErrorWeight> r(file_.path(), std::size_t(1) << 20);
+      std::size_t n = 0;
+      while (const auto* p = r.next_block(n)) block(p, n);
+    };
+  }
+
+private:
+  static constexpr std::size_t kBlock = std::size_t(1) << 16;
+  TempDir& tmp_;
+  std::size_t cap_;
+  std::vector<ErrorWeight> mem_;
+  RecordWriter<ErrorWeight> file_;
+};
+
+}  // namespace metro

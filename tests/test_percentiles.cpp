@@ -1,0 +1,137 @@
+// Exact area-weighted percentiles (SPEC.md): against a brute force with exact cumulative
+// sums, for any block order, ties, and pass sizes that force every level of narrowing.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "metro/accumulate/exact_sum.h"
+#include "metro/accumulate/percentiles.h"
+#include "metro/core/error.h"
+
+using namespace metro;
+
+namespace {
+
+// The smallest value whose cumulative weight reaches p of the total, by sorting.
+double brute(std::vector<std::pair<double, double>> v, const PercentileSpec& p) {
+  for (auto& x : v) x.first = std::fabs(x.first);
+  std::sort(v.begin(), v.end());
+  ExactSum total;
+  for (auto& x : v) total.add(x.second);
+  ExactSum c;
+  for (std::size_t i = 0; i < v.size();) {
+    std::size_t j = i;
+    while (j < v.size() && v[j].first == v[i].first) c.add(v[j++].second);
+    ExactSum d = c.scaled(p.den);
+    d += total.scaled(-p.num);
+    if (d.value() >= 0) return v[i].first;
+    i = j;
+  }
+  return v.back().first;
+}
+
+SamplePass pass_of(const std::vector<std::pair<double, double>>& v, std::size_t block) {
+  return [&v, block](const std::function<void(const double*, const double*, std::size_t)>& visit) {
+    std::vector<double> e, w;
+    for (std::size_t i = 0; i < v.size(); i += block) {
+      e.clear();
+      w.clear();
+      for (std::size_t k = i; k < std::min(v.size(), i + block); ++k) {
+        e.push_back(v[k].first);
+        w.push_back(v[k].second);
+      }
+      visit(e.data(), w.data(), e.size());
+    }
+  };
+}
+
+TEST(Percentiles, ParseGivesExactFractions) {
+  const PercentileSpec p = parse_percentile("99.9");
+  EXPECT_EQ(p.label, "99.9");
+  EXPECT_EQ(p.num, 999);
+  EXPECT_EQ(p.den, 1000);
+  EXPECT_EQ(parse_percentile("50").label, "50");
+  EXPECT_EQ(parse_percentile("050.50").label, "50.5");
+  EXPECT_EQ(parse_percentile("0.001").num, 1);
+  EXPECT_EQ(parse_percentile("0.001").den, 100000);
+  EXPECT_EQ(parse_percentile("100").num, 100);
+  for (const char* bad : {"101", "-1", "abc", "1e2", "99.1234567", "", "5.5.5"}) EXPECT_THROW(parse_percentile(bad), UsageError) << bad;
+  ASSERT_EQ(default_percentiles().size(), 5u);
+  EXPECT_EQ(default_percentiles()[4].label, "99.9");
+}
+
+TEST(Percentiles, MatchABruteForceAtEveryLevel) {
+  std::mt19937_64 rng(11);
+  std::vector<PercentileSpec> ps = default_percentiles();
+  for (const char* t : {"0", "0.5", "12.345678", "100", "99.99"}) ps.push_back(parse_percentile(t));
+  for (int trial = 0; trial < 12; ++trial) {
+    std::vector<std::pair<double, double>> v;
+    const std::size_t n = 1 + rng() % 20000;
+    std::lognormal_distribution<double> err(-8, 2);
+    std::uniform_real_distribution<double> wt(1e-9, 1e-7);
+    for (std::size_t i = 0; i < n; ++i) {
+      double e = trial % 4 == 0 ? std::round(err(rng) * 1e5) / 1e5 : err(rng);  // ties in some trials
+      if (i % 7 == 0) e = -e;                                                   // signed errors: |e| counts
+      if (trial == 5) e = 0;                                                   // every sample at zero
+      const double w = trial % 3 == 0 ? 4e-8 : wt(rng);                        // one weight for all, or many
+      v.push_back({e, w});
+    }
+    for (std::size_t limit : {std::size_t(0), std::size_t(50), std::size_t(1) << 30}) {
+      const std::vector<double> got = exact_percentiles(pass_of(v, 1 + rng() % 1000), ps, limit);
+      std::shuffle(v.begin(), v.end(), rng);  // another order for the next one
+      for (std::size_t q = 0; q < ps.size(); ++q)
+        EXPECT_EQ(got[q], brute(v, ps[q])) << "trial " << trial << " limit " << limit << " p " << ps[q].label;
+    }
+  }
+}
+
+TEST(Percentiles, NoSamplesGiveNaN) {
+  std::vector<std::pair<double, double>> none;
+  const auto got = exact_percentiles(pass_of(none, 10), default_percentiles(), 100);
+  for (double g : got) EXPECT_TRUE(std::isnan(g));
+}
+
+}  // namespace
+
+#include "helpers.h"
+
+namespace {
+
+std::string percentiles_of(const std::string& json, const std::string& side = "forward") {
+  const std::size_t s = json.find("\"" + side + "\"");
+  const std::size_t p = json.find("\"percentiles\":", s);
+  return json.substr(p, json.find('}', p) - p + 1);
+}
+
+// The same percentiles from a side's spill (in memory, or in a file under a small budget)
+// as from its run file, and a query asks for others from the file alone.
+TEST(Percentiles, SameFromTheSpillTheRunFileAndAQuery) {
+  using namespace metro::test;
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  const std::string a = datasets() + "/stanford_bunny/reconstruction/bun_zipper.ply";
+  const std::string b = datasets() + "/stanford_bunny/reconstruction/bun_zipper_res3.ply";
+  const RunResult big = run_metro(a + " " + b + " -q -t --json -");
+  const RunResult small = run_metro(a + " " + b + " -q -t --json - --memory-limit 32M");  // 14 MB of values: a file
+  const RunResult run = run_metro(a + " " + b + " -q -t --json - -o " + s.path("r.h5"));
+  ASSERT_EQ(big.code, 0) << big.err;
+  ASSERT_EQ(small.code, 0) << small.err;
+  ASSERT_EQ(run.code, 0) << run.err;
+  const std::string p = percentiles_of(big.out);
+  EXPECT_NE(p.find("\"99.9\":"), std::string::npos) << p;
+  EXPECT_EQ(percentiles_of(small.out), p);
+  EXPECT_EQ(percentiles_of(run.out), p);
+  const RunResult q = run_metro("query " + s.path("r.h5") + " summary --json -");
+  EXPECT_EQ(percentiles_of(q.out), p);
+  const RunResult q2 = run_metro("query " + s.path("r.h5") + " summary --json - --percentiles 50,99.5");
+  ASSERT_EQ(q2.code, 0) << q2.err;
+  const std::string p2 = percentiles_of(q2.out);
+  EXPECT_EQ(p2.substr(0, p2.find(',')), p.substr(0, p.find(',')));  // the same median
+  EXPECT_NE(p2.find("\"99.5\":"), std::string::npos) << p2;
+  EXPECT_EQ(p2.find("\"90\":"), std::string::npos) << p2;
+  EXPECT_EQ(run_metro("query " + s.path("r.h5") + " summary --percentiles 101").code, 1);
+}
+
+}  // namespace
