@@ -11,3 +11,12 @@ set_target_properties(grid_vs_embree PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE
 add_executable(read_mesh read_mesh.cpp)
 target_link_libraries(read_mesh PRIVATE metro_core)
 set_target_properties(read_mesh PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# CGAL's bounded-error Hausdorff distance, the certified bound's peer (bench/hausdorff_cgal.sh
+# builds it; libcgal-dev). Not in the default build: CGAL's headers take a minute.
+find_package(CGAL QUIET)
+if(CGAL_FOUND)
+  add_executable(cgal_hausdorff EXCLUDE_FROM_ALL cgal_hausdorff.cpp)
+  target_link_libraries(cgal_hausdorff PRIVATE CGAL::CGAL)
+  set_target_properties(cgal_hausdorff PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endif()

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 
 #include "metro/accumulate/side_stats.h"
 #include "metro/index/certified_distance.h"
@@ -30,20 +29,6 @@ double FaceBounder::corners_bound(const Vec3* corners, const std::uint32_t* c, s
     }
   }
   return u;
-}
-
-void FaceBounder::evaluate(const Vec3* pts, std::size_t m, const Vec3& normal, std::uint64_t& tested) {
-  pts_.resize(m);
-  normals_.assign(m, normal);
-  begin_.resize(m + 1);
-  std::iota(begin_.begin(), begin_.end(), 0u);
-  for (std::size_t i = 0; i < m; ++i) pts_[i] = Sample{pts[i], 0.0, -1, -1};
-  err_.resize(m);
-  hits_.resize(m);
-  // Points, not a face's samples (the engine reads no triangle of the view); neighbours,
-  // which the engine settles in groups.
-  const SampleBlockView view{nullptr, m, pts_.data(), begin_.data(), normals_.data(), false, 0.0};
-  index_.signed_errors(view, p_.sign, p_.tile, scratch_, err_.data(), tested, hits_.data());
 }
 
 namespace {
@@ -119,20 +104,20 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
   std::uint64_t nodes = 0;
   bool capped = false;
   while (!level_.empty()) {
-    mid_.clear();
+    batch_.clear();
     for (const Node& nd : level_)
-      if (nd.r0 == nd.r1) mid_.push_back((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0);
-    if (!mid_.empty()) evaluate(mid_.data(), mid_.size(), normal, tested);
+      if (nd.r0 == nd.r1) batch_.add((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0, normal);
+    batch_.locate(index_, p_.sign, p_.tile, scratch_, tested);
     std::size_t next_mid = 0;
     split_.clear();
     for (std::size_t k = 0; k < level_.size(); ++k) {
       Node& nd = level_[k];
       pick_.assign(1, nd.best);
       if (nd.r0 == nd.r1) {
-        const double e = err_[next_mid];
+        const double e = batch_.error[next_mid];
         stats.add_point(e);
         lower = std::max(lower, std::fabs(e));
-        pick_.push_back(candidate(hits_[next_mid++]));
+        pick_.push_back(candidate(batch_.hits[next_mid++]));
       }
       for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r)
         if (std::find(pick_.begin(), pick_.end(), refs_[r].cand) == pick_.end()) pick_.push_back(refs_[r].cand);

@@ -8,10 +8,11 @@
 // certified_distance.h). The candidates are the faces that T's samples found nearest (or,
 // for a face without samples, its centroid's). Where that bound exceeds the target
 // max(threshold, the face's own lower bound) + tolerance, T is split in four at its edges'
-// midpoints and each part bounded the same way, with its corners' nearest faces and its
-// parent's best face as candidates; each new corner is an evaluated point, which raises
-// the lower bound. `threshold` is a lower bound of the side's maximum known before any
-// face is bounded (the pivot's vertices), so that every face's result depends on that face
+// midpoints, level by level, and each part bounded the same way with its parent's best
+// face and the nearest faces of the samples inside it as candidates (a part without
+// samples has its centroid located: an evaluated point, which raises the lower bound).
+// `threshold` is a lower bound of the side's maximum known before any face is bounded
+// (the pivot's vertices), so that every face's result depends on that face
 // alone: the same bits for any chunking, thread count or resume.
 
 #include <cstdint>
@@ -70,8 +71,6 @@ private:
   // min over the candidates `c` of max over the corners of d_up(corner, g): the bound and
   // the candidate that gives it.
   double corners_bound(const Vec3* corners, const std::uint32_t* c, std::size_t nc, std::uint32_t& best) const;
-  // Evaluates m points (signed errors with the face's normal); their nearest faces into hits_.
-  void evaluate(const Vec3* pts, std::size_t m, const Vec3& normal, std::uint64_t& tested);
 
   const NearestIndex& index_;
   NearestIndex::Scratch& scratch_;
@@ -81,12 +80,7 @@ private:
   std::vector<Node> level_, next_;
   std::vector<std::size_t> split_;  // the level's parts to split
   std::vector<Ref> refs_, next_refs_;
-  std::vector<Vec3> mid_;
-  std::vector<Sample> pts_;
-  std::vector<Vec3> normals_;
-  std::vector<std::uint32_t> begin_;
-  std::vector<double> err_;
-  std::vector<NearestHit> hits_;
+  PointBatch batch_;  // the level's centroids of parts without points
 };
 
 }  // namespace metro

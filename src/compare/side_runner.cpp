@@ -36,11 +36,7 @@ struct ThreadState {
   // With bounds: each sample's nearest face, the centroids of the faces without samples
   // (their errors and nearest faces), and the thread's bounder and figures.
   std::vector<NearestHit> hits;
-  std::vector<Sample> centroids;
-  std::vector<Vec3> centroid_normals;
-  std::vector<std::uint32_t> centroid_begin;
-  std::vector<double> centroid_error;
-  std::vector<NearestHit> centroid_hits;
+  PointBatch centroids;
   std::unique_ptr<FaceBounder> bounder;
   BoundStats bounds;
   // Without a run file: every sample's (e, w), for the percentiles.
@@ -100,26 +96,17 @@ void plan_blocks(const NearestIndex& index, const std::vector<StoredTriangle>& t
 // into the thread's accumulator (a face at a time: its samples share one weight) and, with
 // `out`, its row and its face's aggregates.
 // The centroids of the block's faces without samples, located (with the faces' normals
-// for the sign) into ts.centroid_error and ts.centroid_hits, in face order.
+// for the sign) into ts.centroids, in face order.
 void locate_centroids(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n, SignFrom sign,
                       double tile) {
   const SampleBlock& b = ts.block;
   ts.centroids.clear();
-  ts.centroid_normals.clear();
   for (std::size_t f = 0; f < n; ++f) {
     if (b.face_begin[f] != b.face_begin[f + 1]) continue;
     const Triangle& v = faces[f].v;
-    ts.centroids.push_back(Sample{(v[0] + v[1] + v[2]) / 3.0, 0.0, -1, -1});
-    ts.centroid_normals.push_back(b.normals[f]);
+    ts.centroids.add((v[0] + v[1] + v[2]) / 3.0, b.normals[f]);
   }
-  const std::size_t m = ts.centroids.size();
-  ts.centroid_error.resize(m);
-  ts.centroid_hits.resize(m);
-  if (m == 0) return;
-  ts.centroid_begin.resize(m + 1);
-  for (std::size_t i = 0; i <= m; ++i) ts.centroid_begin[i] = static_cast<std::uint32_t>(i);
-  const SampleBlockView view{nullptr, m, ts.centroids.data(), ts.centroid_begin.data(), ts.centroid_normals.data(), false, 0.0};
-  index.signed_errors(view, sign, tile, *ts.scratch, ts.centroid_error.data(), ts.tested, ts.centroid_hits.data());
+  ts.centroids.locate(index, sign, tile, *ts.scratch, ts.tested);
 }
 
 // With bounds (ts.bounder), the faces without samples get their centroid evaluated (an
@@ -143,10 +130,11 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
     if (bounds) {
       const bool own = s0 != s1;
       const std::size_t c = own ? 0 : next_centroid++;
-      if (!own) ts.bounds.add_point(ts.centroid_error[c]);
-      fb = ts.bounder->bound(t, b.normals[f], own ? b.samples.data() + s0 : &ts.centroids[c],
-                             own ? ts.error.data() + s0 : &ts.centroid_error[c],
-                             own ? ts.hits.data() + s0 : &ts.centroid_hits[c], own ? s1 - s0 : 1, ts.bounds, ts.tested);
+      const PointBatch& cb = ts.centroids;
+      if (!own) ts.bounds.add_point(cb.error[c]);
+      fb = ts.bounder->bound(t, b.normals[f], own ? b.samples.data() + s0 : &cb.points[c],
+                             own ? ts.error.data() + s0 : &cb.error[c], own ? ts.hits.data() + s0 : &cb.hits[c],
+                             own ? s1 - s0 : 1, ts.bounds, ts.tested);
       ts.bounds.upper = std::max(ts.bounds.upper, fb.upper);
     }
     if (s0 == s1) {

@@ -2,16 +2,10 @@
 
 #include "metro/index/nearest_index.h"
 
-#include "index/group_query.h"
 #include "metro/core/memory_budget.h"
 
 namespace metro {
 
-double NearestIndex::signed_error_at(const Vec3& p, const Vec3& normal, SignFrom sign, Hint& hint, Scratch& s,
-                                     std::uint64_t& tested, NearestHit& hit) const {
-  hit = nearest(p, hint, s, tested);
-  return signed_error(*this, hit, hint, s, p, normal, sign);
-}
 
 std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
                                          const Control& ctl) {

@@ -77,10 +77,6 @@ public:
   // nearest face too (hits[0, samples)).
   virtual void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
                              std::uint64_t& tested, NearestHit* hits = nullptr) const = 0;
-  // One point's signed error, as signed_errors gives it (`normal`: the pivot's at p, not
-  // normalised), and its nearest face.
-  double signed_error_at(const Vec3& p, const Vec3& normal, SignFrom sign, Hint& hint, Scratch& s, std::uint64_t& tested,
-                         NearestHit& hit) const;
   // The triangle of a hit (as stored: its corners are the stored coordinates).
   virtual PreparedTriangle triangle(const NearestHit& hit, Scratch& s) const = 0;
   virtual double cell_size() const = 0;
@@ -91,6 +87,36 @@ public:
   // place in the index's walk of the brick lattice); 0 when there is only one part.
   virtual std::uint64_t locality(const Vec3&) const { return 0; }
   virtual std::uint64_t memory_bytes() const = 0;
+};
+
+// Points located at once through the engine (each a "face" of one sample with its own
+// normal for the sign; the engine reads no triangle of such a view): the centroids and
+// midpoints of the certified bound.
+struct PointBatch {
+  std::vector<Sample> points;
+  std::vector<Vec3> normals;  // per point: the pivot's normal there, not normalised
+  std::vector<std::uint32_t> begin;
+  std::vector<double> error;     // after locate: signed errors
+  std::vector<NearestHit> hits;  // and nearest faces
+  void clear() {
+    points.clear();
+    normals.clear();
+  }
+  void add(const Vec3& p, const Vec3& normal) {
+    points.push_back(Sample{p, 0.0, -1, -1});
+    normals.push_back(normal);
+  }
+  std::size_t size() const { return points.size(); }
+  void locate(const NearestIndex& index, SignFrom sign, double tile, NearestIndex::Scratch& s, std::uint64_t& tested) {
+    const std::size_t m = points.size();
+    error.resize(m);
+    hits.resize(m);
+    if (m == 0) return;
+    begin.resize(m + 1);
+    for (std::size_t i = 0; i <= m; ++i) begin[i] = static_cast<std::uint32_t>(i);
+    const SampleBlockView view{nullptr, m, points.data(), begin.data(), normals.data(), false, 0.0};
+    index.signed_errors(view, sign, tile, s, error.data(), tested, hits.data());
+  }
 };
 
 // The whole store in one grid.
