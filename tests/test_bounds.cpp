@@ -208,3 +208,57 @@ TEST(Bounds, NoBoundsGivesNullAndNoDataset) {
 }
 
 }  // namespace
+
+namespace {
+
+// above --possible lists exactly the faces whose stored bound exceeds E, a superset of
+// the faces with a sample above E; colorize --mode upper gives each vertex the largest
+// bound of its faces.
+TEST(Bounds, PossibleFacesAndUpperColoursFollowTheFaceBounds) {
+  Scratch s;
+  std::mt19937_64 rng(5);
+  const PolyMesh pivot = random_field(4, 0.08, 0.0, rng), ref = random_field(6, 0.08, 0.02, rng);
+  const std::string a = s.write("a.ply", ply_ascii(pivot)), b = s.write("b.ply", ply_ascii(ref));
+  const std::string run = s.path("r.h5");
+  ASSERT_EQ(run_metro(a + " " + b + " -q -t -l4 -o " + run).code, 0);
+  auto file = RunFile::open_read(run);
+  std::vector<double> upper, sum, weight, mx;
+  std::vector<std::uint32_t> count;
+  ASSERT_TRUE(file->read_face_upper(Side::forward, 0, pivot.faces.size(), upper));
+  std::vector<double> sorted = upper;
+  std::sort(sorted.begin(), sorted.end());
+  const double e = sorted[sorted.size() / 2];  // half the faces above
+  std::string expected;
+  for (std::size_t f = 0; f < upper.size(); ++f)
+    if (upper[f] > e) expected += std::to_string(f) + ",";
+  const RunResult possible = run_metro("query " + run + " above " + num(e) + " --possible --json -");
+  const RunResult plain = run_metro("query " + run + " above " + num(e) + " --json -");
+  ASSERT_EQ(possible.code, 0) << possible.err;
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  auto ids = [](const std::string& json) {
+    const std::size_t p = json.find("\"face_ids\":[") + 12;
+    std::string list = json.substr(p, json.find(']', p) - p);
+    return list.empty() ? list : list + ",";
+  };
+  EXPECT_EQ(ids(possible.out), expected);
+  std::size_t from = 0;
+  const std::string pl = ids(plain.out), po = "," + ids(possible.out);
+  while (from < pl.size()) {  // every face with a sample above E is a possible one
+    const std::size_t c = pl.find(',', from);
+    EXPECT_NE(po.find("," + pl.substr(from, c - from) + ","), std::string::npos) << pl;
+    from = c + 1;
+  }
+  const RunResult col = run_metro("query " + run + " colorize --mode upper --out " + s.path("u.ply"));
+  ASSERT_EQ(col.code, 0) << col.err;
+  const PlyColumns c = read_ply_columns(s.path("u.ply"));
+  ASSERT_EQ(c.vertex.count("quality"), 1u);
+  const std::vector<double>& quality = c.vertex.at("quality");
+  ASSERT_EQ(quality.size(), pivot.vertices.size());
+  std::vector<double> want(pivot.vertices.size(), 0);
+  for (std::size_t f = 0; f < pivot.faces.size(); ++f)
+    for (std::uint32_t v : pivot.faces[f]) want[v] = std::max(want[v], upper[f]);
+  for (std::size_t v = 0; v < want.size(); ++v) EXPECT_FLOAT_EQ(static_cast<float>(quality[v]), static_cast<float>(want[v])) << v;
+  EXPECT_EQ(run_metro("query " + run + " colorize --mode upper --out " + s.path("u.obj")).code, 1);  // a PLY only
+}
+
+}  // namespace
