@@ -79,16 +79,21 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
   refs_.clear();
   double lower = 0;
   const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
+  // The points' distinct nearest faces (by face id), each point's among them.
+  by_face_.clear();
   for (std::size_t i = 0; i < n; ++i) {
     lower = std::max(lower, std::fabs(err[i]));
-    Ref r;
-    r.cand = candidate(hits[i]);
-    barycentric(corners, samples[i].p, r.a, r.b);
-    refs_.push_back(r);
-    pick_.push_back(r.cand);
+    by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
   }
-  std::sort(pick_.begin(), pick_.end());
-  pick_.erase(std::unique(pick_.begin(), pick_.end()), pick_.end());
+  std::sort(by_face_.begin(), by_face_.end());
+  point_cand_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k == 0 || by_face_[k].first != by_face_[k - 1].first) {
+      pick_.push_back(static_cast<std::uint32_t>(cands_.size()));
+      cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
+    }
+    point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
+  }
   std::uint32_t best = 0;
   const double u0 = corners_bound(corners, pick_.data(), pick_.size(), best);  // stored corners: exact, no slack
   auto target = [&] { return std::max(p_.threshold, lower) + p_.tolerance; };
@@ -99,6 +104,12 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
   // without any, its centroid (located, with the other such parts' of its level, in one
   // batch; an evaluated point, which raises the lower bound).
   ++stats.refined;
+  for (std::size_t i = 0; i < n; ++i) {
+    Ref r;
+    r.cand = point_cand_[i];
+    barycentric(corners, samples[i].p, r.a, r.b);
+    refs_.push_back(r);
+  }
   level_.assign(1, Node{{corners[0], corners[1], corners[2]}, best, 0, 0, static_cast<std::uint32_t>(refs_.size())});
   double upper = 0;
   std::uint64_t nodes = 0;
@@ -119,8 +130,10 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
         lower = std::max(lower, std::fabs(e));
         pick_.push_back(candidate(batch_.hits[next_mid++]));
       }
-      for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r)
-        if (std::find(pick_.begin(), pick_.end(), refs_[r].cand) == pick_.end()) pick_.push_back(refs_[r].cand);
+      for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
+        const std::uint32_t c = refs_[r].cand;
+        if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
+      }
       std::uint32_t b = 0;
       // A part's corners are computed midpoints: each level may move them by `slack`.
       const double u = corners_bound(nd.p, pick_.data(), pick_.size(), b) + nd.depth * p_.slack;
@@ -140,15 +153,22 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
       const Vec3 m[3] = {(nd.p[0] + nd.p[1]) * 0.5, (nd.p[1] + nd.p[2]) * 0.5, (nd.p[2] + nd.p[0]) * 0.5};
       // (p0, m01, m20), (m01, p1, m12), (m20, m12, p2), (m01, m12, m20)
       const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
-      for (int q = 0; q < 4; ++q) {
-        const auto r0 = static_cast<std::uint32_t>(next_refs_.size());
-        for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
-          Ref x = refs_[r];
-          if (part_of(x.a, x.b) == q) next_refs_.push_back(x);
-        }
-        next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, r0,
-                             static_cast<std::uint32_t>(next_refs_.size())});
+      // The node's points into its parts, in one pass: counted, then placed.
+      std::uint32_t count[4] = {0, 0, 0, 0};
+      part_.resize(nd.r1 - nd.r0);
+      for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
+        Ref& x = refs_[r];
+        const int q = part_of(x.a, x.b);
+        part_[r - nd.r0] = static_cast<std::uint8_t>(q);
+        ++count[q];
       }
+      std::uint32_t at[4];
+      at[0] = static_cast<std::uint32_t>(next_refs_.size());
+      for (int q = 1; q < 4; ++q) at[q] = at[q - 1] + count[q - 1];
+      next_refs_.resize(at[3] + count[3]);
+      for (int q = 0; q < 4; ++q)
+        next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, at[q], at[q] + count[q]});
+      for (std::uint32_t r = nd.r0; r < nd.r1; ++r) next_refs_[at[part_[r - nd.r0]]++] = refs_[r];
     }
     level_.swap(next_);
     refs_.swap(next_refs_);

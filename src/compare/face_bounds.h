@@ -77,9 +77,12 @@ private:
   BoundParams p_;
   std::vector<Candidate> cands_;
   std::vector<std::uint32_t> pick_;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> by_face_;  // (face id, point)
+  std::vector<std::uint32_t> point_cand_;                          // each point's candidate
   std::vector<Node> level_, next_;
   std::vector<std::size_t> split_;  // the level's parts to split
   std::vector<Ref> refs_, next_refs_;
+  std::vector<std::uint8_t> part_;  // a node's points' parts
   PointBatch batch_;  // the level's centroids of parts without points
 };
 
