@@ -207,7 +207,9 @@ public:
 
   // The chunks, the sink's plan if it has one (resume), and what was committed before.
   void plan_chunks_and_resume(std::size_t chunk_bytes, const Control& ctl) {
-    ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, sink_ != nullptr, ctl);
+    // (Without a sink the samples' errors and weights are still kept a chunk at a time,
+    // for the spill: the plan counts rows for them either way.)
+    ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, true, ctl);
     chunks_ = std::move(plan.ranges);
     small_ = plan.small;
     box_ = plan.box;
