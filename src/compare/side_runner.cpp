@@ -92,9 +92,6 @@ void plan_blocks(const NearestIndex& index, const std::vector<StoredTriangle>& t
   }
 }
 
-// Samples the faces [0, n) of `faces`, locates every sample, accumulates its signed error
-// into the thread's accumulator (a face at a time: its samples share one weight) and, with
-// `out`, its row and its face's aggregates.
 // The centroids of the block's faces without samples, located (with the faces' normals
 // for the sign) into ts.centroids, in face order.
 void locate_centroids(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n, SignFrom sign,
@@ -109,6 +106,9 @@ void locate_centroids(const NearestIndex& index, ThreadState& ts, const StoredTr
   ts.centroids.locate(index, sign, tile, *ts.scratch, ts.tested);
 }
 
+// Samples the faces [0, n) of `faces`, locates every sample, accumulates its signed error
+// into the thread's accumulator (a face at a time: its samples share one weight) and, with
+// `out`, its row and its face's aggregates.
 // With bounds (ts.bounder), the faces without samples get their centroid evaluated (an
 // evaluated point of the bound, not a sample), and every face its certified bound
 // (face_bounds.h), which gives it a row even without samples.

@@ -20,6 +20,16 @@ struct ErrorWeight {
 class ValueSpill {
 public:
   ValueSpill(TempDir& tmp, std::size_t memory_cap) : tmp_(tmp), cap_(std::max<std::size_t>(1, memory_cap / 16)) {}
+  ValueSpill(const ValueSpill&) = delete;
+  ValueSpill& operator=(const ValueSpill&) = delete;
+  ~ValueSpill() {
+    if (file_.path().empty()) return;
+    try {  // (a temporary file: its removal's failure is not the run's)
+      file_.close();
+      remove_tree(file_.path());
+    } catch (...) {
+    }
+  }
 
   void append(const std::vector<ErrorWeight>& v) {
     if (!file_.path().empty()) {
@@ -30,7 +40,7 @@ public:
       mem_.insert(mem_.end(), v.begin(), v.end());
       return;
     }
-    file_.open(tmp_.file("values"), std::size_t(1) << 20);
+    file_.open(tmp_.unique("values"), std::size_t(1) << 20);
     file_.push(mem_.data(), mem_.size());
     file_.push(v.data(), v.size());
     std::vector<ErrorWeight>().swap(mem_);
