@@ -237,3 +237,31 @@ TEST(RunFile, SameReportForAnyMemoryLimitAndThreads) {
 }
 
 }  // namespace
+
+// A run file with a flipped byte in its superblock or metadata, or cut short, is refused at
+// once (exit 2 or 4, one line), by a query and by --resume: HDF5 does not retry its reads
+// (it used to sleep in its retry loop for minutes, deaf to SIGTERM).
+TEST(RunFile, DamagedFilesAreRefusedAtOnce) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string good = s.path("good.h5");
+  ASSERT_EQ(run_metro(a + " " + b + " -q -t -s -o " + good).code, 0);
+  const std::string bytes = read_file(good);
+  std::vector<std::pair<std::string, std::string>> damaged;
+  for (std::size_t off : {20, 40, 44, 300, 2000}) {
+    std::string d = bytes;
+    d[off] = static_cast<char>(d[off] ^ 0xff);
+    damaged.push_back({"byte " + std::to_string(off), d});
+  }
+  damaged.push_back({"4 KB", bytes.substr(0, 4096)});
+  damaged.push_back({"half", bytes.substr(0, bytes.size() / 2)});
+  for (const auto& [what, content] : damaged) {
+    const std::string path = s.write("d.h5", content);
+    RunResult q = run_metro("query " + path + " summary");
+    EXPECT_TRUE(q.code == 2 || q.code == 4) << what << ": " << q.code << " " << q.err;
+    EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 1) << what << ": " << q.err;
+    RunResult r = run_metro(a + " " + b + " -q -t -s -o " + path + " --resume");
+    EXPECT_TRUE(r.code == 2 || r.code == 4) << what << ": " << r.code << " " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": " << r.err;
+  }
+}

@@ -279,10 +279,10 @@ private:
   // vertex file; soup: corners with equal positions become one vertex).
   template <class T>
   void join_pass(ExternalSorter<DerefRec<T>>& deref) {
-    auto cast = [](const Vec3& p, T* out) {
-      out[0] = static_cast<T>(p.x);
-      out[1] = static_cast<T>(p.y);
-      out[2] = static_cast<T>(p.z);
+    // Into a packed record's coordinates through memcpy: DerefRec<double>'s are not aligned.
+    auto cast = [](const Vec3& p, DerefRec<T>& d) {
+      const T v[3] = {static_cast<T>(p.x), static_cast<T>(p.y), static_cast<T>(p.z)};
+      std::memcpy(d.p, v, sizeof v);
     };
     ctl_.begin("joining corners with vertices", 3 * faces_, "corners");
     std::uint64_t done = 0;
@@ -310,7 +310,7 @@ private:
         DerefRec<T> d;
         d.fc = c.fc;
         d.v = c.v;
-        cast(p, d.p);
+        cast(p, d);
         deref.push(d);
         if ((++done & 0xfffff) == 0) {
           ctl_.update(done);
@@ -341,7 +341,7 @@ private:
         DerefRec<T> d;
         d.fc = w.fc;
         d.v = static_cast<std::uint32_t>(id);
-        cast(p, d.p);
+        cast(p, d);
         deref.push(d);
         if ((++done & 0xfffff) == 0) {
           ctl_.update(done);

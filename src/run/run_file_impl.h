@@ -139,6 +139,11 @@ inline Id file_access() {
   H5Pset_libver_bounds(fapl, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
   // A small metadata cache and no sieve buffer beyond 256 KiB: the budget is metro's.
   H5Pset_sieve_buf_size(fapl, std::size_t(256) << 10);
+  // One read of each piece of metadata: HDF5 retries a checksum that fails (a SWMR reader
+  // racing its writer) up to 100 times with growing sleeps, which on a damaged file is
+  // minutes asleep, deaf to signals. metro never reads a file while another process
+  // writes it (the writer holds it locked), so a bad checksum is damage, at once.
+  H5Pset_metadata_read_attempts(fapl, 1);
   return fapl;
 }
 
