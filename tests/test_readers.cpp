@@ -207,3 +207,37 @@ TEST(Readers, BadInputNamesFileAndPosition) {
 }
 
 }  // namespace
+
+namespace {
+
+// Work is bounded by the file's bytes, never by a declared count: an element without
+// properties holds no data whatever its count (it used to loop 2^63 times); a count whose
+// bytes overflow 64 bits is refused with its real size.
+TEST(Readers, DeclaredCountsDoNotMakeWork) {
+  using namespace metro::test;
+  Scratch s;
+  const std::string body = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                           "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string junk = s.write("junk.ply", "ply\nformat ascii 1.0\nelement junk 9223372036854775807\n" + body +
+                                                   "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  RunResult r = run_metro("stats " + junk + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"faces\": 1"), std::string::npos) << r.out;
+  std::string bin = "ply\nformat binary_little_endian 1.0\nelement junk 18446744073709551615\n" + body;
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  bin.append(reinterpret_cast<const char*>(v), sizeof v);
+  const unsigned char n = 3;
+  const std::int32_t idx[3] = {0, 1, 2};
+  bin.append(reinterpret_cast<const char*>(&n), 1).append(reinterpret_cast<const char*>(idx), sizeof idx);
+  r = run_metro("stats " + s.write("junk_bin.ply", bin) + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // A skipped element of 2^64 - 1 records of 4 bytes: refused, its size told as it is.
+  const std::string huge = s.write("huge.ply", "ply\nformat binary_little_endian 1.0\nelement extra 18446744073709551615\n"
+                                                "property int k\n" + body);
+  r = run_metro("stats " + huge);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(r.err.find("at least 0 bytes"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("7.379e+19"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -5,6 +5,7 @@
 // CRLF header lines; `comment` and `obj_info` lines. The binary body starts right after
 // the "end_header\n" (or "\r\n"): no whitespace after the header is skipped.
 
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -286,10 +287,11 @@ private:
     }
     std::uint64_t body = in_.size() - body_start_;
     if (need > static_cast<long double>(body)) {
+      char needed[32];
+      std::snprintf(needed, sizeof needed, "%.4Lg", need);  // (beyond 2^64 for absurd counts)
       throw parse_error_at_byte(path_, body_start_,
-                                "the header declares elements needing at least " +
-                                    std::to_string(static_cast<unsigned long long>(need)) + " bytes, but only " +
-                                    std::to_string(body) + " bytes follow end_header");
+                                std::string("the header declares elements needing at least ") + needed +
+                                    " bytes, but only " + std::to_string(body) + " bytes follow end_header");
     }
   }
 
@@ -471,12 +473,17 @@ private:
   }
 
   void skip_element(const Element& e) {
+    if (e.props.empty()) {  // no data, whatever its count: nothing to loop over
+      item_ = e.count;
+      return;
+    }
     if (encoding_ != Encoding::ascii && e.fixed_size()) {
-      std::uint64_t len = (e.count - item_) * e.min_binary_size();
-      if (len > in_.remaining()) {
-        item_ += in_.remaining() / std::max<std::size_t>(1, e.min_binary_size());
+      const std::uint64_t size = std::max<std::size_t>(1, e.min_binary_size());
+      if (e.count - item_ > in_.remaining() / size) {  // (a count times a size may overflow)
+        item_ += in_.remaining() / size;
         truncated(e);
       }
+      const std::uint64_t len = (e.count - item_) * size;
       in_.skip(len, "element");
       item_ = e.count;
       return;
