@@ -1,6 +1,8 @@
 // End-to-end checks of the metro binary: exit codes and one-line messages.
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <algorithm>
 
 #include <regex>
 
@@ -99,6 +101,27 @@ TEST(Cli, StatsJsonHasEveryMeshKey) {
   r = run_metro("stats " + path);
   EXPECT_NE(r.out.find("| Orientable"), std::string::npos);
   EXPECT_NE(r.out.find("| Volume"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+// Regular files only: a FIFO without a writer used to block metro in open() for ever.
+TEST(Cli, NonRegularInputsExitTwoAtOnce) {
+  using namespace metro::test;
+  Scratch s;
+  const std::string fifo = s.path("fifo.ply");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string mesh = s.write("c.ply", ply_ascii(cube()));
+  for (const std::string& bad : {fifo, std::string("/dev/null"), s.path("")}) {
+    for (const std::string& args : {bad + " " + mesh, mesh + " " + bad, "stats " + bad}) {
+      RunResult r = run_metro(args);
+      EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
+      EXPECT_NE(r.err.find(bad.empty() ? "directory" : bad), std::string::npos) << r.err;
+    }
+  }
 }
 
 }  // namespace

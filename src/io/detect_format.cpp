@@ -85,13 +85,8 @@ bool is_text(const std::string& head) {
 }  // namespace
 
 MeshFormat detect_format(const std::string& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw parse_error(path, std::string("cannot open: ") + std::strerror(errno));
   struct stat st {};
-  if (::fstat(fd, &st) != 0 || S_ISDIR(st.st_mode)) {
-    ::close(fd);
-    throw parse_error(path, "is a directory, not a mesh file");
-  }
+  const int fd = open_regular_file(path, st);
   std::string head(4096, '\0');
   ssize_t got = ::pread(fd, head.data(), head.size(), 0);
   std::uint32_t stl_count = 0;

@@ -16,20 +16,28 @@ inline bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c ==
 inline bool is_space(char c) { return is_blank(c) || c == '\n'; }
 }  // namespace
 
+int open_regular_file(const std::string& path, struct stat& st) {
+  // O_NONBLOCK: a FIFO's open() returns at once instead of waiting for a writer.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw parse_error(path, std::string("cannot open: ") + std::strerror(errno));
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw parse_error(path, std::string("cannot stat: ") + std::strerror(err));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw parse_error(path, S_ISDIR(st.st_mode) ? "is a directory, not a mesh file"
+                                                : "is not a regular file (a FIFO, socket or device): metro reads mesh files");
+  }
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  return fd;
+}
+
 InputFile::InputFile(std::string path, std::size_t buffer_bytes)
     : path_(std::move(path)), buf_(std::max<std::size_t>(buffer_bytes, 4096)) {
-  fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd_ < 0) throw parse_error(path_, std::string("cannot open: ") + std::strerror(errno));
   struct stat st {};
-  if (::fstat(fd_, &st) != 0) {
-    int err = errno;
-    ::close(fd_);
-    throw parse_error(path_, std::string("cannot stat: ") + std::strerror(err));
-  }
-  if (S_ISDIR(st.st_mode)) {
-    ::close(fd_);
-    throw parse_error(path_, "is a directory, not a mesh file");
-  }
+  fd_ = open_regular_file(path_, st);
   size_ = static_cast<std::uint64_t>(st.st_size);
 #ifdef POSIX_FADV_SEQUENTIAL
   ::posix_fadvise(fd_, 0, 0, POSIX_FADV_SEQUENTIAL);

@@ -13,7 +13,14 @@
 #include "metro/core/error.h"
 #include "metro/core/parse_number.h"
 
+struct stat;
+
 namespace metro {
+
+// Opens an input mesh for reading: a regular file only. A directory, a FIFO (whose open()
+// would wait for a writer for ever), a socket or a device is a ParseError at once (exit 2).
+// Returns the descriptor; `st` gets its status.
+int open_regular_file(const std::string& path, struct stat& st);
 
 class InputFile {
 public:
