@@ -40,6 +40,7 @@ add_library(metro_core STATIC
   run/run_file.cpp
   run/run_file_read.cpp
   run/superblock.cpp
+  run/run_lock.cpp
   answers/colorize.cpp
   answers/texture.cpp
   io/png_writer.cpp

@@ -265,3 +265,34 @@ TEST(RunFile, DamagedFilesAreRefusedAtOnce) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": " << r.err;
   }
 }
+
+// One writer: a second run on the same -o while the first holds it exits 3 at once, naming
+// the first's pid, and leaves the first's file alone; a query still reads it.
+TEST(RunFile, SecondWriterIsRefused) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  Case c = bunny();
+  const std::string run = s.path("r.h5");
+  // The first run stops itself (SIGSTOP) at its second chunk, its first one committed.
+  pid_t first = spawn_metro(c.args(run, s.path("1.json")), s.path("o1"), s.path("e1"), "STOP 2 forward: sampling");
+  int status = 0;
+  ASSERT_EQ(waitpid(first, &status, WUNTRACED), first);
+  ASSERT_TRUE(WIFSTOPPED(status));
+  const std::string before = read_file(run);
+  for (const bool resume : {false, true}) {
+    std::vector<std::string> args = c.args(run, s.path("2.json"));
+    if (!resume) args.erase(std::find(args.begin(), args.end(), "--resume"));
+    const int code = wait_exit(spawn_metro(args, s.path("o2"), s.path("e2")));
+    const std::string err = read_file(s.path("e2"));
+    EXPECT_EQ(code, 3) << err;
+    EXPECT_NE(err.find("pid " + std::to_string(first)), std::string::npos) << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  }
+  EXPECT_TRUE(read_file(run) == before);  // untouched
+  RunResult q = run_metro("query " + run + " summary --partial");
+  EXPECT_EQ(q.code, 0) << q.err;
+  // The first goes on and completes.
+  kill(first, SIGCONT);
+  EXPECT_EQ(wait_exit(first), 0) << read_file(s.path("e1"));
+  EXPECT_FALSE(file_exists(run + ".tmp"));
+}

@@ -49,7 +49,7 @@ ProgressBar::ProgressBar(bool enabled)
     std::string sig;
     in >> sig >> test_count_;
     std::getline(in >> std::ws, test_phase_);
-    test_signal_ = sig == "KILL" ? SIGKILL : sig == "INT" ? SIGINT : sig == "TERM" ? SIGTERM : 0;
+    test_signal_ = sig == "KILL" ? SIGKILL : sig == "INT" ? SIGINT : sig == "TERM" ? SIGTERM : sig == "STOP" ? SIGSTOP : 0;
     if (test_count_ == 0 || test_phase_.empty()) test_signal_ = 0;
   }
 }

@@ -230,6 +230,17 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   const MemoryPlan plan = plan_memory(r.memory_limit);
   const RunIdentity id = identity_of(o);
 
+  // Temporary files: beside the run file (kept for a resume until the run completes), else
+  // a private directory. The run file's lock lives there, taken before the file is read.
+  std::unique_ptr<TempDir> persistent;
+  std::unique_ptr<RunLock> lock;
+  std::string keep_dir;
+  if (!o.output.empty()) {
+    keep_dir = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
+    persistent = std::make_unique<TempDir>(keep_dir);
+    lock = std::make_unique<RunLock>(keep_dir + "/lock", o.output);
+  }
+
   // An earlier run to continue?
   std::unique_ptr<RunFile> run;
   if (!o.output.empty() && o.resume && file_exists(o.output)) {
@@ -240,19 +251,12 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
       r.threads = o.threads ? o.threads : r.threads;
       r.seconds = t0.seconds();
       write_visual_outputs(o, *run, plan.total, ctl);
+      persistent->set_remove(true);  // nothing to resume
       return r;
     }
   }
 
-  // Temporary files: beside the run file (kept for a resume until the run completes), else
-  // a private directory.
   const bool visual = !o.text_only && (!o.color.empty() || o.color_mode != ColorMode::vertex);
-  std::unique_ptr<TempDir> persistent;
-  std::string keep_dir;
-  if (!o.output.empty()) {
-    keep_dir = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
-    persistent = std::make_unique<TempDir>(keep_dir);
-  }
   TempDir scratch(o.tmp_dir.empty() && !keep_dir.empty() ? keep_dir : o.tmp_dir, "metro");
 
   IngestOptions io;

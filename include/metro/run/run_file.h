@@ -169,6 +169,22 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+// One writer a run file: a POSIX write lock on `lock_path` (in the run's temporary
+// directory, RUN.h5.tmp/lock), held while the object lives, released by the kernel if the
+// process dies. A second writer gets IoError (exit 3) at once, naming the holder's pid;
+// readers (metro query) take no lock.
+class RunLock {
+public:
+  RunLock(const std::string& lock_path, const std::string& run_path);
+  ~RunLock();
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+private:
+  int fd_ = -1;
+  std::string path_;
+};
+
 // Clears the superblock's file-consistency flags that an HDF5 writer killed in SWMR mode
 // leaves set, and moves its end-of-allocation address to the end of the file, so that the
 // file opens for writing again (h5clear -s --increment). Returns false if the file is not
