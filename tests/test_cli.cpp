@@ -125,3 +125,26 @@ TEST(Cli, NonRegularInputsExitTwoAtOnce) {
 }
 
 }  // namespace
+
+namespace {
+
+// Outputs are checked before any work, and a failed run leaves nothing behind.
+TEST(Cli, OutputsCheckedFirstAndFailuresLeaveNothing) {
+  using namespace metro::test;
+  Scratch s;
+  const std::string mesh = s.write("c.ply", ply_ascii(cube()));
+  for (const std::string& args : {mesh + " " + mesh + " -o " + s.path(""), mesh + " " + mesh + " --json /nonexistent/r.json",
+                                  mesh + " " + mesh + " --color /nonexistent/c.ply", mesh + " " + mesh + " --tmp-dir /nonexistent"}) {
+    RunResult r = run_metro(args + " -q");
+    EXPECT_EQ(r.code, 3) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  const std::string bad = s.write("bad.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n");
+  RunResult r = run_metro(bad + " " + mesh + " -q -o " + s.path("r.h5"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_FALSE(metro::file_exists(s.path("r.h5")));
+  EXPECT_FALSE(metro::file_exists(s.path("r.h5.tmp")));
+  EXPECT_FALSE(metro::file_exists(s.path("r.h5.part")));
+}
+
+}  // namespace

@@ -4,6 +4,7 @@
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/info.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -221,7 +222,38 @@ double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const st
   return o.step / 100.0 * pivot.bbox_diagonal;
 }
 
+namespace {
+
+// An output path that the run could not write once its work is done: a directory, or in a
+// directory that is missing or not writable. IoError (exit 3) before any reading.
+void check_output(const std::string& path, const char* what) {
+  if (path.empty() || path == "-") return;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+    throw IoError(path + ": " + what + " names a directory, not a file");
+  const std::size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw IoError(path + ": " + what + ": the directory " + dir + " does not exist");
+  if (::access(dir.c_str(), W_OK) != 0) throw IoError(path + ": " + what + ": the directory " + dir + " is not writable");
+}
+
+void check_outputs(const CompareOptions& o) {
+  check_output(o.output, "-o");
+  check_output(o.json, "--json");
+  check_output(o.color, "--color");
+  if (!o.tmp_dir.empty()) {
+    struct stat st {};
+    if (::stat(o.tmp_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+      throw IoError(o.tmp_dir + ": --tmp-dir is not an existing directory");
+    if (::access(o.tmp_dir.c_str(), W_OK) != 0) throw IoError(o.tmp_dir + ": --tmp-dir is not writable");
+  }
+}
+
+}  // namespace
+
 CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
+  check_outputs(o);  // before any work
   const Stopwatch t0;
   CompareResult r;
   r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
@@ -241,87 +273,100 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
     lock = std::make_unique<RunLock>(keep_dir + "/lock", o.output);
   }
 
-  // An earlier run to continue?
-  std::unique_ptr<RunFile> run;
-  if (!o.output.empty() && o.resume && file_exists(o.output)) {
-    run = RunFile::resume(o.output, id);
-    if (run->complete()) {
-      r = result_of(run->summary());
-      r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
-      r.threads = o.threads ? o.threads : r.threads;
-      r.seconds = t0.seconds();
-      write_visual_outputs(o, *run, plan.total, ctl);
-      persistent->set_remove(true);  // nothing to resume
-      return r;
+  // The work, with the lock held. A run that fails before its run file exists leaves
+  // nothing behind (its temporary directory would only confuse: there is nothing to resume);
+  // an interrupted one keeps its stores for the resume.
+  auto work = [&]() -> CompareResult {
+    // An earlier run to continue?
+    std::unique_ptr<RunFile> run;
+    if (!o.output.empty() && o.resume && file_exists(o.output)) {
+      run = RunFile::resume(o.output, id);
+      if (run->complete()) {
+        r = result_of(run->summary());
+        r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
+        r.threads = o.threads ? o.threads : r.threads;
+        r.seconds = t0.seconds();
+        write_visual_outputs(o, *run, plan.total, ctl);
+        persistent->set_remove(true);  // nothing to resume
+        return r;
+      }
     }
-  }
 
-  const bool visual = !o.text_only && (!o.color.empty() || o.color_mode != ColorMode::vertex);
-  TempDir scratch(o.tmp_dir.empty() && !keep_dir.empty() ? keep_dir : o.tmp_dir, "metro");
+    const bool visual = !o.text_only && (!o.color.empty() || o.color_mode != ColorMode::vertex);
+    TempDir scratch(o.tmp_dir.empty() && !keep_dir.empty() ? keep_dir : o.tmp_dir, "metro");
 
-  IngestOptions io;
-  io.memory_bytes = plan.ingest;
-  io.crease_angle = o.crease_angle;
-  io.build_store = true;
-  io.store_memory_max = plan.store_in_memory;
-  // Between phases, what the allocator kept of the last one goes back to the system:
-  // the budget is the process's, not malloc's.
-  IngestResult a = ingest_cached(o.mesh_a, io, keep_dir, "a", scratch, ctl);
-  malloc_trim(0);
-  IngestResult b = ingest_cached(o.mesh_b, io, keep_dir, "b", scratch, ctl);
-  malloc_trim(0);
-  r.a = a.stats;
-  r.b = b.stats;
-  r.read_seconds = t0.seconds();
-  if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
-  if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
-
-  SideSpec spec[2];
-  spec[0].side = Side::forward;
-  spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
-  spec[0].diagonal = r.a.bbox_diagonal;
-  if (o.symmetric) {
-    spec[1].side = Side::backward;
-    spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
-    spec[1].diagonal = r.b.bbox_diagonal;
-  }
-
-  // Visual outputs come from a run file: a temporary one if -o was not given.
-  std::string run_path = o.output;
-  if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
-  if (!run && !run_path.empty()) {
-    const double h[2] = {spec[0].h, spec[1].h};
-    const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
-    run = RunFile::create(run_path, id, command_line(o), r.a, r.b, h, step);
-  }
-
-  for (int s = 0; s < (o.symmetric ? 2 : 1); ++s) {
-    const TriangleStore& pivot = s == 0 ? *a.store : *b.store;
-    const TriangleStore& other = s == 0 ? *b.store : *a.store;
-    SideResult res;
-    if (run && run->side_done(side_of(s))) {
-      res = side_result_of(run->summary(), static_cast<std::size_t>(s));
-    } else if (run) {
-      RunSink sink(*run);
-      res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-      res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
-    } else {
-      res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
-    }
-    (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
+    IngestOptions io;
+    io.memory_bytes = plan.ingest;
+    io.crease_angle = o.crease_angle;
+    io.build_store = true;
+    io.store_memory_max = plan.store_in_memory;
+    // Between phases, what the allocator kept of the last one goes back to the system:
+    // the budget is the process's, not malloc's.
+    IngestResult a = ingest_cached(o.mesh_a, io, keep_dir, "a", scratch, ctl);
     malloc_trim(0);
+    IngestResult b = ingest_cached(o.mesh_b, io, keep_dir, "b", scratch, ctl);
+    malloc_trim(0);
+    r.a = a.stats;
+    r.b = b.stats;
+    r.read_seconds = t0.seconds();
+    if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
+    if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
+
+    SideSpec spec[2];
+    spec[0].side = Side::forward;
+    spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
+    spec[0].diagonal = r.a.bbox_diagonal;
+    if (o.symmetric) {
+      spec[1].side = Side::backward;
+      spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
+      spec[1].diagonal = r.b.bbox_diagonal;
+    }
+
+    // Visual outputs come from a run file: a temporary one if -o was not given.
+    std::string run_path = o.output;
+    if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
+    if (!run && !run_path.empty()) {
+      const double h[2] = {spec[0].h, spec[1].h};
+      const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
+      run = RunFile::create(run_path, id, command_line(o), r.a, r.b, h, step);
+    }
+
+    for (int s = 0; s < (o.symmetric ? 2 : 1); ++s) {
+      const TriangleStore& pivot = s == 0 ? *a.store : *b.store;
+      const TriangleStore& other = s == 0 ? *b.store : *a.store;
+      SideResult res;
+      if (run && run->side_done(side_of(s))) {
+        res = side_result_of(run->summary(), static_cast<std::size_t>(s));
+      } else if (run) {
+        RunSink sink(*run);
+        res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
+        res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
+      } else {
+        res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
+      }
+      (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
+      malloc_trim(0);
+    }
+    set_hausdorff(r);
+    r.warnings = compare_warnings(r);
+    if (run) {
+      run->finish(report_json(r, false));
+      write_visual_outputs(o, *run, plan.total, ctl);
+    }
+    a.store.reset();
+    b.store.reset();
+    if (persistent) persistent->set_remove(true);  // complete: nothing left to resume
+    r.seconds = t0.seconds();
+    return r;
+  };
+  try {
+    return work();
+  } catch (const Interrupted&) {
+    throw;
+  } catch (...) {
+    if (persistent && !file_exists(o.output)) persistent->set_remove(true);
+    throw;
   }
-  set_hausdorff(r);
-  r.warnings = compare_warnings(r);
-  if (run) {
-    run->finish(report_json(r, false));
-    write_visual_outputs(o, *run, plan.total, ctl);
-  }
-  a.store.reset();
-  b.store.reset();
-  if (persistent) persistent->set_remove(true);  // complete: nothing left to resume
-  r.seconds = t0.seconds();
-  return r;
 }
 
 }  // namespace metro
