@@ -9,6 +9,12 @@ endif()
 option(METRO_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(METRO_BUILD_BENCH "Build the benchmark programs of bench/" ON)
 option(METRO_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+# ASan + UBSan (scripts/test.sh --sanitize): every target, errors fatal.
+option(METRO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(METRO_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
