@@ -79,21 +79,47 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
   refs_.clear();
   double lower = 0;
   const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
-  // The points' distinct nearest faces (by face id), each point's among them.
-  by_face_.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    lower = std::max(lower, std::fabs(err[i]));
-    by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
-  }
-  std::sort(by_face_.begin(), by_face_.end());
+  // The points' distinct nearest faces, each point's among them: neighbouring samples
+  // mostly share theirs, so a short list searched from its last entry, and a sort by face
+  // id when there are many.
   point_cand_.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    if (k == 0 || by_face_[k].first != by_face_[k - 1].first) {
-      pick_.push_back(static_cast<std::uint32_t>(cands_.size()));
-      cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
+  std::vector<std::uint32_t>& ids = pick_;  // (distinct face ids, while they are few)
+  bool many = false;
+  for (std::size_t i = 0; i < n && !many; ++i) {
+    lower = std::max(lower, std::fabs(err[i]));
+    const std::uint32_t f = hits[i].face;
+    std::size_t k = ids.size();
+    if (k && ids[k - 1] == f) {
+      point_cand_[i] = static_cast<std::uint32_t>(k - 1);
+      continue;
     }
-    point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
+    k = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), f) - ids.begin());
+    if (k == ids.size()) {
+      if (ids.size() == kNodeCandidates) {
+        many = true;
+        break;
+      }
+      ids.push_back(f);
+      cands_.push_back({f, certify(index_.triangle(hits[i], scratch_))});
+    }
+    point_cand_[i] = static_cast<std::uint32_t>(k);
   }
+  if (many) {
+    cands_.clear();
+    by_face_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      lower = std::max(lower, std::fabs(err[i]));
+      by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
+    }
+    std::sort(by_face_.begin(), by_face_.end());
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k == 0 || by_face_[k].first != by_face_[k - 1].first)
+        cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
+      point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
+    }
+  }
+  pick_.resize(cands_.size());
+  for (std::size_t k = 0; k < cands_.size(); ++k) pick_[k] = static_cast<std::uint32_t>(k);
   std::uint32_t best = 0;
   const double u0 = corners_bound(corners, pick_.data(), pick_.size(), best);  // stored corners: exact, no slack
   auto target = [&] { return std::max(p_.threshold, lower) + p_.tolerance; };
