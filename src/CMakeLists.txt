@@ -76,6 +76,9 @@ target_link_libraries(metro_cli PUBLIC metro_core Boost::program_options)
 # new): an opt-in of the executables that want it (metro and bench_sides), not of the
 # library, so that the tests and other programs linking metro_core keep the standard one.
 add_library(metro_huge_pages OBJECT core/huge_pages.cpp)
+if(METRO_SANITIZE)  # AddressSanitizer brings its own operator new
+  target_compile_definitions(metro_huge_pages PRIVATE METRO_NO_HUGE_PAGES)
+endif()
 target_compile_options(metro_huge_pages PRIVATE ${METRO_WARNINGS})
 
 add_executable(metro cli/main.cpp $<TARGET_OBJECTS:metro_huge_pages>)

@@ -35,10 +35,16 @@ target_link_libraries(metro_tests PRIVATE metro_cli hdf5::hdf5 TBB::tbb GTest::g
 add_dependencies(metro_tests metro metro_gen)
 
 include(GoogleTest)
+# Sanitized builds: HDF5 keeps a small allocation past an error exit (its atexit cleanup
+# is off in metro), which LeakSanitizer would report: suppressed, nothing else.
+set(_test_env "")
+if(METRO_SANITIZE)
+  set(_test_env "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/scripts/lsan.supp:print_suppressions=0")
+endif()
 gtest_discover_tests(metro_tests
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   DISCOVERY_TIMEOUT 60
-  PROPERTIES TIMEOUT 600)
+  PROPERTIES TIMEOUT 600 ENVIRONMENT "${_test_env}")
 
 # The layering of src/ and include/ (docs/architecture.md): no stage includes a higher one,
 # no include cycle.

@@ -177,7 +177,8 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     std::uint32_t n = 0;
     while (have && next.v < v) have = values.next(next);
     while (have && next.v == v) {
-      total = by_upper ? std::max(total, next.value) : total + next.value;
+      const double value = next.value;  // (a packed record's: no reference to it)
+      total = by_upper ? std::max(total, value) : total + value;
       ++n;
       have = values.next(next);
     }

@@ -16,6 +16,7 @@
 // reserved but untouched 2 MiB page, at most one per allocation's end, since touching any
 // byte of a huge page brings in the whole of it.
 
+#ifndef METRO_NO_HUGE_PAGES
 #include <sys/mman.h>
 
 #include <cstdint>
@@ -53,3 +54,23 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// The nothrow forms too (std::stable_sort's buffer), so that every new of the program pairs
+// with these deletes.
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return allocate(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  try {
+    return allocate(n);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+
+#endif  // METRO_NO_HUGE_PAGES
