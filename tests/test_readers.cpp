@@ -241,3 +241,22 @@ TEST(Readers, DeclaredCountsDoNotMakeWork) {
 }
 
 }  // namespace
+
+namespace {
+
+// Ascii STL keywords in any case (SOLID, FACET, ...): such a file was read as binary.
+TEST(Readers, AsciiStlKeywordsInAnyCase) {
+  using namespace metro::test;
+  Scratch s;
+  std::string text = stl_ascii(cube());
+  for (char& c : text) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  RunResult up = run_metro("stats " + s.write("upper.stl", text) + " --json -");
+  RunResult low = run_metro("stats " + s.write("lower.stl", stl_ascii(cube())) + " --json -");
+  ASSERT_EQ(up.code, 0) << up.err;
+  ASSERT_EQ(low.code, 0) << low.err;
+  EXPECT_NE(up.out.find("\"STL ascii\""), std::string::npos) << up.out;
+  auto from_faces = [](const std::string& j) { return j.substr(j.find("\"vertices\"")); };
+  EXPECT_EQ(from_faces(up.out), from_faces(low.out));
+}
+
+}  // namespace

@@ -107,7 +107,14 @@ MeshFormat detect_format(const std::string& path) {
   // Binary STL is recognised by its size (many binary files begin with "solid" too).
   if (have_count && 84 + 50 * static_cast<std::uint64_t>(stl_count) == size) return MeshFormat::stl_binary;
   std::size_t lead = head.find_first_not_of(" \t\r\n");
-  if (lead != std::string::npos && head.compare(lead, 5, "solid") == 0 && is_text(head)) return MeshFormat::stl_ascii;
+  // Keywords in any case: some writers give SOLID, FACET, VERTEX.
+  auto solid_at = [&](std::size_t at) {
+    if (at + 5 > head.size()) return false;
+    for (std::size_t k = 0; k < 5; ++k)
+      if (std::tolower(static_cast<unsigned char>(head[at + k])) != "solid"[k]) return false;
+    return true;
+  };
+  if (lead != std::string::npos && solid_at(lead) && is_text(head)) return MeshFormat::stl_ascii;
 
   const std::string ext = lower_extension(path);
   if (is_text(head)) {

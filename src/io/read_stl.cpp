@@ -4,6 +4,7 @@
 // Facet normals and the binary attribute word are read past: the winding defines the
 // orientation, as in every other format.
 
+#include <cctype>
 #include <cstring>
 
 #include "metro/io/input_file.h"
@@ -80,17 +81,17 @@ public:
         break;
       }
       if (!in_solid_) {
-        if (t != "solid") in_.fail_at_line("expected \"solid\", found \"" + std::string(t.substr(0, 40)) + "\"");
+        if (!keyword(t, "solid")) in_.fail_at_line("expected \"solid\", found \"" + std::string(t.substr(0, 40)) + "\"");
         in_.skip_line();  // the solid's name
         in_solid_ = seen_solid_ = true;
         continue;
       }
-      if (t == "endsolid") {
+      if (keyword(t, "endsolid")) {
         in_.skip_line();
         in_solid_ = false;
         continue;
       }
-      if (t != "facet") in_.fail_at_line("expected \"facet\" or \"endsolid\", found \"" + std::string(t.substr(0, 40)) + "\"");
+      if (!keyword(t, "facet")) in_.fail_at_line("expected \"facet\" or \"endsolid\", found \"" + std::string(t.substr(0, 40)) + "\"");
       expect("normal");
       for (int k = 0; k < 3; ++k) number();
       expect("outer");
@@ -98,8 +99,8 @@ public:
       corners_.clear();
       for (;;) {
         std::string_view w = word();
-        if (w == "endloop") break;
-        if (w != "vertex") in_.fail_at_line("expected \"vertex\" or \"endloop\", found \"" + std::string(w.substr(0, 40)) + "\"");
+        if (keyword(w, "endloop")) break;
+        if (!keyword(w, "vertex")) in_.fail_at_line("expected \"vertex\" or \"endloop\", found \"" + std::string(w.substr(0, 40)) + "\"");
         Vec3 p{number(), number(), number()};
         if (!is_finite(p)) in_.fail_at_line("a vertex with a non-finite coordinate");
         corners_.push_back(p);
@@ -118,9 +119,16 @@ private:
     if (t.empty()) in_.fail_at_line("truncated: the file ends inside a facet");
     return t;
   }
+  // A keyword in any case (SOLID, Facet, ...), as STL writers differ.
+  static bool keyword(std::string_view t, const char* w) {
+    std::size_t k = 0;
+    for (; w[k]; ++k)
+      if (k >= t.size() || std::tolower(static_cast<unsigned char>(t[k])) != w[k]) return false;
+    return k == t.size();
+  }
   void expect(const char* w) {
     std::string_view t = word();
-    if (t != w) in_.fail_at_line(std::string("expected \"") + w + "\", found \"" + std::string(t.substr(0, 40)) + "\"");
+    if (!keyword(t, w)) in_.fail_at_line(std::string("expected \"") + w + "\", found \"" + std::string(t.substr(0, 40)) + "\"");
   }
   double number() {
     std::string_view t = word();
