@@ -53,6 +53,12 @@ std::vector<PercentileSpec> default_percentiles() {
   return out;
 }
 
+LabelledPercentiles labelled(const std::vector<PercentileSpec>& ps, const std::vector<double>& values) {
+  LabelledPercentiles out;
+  for (std::size_t k = 0; k < ps.size(); ++k) out.push_back({ps[k].label, values[k]});
+  return out;
+}
+
 namespace {
 
 constexpr int kBinBits = 12;  // 4096 bins a histogram

@@ -60,9 +60,7 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
       std::vector<PercentileSpec> ps;
       for (const auto& t : q.percentiles) ps.push_back(parse_percentile(t));
       auto redo = [&](SideResult& s, Side which) {
-        const std::vector<double> v = run->percentiles(which, ps, static_cast<std::size_t>(memory / 2));
-        s.stats.percentiles.clear();
-        for (std::size_t k = 0; k < ps.size(); ++k) s.stats.percentiles.push_back({ps[k].label, v[k]});
+        s.stats.percentiles = labelled(ps, run->percentiles(which, ps, static_cast<std::size_t>(memory / 2)));
       };
       redo(r.forward, Side::forward);
       if (r.backward) redo(*r.backward, Side::backward);

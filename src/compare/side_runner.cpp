@@ -356,15 +356,13 @@ std::unique_ptr<NearestIndex> build_index(const TriangleStore& other, const Comp
 
 }  // namespace
 
-std::vector<std::pair<std::string, double>> side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl,
+LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl,
                                                              const char* what) {
   ctl.begin(std::string(what) + ": percentiles", 0, "");
   const std::vector<PercentileSpec> ps = default_percentiles();
   const std::vector<double> v = exact_percentiles(pass, ps, std::max<std::size_t>(memory / 16, std::size_t(1) << 16));
   ctl.end();
-  std::vector<std::pair<std::string, double>> out;
-  for (std::size_t k = 0; k < ps.size(); ++k) out.push_back({ps[k].label, v[k]});
-  return out;
+  return labelled(ps, v);
 }
 
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,

@@ -334,7 +334,7 @@ struct FaceAgg {
 #pragma pack(pop)
 }  // namespace
 
-std::vector<std::pair<std::string, double>> RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
+LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
                                                                  const std::optional<SmallFaces>& small,
                                                                  const std::optional<VertexMaxima>& vertices,
                                                                  std::size_t memory, const std::string& tmp_dir) {
@@ -414,8 +414,6 @@ std::vector<std::pair<std::string, double>> RunFile::finish_side(Side side, cons
   // The percentiles of |e|.
   const std::vector<PercentileSpec> ps = default_percentiles();
   const std::vector<double> pv = percentiles(side_of(s), ps, memory);
-  std::vector<std::pair<std::string, double>> labelled;
-  for (std::size_t k = 0; k < ps.size(); ++k) labelled.push_back({ps[k].label, pv[k]});
   if (m.side[s].percentiles.valid())
     check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
@@ -434,7 +432,7 @@ std::vector<std::pair<std::string, double>> RunFile::finish_side(Side side, cons
   m.write_state();
   m.flush();
   guard.ok = true;
-  return labelled;
+  return labelled(ps, pv);
 }
 
 void RunFile::store_vertices(Side side, const VertexMaxima& v) {

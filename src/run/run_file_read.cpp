@@ -206,7 +206,7 @@ RunSummary RunFile::summary() const {
         const std::vector<PercentileSpec> ps = default_percentiles();
         std::vector<double> pv(ps.size());
         check(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
-        for (std::size_t k = 0; k < ps.size(); ++k) r.percentiles[s].push_back({ps[k].label, pv[k]});
+        r.percentiles[s] = labelled(ps, pv);
       }
     }
     if (r.identity.bounds()) {

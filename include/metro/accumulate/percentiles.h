@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace metro {
@@ -30,6 +31,10 @@ std::vector<PercentileSpec> default_percentiles();
 // A pass over every sample: pass(visit) calls visit(e, w, n) on blocks of signed or
 // unsigned errors and their weights, in any order; it may be called several times.
 using SamplePass = std::function<void(const std::function<void(const double* e, const double* w, std::size_t n)>&)>;
+
+// Values of `ps` (in their order) labelled as the report keys them.
+using LabelledPercentiles = std::vector<std::pair<std::string, double>>;
+LabelledPercentiles labelled(const std::vector<PercentileSpec>& ps, const std::vector<double>& values);
 
 // The quantiles, in the order of `ps` (NaN when there are no samples). `gather_limit`:
 // the samples a pass may hold at once (16 bytes each).

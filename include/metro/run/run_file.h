@@ -86,7 +86,7 @@ struct RunSummary {
   std::optional<BoundStats> bounds[2];
   // The side's default percentiles (labelled), once it is done; empty in run files of
   // metro before 0.3.
-  std::vector<std::pair<std::string, double>> percentiles[2];
+  LabelledPercentiles percentiles[2];
 };
 
 class RunFile {
@@ -126,7 +126,7 @@ public:
   // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
   // the side done.
   // Returns the side's default percentiles (stored too).
-  std::vector<std::pair<std::string, double>> finish_side(Side side, const std::optional<VerifyResult>& verify,
+  LabelledPercentiles finish_side(Side side, const std::optional<VerifyResult>& verify,
                                                           const std::optional<SmallFaces>& small,
                                                           const std::optional<VertexMaxima>& vertices, std::size_t memory,
                                                           const std::string& tmp_dir);
