@@ -356,8 +356,7 @@ std::unique_ptr<NearestIndex> build_index(const TriangleStore& other, const Comp
 
 }  // namespace
 
-LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl,
-                                                             const char* what) {
+LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl, const char* what) {
   ctl.begin(std::string(what) + ": percentiles", 0, "");
   const std::vector<PercentileSpec> ps = default_percentiles();
   const std::vector<double> v = exact_percentiles(pass, ps, std::max<std::size_t>(memory / 16, std::size_t(1) << 16));

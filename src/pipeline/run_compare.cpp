@@ -340,7 +340,7 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
       } else if (run) {
         RunSink sink(*run);
         res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-        res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, res.vertices, plan.chunk, scratch.path());
+        res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan.chunk, scratch.path());
       } else {
         res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
       }

@@ -335,9 +335,8 @@ struct FaceAgg {
 }  // namespace
 
 LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
-                                                                 const std::optional<SmallFaces>& small,
-                                                                 const std::optional<VertexMaxima>& vertices,
-                                                                 std::size_t memory, const std::string& tmp_dir) {
+                                         const std::optional<SmallFaces>& small, std::size_t memory,
+                                         const std::string& tmp_dir) {
   const int s = static_cast<int>(side);
   Impl& m = *impl_;
   struct Guard {
@@ -421,11 +420,6 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
   if (m.side[s].small_faces.valid()) {
     const double f[2] = {small ? small->area : -1.0, small ? small->min_area : -1.0};
     check(H5Dwrite(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
-  }
-  if (m.side[s].vertices.valid()) {
-    const double f[4] = {vertices ? static_cast<double>(vertices->evaluated) : -1.0, vertices ? vertices->max[0] : -1.0,
-                         vertices ? vertices->max[1] : -1.0, vertices ? vertices->max[2] : -1.0};
-    check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
   }
   m.flush();
   m.state[st_side_done + s] = 1;

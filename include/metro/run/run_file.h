@@ -123,13 +123,11 @@ public:
   // Appends a chunk and commits it.
   void commit(ChunkSamples&& chunk);
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
-  // the chunks' rows within `memory` bytes), the histogram and the verify result; marks
-  // the side done.
-  // Returns the side's default percentiles (stored too).
+  // the chunks' rows within `memory` bytes), the histogram, the percentiles, the verify
+  // result and the small faces' figures (the vertices were stored before the chunks:
+  // store_vertices); marks the side done. Returns the side's default percentiles.
   LabelledPercentiles finish_side(Side side, const std::optional<VerifyResult>& verify,
-                                                          const std::optional<SmallFaces>& small,
-                                                          const std::optional<VertexMaxima>& vertices, std::size_t memory,
-                                                          const std::string& tmp_dir);
+                                  const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir);
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
   bool side_done(Side side) const;
