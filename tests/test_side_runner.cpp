@@ -96,7 +96,7 @@ TEST(SideRunner, ChunksCoverThePivotInOrderAndAddUp) {
   EXPECT_EQ(bounds.upper, r.bounds->upper);
   EXPECT_EQ(bounds.points, r.bounds->points);
   sum.add_maxima(*r.vertices);  // the side's figures have its vertices' maxima too
-  sum.add_maxima(VertexMaxima{0, {bounds.max[0], bounds.max[1], bounds.max[2]}});  // and the bound's points'
+  sum.add_maxima(bounds.max);  // and the bound's points'
   SideStats figures = sum.stats();
   figures.vertices_evaluated = r.vertices->evaluated;
   figures.upper = bounds.upper;

@@ -311,9 +311,7 @@ public:
   void add_vertices(const VertexMaxima& v) { total_.add_maxima(v); }
   // The bound's figures; its evaluated points into the maxima.
   BoundStats finish_bounds() {
-    VertexMaxima points;
-    for (int k = 0; k < 3; ++k) points.max[k] = bound_total_.max[k];
-    total_.add_maxima(points);
+    total_.add_maxima(bound_total_.max);
     return bound_total_;
   }
   double tile() const { return tile_; }

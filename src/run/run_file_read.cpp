@@ -211,11 +211,7 @@ RunSummary RunFile::summary() const {
     }
     if (r.identity.bounds()) {
       r.bounds[s] = committed_bounds(side_of(s));
-      if (r.side_done[s]) {
-        VertexMaxima points;
-        for (int k = 0; k < 3; ++k) points.max[k] = r.bounds[s]->max[k];
-        r.accumulator[s].add_maxima(points);
-      }
+      if (r.side_done[s]) r.accumulator[s].add_maxima(r.bounds[s]->max);
     }
   }
   return r;

@@ -109,11 +109,13 @@ public:
       w_[k].add(std::fma(cd, w, -p));
     }
   }
-  // Points evaluated with no weight (the pivot's vertices): their maxima, nothing else.
-  void add_maxima(const VertexMaxima& v) {
+  // Points evaluated with no weight (the pivot's vertices, the bound's points): their
+  // maxima (per class), nothing else.
+  void add_maxima(const double (&m)[3]) {
     for (int k = 0; k < 3; ++k)
-      if (v.max[k] > max_[k]) max_[k] = v.max[k];
+      if (m[k] > max_[k]) max_[k] = m[k];
   }
+  void add_maxima(const VertexMaxima& v) { add_maxima(v.max); }
   void merge(const SideAccumulator& o) {
     if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly
       SideAccumulator other = o;
