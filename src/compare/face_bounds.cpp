@@ -72,64 +72,124 @@ int part_of(double& a, double& b) {
 
 }  // namespace
 
-FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const Sample* samples, const double* err,
-                             const NearestHit* hits, std::size_t n, BoundStats& stats, std::uint64_t& tested) {
+void FaceBounder::point_candidates(const NearestHit* hits, std::size_t n) {
+  // Neighbouring samples mostly share their nearest face: a short list searched from its
+  // last entry, and a sort by face id when there are many.
   cands_.clear();
-  pick_.clear();
-  refs_.clear();
-  double lower = 0;
-  const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
-  // The points' distinct nearest faces, each point's among them: neighbouring samples
-  // mostly share theirs, so a short list searched from its last entry, and a sort by face
-  // id when there are many.
   point_cand_.resize(n);
-  std::vector<std::uint32_t>& ids = pick_;  // (distinct face ids, while they are few)
+  pick_.clear();  // (the distinct face ids, while they are few)
   bool many = false;
-  for (std::size_t i = 0; i < n && !many; ++i) {
-    lower = std::max(lower, std::fabs(err[i]));
+  for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t f = hits[i].face;
-    std::size_t k = ids.size();
-    if (k && ids[k - 1] == f) {
+    std::size_t k = pick_.size();
+    if (k && pick_[k - 1] == f) {
       point_cand_[i] = static_cast<std::uint32_t>(k - 1);
       continue;
     }
-    k = static_cast<std::size_t>(std::find(ids.begin(), ids.end(), f) - ids.begin());
-    if (k == ids.size()) {
-      if (ids.size() == kNodeCandidates) {
+    k = static_cast<std::size_t>(std::find(pick_.begin(), pick_.end(), f) - pick_.begin());
+    if (k == pick_.size()) {
+      if (pick_.size() == kNodeCandidates) {
         many = true;
         break;
       }
-      ids.push_back(f);
+      pick_.push_back(f);
       cands_.push_back({f, certify(index_.triangle(hits[i], scratch_))});
     }
     point_cand_[i] = static_cast<std::uint32_t>(k);
   }
-  if (many) {
-    cands_.clear();
-    by_face_.clear();
-    for (std::size_t i = 0; i < n; ++i) {
-      lower = std::max(lower, std::fabs(err[i]));
-      by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
-    }
-    std::sort(by_face_.begin(), by_face_.end());
-    for (std::size_t k = 0; k < n; ++k) {
-      if (k == 0 || by_face_[k].first != by_face_[k - 1].first)
-        cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
-      point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
-    }
+  if (!many) return;
+  cands_.clear();
+  by_face_.clear();
+  for (std::size_t i = 0; i < n; ++i) by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
+  std::sort(by_face_.begin(), by_face_.end());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k == 0 || by_face_[k].first != by_face_[k - 1].first)
+      cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
+    point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
   }
+}
+
+void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& stats, std::uint64_t& tested) {
+  batch_.clear();
+  for (const Node& nd : level_)
+    if (nd.r0 == nd.r1) batch_.add((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0, normal);
+  batch_.locate(index_, p_.sign, p_.tile, scratch_, tested);
+  std::size_t next_centroid = 0;
+  split_.clear();
+  for (std::size_t k = 0; k < level_.size(); ++k) {
+    Node& nd = level_[k];
+    pick_.assign(1, nd.best);
+    if (nd.r0 == nd.r1) {
+      const double e = batch_.error[next_centroid];
+      stats.add_point(e);
+      sd.lower = std::max(sd.lower, std::fabs(e));
+      pick_.push_back(candidate(batch_.hits[next_centroid++]));
+    }
+    for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
+      const std::uint32_t c = refs_[r].cand;
+      if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
+    }
+    std::uint32_t b = 0;
+    // A part's corners are computed midpoints: each level may move them by `slack`.
+    const double u = corners_bound(nd.p, pick_.data(), pick_.size(), b) + nd.depth * p_.slack;
+    ++sd.nodes;
+    if (u <= target(sd.lower) || sd.nodes + 4 * split_.size() >= p_.node_cap) {
+      sd.capped |= u > target(sd.lower);
+      sd.upper = std::max(sd.upper, u);
+      continue;
+    }
+    nd.best = b;
+    split_.push_back(k);
+  }
+}
+
+void FaceBounder::split_level() {
+  next_.clear();
+  next_refs_.clear();
+  for (std::size_t k : split_) {
+    const Node& nd = level_[k];
+    const Vec3 m[3] = {(nd.p[0] + nd.p[1]) * 0.5, (nd.p[1] + nd.p[2]) * 0.5, (nd.p[2] + nd.p[0]) * 0.5};
+    // (p0, m01, m20), (m01, p1, m12), (m20, m12, p2), (m01, m12, m20)
+    const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
+    // The node's points into its parts, in one pass: counted, then placed.
+    std::uint32_t count[4] = {0, 0, 0, 0};
+    part_.resize(nd.r1 - nd.r0);
+    for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
+      Ref& x = refs_[r];
+      const int q = part_of(x.a, x.b);
+      part_[r - nd.r0] = static_cast<std::uint8_t>(q);
+      ++count[q];
+    }
+    std::uint32_t at[4];
+    at[0] = static_cast<std::uint32_t>(next_refs_.size());
+    for (int q = 1; q < 4; ++q) at[q] = at[q - 1] + count[q - 1];
+    next_refs_.resize(at[3] + count[3]);
+    for (int q = 0; q < 4; ++q)
+      next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, at[q], at[q] + count[q]});
+    for (std::uint32_t r = nd.r0; r < nd.r1; ++r) next_refs_[at[part_[r - nd.r0]]++] = refs_[r];
+  }
+  level_.swap(next_);
+  refs_.swap(next_refs_);
+}
+
+FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const Sample* samples, const double* err,
+                             const NearestHit* hits, std::size_t n, BoundStats& stats, std::uint64_t& tested) {
+  Subdivision sd;
+  for (std::size_t i = 0; i < n; ++i) sd.lower = std::max(sd.lower, std::fabs(err[i]));
+  const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
+  point_candidates(hits, n);
   pick_.resize(cands_.size());
   for (std::size_t k = 0; k < cands_.size(); ++k) pick_[k] = static_cast<std::uint32_t>(k);
   std::uint32_t best = 0;
   const double u0 = corners_bound(corners, pick_.data(), pick_.size(), best);  // stored corners: exact, no slack
-  auto target = [&] { return std::max(p_.threshold, lower) + p_.tolerance; };
-  if (u0 <= target()) return {lower, u0};
+  if (u0 <= target(sd.lower)) return {sd.lower, u0};
 
   // Subdivision, a level at a time. A part's candidates are its parent's best face and
   // the nearest faces of the points evaluated inside it: the face's samples, or for a part
   // without any, its centroid (located, with the other such parts' of its level, in one
   // batch; an evaluated point, which raises the lower bound).
   ++stats.refined;
+  refs_.clear();
   for (std::size_t i = 0; i < n; ++i) {
     Ref r;
     r.cand = point_cand_[i];
@@ -137,71 +197,14 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
     refs_.push_back(r);
   }
   level_.assign(1, Node{{corners[0], corners[1], corners[2]}, best, 0, 0, static_cast<std::uint32_t>(refs_.size())});
-  double upper = 0;
-  std::uint64_t nodes = 0;
-  bool capped = false;
   while (!level_.empty()) {
-    batch_.clear();
-    for (const Node& nd : level_)
-      if (nd.r0 == nd.r1) batch_.add((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0, normal);
-    batch_.locate(index_, p_.sign, p_.tile, scratch_, tested);
-    std::size_t next_mid = 0;
-    split_.clear();
-    for (std::size_t k = 0; k < level_.size(); ++k) {
-      Node& nd = level_[k];
-      pick_.assign(1, nd.best);
-      if (nd.r0 == nd.r1) {
-        const double e = batch_.error[next_mid];
-        stats.add_point(e);
-        lower = std::max(lower, std::fabs(e));
-        pick_.push_back(candidate(batch_.hits[next_mid++]));
-      }
-      for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
-        const std::uint32_t c = refs_[r].cand;
-        if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
-      }
-      std::uint32_t b = 0;
-      // A part's corners are computed midpoints: each level may move them by `slack`.
-      const double u = corners_bound(nd.p, pick_.data(), pick_.size(), b) + nd.depth * p_.slack;
-      ++nodes;
-      if (u <= target() || nodes + 4 * split_.size() >= p_.node_cap) {
-        capped |= u > target();
-        upper = std::max(upper, u);
-        continue;
-      }
-      nd.best = b;
-      split_.push_back(k);
-    }
-    next_.clear();
-    next_refs_.clear();
-    for (std::size_t k : split_) {
-      const Node& nd = level_[k];
-      const Vec3 m[3] = {(nd.p[0] + nd.p[1]) * 0.5, (nd.p[1] + nd.p[2]) * 0.5, (nd.p[2] + nd.p[0]) * 0.5};
-      // (p0, m01, m20), (m01, p1, m12), (m20, m12, p2), (m01, m12, m20)
-      const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
-      // The node's points into its parts, in one pass: counted, then placed.
-      std::uint32_t count[4] = {0, 0, 0, 0};
-      part_.resize(nd.r1 - nd.r0);
-      for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
-        Ref& x = refs_[r];
-        const int q = part_of(x.a, x.b);
-        part_[r - nd.r0] = static_cast<std::uint8_t>(q);
-        ++count[q];
-      }
-      std::uint32_t at[4];
-      at[0] = static_cast<std::uint32_t>(next_refs_.size());
-      for (int q = 1; q < 4; ++q) at[q] = at[q - 1] + count[q - 1];
-      next_refs_.resize(at[3] + count[3]);
-      for (int q = 0; q < 4; ++q)
-        next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, at[q], at[q] + count[q]});
-      for (std::uint32_t r = nd.r0; r < nd.r1; ++r) next_refs_[at[part_[r - nd.r0]]++] = refs_[r];
-    }
-    level_.swap(next_);
-    refs_.swap(next_refs_);
+    bound_level(normal, sd, stats, tested);
+    if (split_.empty()) break;
+    split_level();
   }
-  if (capped) ++stats.unfinished;
+  if (sd.capped) ++stats.unfinished;
   // Both are certified; the parts' is the finer one but for roundings.
-  return {lower, std::min(u0, upper)};
+  return {sd.lower, std::min(u0, sd.upper)};
 }
 
 }  // namespace metro

@@ -15,6 +15,7 @@
 // (the pivot's vertices), so that every face's result depends on that face
 // alone: the same bits for any chunking, thread count or resume.
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -67,7 +68,23 @@ private:
     double a, b;
   };
   static constexpr std::size_t kNodeCandidates = 16;  // a part's candidates, at most
+  // A subdivision's running figures: the face's lower bound, its parts' largest bound,
+  // the parts bounded, whether one was left above the target at the node cap.
+  struct Subdivision {
+    double lower = 0, upper = 0;
+    std::uint64_t nodes = 0;
+    bool capped = false;
+  };
+  double target(double lower) const { return std::max(p_.threshold, lower) + p_.tolerance; }
+  // The candidate of a hit (added to cands_ if new).
   std::uint32_t candidate(const NearestHit& hit);
+  // The distinct nearest faces of the n points into cands_, each point's into point_cand_.
+  void point_candidates(const NearestHit* hits, std::size_t n);
+  // The level's parts bounded (those without points get their centroid located first);
+  // the ones above the target listed in split_.
+  void bound_level(const Vec3& normal, Subdivision& sd, BoundStats& stats, std::uint64_t& tested);
+  // The parts of split_, each in four, their points with them: the next level.
+  void split_level();
   // min over the candidates `c` of max over the corners of d_up(corner, g): the bound and
   // the candidate that gives it.
   double corners_bound(const Vec3* corners, const std::uint32_t* c, std::size_t nc, std::uint32_t& best) const;
