@@ -41,102 +41,114 @@ std::string partial_note(const RunSummary& s, Side side) {
          " chunks of the " + side_name(side) + " side committed";
 }
 
-}  // namespace
+// What every question needs: the arguments, the progress, the budget and the open run.
+struct Query {
+  const QueryArgs& q;
+  ProgressBar& bar;
+  Control control;
+  std::uint64_t memory;
+  std::unique_ptr<RunFile> run;
+  Side side;
+  RunSummary sum;
+  std::string note;  // "partial: ..." for an unfinished run
+};
 
-int run_query(const std::vector<std::string>& args, Context& ctx) {
-  QueryArgs q = parse_query(args);
-  ProgressBar bar(q.progress);
-  Control control{&bar, ctx.cancel};
-  const std::uint64_t memory = q.memory_limit ? q.memory_limit : default_memory_limit();
-  auto run = RunFile::open_read(q.run_file);
-  const Side side = q.side == "backward" ? Side::backward : Side::forward;
-  const RunSummary sum = query_summary(*run, side, q.partial);
-  const std::string note = partial_note(sum, side);
-  if (!note.empty()) std::fprintf(stderr, "metro: %s\n", note.c_str());
+int ask_summary(Query& x) {
+  const QueryArgs& q = x.q;
+  CompareResult r = result_of(x.sum);
+  if (!q.percentiles.empty()) {
+    std::vector<PercentileSpec> ps;
+    for (const auto& t : q.percentiles) ps.push_back(parse_percentile(t));
+    auto redo = [&](SideResult& s, Side which) {
+      s.stats.percentiles = labelled(ps, x.run->percentiles(which, ps, static_cast<std::size_t>(x.memory / 2)));
+    };
+    redo(r.forward, Side::forward);
+    if (r.backward) redo(*r.backward, Side::backward);
+  }
+  std::string json = report_json(r, false);
+  if (!x.note.empty()) json.insert(json.find_last_of('}'), ",\n  \"partial\": \"" + x.note + "\"\n");
+  if (!q.json.empty()) write_text_output(q.json, json);
+  if (q.json != "-") std::fputs(report_text(r, Verbosity::normal).c_str(), stdout);
+  return 0;
+}
 
-  if (q.what == "summary") {
-    CompareResult r = result_of(sum);
-    if (!q.percentiles.empty()) {
-      std::vector<PercentileSpec> ps;
-      for (const auto& t : q.percentiles) ps.push_back(parse_percentile(t));
-      auto redo = [&](SideResult& s, Side which) {
-        s.stats.percentiles = labelled(ps, run->percentiles(which, ps, static_cast<std::size_t>(memory / 2)));
-      };
-      redo(r.forward, Side::forward);
-      if (r.backward) redo(*r.backward, Side::backward);
-    }
-    std::string json = report_json(r, false);
-    if (!note.empty()) json.insert(json.find_last_of('}'), ",\n  \"partial\": \"" + note + "\"\n");
-    if (!q.json.empty()) write_text_output(q.json, json);
-    if (q.json != "-") std::fputs(report_text(r, Verbosity::normal).c_str(), stdout);
-    return 0;
+int ask_histogram(Query& x) {
+  const QueryArgs& q = x.q;
+  HistogramResult h = query_histogram(*x.run, x.side, q.bins, q.max_error, q.signed_histogram, x.control);
+  x.bar.end();
+  if (!q.csv.empty()) write_text_output(q.csv, h.to_csv());
+  if (!q.json.empty()) write_text_output(q.json, h.to_json());
+  if (!q.png.empty()) {
+    const bool forward = x.side == Side::forward;
+    const MeshStats& p = forward ? x.sum.a : x.sum.b;
+    const MeshStats& other = forward ? x.sum.b : x.sum.a;
+    plot_histogram(h, std::string(forward ? "forward: " : "backward: ") + base_name(p.file) + " to " + base_name(other.file) +
+                          ", " + std::to_string(h.samples) + " samples",
+                   q.png);
   }
-  if (q.what == "histogram") {
-    HistogramResult h = query_histogram(*run, side, q.bins, q.max_error, q.signed_histogram, control);
-    bar.end();
-    if (!q.csv.empty()) write_text_output(q.csv, h.to_csv());
-    if (!q.json.empty()) write_text_output(q.json, h.to_json());
-    if (!q.png.empty()) {
-      const MeshStats& p = side == Side::forward ? sum.a : sum.b;
-      const MeshStats& other = side == Side::forward ? sum.b : sum.a;
-      plot_histogram(h, std::string(side == Side::forward ? "forward: " : "backward: ") + base_name(p.file) + " to " +
-                            base_name(other.file) + ", " + std::to_string(h.samples) + " samples",
-                     q.png);
-    }
-    if (q.csv.empty() && q.json.empty() && q.png.empty()) std::fputs(h.to_csv().c_str(), stdout);
-    return 0;
-  }
-  if (q.what == "colorize") {
-    ColorizeOptions c;
-    c.side = side;
-    c.out = q.out;
-    c.mode = q.mode == "texture"          ? ColorMode::texture
-             : q.mode == "signed-texture" ? ColorMode::signed_texture
-             : q.mode == "upper"          ? ColorMode::upper
-                                          : ColorMode::vertex;
-    c.max_error = q.max_error;
-    c.mesh = q.mesh;
-    c.memory = memory / 2;
-    c.tmp_dir = q.tmp_dir;
-    c.partial = q.partial;
-    const bool ply = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".ply") == 0;
-    const bool obj = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".obj") == 0;
-    if ((c.mode == ColorMode::vertex || c.mode == ColorMode::upper) && !ply)
-      throw UsageError("--mode " + q.mode + " writes a PLY: give --out P.ply");
-    if (c.mode != ColorMode::vertex && !ply && !obj) throw UsageError("a texture is written as P.obj (+ .mtl, .png) or P.ply");
-    colorize(*run, c, control);
-    bar.end();
-    std::printf("wrote %s\n", q.out.c_str());
-    return 0;
-  }
-  if (q.what == "region") {
-    std::uint64_t read = 0;
-    SideAccumulator acc = query_region(*run, side, {q.box[0], q.box[1], q.box[2]}, {q.box[3], q.box[4], q.box[5]}, &read, control);
-    bar.end();
-    const SideStats st = acc.stats();
-    std::string json;
-    JsonWriter j(json, 2);
-    j.begin_object();
-    st.write_fields(j);
-    j.field("chunks_read", read);
-    j.field("chunks", static_cast<std::uint64_t>(sum.chunks_committed[side_index(side)]));
-    j.end_object();
-    json += "\n";
-    if (!q.json.empty()) write_text_output(q.json, json);
-    if (q.json != "-") std::fputs(side_table(st, "region of the " + q.side + " side (" + std::to_string(read) + " of " +
-                                                     std::to_string(sum.chunks_committed[side_index(side)]) + " chunks read)").c_str(),
-                                  stdout);
-    return 0;
-  }
-  // above
+  if (q.csv.empty() && q.json.empty() && q.png.empty()) std::fputs(h.to_csv().c_str(), stdout);
+  return 0;
+}
+
+int ask_colorize(Query& x) {
+  const QueryArgs& q = x.q;
+  ColorizeOptions c;
+  c.side = x.side;
+  c.out = q.out;
+  c.mode = q.mode == "texture"          ? ColorMode::texture
+           : q.mode == "signed-texture" ? ColorMode::signed_texture
+           : q.mode == "upper"          ? ColorMode::upper
+                                        : ColorMode::vertex;
+  c.max_error = q.max_error;
+  c.mesh = q.mesh;
+  c.memory = x.memory / 2;
+  c.tmp_dir = q.tmp_dir;
+  c.partial = q.partial;
+  const bool ply = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".ply") == 0;
+  const bool obj = q.out.size() > 4 && q.out.compare(q.out.size() - 4, 4, ".obj") == 0;
+  if ((c.mode == ColorMode::vertex || c.mode == ColorMode::upper) && !ply)
+    throw UsageError("--mode " + q.mode + " writes a PLY: give --out P.ply");
+  if (c.mode != ColorMode::vertex && !ply && !obj) throw UsageError("a texture is written as P.obj (+ .mtl, .png) or P.ply");
+  colorize(*x.run, c, x.control);
+  x.bar.end();
+  std::printf("wrote %s\n", q.out.c_str());
+  return 0;
+}
+
+int ask_region(Query& x) {
+  const QueryArgs& q = x.q;
+  std::uint64_t read = 0;
+  SideAccumulator acc =
+      query_region(*x.run, x.side, {q.box[0], q.box[1], q.box[2]}, {q.box[3], q.box[4], q.box[5]}, &read, x.control);
+  x.bar.end();
+  const SideStats st = acc.stats();
+  const auto chunks = static_cast<std::uint64_t>(x.sum.chunks_committed[side_index(x.side)]);
+  std::string json;
+  JsonWriter j(json, 2);
+  j.begin_object();
+  st.write_fields(j);
+  j.field("chunks_read", read);
+  j.field("chunks", chunks);
+  j.end_object();
+  json += "\n";
+  if (!q.json.empty()) write_text_output(q.json, json);
+  if (q.json != "-")
+    std::fputs(side_table(st, "region of the " + q.side + " side (" + std::to_string(read) + " of " + std::to_string(chunks) +
+                                  " chunks read)")
+                   .c_str(),
+               stdout);
+  return 0;
+}
+
+int ask_above(Query& x) {
+  const QueryArgs& q = x.q;
   const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
-  AboveResult a = query_above(*run, side, q.threshold, q.possible, max_ids, static_cast<std::size_t>(memory / 4), q.tmp_dir,
-                              control);
-  bar.end();
+  const auto memory = static_cast<std::size_t>(x.memory / 4);
+  AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control);
+  x.bar.end();
   if (!q.out.empty()) {
-    std::string mesh = !q.mesh.empty() ? q.mesh : (side == Side::forward ? sum.identity.mesh_a : sum.identity.mesh_b);
-    write_faces_above(*run, side, q.threshold, q.possible, mesh, q.out, static_cast<std::size_t>(memory / 4), q.tmp_dir,
-                      control);
+    const std::string mesh = !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
+    write_faces_above(*x.run, x.side, q.threshold, q.possible, mesh, q.out, memory, q.tmp_dir, x.control);
   }
   if (!q.json.empty()) {
     std::string json;
@@ -153,22 +165,38 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     j.end_object();
     write_text_output(q.json, json + "\n");
   }
-  if (q.json != "-") {
-    if (q.possible)
-      std::printf("%llu samples (area %s) with |error| > %s; %llu faces whose certified bound exceeds it\n",
-                  static_cast<unsigned long long>(a.samples), format_double(a.area).c_str(), format_double(q.threshold).c_str(),
-                  static_cast<unsigned long long>(a.faces));
-    else
-      std::printf("%llu samples (area %s) with |error| > %s on %llu faces\n", static_cast<unsigned long long>(a.samples),
-                  format_double(a.area).c_str(), format_double(q.threshold).c_str(), static_cast<unsigned long long>(a.faces));
-    if (!a.face_ids.empty()) {
-      std::string ids;
-      for (auto f : a.face_ids) ids += " " + std::to_string(f);
-      std::printf("faces:%s%s\n", ids.c_str(), a.faces > a.face_ids.size() ? " ..." : "");
-    }
-    if (!q.out.empty()) std::printf("wrote %s\n", q.out.c_str());
+  if (q.json == "-") return 0;
+  const auto samples = static_cast<unsigned long long>(a.samples), faces = static_cast<unsigned long long>(a.faces);
+  if (q.possible)
+    std::printf("%llu samples (area %s) with |error| > %s; %llu faces whose certified bound exceeds it\n", samples,
+                format_double(a.area).c_str(), format_double(q.threshold).c_str(), faces);
+  else
+    std::printf("%llu samples (area %s) with |error| > %s on %llu faces\n", samples, format_double(a.area).c_str(),
+                format_double(q.threshold).c_str(), faces);
+  if (!a.face_ids.empty()) {
+    std::string ids;
+    for (auto f : a.face_ids) ids += " " + std::to_string(f);
+    std::printf("faces:%s%s\n", ids.c_str(), a.faces > a.face_ids.size() ? " ..." : "");
   }
+  if (!q.out.empty()) std::printf("wrote %s\n", q.out.c_str());
   return 0;
+}
+
+}  // namespace
+
+int run_query(const std::vector<std::string>& args, Context& ctx) {
+  const QueryArgs q = parse_query(args);
+  ProgressBar bar(q.progress);
+  Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
+          RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
+  x.sum = query_summary(*x.run, x.side, q.partial);
+  x.note = partial_note(x.sum, x.side);
+  if (!x.note.empty()) std::fprintf(stderr, "metro: %s\n", x.note.c_str());
+  if (q.what == "summary") return ask_summary(x);
+  if (q.what == "histogram") return ask_histogram(x);
+  if (q.what == "colorize") return ask_colorize(x);
+  if (q.what == "region") return ask_region(x);
+  return ask_above(x);
 }
 
 }  // namespace metro::cli
