@@ -4,7 +4,7 @@
 // few repetitions is the number to compare.
 //
 //   bench_sides A B [-n SAMPLES] [--threads T] [--reps R] [--side forward|backward]
-//               [--cell-factor F] [--tsv] [--check]
+//               [--cell-factor F] [--tsv] [--check] [--no-bounds]
 // --check: every grouped answer rechecked by its own query (slow; an InternalError, exit 5, if one differs)
 
 #include <oneapi/tbb/global_control.h>
@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
     else if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--tsv") tsv = true;
     else if (a == "--check") o.check_groups = true;
+    else if (a == "--no-bounds") o.bounds = false;
     else if (a == "--cell-factor" && i + 1 < argc) o.cell_factor = std::atof(argv[++i]);
     else if (a == "--side" && i + 1 < argc) only = std::string(argv[++i]) == "backward" ? 1 : 0;
   }

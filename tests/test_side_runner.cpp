@@ -6,6 +6,7 @@
 
 #include <atomic>
 
+#include "compare/vertex_pass.h"
 #include "helpers.h"
 #include "metro/compare/side_runner.h"
 #include "metro/ingest/ingest.h"
@@ -179,6 +180,46 @@ TEST(SideRunner, BricksGiveTheSameBitsAsTheGrid) {
   for (const auto& ch : grid.chunks) da.insert(da.end(), ch.samples.distance.begin(), ch.samples.distance.end());
   for (const auto& ch : bricks.chunks) db.insert(db.end(), ch.samples.distance.begin(), ch.samples.distance.end());
   EXPECT_EQ(da, db);
+}
+
+// A wavy sheet over a plane, as a soup of separate triangles (each vertex stored once per
+// face, so the pass must weld them): the vertices welded in a hash table (within the
+// budget) and by the external sort (a budget of nothing) give the same maxima, count and
+// signs, and the analytic values.
+TEST(SideRunner, VerticesWeldedInMemoryOrSortedAlike) {
+  Scratch s;
+  PolyMesh wave = grid(12, 12);
+  double top = 0, bottom = 0;
+  for (auto& v : wave.vertices) {
+    v.z = 0.05 * std::sin(7 * v.x + 1) * std::cos(5 * v.y);
+    top = std::max(top, v.z);
+    bottom = std::max(bottom, -v.z);
+  }
+  PolyMesh soup;
+  for (const auto& f : triangulated(wave).faces) {
+    std::vector<std::uint32_t> g;
+    for (auto k : f) {
+      g.push_back(static_cast<std::uint32_t>(soup.vertices.size()));
+      soup.vertices.push_back(wave.vertices[static_cast<std::size_t>(k)]);
+    }
+    soup.faces.push_back(g);
+  }
+  IngestOptions io;
+  io.build_store = true;
+  const IngestResult a = ingest_mesh(s.write("soup.ply", ply_float(soup)), io, s.dir());
+  const IngestResult b = ingest_mesh(s.write("plane.ply", ply_float(triangulated(grid(1, 1)))), io, s.dir());
+  const auto index = make_memory_index(*b.store);
+  const Box3 box = a.stats.bbox;
+  const VertexMaxima hashed =
+      evaluate_vertices(*a.store, box, *index, SignFrom::pivot, 0.1, std::size_t(1) << 30, s.dir(), Control(), "t");
+  const VertexMaxima sorted = evaluate_vertices(*a.store, box, *index, SignFrom::pivot, 0.1, 0, s.dir(), Control(), "t");
+  EXPECT_EQ(hashed.evaluated, 13u * 13u);
+  EXPECT_EQ(sorted.evaluated, hashed.evaluated);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(hashed.max[k], sorted.max[k]) << k;
+  // Float coordinates: the distances are the stored z's; a crest is negative (the
+  // reference lies behind the pivot's normal there), a trough positive.
+  EXPECT_EQ(hashed.max[SideAccumulator::negative], static_cast<double>(static_cast<float>(top)));
+  EXPECT_EQ(hashed.max[SideAccumulator::positive], static_cast<double>(static_cast<float>(bottom)));
 }
 
 }  // namespace

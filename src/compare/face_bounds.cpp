@@ -33,6 +33,48 @@ double FaceBounder::corners_bound(const Vec3* corners, const std::uint32_t* c, s
 
 namespace {
 
+// a + b for a, b >= 0, rounded up (fl(a + b) >= (a + b)(1 - u); the product adds another
+// 1 - u at most, and 1e-15 > 3u).
+double add_up(double a, double b) { return (a + b) * (1 + 1e-15); }
+
+double farthest2(const Vec3* corners, const Vec3& x) {
+  double m = 0;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 d = corners[i] - x;
+    m = std::max(m, dot(d, d));
+  }
+  return m;
+}
+
+// Half the longest edge: no point is nearer than that to all of the corners (a heuristic
+// cut of the search for the best point; the bound of any point is certified).
+double half_longest_edge(const Vec3* c) {
+  return 0.5 * std::sqrt(std::max({norm2(c[1] - c[0]), norm2(c[2] - c[1]), norm2(c[0] - c[2])}));
+}
+
+}  // namespace
+
+double FaceBounder::point_bound(const Vec3* corners, const Vec3& x, const CertifiedTriangle& g) {
+  double r = 0;
+  for (int i = 0; i < 3; ++i) r = std::max(r, certified::upper_through(x, corners[i], corners[i], corners[i], 0, 0, 0));
+  return add_up(distance_upper(x, g), r);
+}
+
+std::uint32_t FaceBounder::best_point(const Vec3* corners, std::uint32_t r0, std::uint32_t r1) const {
+  std::uint32_t best = r0;
+  double least = INFINITY;
+  const double near = half_longest_edge(corners);
+  for (std::uint32_t r = r0; r < r1; ++r) {
+    const Point& x = points_[refs_[r].point];
+    if (x.e + near >= least) continue;
+    const double v = x.e + std::sqrt(farthest2(corners, x.p));
+    if (v < least) least = v, best = r;
+  }
+  return best;
+}
+
+namespace {
+
 // Barycentric weights (of p0, of p1) of x's projection on the triangle's plane; any
 // approximation does (they only say which part a point falls in: docs/algorithms.md).
 void barycentric(const Vec3* p, const Vec3& x, double& w0, double& w1) {
@@ -73,39 +115,37 @@ int part_of(double& a, double& b) {
 }  // namespace
 
 void FaceBounder::point_candidates(const NearestHit* hits, std::size_t n) {
-  // Neighbouring samples mostly share their nearest face: a short list searched from its
-  // last entry, and a sort by face id when there are many.
+  // Neighbouring samples mostly share their nearest face: the last one is checked first,
+  // then a hash table of the face's distinct faces (stamped, so that it is not cleared
+  // from face to face). Candidates are in the order of their first point.
   cands_.clear();
   point_cand_.resize(n);
-  pick_.clear();  // (the distinct face ids, while they are few)
-  bool many = false;
+  int bits = 6;
+  while ((std::size_t(1) << bits) < 2 * n) ++bits;
+  if (slots_.size() < (std::size_t(1) << bits)) {
+    slots_.assign(std::size_t(1) << bits, Slot{});
+    stamp_ = 0;
+  }
+  const int shift = 64 - bits;
+  if (++stamp_ == 0) {
+    std::fill(slots_.begin(), slots_.end(), Slot{});
+    stamp_ = 1;
+  }
+  std::uint32_t last_face = 0, last = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t f = hits[i].face;
-    std::size_t k = pick_.size();
-    if (k && pick_[k - 1] == f) {
-      point_cand_[i] = static_cast<std::uint32_t>(k - 1);
+    if (i > 0 && f == last_face) {
+      point_cand_[i] = last;
       continue;
     }
-    k = static_cast<std::size_t>(std::find(pick_.begin(), pick_.end(), f) - pick_.begin());
-    if (k == pick_.size()) {
-      if (pick_.size() == kNodeCandidates) {
-        many = true;
-        break;
-      }
-      pick_.push_back(f);
+    std::size_t k = static_cast<std::size_t>((f * 0x9E3779B97F4A7C15ull) >> shift);
+    while (slots_[k].stamp == stamp_ && slots_[k].face != f) k = (k + 1) & ((std::size_t(1) << bits) - 1);
+    if (slots_[k].stamp != stamp_) {
+      slots_[k] = Slot{stamp_, f, static_cast<std::uint32_t>(cands_.size())};
       cands_.push_back({f, certify(index_.triangle(hits[i], scratch_))});
     }
-    point_cand_[i] = static_cast<std::uint32_t>(k);
-  }
-  if (!many) return;
-  cands_.clear();
-  by_face_.clear();
-  for (std::size_t i = 0; i < n; ++i) by_face_.push_back({hits[i].face, static_cast<std::uint32_t>(i)});
-  std::sort(by_face_.begin(), by_face_.end());
-  for (std::size_t k = 0; k < n; ++k) {
-    if (k == 0 || by_face_[k].first != by_face_[k - 1].first)
-      cands_.push_back({by_face_[k].first, certify(index_.triangle(hits[by_face_[k].second], scratch_))});
-    point_cand_[by_face_[k].second] = static_cast<std::uint32_t>(cands_.size() - 1);
+    last_face = f;
+    last = point_cand_[i] = slots_[k].cand;
   }
 }
 
@@ -119,19 +159,27 @@ void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& s
   for (std::size_t k = 0; k < level_.size(); ++k) {
     Node& nd = level_[k];
     pick_.assign(1, nd.best);
+    // A part's corners are computed midpoints: each level may move them by `slack`.
+    const double slack = nd.depth * p_.slack * (1 + 1e-15);
+    double u;
     if (nd.r0 == nd.r1) {
       const double e = batch_.error[next_centroid];
       stats.add_point(e);
       sd.lower = std::max(sd.lower, std::fabs(e));
-      pick_.push_back(candidate(batch_.hits[next_centroid++]));
+      pick_.push_back(candidate(batch_.hits[next_centroid]));
+      u = add_up(point_bound(nd.p, batch_.points[next_centroid++].p, cands_[pick_.back()].tri), slack);
+    } else {
+      const Ref& x = refs_[best_point(nd.p, nd.r0, nd.r1)];
+      u = add_up(point_bound(nd.p, points_[x.point].p, cands_[x.cand].tri), slack);
     }
-    for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
-      const std::uint32_t c = refs_[r].cand;
-      if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
+    std::uint32_t b = nd.best;
+    if (u > target(sd.lower)) {
+      for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
+        const std::uint32_t c = refs_[r].cand;
+        if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
+      }
+      u = std::min(u, add_up(corners_bound(nd.p, pick_.data(), pick_.size(), b), slack));
     }
-    std::uint32_t b = 0;
-    // A part's corners are computed midpoints: each level may move them by `slack`.
-    const double u = corners_bound(nd.p, pick_.data(), pick_.size(), b) + nd.depth * p_.slack;
     ++sd.nodes;
     if (u <= target(sd.lower) || sd.nodes + 4 * split_.size() >= p_.node_cap) {
       sd.capped |= u > target(sd.lower);
@@ -177,26 +225,46 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
   Subdivision sd;
   for (std::size_t i = 0; i < n; ++i) sd.lower = std::max(sd.lower, std::fabs(err[i]));
   const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
+  // The stored corners are exact: no slack. The points' bound first (one certified
+  // distance, to the best point's own nearest face); the candidates' (three certified
+  // distances a candidate) only when it does not settle the face.
+  const double near = half_longest_edge(corners);
+  std::size_t bp = 0;
+  double least = INFINITY;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = std::fabs(err[i]);
+    if (e + near >= least) continue;
+    const double v = e + std::sqrt(farthest2(corners, samples[i].p));
+    if (v < least) least = v, bp = i;
+  }
+  double u0 = point_bound(corners, samples[bp].p, certify(index_.triangle(hits[bp], scratch_)));
+  if (u0 <= target(sd.lower)) return {sd.lower, u0};
   point_candidates(hits, n);
   pick_.resize(cands_.size());
   for (std::size_t k = 0; k < cands_.size(); ++k) pick_[k] = static_cast<std::uint32_t>(k);
   std::uint32_t best = 0;
-  const double u0 = corners_bound(corners, pick_.data(), pick_.size(), best);  // stored corners: exact, no slack
+  u0 = std::min(u0, corners_bound(corners, pick_.data(), pick_.size(), best));
   if (u0 <= target(sd.lower)) return {sd.lower, u0};
+  refs_.clear();
+  points_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    Ref r;
+    r.cand = point_cand_[i];
+    r.point = static_cast<std::uint32_t>(i);
+    barycentric(corners, samples[i].p, r.a, r.b);
+    refs_.push_back(r);
+    points_.push_back({samples[i].p, std::fabs(err[i])});
+  }
 
   // Subdivision, a level at a time. A part's candidates are its parent's best face and
   // the nearest faces of the points evaluated inside it: the face's samples, or for a part
   // without any, its centroid (located, with the other such parts' of its level, in one
   // batch; an evaluated point, which raises the lower bound).
   ++stats.refined;
-  refs_.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    Ref r;
-    r.cand = point_cand_[i];
-    barycentric(corners, samples[i].p, r.a, r.b);
-    refs_.push_back(r);
-  }
+  // (The face itself is not settled by the bounds above: split at once.)
   level_.assign(1, Node{{corners[0], corners[1], corners[2]}, best, 0, 0, static_cast<std::uint32_t>(refs_.size())});
+  split_.assign(1, 0);
+  split_level();
   while (!level_.empty()) {
     bound_level(normal, sd, stats, tested);
     if (split_.empty()) break;

@@ -65,7 +65,13 @@ private:
   // (of the part's first and second corner) in the part it falls in.
   struct Ref {
     std::uint32_t cand;
+    std::uint32_t point;  // index into points_
     double a, b;
+  };
+  // An evaluated point: its position and |error| (computed).
+  struct Point {
+    Vec3 p;
+    double e;
   };
   static constexpr std::size_t kNodeCandidates = 16;  // a part's candidates, at most
   // A subdivision's running figures: the face's lower bound, its parts' largest bound,
@@ -88,17 +94,27 @@ private:
   // min over the candidates `c` of max over the corners of d_up(corner, g): the bound and
   // the candidate that gives it.
   double corners_bound(const Vec3* corners, const std::uint32_t* c, std::size_t nc, std::uint32_t& best) const;
-
+  // The 1-Lipschitz bound from one evaluated point x of nearest face g: for every y of
+  // the part, e(y) <= d(x, g) + max over the corners c of |c - x|, rounded up.
+  static double point_bound(const Vec3* corners, const Vec3& x, const CertifiedTriangle& g);
+  // Of the points refs_[r0, r1), the one whose computed |error| plus distance to the
+  // farthest corner is least (the one to certify).
+  std::uint32_t best_point(const Vec3* corners, std::uint32_t r0, std::uint32_t r1) const;
   const NearestIndex& index_;
   NearestIndex::Scratch& scratch_;
   BoundParams p_;
   std::vector<Candidate> cands_;
   std::vector<std::uint32_t> pick_;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> by_face_;  // (face id, point)
+  struct Slot {
+    std::uint32_t stamp = 0, face = 0, cand = 0;
+  };
+  std::vector<Slot> slots_;  // face id -> candidate, for the current face's stamp
+  std::uint32_t stamp_ = 0;
   std::vector<std::uint32_t> point_cand_;                          // each point's candidate
   std::vector<Node> level_, next_;
   std::vector<std::size_t> split_;  // the level's parts to split
   std::vector<Ref> refs_, next_refs_;
+  std::vector<Point> points_;
   std::vector<std::uint8_t> part_;  // a node's points' parts
   PointBatch batch_;  // the level's centroids of parts without points
 };

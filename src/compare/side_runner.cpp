@@ -362,6 +362,17 @@ LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory,
   return labelled(ps, v);
 }
 
+// Samples kept in memory: another histogram pass is cheaper than sorting a large bin, so
+// only small bins (2^15 samples) are gathered and sorted.
+static LabelledPercentiles spill_percentiles(ValueSpill& spill, std::size_t memory, const Control& ctl, const char* what) {
+  if (!spill.in_memory()) return side_percentiles(spill.pass(), memory, ctl, what);
+  ctl.begin(std::string(what) + ": percentiles", 0, "");
+  const std::vector<PercentileSpec> ps = default_percentiles();
+  const std::vector<double> v = exact_percentiles(spill.pass(), ps, std::size_t(1) << 15);
+  ctl.end();
+  return labelled(ps, v);
+}
+
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
                     const CompareOptions& o, const MemoryPlan& plan, TempDir& scratch, const Control& ctl,
                     ChunkSink* sink) {
@@ -424,7 +435,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;
   // The percentiles: here from the spill; with a run file, from its samples (finish_side).
-  if (spill) res.stats.percentiles = side_percentiles(spill->pass(), plan.chunk, ctl, what);
+  if (spill) res.stats.percentiles = spill_percentiles(*spill, plan.chunk, ctl, what);
   if (res.bounds) {
     res.stats.upper = res.bounds->upper;
     res.bound_tolerance = o.bound_tolerance / 100.0 * spec.diagonal;

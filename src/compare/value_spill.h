@@ -31,6 +31,9 @@ public:
     }
   }
 
+  // Whether the values are all in memory (a pass over them is cheap).
+  bool in_memory() const { return file_.path().empty(); }
+
   void append(const std::vector<ErrorWeight>& v) {
     if (!file_.path().empty()) {
       file_.push(v.data(), v.size());

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include "metro/ingest/external_sort.h"
@@ -21,14 +22,12 @@ struct CornerRec {
   std::uint64_t key;  // Morton code of the position
   double p[3];
   double n[3];
-  std::uint32_t face;
-  std::uint8_t corner;
+  std::uint64_t place;  // 3 * (the triangle's place in the store) + the corner
   bool operator<(const CornerRec& o) const {
     if (key != o.key) return key < o.key;
     for (int a = 0; a < 3; ++a)
       if (p[a] != o.p[a]) return p[a] < o.p[a];
-    if (face != o.face) return face < o.face;
-    return corner < o.corner;
+    return place < o.place;
   }
 };
 #pragma pack(pop)
@@ -36,22 +35,104 @@ struct CornerRec {
 constexpr std::size_t kVerticesPerBatch = std::size_t(1) << 14;  // located at once, on all threads
 constexpr std::size_t kVerticesPerBlock = 64;                    // a block of the engine
 
-void push_corners(const StoredTriangle& t, const Box3& box, ExternalSorter<CornerRec>& corners) {
+// The triangle's three corners' angles times its unit normal: what each adds to its
+// vertex's pseudo-normal.
+void corner_weights(const StoredTriangle& t, Vec3 w[3]) {
   const Vec3 u = cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
   const double len = norm(u);
   const Vec3 n = len > 0 ? u / len : Vec3{};
   for (int k = 0; k < 3; ++k) {
     const Vec3 a = t.v[(k + 1) % 3] - t.v[k], b = t.v[(k + 2) % 3] - t.v[k];
-    const double angle = std::atan2(norm(cross(a, b)), dot(a, b));
-    const Vec3 w = n * angle;
+    w[k] = n * std::atan2(norm(cross(a, b)), dot(a, b));
+  }
+}
+
+void push_corners(const StoredTriangle& t, std::uint64_t place, const Box3& box, ExternalSorter<CornerRec>& corners) {
+  Vec3 w[3];
+  corner_weights(t, w);
+  for (int k = 0; k < 3; ++k) {
     CornerRec r;
     r.key = morton_key(t.v[k], box);
-    for (int c = 0; c < 3; ++c) r.p[c] = t.v[k][c], r.n[c] = w[c];
-    r.face = t.face;
-    r.corner = static_cast<std::uint8_t>(k);
+    for (int c = 0; c < 3; ++c) r.p[c] = t.v[k][c], r.n[c] = w[k][c];
+    r.place = 3 * place + static_cast<std::uint64_t>(k);
     corners.push(r);
   }
 }
+
+// The pivot's vertices in memory: positions welded through an open-addressing hash table,
+// in the order of their first corner in the store (the Morton order of the faces'
+// centroids, so that consecutive vertices are near one another), each pseudo-normal summed
+// in store order, as the sorted corners sum it.
+class VertexTable {
+public:
+  explicit VertexTable(std::uint64_t corners) {
+    std::size_t cap = 1024;
+    while (cap < corners / 2) cap *= 2;  // a closed mesh has about corners / 6 vertices
+    slots_.assign(cap, 0);
+    points_.reserve(corners / 5);
+    normals_.reserve(corners / 5);
+  }
+  // Bytes it may come to hold for `corners` corners (each its own vertex): the vertices'
+  // vectors at twice their size while they grow, and slots at most four a vertex.
+  static std::uint64_t bytes_at_most(std::uint64_t corners) {
+    return corners * (2 * 2 * sizeof(Vec3) + 4 * sizeof(std::uint32_t) + sizeof(Sample));
+  }
+  // The corners p[0, n) with their contributions w[0, n), in order (their slots fetched
+  // ahead: the table is far larger than the caches).
+  void add(const Vec3* p, const Vec3* w, std::size_t n) {
+    std::uint64_t h[kAhead];
+    for (std::size_t k0 = 0; k0 < n; k0 += kAhead) {
+      const std::size_t m = std::min(kAhead, n - k0);
+      for (std::size_t k = 0; k < m; ++k) {
+        h[k] = hash(p[k0 + k] + Vec3{0.0, 0.0, 0.0});
+        __builtin_prefetch(&slots_[h[k] & (slots_.size() - 1)]);
+      }
+      for (std::size_t k = 0; k < m; ++k) add(p[k0 + k] + Vec3{0.0, 0.0, 0.0}, h[k], w[k0 + k]);
+    }
+  }
+  const std::vector<Vec3>& points() const { return points_; }
+  const std::vector<Vec3>& normals() const { return normals_; }
+
+private:
+  static constexpr std::size_t kAhead = 32;
+  // q: the corner with -0.0 made 0.0 (p + 0.0), so that they are one coordinate.
+  void add(const Vec3& q, std::uint64_t h, const Vec3& w) {
+    std::size_t i = h & (slots_.size() - 1);
+    while (std::uint32_t s = slots_[i]) {
+      const Vec3& v = points_[s - 1];
+      if (v.x == q.x && v.y == q.y && v.z == q.z) {
+        normals_[s - 1] = normals_[s - 1] + w;
+        return;
+      }
+      i = (i + 1) & (slots_.size() - 1);
+    }
+    points_.push_back(q);
+    normals_.push_back(w);
+    slots_[i] = static_cast<std::uint32_t>(points_.size());
+    if (2 * points_.size() > slots_.size()) grow();
+  }
+  static std::uint64_t hash(const Vec3& q) {
+    std::uint64_t b[3];
+    std::memcpy(b, &q.x, sizeof(double));
+    std::memcpy(b + 1, &q.y, sizeof(double));
+    std::memcpy(b + 2, &q.z, sizeof(double));
+    std::uint64_t h = b[0] * 0x9E3779B97F4A7C15ull ^ b[1] * 0xC2B2AE3D27D4EB4Full ^ b[2] * 0x165667B19E3779F9ull;
+    h ^= h >> 29;
+    h *= 0xBF58476D1CE4E5B9ull;
+    return h ^ (h >> 32);
+  }
+  void grow() {
+    slots_.assign(2 * slots_.size(), 0);
+    for (std::size_t v = 0; v < points_.size(); ++v) {
+      std::size_t i = hash(points_[v]) & (slots_.size() - 1);
+      while (slots_[i]) i = (i + 1) & (slots_.size() - 1);
+      slots_[i] = static_cast<std::uint32_t>(v + 1);
+    }
+  }
+  std::vector<std::uint32_t> slots_;  // a vertex's index + 1, 0 when empty
+  std::vector<Vec3> points_;
+  std::vector<Vec3> normals_;
+};
 
 struct ThreadMaxima {
   std::unique_ptr<NearestIndex::Scratch> scratch;
@@ -83,19 +164,11 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
   });
 }
 
-}  // namespace
 
-VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
-                               double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what) {
-  ExternalSorter<CornerRec> corners(memory, tmp, "corners");
-  std::vector<StoredTriangle> tris;
-  ctl.begin(std::string(what) + ": vertices", pivot.size(), "faces");
-  for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
-    for (const auto& t : block) push_corners(t, box, corners);
-    ctl.update(first + block.size());
-    ctl.check();
-  });
-  corners.finish();
+// Locates the vertices in batches of kVerticesPerBatch; `next(points, normals)` appends
+// the next ones (up to a batch) and says whether any remain.
+template <class Next>
+VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, const Control& ctl, Next&& next) {
   tbb::enumerable_thread_specific<ThreadMaxima> tls([&] {
     ThreadMaxima t;
     t.scratch = index.make_scratch();
@@ -106,28 +179,86 @@ VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, cons
   VertexMaxima out;
   std::vector<Sample> points;
   std::vector<Vec3> normals;
-  CornerRec r, prev;
-  bool have = corners.next(r);
-  while (have) {
-    // One vertex: the corners at one position, their contributions summed in order.
-    prev = r;
-    Vec3 n{r.n[0], r.n[1], r.n[2]};
-    while ((have = corners.next(r)) && r.key == prev.key && r.p[0] == prev.p[0] && r.p[1] == prev.p[1] &&
-           r.p[2] == prev.p[2])
-      n = n + Vec3{r.n[0], r.n[1], r.n[2]};
-    points.push_back({{prev.p[0], prev.p[1], prev.p[2]}, 0.0, -1, -1});
-    normals.push_back(n);
-    if (points.size() == kVerticesPerBatch || !have) {
-      locate_batch(index, sign, tile, points, normals, tls);
-      out.evaluated += points.size();
-      points.clear();
-      normals.clear();
-      ctl.check();
-    }
+  for (bool more = true; more;) {
+    more = next(points, normals);
+    locate_batch(index, sign, tile, points, normals, tls);
+    out.evaluated += points.size();
+    points.clear();
+    normals.clear();
+    ctl.check();
   }
-  ctl.end();
   for (const ThreadMaxima& t : tls)
     for (int k = 0; k < 3; ++k) out.max[k] = std::max(out.max[k], t.max[k]);
+  return out;
+}
+
+// Within the budget: the corners welded in a hash table.
+VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& index, SignFrom sign, double tile,
+                                const Control& ctl) {
+  VertexTable table(3 * pivot.size());
+  std::vector<StoredTriangle> tris;
+  std::vector<Vec3> corners, weights;
+  for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
+    corners.resize(3 * block.size());
+    weights.resize(3 * block.size());
+    for (std::size_t f = 0; f < block.size(); ++f) {
+      corner_weights(block[f], &weights[3 * f]);
+      for (int k = 0; k < 3; ++k) corners[3 * f + static_cast<std::size_t>(k)] = block[f].v[k];
+    }
+    table.add(corners.data(), weights.data(), corners.size());
+    ctl.update(first + block.size());
+    ctl.check();
+  });
+  std::size_t done = 0;
+  const std::vector<Vec3>& p = table.points();
+  const std::vector<Vec3>& n = table.normals();
+  return locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+    const std::size_t m = std::min(kVerticesPerBatch, p.size() - done);
+    for (std::size_t k = done; k < done + m; ++k) points.push_back({p[k], 0.0, -1, -1});
+    normals.assign(n.begin() + done, n.begin() + done + m);
+    done += m;
+    return done < p.size();
+  });
+}
+
+// Beyond it: the corners sorted externally in the Morton order of their positions.
+VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
+                             double tile, std::size_t memory, TempDir& tmp, const Control& ctl) {
+  ExternalSorter<CornerRec> corners(memory, tmp, "corners");
+  std::vector<StoredTriangle> tris;
+  for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
+    for (std::size_t i = 0; i < block.size(); ++i) push_corners(block[i], first + i, box, corners);
+    ctl.update(first + block.size());
+    ctl.check();
+  });
+  corners.finish();
+  CornerRec r, prev;
+  bool have = corners.next(r);
+  return locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+    while (have && points.size() < kVerticesPerBatch) {
+      // One vertex: the corners at one position, their contributions summed in order.
+      prev = r;
+      Vec3 n{r.n[0], r.n[1], r.n[2]};
+      while ((have = corners.next(r)) && r.key == prev.key && r.p[0] == prev.p[0] && r.p[1] == prev.p[1] &&
+             r.p[2] == prev.p[2])
+        n = n + Vec3{r.n[0], r.n[1], r.n[2]};
+      points.push_back({{prev.p[0] + 0.0, prev.p[1] + 0.0, prev.p[2] + 0.0}, 0.0, -1, -1});
+      normals.push_back(n);
+    }
+    return have;
+  });
+}
+
+}  // namespace
+
+VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
+                               double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what) {
+  ctl.begin(std::string(what) + ": vertices", pivot.size(), "faces");
+  const std::uint64_t corners = 3 * pivot.size();
+  const VertexMaxima out = corners < (std::uint64_t(1) << 31) && VertexTable::bytes_at_most(corners) <= memory
+                               ? vertices_in_memory(pivot, index, sign, tile, ctl)
+                               : vertices_sorted(pivot, box, index, sign, tile, memory, tmp, ctl);
+  ctl.end();
   return out;
 }
 

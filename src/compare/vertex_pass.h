@@ -15,11 +15,12 @@
 namespace metro {
 
 // The pivot's vertices are its triangles' corners welded by exact coordinates (as the
-// pseudo-normals of face_grid.h match faces), found by an external sort of the corners in
-// the Morton order of their positions (within `memory` bytes, spilling to `tmp`); each
-// vertex's pseudo-normal is the sum, over its corners in (face, corner) order, of the
-// corner's angle times its face's unit normal. The vertices are then located in blocks
-// of that order, through the index's engine, on all threads. `box` is the pivot's
+// pseudo-normals of face_grid.h match faces): in a hash table when 144 bytes a corner fit
+// in `memory`, else by an external sort of the corners in the Morton order of their
+// positions (within `memory` bytes, spilling to `tmp`). Each vertex's pseudo-normal is
+// the sum, over its corners in store order (the face's place, then the corner), of the
+// corner's angle times its face's unit normal: the same bits either way. The vertices are
+// then located in blocks of consecutive ones, through the index's engine, on all threads. `box` is the pivot's
 // bounding box (the Morton keys' frame). Deterministic: maxima and a count.
 VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
                                double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what);
