@@ -187,6 +187,10 @@ TEST(Readers, BadInputNamesFileAndPosition) {
       {"unclosed.iv", ParseError::Where::line, 0, "unclosed"},
       {"index_out_of_range.raw", ParseError::Where::line, 5, "out of range"},
       {"truncated.raw", ParseError::Where::byte, 68, "truncated"},
+      // (found by fuzz_ply: counts whose byte total exceeded 2^64 were cast to an integer)
+      {"fuzz_raw_absurd_counts.raw", ParseError::Where::byte, 96, "bytes) but the file has 96"},
+      {"far_coordinate.ply", ParseError::Where::line, 12, "beyond +-1e30 (metro's range)"},
+      {"far_coordinate.off", ParseError::Where::line, 4, "beyond +-1e30"},
       {"does_not_exist.ply", ParseError::Where::none, 0, "cannot open"},
   };
   for (const Bad& c : cases) {
@@ -240,6 +244,7 @@ TEST(Readers, DeclaredCountsDoNotMakeWork) {
   EXPECT_NE(r.err.find("7.379e+19"), std::string::npos) << r.err;
 }
 
+
 }  // namespace
 
 namespace {
@@ -257,6 +262,43 @@ TEST(Readers, AsciiStlKeywordsInAnyCase) {
   EXPECT_NE(up.out.find("\"STL ascii\""), std::string::npos) << up.out;
   auto from_faces = [](const std::string& j) { return j.substr(j.find("\"vertices\"")); };
   EXPECT_EQ(from_faces(up.out), from_faces(low.out));
+}
+
+// What editors and writers leave in text files: a UTF-8 byte order mark before any text
+// format, blanks after "ply", a long comment in a PLY header. Each reads as the plain file
+// does; a long header line that is not a comment is still refused, naming its line.
+TEST(Readers, ByteOrderMarksTrailingBlanksAndLongComments) {
+  using namespace metro::test;
+  Scratch s;
+  const std::string bom = "\xEF\xBB\xBF";
+  const struct {
+    const char* name;
+    std::string text;
+  } plain[] = {{"c.ply", ply_ascii(cube())}, {"c.off", off(cube())}, {"c.obj", obj(cube())}, {"c.stl", stl_ascii(cube())}};
+  for (const auto& p : plain) {
+    SCOPED_TRACE(p.name);
+    const IndexedMesh a = read_mesh(s.write(std::string("plain_") + p.name, p.text));
+    const IndexedMesh b = read_mesh(s.write(std::string("bom_") + p.name, bom + p.text));
+    EXPECT_EQ(a.vertices.size(), b.vertices.size());
+    EXPECT_EQ(a.faces.size(), b.faces.size());
+    EXPECT_GT(a.faces.size(), 0u);
+  }
+  std::string ply = ply_ascii(cube());
+  const IndexedMesh ref = read_mesh(s.write("ref.ply", ply));
+  EXPECT_EQ(read_mesh(s.write("blank.ply", "ply \t" + ply.substr(3))).faces.size(), ref.faces.size());
+  const std::string comment = "comment " + std::string(100000, 'x') + "\n";
+  const std::size_t second = ply.find('\n') + 1;
+  EXPECT_EQ(read_mesh(s.write("comment.ply", ply.substr(0, second) + comment + ply.substr(second))).faces.size(),
+            ref.faces.size());
+  const std::string junk = "element " + std::string(70000, 'y') + " 1\n";
+  try {
+    read_mesh(s.write("long.ply", ply.substr(0, second) + junk + ply.substr(second)));
+    ADD_FAILURE() << "no error";
+  } catch (const ParseError& e) {
+    EXPECT_EQ(e.where(), ParseError::Where::line);
+    EXPECT_EQ(e.position(), 2u);
+    EXPECT_NE(std::string(e.what()).find("longer than 65536"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

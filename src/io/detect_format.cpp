@@ -82,6 +82,14 @@ bool is_text(const std::string& head) {
   });
 }
 
+// "ply" alone on the first line, blanks after it allowed (some writers leave one).
+bool is_ply_magic(const std::string& head) {
+  if (!starts_with(head, "ply")) return false;
+  std::size_t i = 3;
+  while (i < head.size() && (head[i] == ' ' || head[i] == '\t')) ++i;
+  return starts_with(head.substr(i), "\n") || starts_with(head.substr(i), "\r\n");
+}
+
 }  // namespace
 
 MeshFormat detect_format(const std::string& path) {
@@ -97,7 +105,10 @@ MeshFormat detect_format(const std::string& path) {
   if (head.empty()) throw parse_error(path, "empty file");
 
   const auto size = static_cast<std::uint64_t>(st.st_size);
-  if (starts_with(head, "ply\n") || starts_with(head, "ply\r\n")) {
+  // A UTF-8 byte order mark before a text format is read past (docs/formats.md).
+  const bool bom = starts_with(head, "\xEF\xBB\xBF");
+  if (bom) head.erase(0, 3);
+  if (is_ply_magic(head)) {
     if (head.find("\nformat binary_little_endian") != std::string::npos) return MeshFormat::ply_binary_little_endian;
     if (head.find("\nformat binary_big_endian") != std::string::npos) return MeshFormat::ply_binary_big_endian;
     return MeshFormat::ply_ascii;  // or a malformed header, which the reader reports
@@ -105,7 +116,7 @@ MeshFormat detect_format(const std::string& path) {
   if (starts_with(head, "METRORAW")) return MeshFormat::raw_binary;
   if (starts_with(head, "#Inventor V2") || starts_with(head, "#VRML V1.0")) return MeshFormat::inventor;
   // Binary STL is recognised by its size (many binary files begin with "solid" too).
-  if (have_count && 84 + 50 * static_cast<std::uint64_t>(stl_count) == size) return MeshFormat::stl_binary;
+  if (!bom && have_count && 84 + 50 * static_cast<std::uint64_t>(stl_count) == size) return MeshFormat::stl_binary;
   std::size_t lead = head.find_first_not_of(" \t\r\n");
   // Keywords in any case: some writers give SOLID, FACET, VERTEX.
   auto solid_at = [&](std::size_t at) {

@@ -177,6 +177,13 @@ bool InputFile::read_line(std::string& out) {
   return true;
 }
 
+void InputFile::skip_utf8_bom() {
+  if (offset() != 0 || fill(3) < 3) return;
+  if (static_cast<unsigned char>(pos_[0]) == 0xEF && static_cast<unsigned char>(pos_[1]) == 0xBB &&
+      static_cast<unsigned char>(pos_[2]) == 0xBF)
+    pos_ += 3;
+}
+
 void InputFile::skip_line() {
   for (;;) {
     if (pos_ == end_ && fill(1) == 0) return;

@@ -25,6 +25,7 @@ enum class Kind { other, separator, coordinate3, face_set };
 class InventorReader final : public MeshReader {
 public:
   explicit InventorReader(const std::string& path) : MeshReader(path, MeshFormat::inventor), in_(path) {
+    in_.skip_utf8_bom();
     std::string first;
     if (!in_.read_line(first)) throw parse_error(path, "empty file");
     bool iv = first.rfind("#Inventor V2", 0) == 0, vrml = first.rfind("#VRML V1.0", 0) == 0;
@@ -215,7 +216,7 @@ private:
   }
 
   void emit_point(const Vec3& p, MeshChunk& chunk) {
-    if (!is_finite(p)) fail("a point with a non-finite coordinate");
+    if (!in_range(p)) fail("a point with " + coordinate_problem(p));
     if (vertices_so_far_ >= 0xffffffffULL) fail("more than 4294967295 vertices");
     chunk.vertices.push_back(p);
     ++vertices_so_far_;

@@ -27,6 +27,7 @@ bool ignored_statement(std::string_view k) {
 class ObjReader final : public MeshReader {
 public:
   explicit ObjReader(const std::string& path) : MeshReader(path, MeshFormat::obj), in_(path), lines_(in_) {
+    in_.skip_utf8_bom();
     if (in_.size() == 0) throw parse_error(path, "empty file");
   }
 
@@ -40,7 +41,7 @@ public:
       if (k == "v") {
         if (lines_.size() < 4) lines_.fail("a vertex with fewer than 3 coordinates");
         Vec3 p{lines_.number(1, "x"), lines_.number(2, "y"), lines_.number(3, "z")};
-        if (!is_finite(p)) lines_.fail("vertex " + std::to_string(nv_) + " has a non-finite coordinate");
+        if (!in_range(p)) lines_.fail("vertex " + std::to_string(nv_) + " has " + coordinate_problem(p));
         if (nv_ == std::numeric_limits<std::uint32_t>::max()) lines_.fail("more than 4294967295 vertices");
         chunk.vertices.push_back(p);
         ++nv_;

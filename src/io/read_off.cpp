@@ -15,6 +15,7 @@ namespace {
 class OffReader final : public MeshReader {
 public:
   explicit OffReader(const std::string& path) : MeshReader(path, MeshFormat::off), in_(path), lines_(in_) {
+    in_.skip_utf8_bom();
     if (in_.size() == 0) throw parse_error(path, "empty file");
     if (!lines_.next()) throw parse_error(path, "no OFF header (only comments or blank lines)");
     std::string_view key = lines_[0];
@@ -61,7 +62,7 @@ public:
       if (v_ < nv_) {
         if (lines_.size() < 3) lines_.fail("vertex " + std::to_string(v_) + " has fewer than 3 coordinates");
         Vec3 p{lines_.number(0, "x"), lines_.number(1, "y"), lines_.number(2, "z")};
-        if (!is_finite(p)) lines_.fail("vertex " + std::to_string(v_) + " has a non-finite coordinate");
+        if (!in_range(p)) lines_.fail("vertex " + std::to_string(v_) + " has " + coordinate_problem(p));
         chunk.vertices.push_back(p);
         ++v_;
       } else {

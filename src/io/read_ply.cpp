@@ -147,6 +147,7 @@ std::vector<std::string> split_words(const std::string& line) {
 class PlyReader final : public MeshReader {
 public:
   explicit PlyReader(const std::string& path) : MeshReader(path, MeshFormat::ply_ascii), in_(path) {
+    in_.skip_utf8_bom();
     parse_header();
   }
 
@@ -186,6 +187,7 @@ private:
     std::string line;
     if (!in_.read_line(line)) throw parse_error(path_, "empty file");
     header_line_ = 1;
+    while (!line.empty() && (line.back() == ' ' || line.back() == '\t')) line.pop_back();  // "ply " too
     if (line != "ply") header_error("not a PLY file: the first line is not \"ply\"");
     bool have_format = false;
     for (;;) {
@@ -193,11 +195,11 @@ private:
         throw parse_error_at_line(path_, header_line_, "missing end_header: the file ends inside the PLY header");
       }
       ++header_line_;
-      if (line.size() > 4096) header_error("header line longer than 4096 bytes (binary data before end_header?)");
       auto w = split_words(line);
       if (w.empty()) continue;
       const std::string& k = w[0];
-      if (k == "comment" || k == "obj_info") continue;
+      if (k == "comment" || k == "obj_info") continue;  // any length (up to InputFile's 64 MiB a line)
+      if (line.size() > 65536) header_error("header line longer than 65536 bytes (binary data before end_header?)");
       if (k == "format") {
         if (w.size() != 3) header_error("malformed format line: \"" + line + "\"");
         if (w[1] == "ascii") encoding_ = Encoding::ascii;
@@ -390,8 +392,8 @@ private:
           (ii == vx_ ? v.x : ii == vy_ ? v.y : v.z) = val;
         }
       }
-      if (!is_finite(v)) {
-        std::string what = "vertex " + std::to_string(item_) + " has a non-finite coordinate";
+      if (!in_range(v)) {
+        std::string what = "vertex " + std::to_string(item_) + " has " + coordinate_problem(v);
         if (encoding_ == Encoding::ascii) in_.fail_at_line(what);
         in_.fail_at_byte(at, what);
       }

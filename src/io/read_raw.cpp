@@ -7,6 +7,7 @@
 //           else float32), uint64 vertex count, uint64 triangle count, the coordinates,
 //           then 3 uint32 indices per triangle; all little-endian, nothing after.
 
+#include <cstdio>
 #include <cstring>
 #include <limits>
 
@@ -20,6 +21,7 @@ namespace {
 class RawTextReader final : public MeshReader {
 public:
   explicit RawTextReader(const std::string& path) : MeshReader(path, MeshFormat::raw_text), in_(path), lines_(in_) {
+    in_.skip_utf8_bom();
     if (in_.size() == 0) throw parse_error(path, "empty file");
     if (!lines_.next()) throw parse_error(path, "no counts line (only comments or blank lines)");
     if (lines_.size() != 2) lines_.fail("the raw format's first line must hold the vertex and triangle counts");
@@ -48,7 +50,7 @@ public:
                     std::to_string(lines_.size()));
       if (v_ < nv_) {
         Vec3 p{lines_.number(0, "x"), lines_.number(1, "y"), lines_.number(2, "z")};
-        if (!is_finite(p)) lines_.fail("vertex " + std::to_string(v_) + " has a non-finite coordinate");
+        if (!in_range(p)) lines_.fail("vertex " + std::to_string(v_) + " has " + coordinate_problem(p));
         chunk.vertices.push_back(p);
         ++v_;
       } else {
@@ -96,11 +98,13 @@ public:
     declared_float_ = !doubles_;
     if (nv_ > std::numeric_limits<std::uint32_t>::max()) in_.fail_at_byte(16, "more than 4294967295 vertices");
     long double need = 32.0L + static_cast<long double>(nv_) * (doubles_ ? 24 : 12) + static_cast<long double>(nf_) * 12;
-    if (need > static_cast<long double>(in_.size()))
+    if (need > static_cast<long double>(in_.size())) {
+      char needed[32];
+      std::snprintf(needed, sizeof needed, "%.20Lg", need);  // (beyond 2^64 for absurd counts)
       in_.fail_at_byte(in_.size(), "truncated: the header declares " + std::to_string(nv_) + " vertices and " +
-                                       std::to_string(nf_) + " triangles (" +
-                                       std::to_string(static_cast<unsigned long long>(need)) + " bytes) but the file has " +
+                                       std::to_string(nf_) + " triangles (" + needed + " bytes) but the file has " +
                                        std::to_string(in_.size()));
+    }
     if (need < static_cast<long double>(in_.size()))
       in_.fail_at_byte(static_cast<std::uint64_t>(need), "data after the last triangle the header declares");
   }
@@ -122,7 +126,7 @@ public:
         std::memcpy(c, in_.take(12, "a vertex"), 12);
         p = {c[0], c[1], c[2]};
       }
-      if (!is_finite(p)) in_.fail_at_byte(at, "vertex " + std::to_string(v_) + " has a non-finite coordinate");
+      if (!in_range(p)) in_.fail_at_byte(at, "vertex " + std::to_string(v_) + " has " + coordinate_problem(p));
       chunk.vertices.push_back(p);
       ++v_;
     }

@@ -47,7 +47,7 @@ public:
         float c[3];
         std::memcpy(c, r + 12 + 12 * k, 12);
         t[k] = {c[0], c[1], c[2]};
-        if (!is_finite(t[k])) in_.fail_at_byte(at, "facet " + std::to_string(done_) + " has a non-finite coordinate");
+        if (!in_range(t[k])) in_.fail_at_byte(at, "facet " + std::to_string(done_) + " has " + coordinate_problem(t[k]));
       }
       chunk.soup.push_back(t);
       ++done_;
@@ -64,6 +64,7 @@ private:
 class StlAsciiReader final : public MeshReader {
 public:
   explicit StlAsciiReader(const std::string& path) : MeshReader(path, MeshFormat::stl_ascii), in_(path) {
+    in_.skip_utf8_bom();
     soup_ = true;
     if (in_.size() == 0) throw parse_error(path, "empty file");
   }
@@ -102,7 +103,7 @@ public:
         if (keyword(w, "endloop")) break;
         if (!keyword(w, "vertex")) in_.fail_at_line("expected \"vertex\" or \"endloop\", found \"" + std::string(w.substr(0, 40)) + "\"");
         Vec3 p{number(), number(), number()};
-        if (!is_finite(p)) in_.fail_at_line("a vertex with a non-finite coordinate");
+        if (!in_range(p)) in_.fail_at_line("a vertex with " + coordinate_problem(p));
         corners_.push_back(p);
       }
       expect("endfacet");

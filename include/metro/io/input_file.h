@@ -62,6 +62,9 @@ public:
   // Reads up to and including the next '\n'; the line is returned without "\n" or "\r\n".
   // Returns false at the end of the file when nothing was read.
   bool read_line(std::string& out);
+  // At the start of the file: consumes a UTF-8 byte order mark (EF BB BF) if there is one
+  // (text formats; an editor's "UTF-8 with BOM"). Byte offsets still count it.
+  void skip_utf8_bom();
   // Skips the rest of the current line including its newline.
   void skip_line();
 

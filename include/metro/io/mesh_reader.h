@@ -10,6 +10,7 @@
 // every coordinate is checked to be finite, every count against the file size: a bad file
 // throws ParseError with the line (text) or byte (binary) of the problem.
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -19,6 +20,21 @@
 #include "metro/core/vec.h"
 
 namespace metro {
+
+// The coordinates metro accepts (docs/formats.md): finite, of magnitude at most
+// kMaxCoordinate, so that every square, area, volume and exact sum of a comparison stays
+// finite (the fourth powers of the RMS's sums included). A vertex beyond it is an input
+// error naming the vertex.
+constexpr double kMaxCoordinate = 1e30;
+inline bool in_range(const Vec3& p) {
+  return std::fabs(p.x) <= kMaxCoordinate && std::fabs(p.y) <= kMaxCoordinate && std::fabs(p.z) <= kMaxCoordinate;
+}
+// What is wrong with a vertex that is not in_range: "a non-finite coordinate" or "a
+// coordinate beyond +-1e30 (metro's range)".
+inline std::string coordinate_problem(const Vec3& p) {
+  if (!is_finite(p)) return "a non-finite coordinate";
+  return "a coordinate beyond +-1e30 (metro's range)";
+}
 
 // Elements (vertices or faces) a reader's caller asks for at a time: what bounds the
 // streaming passes' memory.
