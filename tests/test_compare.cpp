@@ -115,7 +115,7 @@ TEST(Compare, WarnsWhenFacesAreSmallerThanTheStep) {
   Scratch s;
   std::string a = s.write("a.ply", ply_ascii(cube())), b = s.write("b.ply", ply_ascii(cube(1.05)));
   CompareOptions o = options(a, b);
-  o.step = 50;
+  o.step = 42;  // h^2 = 0.53 above the faces' 0.5, and 11 samples expected (10 at least)
   o.output = s.path("r.h5");
   CompareResult r = run_compare(o);
   ASSERT_EQ(r.warnings.size(), 1u);
@@ -126,7 +126,7 @@ TEST(Compare, WarnsWhenFacesAreSmallerThanTheStep) {
   EXPECT_EQ(run_compare(o).warnings, r.warnings);
   // Killed once the forward side is done, then resumed: the forward side comes from the
   // run file, with its warning.
-  const std::string cmd = a + " " + b + " -s -l50 -q --json " + s.path("k.json") + " -o " + s.path("k.h5");
+  const std::string cmd = a + " " + b + " -s -l42 -q --json " + s.path("k.json") + " -o " + s.path("k.h5");
   EXPECT_NE(run_metro(cmd, "METRO_TEST_SIGNAL='KILL 1 backward: sampling'").code, 0);
   ASSERT_EQ(run_metro(cmd + " --resume").code, 0);
   EXPECT_NE(read_file(s.path("k.json")).find("forward: 100% of a.ply"), std::string::npos) << read_file(s.path("k.json"));
@@ -282,6 +282,36 @@ TEST(Compare, InputErrors) {
   CompareOptions o = options(c, pts);
   CompareResult r;
   EXPECT_THROW(r = run_compare(o), InputError);  // nothing to measure against
+}
+
+// A unit sheet with one referenced vertex a million units away: the default step (0.1% of
+// the diagonal) is then larger than the mesh, which is refused with a suggestion rather
+// than reported as "samples 0, max 0"; with -n the sliver to the far vertex holds one
+// lattice point where the area promises 10,000, which warns and names -r.
+TEST(Compare, AStepLargerThanTheMeshIsNeverAResult) {
+  Scratch s;
+  PolyMesh m = triangulated(grid(4, 4));
+  m.vertices.push_back({1e6, 0, 0});
+  m.faces.push_back({4, static_cast<std::uint32_t>(m.vertices.size() - 1), 9});
+  const std::string a = s.write("outlier.ply", ply_float(m));
+  try {
+    run_compare(options(a, a));
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is larger than the mesh"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("-n SAMPLES"), std::string::npos) << e.what();
+  }
+  CompareOptions o = options(a, a);
+  o.samples = 10000;
+  const CompareResult r = run_compare(o);
+  EXPECT_LT(r.forward.stats.samples, 1000u);
+  bool warned = false;
+  for (const auto& w : r.warnings) warned |= w.find("-r (Monte Carlo)") != std::string::npos;
+  EXPECT_TRUE(warned);
+  o.montecarlo = true;
+  const CompareResult mc = run_compare(o);
+  EXPECT_EQ(mc.forward.stats.samples, 10000u);
+  for (const auto& w : mc.warnings) EXPECT_EQ(w.find("-r (Monte Carlo)"), std::string::npos) << w;
 }
 
 TEST(Compare, WarnsWhenTheDiagonalsDiffer) {

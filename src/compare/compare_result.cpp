@@ -77,6 +77,21 @@ std::vector<std::string> compare_warnings(const CompareResult& r) {
   };
   bound("forward", r.forward);
   if (r.backward) bound("backward", *r.backward);
+  // Far fewer samples than the area and the step promise: faces narrower than the step
+  // (slivers) hold fewer lattice points than their area would.
+  auto few = [&](const char* name, const SideResult& s, const MeshStats& pivot) {
+    if (!(s.h > 0)) return;
+    const double expected = pivot.area / (s.h * s.h);
+    if (!(static_cast<double>(s.stats.samples) * 10 < expected)) return;
+    char msg[320];
+    std::snprintf(msg, sizeof msg,
+                  ": %llu samples where the step h = %.4g promises about %.3g: faces narrower than the step hold "
+                  "fewer lattice points than their area; -r (Monte Carlo) samples them by area",
+                  static_cast<unsigned long long>(s.stats.samples), s.h, expected);
+    w.push_back(std::string(name) + ": " + base_name(pivot.file) + msg);
+  };
+  few("forward", r.forward, r.a);
+  if (r.backward) few("backward", *r.backward, r.b);
   return w;
 }
 

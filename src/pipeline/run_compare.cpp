@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -219,7 +220,20 @@ double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const st
   if (!(pivot.area > 0)) throw InputError(name + ": every face has zero area: there is no surface to sample");
   if (o.samples) return std::sqrt(pivot.area / static_cast<double>(*o.samples));
   if (!(pivot.bbox_diagonal > 0)) throw InputError(name + ": the bounding box has zero diagonal");
-  return o.step / 100.0 * pivot.bbox_diagonal;
+  const double h = o.step / 100.0 * pivot.bbox_diagonal;
+  // A step whose square exceeds a tenth of the area would give fewer than 10 samples
+  // (perhaps none): never a result. (A vertex far from the others makes the diagonal, and
+  // so the default step, large.)
+  if (10 * h * h > pivot.area) {
+    char msg[512];
+    std::snprintf(msg, sizeof msg,
+                  ": the step h = %.4g (%.4g%% of the diagonal %.4g) is larger than the mesh (area %.4g: %.2g samples "
+                  "expected, at least 10 needed); a vertex far from the others? Give -n SAMPLES (e.g. -n 1000000) "
+                  "or a smaller -l",
+                  h, o.step, pivot.bbox_diagonal, pivot.area, pivot.area / (h * h));
+    throw InputError(name + msg);
+  }
+  return h;
 }
 
 namespace {
@@ -344,6 +358,11 @@ CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
       } else {
         res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
       }
+      // (Fewer than 10 expected were refused above; none at all is then a draw of odds
+      // below e^-10, but still never a result.)
+      if (res.stats.samples == 0)
+        throw InputError((s == 0 ? o.mesh_a : o.mesh_b) + ": no sample fell on it at the step h = " +
+                         std::to_string(spec[s].h) + " (its faces are smaller): give -n SAMPLES");
       (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
       malloc_trim(0);
     }
