@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.18)
 # HDF5's CMake module needs the C language enabled.
-project(metro VERSION 0.3.0 LANGUAGES C CXX)
+project(metro VERSION 0.4.0 LANGUAGES C CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -13,6 +13,18 @@ option(METRO_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 option(METRO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(METRO_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# libFuzzer harnesses (scripts/fuzz.sh): clang only; every target instrumented for
+# coverage, with ASan + UBSan, the harnesses linked with libFuzzer's main.
+option(METRO_FUZZ "Build the libFuzzer harnesses of fuzz/ (clang)" OFF)
+if(METRO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "METRO_FUZZ needs clang: CC=clang CXX=clang++ cmake -DMETRO_FUZZ=ON ...")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -48,6 +60,9 @@ add_subdirectory(src)
 add_subdirectory(datasets)
 if(METRO_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(METRO_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(METRO_BUILD_TESTS)
   enable_testing()

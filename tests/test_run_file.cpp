@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <random>
 #include <thread>
@@ -264,6 +265,80 @@ TEST(RunFile, DamagedFilesAreRefusedAtOnce) {
     EXPECT_TRUE(r.code == 2 || r.code == 4) << what << ": " << r.code << " " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": " << r.err;
   }
+}
+
+// One value of a dataset of a closed run file, replaced in place (an edit, not a flipped
+// compressed byte: the chunk digests must see it).
+template <class T>
+void edit_value(const std::string& path, const char* dataset, hsize_t row, hsize_t col, T value) {
+  const hid_t mem = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : H5T_NATIVE_INT64;
+  hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(f, 0) << path;
+  hid_t d = H5Dopen2(f, dataset, H5P_DEFAULT);
+  ASSERT_GE(d, 0) << dataset;
+  hid_t space = H5Dget_space(d);
+  const int rank = H5Sget_simple_extent_ndims(space);
+  hsize_t start[2] = {row, col}, count[2] = {1, 1};
+  H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  hid_t ms = H5Screate_simple(rank, count, nullptr);
+  EXPECT_GE(H5Dwrite(d, mem, ms, space, H5P_DEFAULT, &value), 0);
+  H5Sclose(ms);
+  H5Sclose(space);
+  H5Dclose(d);
+  H5Fclose(f);
+}
+
+// Run files prove themselves: every committed chunk carries digests of its rows and of its
+// row of the chunk table, checked by every read; the commit marker must agree with the
+// chunk table. An edited sample, an edited accumulator, an edited counter, a "complete"
+// flag on a side not done: each is exit 2 with one line naming what disagrees, and a
+// resume refuses (exit 4) without writing a byte.
+TEST(RunFile, DigestsAndCountersProveTheFile) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string good = s.path("good.h5");
+  ASSERT_EQ(run_metro(a + " " + b + " -q -t -o " + good).code, 0);
+  ASSERT_EQ(run_metro("query " + good + " region --box -1 -1 -1 2 2 2").code, 0);
+  const std::string bytes = read_file(good);
+  struct Case {
+    const char* what;
+    std::function<void(const std::string&)> edit;
+    const char* query;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"a sample", [](const std::string& p) { edit_value(p, "/forward/samples/distance", 3, 0, 0.125); },
+       " region --box -1 -1 -1 2 2 2", "chunk 0: its rows do not match its digest"},
+      {"an accumulator", [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/chunks/accumulator", 0, 2, 12345); },
+       " summary", "chunk 0: its row of the chunk table does not match its digest"},
+      {"the sample counter", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/state", 3, 0, 17); },
+       " summary", "the commit marker counts 17 samples"},
+      {"complete, a side not done", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/state", 9, 0, 0); },
+       " summary", "marked complete while a side is not done"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string path = s.write("d.h5", bytes);
+    c.edit(path);
+    const RunResult q = run_metro(std::string("query ") + path + c.query);
+    EXPECT_EQ(q.code, 2) << q.err;
+    EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 1) << q.err;
+    EXPECT_NE(q.err.find(c.message), std::string::npos) << q.err;
+  }
+  // A partial run (its forward side not done, not complete) with an edited sample: the
+  // resume checks every committed chunk before it writes, refuses, and leaves it alone.
+  const std::string partial = s.write("p.h5", bytes);
+  edit_value<std::int64_t>(partial, "/run/state", 0, 0, 0);
+  edit_value<std::int64_t>(partial, "/run/state", 9, 0, 0);
+  const RunResult ok = run_metro("query " + partial + " summary --partial");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  edit_value(partial, "/forward/samples/distance", 5, 0, -0.25);
+  const std::string before = read_file(partial);
+  const RunResult r = run_metro(a + " " + b + " -q -t -o " + partial + " --resume");
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("its rows do not match its digest"), std::string::npos) << r.err;
+  EXPECT_TRUE(read_file(partial) == before);
 }
 
 // One writer: a second run on the same -o while the first holds it exits 3 at once, naming

@@ -231,6 +231,11 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
     // A run file of metro before 0.3 stored its vertices after the chunks, and no bounds.
     if (!complete && reader->impl_->dataset(0, "chunks/upper") < 0)
       throw MismatchError(path + ": made by a metro before 0.3, which this one cannot continue: start the run again");
+    if (!complete && reader->impl_->dataset(0, "chunks/digest") < 0)
+      throw MismatchError(path + ": made by a metro before 0.4 (no chunk digests), which this one cannot continue: "
+                                 "start the run again");
+    // Every committed chunk's data against its digest, before anything is written.
+    reader->impl_->verify_all();
   } catch (const ParseError& e) {
     throw MismatchError(path + ": --resume needs a metro run file: " + e.detail());
   }
@@ -246,6 +251,7 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
   if (!r->impl_->file.valid()) fail(path, "cannot open the run file for writing");
   r->impl_->writable = true;
   r->impl_->open_datasets();
+  for (auto& v : r->impl_->verified) v.assign(v.size(), 1);  // (checked above, by the reader)
   return r;
 }
 
@@ -313,6 +319,15 @@ void RunFile::commit(ChunkSamples&& c) {
   double bs[BoundStats::kStateWords];
   c.certified.to_state(bs);
   m.write_rows(m.dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, c.index, 1, BoundStats::kStateWords, bs);
+  // The digests of its rows (docs/hdf5.md), checked by every later read.
+  ChunkRow row;
+  std::copy(samples_row, samples_row + 2, row.samples);
+  std::copy(faces_row, faces_row + 2, row.faces);
+  std::copy(bounds, bounds + 6, row.bounds);
+  std::copy(acc.begin(), acc.end(), row.acc.begin());
+  std::copy(bs, bs + BoundStats::kStateWords, row.certified);
+  const std::uint64_t digests[2] = {chunk_data_digest(c.index, c.samples, c.faces), row.digest(c.index)};
+  m.write_rows(m.dataset(s, "chunks/digest"), H5T_NATIVE_UINT64, c.index, 1, 2, digests);
   // The data first, then the marker that makes it count.
   m.flush();
   m.state[st_committed + s] = static_cast<std::int64_t>(c.index + 1);
@@ -320,6 +335,8 @@ void RunFile::commit(ChunkSamples&& c) {
   m.state[st_aggregates + s] = static_cast<std::int64_t>(a0 + na);
   m.write_state();
   m.flush();
+  m.verified[s].push_back(1);  // (its own rows: nothing to check again in this process)
+  m.table[s].push_back(row);
   guard.ok = true;
 }
 

@@ -13,6 +13,7 @@
 
 #include "metro/core/error.h"
 #include "metro/run/run_file.h"
+#include "metro/sampling/chunk.h"
 
 namespace metro {
 
@@ -131,6 +132,64 @@ const DatasetSpec kSideDatasets[] = {
     {"chunks/bounds", H5T_IEEE_F64LE, 6, 64, false, true},
     {"chunks/upper", H5T_IEEE_F64LE, BoundStats::kStateWords, 64, false, true, true},
     {"chunks/accumulator", H5T_STD_I64LE, SideAccumulator::kStateWords, 4, false, true},
+    // (data digest, row digest) of each chunk, since 0.4 (docs/hdf5.md)
+    {"chunks/digest", H5T_STD_U64LE, 2, 64, false, true, true},
+};
+
+// The digest of a chunk's rows (docs/hdf5.md): 64 bits over their bytes in memory order,
+// eight at a time through a multiply-xorshift mix. It detects damage (a flipped byte, a
+// cut, an edited value), not forgery.
+inline std::uint64_t digest_mix(std::uint64_t x) {
+  x *= 0x9E3779B97F4A7C15ull;
+  x ^= x >> 32;
+  x *= 0xD6E8FEB86659FD93ull;
+  return x ^ (x >> 32);
+}
+inline std::uint64_t digest_bytes(std::uint64_t h, const void* data, std::size_t n) {
+  const unsigned char* p = static_cast<const unsigned char*>(data);
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    h = digest_mix(h ^ w);
+  }
+  std::uint64_t t = 0;
+  if (i < n) std::memcpy(&t, p + i, n - i);
+  return digest_mix(h ^ t ^ (static_cast<std::uint64_t>(n) << 3));
+}
+template <class T>
+inline std::uint64_t digest_of(std::uint64_t h, const std::vector<T>& v) {
+  return digest_bytes(h, v.data(), v.size() * sizeof(T));
+}
+// A chunk's data: its samples' and its faces' rows.
+inline std::uint64_t chunk_data_digest(std::uint64_t index, const SampleColumns& c, const FaceColumns& f) {
+  std::uint64_t h = digest_mix(index + 1);
+  h = digest_of(h, c.position);
+  h = digest_of(h, c.distance);
+  h = digest_of(h, c.face);
+  h = digest_of(h, c.weight);
+  h = digest_of(h, c.raster);
+  h = digest_of(h, f.face);
+  h = digest_of(h, f.sum);
+  h = digest_of(h, f.weight);
+  h = digest_of(h, f.max);
+  h = digest_of(h, f.count);
+  return digest_of(h, f.upper);
+}
+// A chunk's row of the chunk table: where its rows are, its bounds and accumulators.
+struct ChunkRow {
+  std::uint64_t samples[2], faces[2];
+  double bounds[6];
+  std::array<std::int64_t, SideAccumulator::kStateWords> acc;
+  double certified[BoundStats::kStateWords];
+  std::uint64_t digest(std::uint64_t index) const {
+    std::uint64_t h = digest_mix(~index);
+    h = digest_bytes(h, samples, sizeof samples);
+    h = digest_bytes(h, faces, sizeof faces);
+    h = digest_bytes(h, bounds, sizeof bounds);
+    h = digest_bytes(h, acc.data(), sizeof(std::int64_t) * acc.size());
+    return digest_bytes(h, certified, sizeof certified);
+  }
 };
 
 inline Id file_access() {
@@ -279,7 +338,8 @@ struct RunFile::Impl {
     check(H5Dwrite(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()), path, "write the commit marker");
   }
   void read_state() {
-    check(H5Dread(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()), path, "read the commit marker");
+    if (H5Dread(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()) < 0)
+      damaged("cannot read the commit marker");
   }
 
   static hsize_t rows(hid_t ds) {
@@ -305,14 +365,48 @@ struct RunFile::Impl {
     Id mem(H5Screate_simple(cols ? 2 : 1, count, nullptr));
     check(H5Dwrite(ds, mem_type, mem, space, H5P_DEFAULT, data), path, "write");
   }
+  // A read that fails is damage to the file (exit 2), whatever HDF5 says (a bad
+  // checksum, "inflate() failed", a row past the end).
+  [[noreturn]] void damaged(const std::string& what) const {
+    std::string m = hdf5_message();
+    throw ParseError(path, ParseError::Where::none, 0, "damaged run file: " + what + (m.empty() ? "" : ": " + m));
+  }
   void read_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, void* data) const {
     if (n == 0) return;
+    if (ds < 0) damaged("a dataset is missing");
     hsize_t c = static_cast<hsize_t>(std::max(cols, 1));
     Id space(H5Dget_space(ds));
+    hsize_t have[2] = {0, 0};
+    H5Sget_simple_extent_dims(space, have, nullptr);
+    if (first + n > have[0] || first + n < first) damaged("rows past a dataset's end");
     hsize_t start[2] = {first, 0}, count[2] = {n, c};
-    if (H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) fail(path, "read past a dataset's end");
+    if (H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) damaged("rows past a dataset's end");
     Id mem(H5Screate_simple(cols ? 2 : 1, count, nullptr));
-    check(H5Dread(ds, mem_type, mem, space, H5P_DEFAULT, data), path, "read");
+    if (H5Dread(ds, mem_type, mem, space, H5P_DEFAULT, data) < 0) damaged("cannot read a dataset");
+  }
+
+  // ---- digests (docs/hdf5.md) ----
+  mutable std::vector<std::uint8_t> verified[2];  // chunks whose data digest was checked
+  std::vector<ChunkRow> table[2];                  // the committed chunks' rows, read at open
+  std::vector<ChunkRow> chunk_rows(int s, std::uint64_t n) const;
+  // The state against the chunk table: every committed chunk's row digest, their rows
+  // contiguous and adding up to the state's counts, "complete" only with every side done.
+  // ParseError (exit 2) naming what disagrees.
+  void verify_structure();
+  // The data digest of chunk k of side s (once per open file).
+  void verify_chunk(int s, std::uint64_t k) const;
+  // Every committed chunk's (a resume's check before it writes anything).
+  void verify_all() const {
+    for (int s = 0; s < 2; ++s)
+      for (std::uint64_t k = 0; k < verified[s].size(); ++k) verify_chunk(s, k);
+  }
+  // Every chunk holding sample rows [first, first + n) (or face rows, !samples).
+  void verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n) const;
+
+  // An object the run file must hold: its absence is damage.
+  hid_t need(hid_t id, const std::string& what) const {
+    if (id < 0) damaged("cannot " + what);
+    return id;
   }
 
   void open_side_datasets(int s) {
@@ -320,7 +414,7 @@ struct RunFile::Impl {
     std::string base = std::string("/") + side_name(s);
     sd.present = H5Lexists(file, base.c_str(), H5P_DEFAULT) > 0;
     if (!sd.present) return;
-    sd.group = Id(check_id(H5Gopen2(file, base.c_str(), H5P_DEFAULT), path, base));
+    sd.group = Id(need(H5Gopen2(file, base.c_str(), H5P_DEFAULT), "open " + base));
     Id dapl(H5Pcreate(H5P_DATASET_ACCESS));
     // Room in the chunk cache for the partly filled last chunk of each dataset.
     H5Pset_chunk_cache(dapl, 101, std::size_t(256) << 10, 1.0);
@@ -329,9 +423,9 @@ struct RunFile::Impl {
       std::string n = base + "/" + spec.name;
       // (Run files of metro before 0.3 have no bounds' datasets.)
       if (spec.since_0_3 && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
-      else sd.ds.emplace_back(check_id(H5Dopen2(file, n.c_str(), dapl), path, "open " + n));
+      else sd.ds.emplace_back(need(H5Dopen2(file, n.c_str(), dapl), "open " + n));
     }
-    auto open = [&](const std::string& n) { return Id(check_id(H5Dopen2(file, (base + "/" + n).c_str(), dapl), path, "open " + base + "/" + n)); };
+    auto open = [&](const std::string& n) { return Id(need(H5Dopen2(file, (base + "/" + n).c_str(), dapl), "open " + base + "/" + n)); };
     sd.faces_sum = open("faces/sum");
     sd.faces_weight = open("faces/weight");
     sd.faces_max = open("faces/max");
@@ -348,10 +442,11 @@ struct RunFile::Impl {
   }
 
   void open_datasets() {
-    state_ds = Id(check_id(H5Dopen2(file, "/run/state", H5P_DEFAULT), path, "open /run/state"));
-    report_ds = Id(check_id(H5Dopen2(file, "/run/report", H5P_DEFAULT), path, "open /run/report"));
+    state_ds = Id(need(H5Dopen2(file, "/run/state", H5P_DEFAULT), "open /run/state"));
+    report_ds = Id(need(H5Dopen2(file, "/run/report", H5P_DEFAULT), "open /run/report"));
     read_state();
     for (int s = 0; s < 2; ++s) open_side_datasets(s);
+    verify_structure();
   }
 };
 

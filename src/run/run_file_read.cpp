@@ -28,9 +28,118 @@ SideAccumulator RunFile::committed_accumulator(Side side) const {
   return a;
 }
 
+std::vector<ChunkRow> RunFile::Impl::chunk_rows(int s, std::uint64_t n) const {
+  std::vector<std::uint64_t> samples(2 * n), faces(2 * n);
+  std::vector<double> bounds(6 * n), certified(BoundStats::kStateWords * n, 0.0);
+  std::vector<std::int64_t> acc(SideAccumulator::kStateWords * n);
+  read_rows(dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, 0, n, 2, samples.data());
+  read_rows(dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, 0, n, 2, faces.data());
+  read_rows(dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, 0, n, 6, bounds.data());
+  read_rows(dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, 0, n, SideAccumulator::kStateWords, acc.data());
+  if (dataset(s, "chunks/upper") >= 0)
+    read_rows(dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, 0, n, BoundStats::kStateWords, certified.data());
+  std::vector<ChunkRow> rows(n);
+  for (std::uint64_t k = 0; k < n; ++k) {
+    ChunkRow& r = rows[k];
+    for (int j = 0; j < 2; ++j) r.samples[j] = samples[2 * k + j], r.faces[j] = faces[2 * k + j];
+    for (int j = 0; j < 6; ++j) r.bounds[j] = bounds[6 * k + j];
+    for (int j = 0; j < SideAccumulator::kStateWords; ++j) r.acc[j] = acc[SideAccumulator::kStateWords * k + j];
+    for (int j = 0; j < BoundStats::kStateWords; ++j) r.certified[j] = certified[BoundStats::kStateWords * k + j];
+  }
+  return rows;
+}
+
+void RunFile::Impl::verify_structure() {
+  auto bad = [&](int s, const std::string& what) { damaged(std::string(side_name(s)) + ": " + what); };
+  bool all_done = true;
+  for (int s = 0; s < 2; ++s) {
+    verified[s].clear();
+    table[s].clear();
+    if (!side[s].present) continue;
+    const std::int64_t committed = state[st_committed + s], planned = state[st_planned + s];
+    const std::int64_t samples = state[st_samples + s], faces = state[st_aggregates + s];
+    if (committed < 0 || planned < 0 || samples < 0 || faces < 0 || (planned > 0 && committed > planned) ||
+        (planned == 0 && committed > 0))
+      bad(s, "the commit marker's counts are impossible");
+    const auto n = static_cast<std::uint64_t>(committed);
+    if (n > rows(dataset(s, "chunks/samples")) || n > rows(dataset(s, "chunks/accumulator")))
+      bad(s, "the commit marker counts more chunks than the chunk table holds");
+    const bool done = state[st_side_done + s] != 0;
+    if (done && (planned == 0 || committed != planned)) bad(s, "marked done with chunks missing");
+    all_done &= done;
+    table[s] = chunk_rows(s, n);
+    const std::vector<ChunkRow>& rows_ = table[s];
+    const hid_t digests = dataset(s, "chunks/digest");
+    std::vector<std::uint64_t> dg(2 * n);
+    if (digests >= 0) read_rows(digests, H5T_NATIVE_UINT64, 0, n, 2, dg.data());
+    std::uint64_t at_sample = 0, at_face = 0;
+    for (std::uint64_t k = 0; k < n; ++k) {
+      const ChunkRow& r = rows_[k];
+      if (digests >= 0 && dg[2 * k + 1] != r.digest(k))
+        bad(s, "chunk " + std::to_string(k) + ": its row of the chunk table does not match its digest");
+      if (r.samples[0] != at_sample || r.faces[0] != at_face || r.samples[1] > (std::uint64_t(1) << 48) ||
+          r.faces[1] > (std::uint64_t(1) << 48))
+        bad(s, "chunk " + std::to_string(k) + ": its rows do not follow the previous chunk's");
+      at_sample += r.samples[1];
+      at_face += r.faces[1];
+    }
+    if (at_sample != static_cast<std::uint64_t>(samples) || at_face != static_cast<std::uint64_t>(faces))
+      bad(s, "the commit marker counts " + std::to_string(samples) + " samples and " + std::to_string(faces) +
+                 " face rows, the committed chunks " + std::to_string(at_sample) + " and " + std::to_string(at_face));
+    if (at_sample > rows(dataset(s, "samples/distance")) || at_face > rows(dataset(s, "chunk_faces/face")))
+      bad(s, "the committed rows run past their datasets' end");
+    verified[s].assign(n, digests >= 0 ? 0 : 1);  // (run files before 0.4 carry no digests)
+  }
+  if (state[st_complete] != 0 && !all_done) damaged("marked complete while a side is not done");
+}
+
+void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
+  if (k >= verified[s].size() || verified[s][k]) return;
+  const ChunkRow& r = table[s][k];
+  SampleColumns c;
+  FaceColumns f;
+  const std::uint64_t n0 = r.samples[0], n = r.samples[1], a0 = r.faces[0], na = r.faces[1];
+  c.position.resize(3 * n);
+  c.distance.resize(n);
+  c.face.resize(n);
+  c.weight.resize(n);
+  c.raster.resize(2 * n);
+  read_rows(dataset(s, "samples/position"), H5T_NATIVE_FLOAT, n0, n, 3, c.position.data());
+  read_rows(dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, n0, n, 0, c.distance.data());
+  read_rows(dataset(s, "samples/face"), H5T_NATIVE_UINT64, n0, n, 0, c.face.data());
+  read_rows(dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, n0, n, 0, c.weight.data());
+  read_rows(dataset(s, "samples/raster"), H5T_NATIVE_INT32, n0, n, 2, c.raster.data());
+  f.face.resize(na);
+  f.sum.resize(na);
+  f.weight.resize(na);
+  f.max.resize(na);
+  f.count.resize(na);
+  f.upper.resize(na);
+  read_rows(dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, a0, na, 0, f.face.data());
+  read_rows(dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, a0, na, 0, f.sum.data());
+  read_rows(dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, a0, na, 0, f.weight.data());
+  read_rows(dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, f.max.data());
+  read_rows(dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, f.count.data());
+  read_rows(dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, a0, na, 0, f.upper.data());
+  std::uint64_t dg[2];
+  read_rows(dataset(s, "chunks/digest"), H5T_NATIVE_UINT64, k, 1, 2, dg);
+  if (dg[0] != chunk_data_digest(k, c, f))
+    damaged(std::string(side_name(s)) + ": chunk " + std::to_string(k) + ": its rows do not match its digest");
+  verified[s][k] = 1;
+}
+
+void RunFile::Impl::verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n) const {
+  if (n == 0 || std::all_of(verified[s].begin(), verified[s].end(), [](std::uint8_t v) { return v != 0; })) return;
+  for (std::uint64_t k = 0; k < table[s].size(); ++k) {
+    const std::uint64_t* r = samples ? table[s][k].samples : table[s][k].faces;
+    if (r[0] < first + n && first < r[0] + r[1]) verify_chunk(s, k);
+  }
+}
+
 void RunFile::read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
   const int s = static_cast<int>(side);
   const Impl& m = *impl_;
+  m.verify_rows(s, true, first, n);
   if (what.has(Column::position)) {
     out.position.resize(3 * n);
     m.read_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, first, n, 3, out.position.data());
@@ -141,6 +250,7 @@ void RunFile::read_chunk_faces(Side side, std::uint64_t first, std::size_t n, st
                                std::vector<std::uint32_t>& count, std::vector<double>& upper) const {
   const int s = static_cast<int>(side);
   const Impl& m = *impl_;
+  m.verify_rows(s, false, first, n);
   upper.assign(n, 0.0);
   if (m.dataset(s, "chunk_faces/upper") >= 0) m.read_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
   face.resize(n);
