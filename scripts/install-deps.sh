@@ -21,6 +21,8 @@ packages=(
   libgtest-dev hdf5-tools python3 python3-numpy python3-h5py python3-open3d
   # /usr/bin/time -v for peak RSS
   time
+  # scripts/fuzz.sh: clang and its libFuzzer runtime
+  clang libclang-rt-14-dev
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(hyperfine)

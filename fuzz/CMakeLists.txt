@@ -1,0 +1,17 @@
+# libFuzzer harnesses (METRO_FUZZ=ON, clang; scripts/fuzz.sh builds and runs them): one a
+# mesh format, one of the format detector alone, one of the run-file opener.
+set(_fuzz_formats ply off obj stl iv raw)
+foreach(fmt ${_fuzz_formats})
+  add_executable(fuzz_${fmt} fuzz_mesh.cpp)
+  target_compile_definitions(fuzz_${fmt} PRIVATE METRO_FUZZ_EXT=".${fmt}")
+  list(APPEND _fuzz_targets fuzz_${fmt})
+endforeach()
+add_executable(fuzz_detect fuzz_mesh.cpp)
+target_compile_definitions(fuzz_detect PRIVATE METRO_FUZZ_EXT="")
+add_executable(fuzz_run_file fuzz_run_file.cpp)
+list(APPEND _fuzz_targets fuzz_detect fuzz_run_file)
+foreach(t ${_fuzz_targets})
+  target_link_libraries(${t} PRIVATE metro_core)
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer)
+  set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+endforeach()
