@@ -67,6 +67,7 @@ add_library(metro_cli STATIC
   cli/cmd_stats.cpp
   cli/cmd_compare.cpp
   cli/cmd_query.cpp
+  cli/stdin_input.cpp
 )
 target_include_directories(metro_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_compile_options(metro_cli PRIVATE ${METRO_WARNINGS})

@@ -1,6 +1,8 @@
 // End-to-end checks of the metro binary: exit codes and one-line messages.
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <sys/stat.h>
 #include <algorithm>
 
@@ -122,6 +124,35 @@ TEST(Cli, NonRegularInputsExitTwoAtOnce) {
       EXPECT_NE(r.err.find(bad.empty() ? "directory" : bad), std::string::npos) << r.err;
     }
   }
+}
+
+// A mesh named "-" is standard input (copied to the scratch directory, removed after):
+// the same report as the file, named "-"; its errors name "-"; one mesh at most; no
+// --resume.
+TEST(Cli, StandardInputIsAMesh) {
+  using namespace metro::test;
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.off", off(grid(5, 5, 0.05, true)));
+  const RunResult file = run_metro(a + " " + b + " -q -s --json -");
+  const RunResult piped = run_metro("- " + b + " -q -s --json - < " + a);
+  ASSERT_EQ(file.code, 0) << file.err;
+  ASSERT_EQ(piped.code, 0) << piped.err;
+  auto from_forward = [](const std::string& j) {
+    const std::size_t at = j.find("\"forward\"");
+    return j.substr(at, j.find("\"timing\"") - at);
+  };
+  EXPECT_EQ(from_forward(piped.out), from_forward(file.out));
+  EXPECT_NE(piped.out.find("\"file\":\"-\""), std::string::npos) << piped.out;
+  const RunResult stats = run_metro("stats - --json - < " + b);
+  EXPECT_EQ(stats.code, 0) << stats.err;
+  EXPECT_NE(stats.out.find("\"file\": \"-\""), std::string::npos) << stats.out;
+  const RunResult bad = run_metro("stats - < " + s.write("bad.ply", "ply\nformat ascii 1.0\nelement vertex 1\n"));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err, "metro: error: -: line 3: missing end_header: the file ends inside the PLY header\n");
+  EXPECT_EQ(run_metro("- - < " + a).code, 1);
+  EXPECT_EQ(run_metro("- " + b + " -o " + s.path("r.h5") + " --resume < " + a).code, 1);
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::temp_directory_path()))
+    EXPECT_EQ(e.path().filename().string().rfind("metro-stdin", 0), std::string::npos) << e.path();
 }
 
 }  // namespace

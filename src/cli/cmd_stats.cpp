@@ -7,11 +7,15 @@
 #include "metro/ingest/ingest.h"
 #include "metro/core/memory_budget.h"
 #include "progress_bar.h"
+#include "stdin_input.h"
 
 namespace metro::cli {
 
 int run_stats(const std::vector<std::string>& args, Context& ctx) {
   StatsArgs a = parse_stats(args);
+  StdinInput in;
+  in.take(a.file, a.tmp_dir, ctx.cancel);
+  ctx.stdin_copy = in.copy();
   std::uint64_t budget = a.memory_limit ? a.memory_limit : default_memory_limit();
   ProgressBar bar(a.progress);
   Control control{&bar, ctx.cancel};
@@ -20,6 +24,7 @@ int run_stats(const std::vector<std::string>& args, Context& ctx) {
   o.memory_bytes = static_cast<std::size_t>(budget / 5 * 4);
   o.crease_angle = a.crease_angle;
   IngestResult r = ingest_mesh(a.file, o, scratch, control);
+  if (!in.copy().empty()) r.stats.file = "-";
   bar.end();
   if (!a.json.empty()) write_text_output(a.json, r.stats.to_json() + "\n");
   if (a.json != "-") std::fputs(stats_table(&r.stats, nullptr).c_str(), stdout);

@@ -12,6 +12,8 @@ struct Context {
   const std::atomic<bool>* cancel = nullptr;
   // What main() adds to "interrupted" (e.g. how to resume), set by the command.
   std::string interrupted_note;
+  // The copy of standard input of a mesh named "-" (stdin_input.h): messages name it "-".
+  std::string stdin_copy;
 };
 
 int run_compare(const std::vector<std::string>& args, Context& ctx);

@@ -14,6 +14,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "stdin_input.h"
 #include "metro/core/error.h"
 
 namespace {
@@ -63,9 +64,11 @@ void release_loader_pages() {
   std::fclose(maps);
 }
 
+std::string g_stdin_copy;  // Context::stdin_copy, for fail()
+
 int fail(int code, const std::string& message) {
   std::fflush(stdout);
-  std::fprintf(stderr, "metro: error: %s\n", message.c_str());
+  std::fprintf(stderr, "metro: error: %s\n", metro::cli::name_stdin(message, g_stdin_copy).c_str());
   return code;
 }
 
@@ -75,15 +78,25 @@ int main(int argc, char** argv) {
   release_loader_pages();
   install_handlers();
   std::vector<std::string> args(argv + 1, argv + argc);
-  metro::cli::Context ctx{&g_cancel, ""};
+  metro::cli::Context ctx{&g_cancel, "", ""};
   try {
-    if (!args.empty() && args[0] == "stats") return metro::cli::run_stats({args.begin() + 1, args.end()}, ctx);
+    if (!args.empty() && args[0] == "stats") {
+      struct Keep {
+        metro::cli::Context& c;
+        ~Keep() { g_stdin_copy = c.stdin_copy; }
+      } keep{ctx};
+      return metro::cli::run_stats({args.begin() + 1, args.end()}, ctx);
+    }
     if (!args.empty() && args[0] == "query") return metro::cli::run_query({args.begin() + 1, args.end()}, ctx);
     if (!args.empty() && args[0] == "compare") args.erase(args.begin());
     if (args.empty()) {
       std::fputs(metro::cli::compare_help().c_str(), stderr);
       return 1;
     }
+    struct Keep {  // the copy's name, for the messages of the catch clauses below
+      metro::cli::Context& c;
+      ~Keep() { g_stdin_copy = c.stdin_copy; }
+    } keep{ctx};
     return metro::cli::run_compare(args, ctx);
   } catch (const metro::cli::Exit& e) {
     std::fputs(e.text.c_str(), stdout);

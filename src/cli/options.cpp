@@ -67,6 +67,7 @@ std::string compare_help() {
   h << "Usage: metro A B [options]        (also: metro compare A B [options])\n"
        "       metro stats FILE [--json PATH|-]\n"
        "       metro query RUN.h5 summary|histogram|colorize|region|above [options]\n"
+       "A mesh (A, B or FILE) may be - : standard input (one of them; no --resume).\n"
        "\n"
        "Measures the distance from mesh A (the pivot, which is sampled) to mesh B, the way\n"
        "Metro (Cignoni, Rocchini, Scopigno 1998) defines it: maximal, mean and RMS error,\n"
