@@ -133,8 +133,11 @@ TEST(Cli, StandardInputIsAMesh) {
   using namespace metro::test;
   Scratch s;
   const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.off", off(grid(5, 5, 0.05, true)));
+  const std::string tmp = s.path("tmp");
+  std::filesystem::create_directory(tmp);
+  const std::string env = "TMPDIR=" + tmp;
   const RunResult file = run_metro(a + " " + b + " -q -s --json -");
-  const RunResult piped = run_metro("- " + b + " -q -s --json - < " + a);
+  const RunResult piped = run_metro("- " + b + " -q -s --json - < " + a, env);
   ASSERT_EQ(file.code, 0) << file.err;
   ASSERT_EQ(piped.code, 0) << piped.err;
   auto from_forward = [](const std::string& j) {
@@ -143,16 +146,15 @@ TEST(Cli, StandardInputIsAMesh) {
   };
   EXPECT_EQ(from_forward(piped.out), from_forward(file.out));
   EXPECT_NE(piped.out.find("\"file\":\"-\""), std::string::npos) << piped.out;
-  const RunResult stats = run_metro("stats - --json - < " + b);
+  const RunResult stats = run_metro("stats - --json - < " + b, env);
   EXPECT_EQ(stats.code, 0) << stats.err;
   EXPECT_NE(stats.out.find("\"file\": \"-\""), std::string::npos) << stats.out;
-  const RunResult bad = run_metro("stats - < " + s.write("bad.ply", "ply\nformat ascii 1.0\nelement vertex 1\n"));
+  const RunResult bad = run_metro("stats - < " + s.write("bad.ply", "ply\nformat ascii 1.0\nelement vertex 1\n"), env);
   EXPECT_EQ(bad.code, 2);
   EXPECT_EQ(bad.err, "metro: error: -: line 3: missing end_header: the file ends inside the PLY header\n");
   EXPECT_EQ(run_metro("- - < " + a).code, 1);
   EXPECT_EQ(run_metro("- " + b + " -o " + s.path("r.h5") + " --resume < " + a).code, 1);
-  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::temp_directory_path()))
-    EXPECT_EQ(e.path().filename().string().rfind("metro-stdin", 0), std::string::npos) << e.path();
+  EXPECT_TRUE(std::filesystem::is_empty(tmp));  // the copies removed, after errors too
 }
 
 }  // namespace
@@ -163,6 +165,23 @@ namespace {
 TEST(Cli, OutputsCheckedFirstAndFailuresLeaveNothing) {
   using namespace metro::test;
   Scratch s;
+  {
+    // A disk full while the run file is created (4 KB of file size allowed: 8 blocks of
+    // dash's 512 bytes): exit 3, no RUN.h5.part, no RUN.h5.tmp/.
+    const std::string c = s.write("c.ply", ply_ascii(cube())), d = s.write("d.ply", ply_ascii(cube(1.1)));
+    const RunResult full = run_metro(c + " " + d + " -q -o " + s.path("full.h5"), "ulimit -f 8;");
+    EXPECT_EQ(full.code, 3) << full.err;
+    EXPECT_EQ(std::count(full.err.begin(), full.err.end(), '\n'), 1) << full.err;
+    for (const char* left : {"full.h5", "full.h5.part", "full.h5.tmp"})
+      EXPECT_FALSE(std::filesystem::exists(s.path(left))) << left;
+    // Full in the writer thread, after the creation (32 KB): one line (HDF5's error stack
+    // is off in every thread; it printed 71 lines), exit 3, no crash at exit (HDF5 closed
+    // the failed file in an atexit handler and crashed).
+    const RunResult later = run_metro(c + " " + d + " -n 20000 -q -o " + s.path("later.h5"), "ulimit -f 64;");
+    EXPECT_EQ(later.code, 3) << later.err;
+    EXPECT_EQ(std::count(later.err.begin(), later.err.end(), '\n'), 1) << later.err;
+    EXPECT_NE(later.err.find("File too large"), std::string::npos) << later.err;
+  }
   const std::string mesh = s.write("c.ply", ply_ascii(cube()));
   for (const std::string& args : {mesh + " " + mesh + " -o " + s.path(""), mesh + " " + mesh + " --json /nonexistent/r.json",
                                   mesh + " " + mesh + " --color /nonexistent/c.ply", mesh + " " + mesh + " --tmp-dir /nonexistent"}) {

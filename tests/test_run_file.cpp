@@ -264,6 +264,9 @@ TEST(RunFile, DamagedFilesAreRefusedAtOnce) {
     RunResult r = run_metro(a + " " + b + " -q -t -s -o " + path + " --resume");
     EXPECT_TRUE(r.code == 2 || r.code == 4) << what << ": " << r.code << " " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << what << ": " << r.err;
+    // What the resume cannot repair it leaves untouched (it used to clear the SWMR flags of
+    // a cut file, which then no longer opened at all).
+    EXPECT_TRUE(read_file(path) == content) << what;
   }
 }
 

@@ -123,6 +123,18 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
                                          const MeshStats& a, const MeshStats& b, const double h[2], const double step[2]) {
   const std::string part = path + ".part";
   remove_tree(part);
+  // A creation that fails (a full disk, say) leaves no RUN.h5.part behind.
+  struct RemovePart {
+    const std::string& p;
+    bool keep = false;
+    ~RemovePart() {
+      if (keep) return;
+      try {
+        remove_tree(p);
+      } catch (...) {
+      }
+    }
+  } guard{part};
   {
     Id fapl = file_access();
     Id file(H5Fcreate(part.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
@@ -155,7 +167,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
     }
     for (int s = 0; s < (id.symmetric ? 2 : 1); ++s) {
       std::string base = std::string("/") + side_name(s);
-      for (const auto& spec : kSideDatasets)
+      for (const auto& spec : side_datasets())
         create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress, true);
       const hsize_t faces = s == 0 ? a.faces : b.faces;
       create_dataset(file, part, base + "/faces/sum", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
@@ -182,7 +194,15 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
     }
     if (file.close() < 0) fail(part, "close");
   }
+  // What was written must read back: a full disk can fail HDF5's writes without its close
+  // saying so.
+  try {
+    (void)open_read(part);
+  } catch (const ParseError& e) {
+    throw IoError(part + ": the new run file does not read back (disk full?): " + e.detail());
+  }
   rename_file(part, path);
+  guard.keep = true;
   return resume(path, id);
 }
 

@@ -29,11 +29,32 @@ inline herr_t walk(unsigned n, const H5E_error2_t* e, void* data) {
   return 0;
 }
 
+// Folded into one line (HDF5's messages hold newlines).
 inline std::string hdf5_message() {
   std::string m;
   H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, walk, &m);
   H5Eclear2(H5E_DEFAULT);
+  for (char& c : m)
+    if (c == '\n' || c == '\r') c = ' ';
+  // A system error's record ("file write failed: time = ..., errno = 27, error message =
+  // 'File too large', buf = ...") says what matters in its error message.
+  const std::size_t at = m.find("error message = '");
+  if (at != std::string::npos) {
+    const std::size_t from = at + 17, to = m.find('\'', from);
+    const std::size_t cut = m.find(':');
+    if (to != std::string::npos) m = (cut < at ? m.substr(0, cut) + ": " : std::string()) + m.substr(from, to - from);
+  }
   return m;
+}
+
+// HDF5's automatic error printing is per thread (a thread-safe build): off in every
+// thread that calls it (the main thread's at start-up, run_file.cpp; the writer's and
+// the readers' here, on their first call). Errors are metro's one line.
+inline void quiet_thread() {
+  thread_local bool quiet = false;
+  if (quiet) return;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  quiet = true;
 }
 
 // An hid_t that closes itself.
@@ -114,7 +135,10 @@ struct DatasetSpec {
   bool since_0_3 = false;  // absent from older run files
 };
 
-const DatasetSpec kSideDatasets[] = {
+// (A function, not a namespace-scope array: H5T_* are calls that open the library, and in
+// a static initialiser they could run before H5dont_atexit, run_file.cpp.)
+inline const std::vector<DatasetSpec>& side_datasets() {
+  static const std::vector<DatasetSpec> specs = {
     {"samples/position", H5T_IEEE_F32LE, 3, kSampleChunk, true, true},
     {"samples/distance", H5T_IEEE_F64LE, 0, kSampleChunk, true, true},
     {"samples/face", H5T_STD_U64LE, 0, kSampleChunk, true, true},
@@ -134,7 +158,9 @@ const DatasetSpec kSideDatasets[] = {
     {"chunks/accumulator", H5T_STD_I64LE, SideAccumulator::kStateWords, 4, false, true},
     // (data digest, row digest) of each chunk, since 0.4 (docs/hdf5.md)
     {"chunks/digest", H5T_STD_U64LE, 2, 64, false, true, true},
-};
+  };
+  return specs;
+}
 
 // The digest of a chunk's rows (docs/hdf5.md): 64 bits over their bytes in memory order,
 // eight at a time through a multiply-xorshift mix. It detects damage (a flipped byte, a
@@ -316,7 +342,7 @@ struct RunFile::Impl {
   struct SideSets {
     bool present = false;
     Id group;
-    std::vector<Id> ds;  // kSideDatasets order
+    std::vector<Id> ds;  // side_datasets() order
     Id faces_sum, faces_weight, faces_max, faces_count;
     Id faces_upper;  // with bounds
     Id hist_counts, hist_area, hist_edges;
@@ -327,14 +353,19 @@ struct RunFile::Impl {
   } side[2];
 
   hid_t dataset(int s, const char* name) const {
-    for (std::size_t i = 0; i < std::size(kSideDatasets); ++i)
-      if (std::strcmp(kSideDatasets[i].name, name) == 0) return side[s].ds[i];
+    const std::vector<DatasetSpec>& specs = side_datasets();
+    for (std::size_t i = 0; i < specs.size(); ++i)
+      if (std::strcmp(specs[i].name, name) == 0) return side[s].ds[i];
     return -1;
   }
 
-  void flush() { check(H5Fflush(file, H5F_SCOPE_GLOBAL), path, "flush"); }
+  void flush() {
+    quiet_thread();
+    check(H5Fflush(file, H5F_SCOPE_GLOBAL), path, "flush");
+  }
 
   void write_state() {
+    quiet_thread();
     check(H5Dwrite(state_ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, state.data()), path, "write the commit marker");
   }
   void read_state() {
@@ -351,6 +382,7 @@ struct RunFile::Impl {
 
   // Writes n rows at `first` (extending the dataset if needed, never shrinking it).
   void write_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, const void* data) {
+    quiet_thread();
     if (n == 0) return;
     hsize_t have = rows(ds);
     hsize_t need = first + n;
@@ -372,6 +404,7 @@ struct RunFile::Impl {
     throw ParseError(path, ParseError::Where::none, 0, "damaged run file: " + what + (m.empty() ? "" : ": " + m));
   }
   void read_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, void* data) const {
+    quiet_thread();
     if (n == 0) return;
     if (ds < 0) damaged("a dataset is missing");
     hsize_t c = static_cast<hsize_t>(std::max(cols, 1));
@@ -419,7 +452,7 @@ struct RunFile::Impl {
     // Room in the chunk cache for the partly filled last chunk of each dataset.
     H5Pset_chunk_cache(dapl, 101, std::size_t(256) << 10, 1.0);
     sd.ds.clear();
-    for (const auto& spec : kSideDatasets) {
+    for (const auto& spec : side_datasets()) {
       std::string n = base + "/" + spec.name;
       // (Run files of metro before 0.3 have no bounds' datasets.)
       if (spec.since_0_3 && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
