@@ -46,7 +46,7 @@ build-fuzz/metro_gen heightfield --faces 50 --shuffle -o "$seeds/mesh/hf.ply" > 
 if [ -x build/metro ]; then
   build/metro "$seeds/mesh/plane.ply" "$seeds/mesh/hf.ply" -n 200 -s -q -o "$seeds/run/run.h5" > /dev/null 2>&1 || true
 fi
-cp "$seeds/mesh/tri.ply" "$seeds/run/"
+cp "$seeds/mesh/tri.ply" tests/fixtures/bad_runs/* "$seeds/run/"
 
 status=0
 printf '%-10s %10s %12s %8s %8s %s\n' harness seconds execs/s cov ft result

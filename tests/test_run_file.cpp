@@ -270,6 +270,20 @@ TEST(RunFile, DamagedFilesAreRefusedAtOnce) {
   }
 }
 
+// Run files that fuzz_run_file found to crash a reader (tests/fixtures/bad_runs): each is
+// exit 2 with one line naming it, for a query and (exit 4) for a resume.
+TEST(RunFile, FuzzFindingsAreRefused) {
+  for (const char* name : {"fuzz_verify_count.h5"}) {  // verify's count was 1e93 (cast UB)
+    SCOPED_TRACE(name);
+    Scratch s;
+    const std::string path = s.write("r.h5", read_file(fixture(std::string("bad_runs/") + name)));
+    const RunResult q = run_metro("query " + path + " summary");
+    EXPECT_EQ(q.code, 2) << q.err;
+    EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 1) << q.err;
+    EXPECT_NE(q.err.find(path + ": damaged run file"), std::string::npos) << q.err;
+  }
+}
+
 // One value of a dataset of a closed run file, replaced in place (an edit, not a flipped
 // compressed byte: the chunk digests must see it).
 template <class T>

@@ -29,13 +29,22 @@ void BoundStats::to_state(double out[kStateWords]) const {
   out[6] = static_cast<double>(unfinished);
 }
 
+namespace {
+// A count stored as a double (a run file's chunk row, digest-checked): NaN or negative 0,
+// beyond 2^64 the largest, never an undefined conversion.
+std::uint64_t count(double v) {
+  if (!(v > 0)) return 0;
+  return v < 1.8e19 ? static_cast<std::uint64_t>(v) : ~std::uint64_t(0);
+}
+}  // namespace
+
 BoundStats BoundStats::from_state(const double in[kStateWords]) {
   BoundStats b;
-  b.points = static_cast<std::uint64_t>(in[0]);
+  b.points = count(in[0]);
   for (int k = 0; k < 3; ++k) b.max[k] = in[1 + k];
   b.upper = in[4];
-  b.refined = static_cast<std::uint64_t>(in[5]);
-  b.unfinished = static_cast<std::uint64_t>(in[6]);
+  b.refined = count(in[5]);
+  b.unfinished = count(in[6]);
   return b;
 }
 

@@ -6,6 +6,7 @@
 #include <hdf5.h>
 
 #include <array>
+#include <cmath>
 #include <utility>
 #include <cstring>
 #include <string>
@@ -402,6 +403,14 @@ struct RunFile::Impl {
   [[noreturn]] void damaged(const std::string& what) const {
     std::string m = hdf5_message();
     throw ParseError(path, ParseError::Where::none, 0, "damaged run file: " + what + (m.empty() ? "" : ": " + m));
+  }
+  void read_ok(herr_t r, const char* what) const {
+    if (r < 0) damaged(std::string("cannot read ") + what);
+  }
+  // A count stored as a double: a whole number in [0, 2^63), else damage.
+  std::uint64_t count_of(double v, const char* what) const {
+    if (!(v >= 0 && v < 9.2e18) || v != std::floor(v)) damaged(std::string(what) + " holds an impossible count");
+    return static_cast<std::uint64_t>(v);
   }
   void read_rows(hid_t ds, hid_t mem_type, std::uint64_t first, std::uint64_t n, int cols, void* data) const {
     quiet_thread();

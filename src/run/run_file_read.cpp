@@ -233,10 +233,10 @@ std::optional<VertexMaxima> RunFile::stored_vertices(Side side) const {
   const int s = static_cast<int>(side);
   if (!m.side[s].vertices.valid()) return std::nullopt;
   double f[4];
-  check(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
+  impl_->read_ok(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "vertices");
   if (!(f[0] >= 0)) return std::nullopt;
   VertexMaxima vm;
-  vm.evaluated = static_cast<std::uint64_t>(f[0]);
+  vm.evaluated = m.count_of(f[0], "vertices");
   for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
   return vm;
 }
@@ -272,9 +272,9 @@ Histogram RunFile::histogram(Side side) const {
   h.counts.resize(kHistogramBins);
   h.area.resize(kHistogramBins);
   std::vector<double> edges(kHistogramBins + 1);
-  check(H5Dread(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.counts.data()), path_, "histogram");
-  check(H5Dread(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.area.data()), path_, "histogram");
-  check(H5Dread(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), path_, "histogram");
+  impl_->read_ok(H5Dread(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.counts.data()), "histogram");
+  impl_->read_ok(H5Dread(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.area.data()), "histogram");
+  impl_->read_ok(H5Dread(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), "histogram");
   h.lo = edges.front();
   h.hi = edges.back();
   return h;
@@ -304,18 +304,18 @@ RunSummary RunFile::summary() const {
     r.accumulator[s] = committed_accumulator(side_of(s));
     if (r.side_done[s]) {
       double v[2];
-      check(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
-      if (v[0] >= 0) r.verify[s] = VerifyResult{static_cast<std::uint64_t>(v[0]), v[1]};
+      impl_->read_ok(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), "verify");
+      if (v[0] >= 0) r.verify[s] = VerifyResult{m.count_of(v[0], "verify"), v[1]};
       if (m.side[s].small_faces.valid()) {
         double f[2];
-        check(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
+        impl_->read_ok(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "small_faces");
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
       if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
       if (m.side[s].percentiles.valid()) {
         const std::vector<PercentileSpec> ps = default_percentiles();
         std::vector<double> pv(ps.size());
-        check(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
+        impl_->read_ok(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), "percentiles");
         r.percentiles[s] = labelled(ps, pv);
       }
     }
