@@ -52,7 +52,7 @@ bool png_end(png_structp png, png_infop info) {
 }  // namespace
 
 PngWriter::PngWriter(const std::string& path, std::uint32_t width, std::uint32_t height)
-    : path_(path), part_(path + ".part"), width_(width), height_(height), s_(new State) {
+    : path_(path), part_(path + ".part"), height_(height), s_(new State) {
   s_->file = std::fopen(part_.c_str(), "wb");
   if (!s_->file) {
     int e = errno;

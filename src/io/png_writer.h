@@ -25,7 +25,7 @@ public:
 private:
   struct State;
   std::string path_, part_;
-  std::uint32_t width_, height_, rows_ = 0;
+  std::uint32_t height_, rows_ = 0;
   State* s_ = nullptr;
 };
 
