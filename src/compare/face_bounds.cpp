@@ -173,7 +173,7 @@ void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& s
       u = add_up(point_bound(nd.p, points_[x.point].p, cands_[x.cand].tri), slack);
     }
     std::uint32_t b = nd.best;
-    if (u > target(sd.lower)) {
+    if (!enough(u, sd.lower)) {
       for (std::uint32_t r = nd.r0; r < nd.r1 && pick_.size() < kNodeCandidates; ++r) {
         const std::uint32_t c = refs_[r].cand;
         if (c != pick_.back() && std::find(pick_.begin(), pick_.end(), c) == pick_.end()) pick_.push_back(c);
@@ -238,7 +238,7 @@ FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const 
     if (v < least) least = v, bp = i;
   }
   double u0 = point_bound(corners, samples[bp].p, certify(index_.triangle(hits[bp], scratch_)));
-  if (u0 <= target(sd.lower)) return {sd.lower, u0};
+  if (enough(u0, sd.lower)) return {sd.lower, u0};
   point_candidates(hits, n);
   pick_.resize(cands_.size());
   for (std::size_t k = 0; k < cands_.size(); ++k) pick_[k] = static_cast<std::uint32_t>(k);

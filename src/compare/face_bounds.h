@@ -82,6 +82,10 @@ private:
     bool capped = false;
   };
   double target(double lower) const { return std::max(p_.threshold, lower) + p_.tolerance; }
+  // Whether a point bound `u` is taken alone: at most max(threshold, lower), where it
+  // cannot raise the side's upper bound above its maximum. Between that and the target the
+  // candidates are tried as well, so that the faces near the top keep their tightest bound.
+  bool enough(double u, double lower) const { return u <= std::max(p_.threshold, lower); }
   // The candidate of a hit (added to cands_ if new).
   std::uint32_t candidate(const NearestHit& hit);
   // The distinct nearest faces of the n points into cands_, each point's into point_cand_.
