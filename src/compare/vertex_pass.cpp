@@ -22,12 +22,14 @@ struct CornerRec {
   std::uint64_t key;  // Morton code of the position
   double p[3];
   double n[3];
-  std::uint64_t place;  // 3 * (the triangle's place in the store) + the corner
+  std::uint32_t place;  // the triangle's place in the store (faces are at most 2^32)
+  std::uint8_t corner;
   bool operator<(const CornerRec& o) const {
     if (key != o.key) return key < o.key;
     for (int a = 0; a < 3; ++a)
       if (p[a] != o.p[a]) return p[a] < o.p[a];
-    return place < o.place;
+    if (place != o.place) return place < o.place;
+    return corner < o.corner;
   }
 };
 #pragma pack(pop)
@@ -54,7 +56,8 @@ void push_corners(const StoredTriangle& t, std::uint64_t place, const Box3& box,
     CornerRec r;
     r.key = morton_key(t.v[k], box);
     for (int c = 0; c < 3; ++c) r.p[c] = t.v[k][c], r.n[c] = w[k][c];
-    r.place = 3 * place + static_cast<std::uint64_t>(k);
+    r.place = static_cast<std::uint32_t>(place);
+    r.corner = static_cast<std::uint8_t>(k);
     corners.push(r);
   }
 }

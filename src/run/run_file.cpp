@@ -201,6 +201,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
   } catch (const ParseError& e) {
     throw IoError(part + ": the new run file does not read back (disk full?): " + e.detail());
   }
+  H5garbage_collect();  // (what the reader left on HDF5's free lists)
   rename_file(part, path);
   guard.keep = true;
   return resume(path, id);
@@ -259,6 +260,7 @@ std::unique_ptr<RunFile> RunFile::resume(const std::string& path, const RunIdent
   } catch (const ParseError& e) {
     throw MismatchError(path + ": --resume needs a metro run file: " + e.detail());
   }
+  H5garbage_collect();  // (the check's buffers, off HDF5's free lists)
   std::string diff = stored.difference(id);
   if (!diff.empty()) throw MismatchError(path + ": the run file was made by another run: " + diff);
   std::unique_ptr<RunFile> r(new RunFile(path));
