@@ -266,126 +266,170 @@ void check_outputs(const CompareOptions& o) {
 
 }  // namespace
 
-CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
-  check_outputs(o);  // before any work
-  const Stopwatch t0;
-  CompareResult r;
-  r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
-  r.threads = o.threads ? o.threads : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency()));
-  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, r.threads);
-  const MemoryPlan plan = plan_memory(r.memory_limit);
-  const RunIdentity id = identity_of(o);
+namespace {
 
-  // Temporary files: beside the run file (kept for a resume until the run completes), else
-  // a private directory. The run file's lock lives there, taken before the file is read.
-  std::unique_ptr<TempDir> persistent;
-  std::unique_ptr<RunLock> lock;
-  std::string keep_dir;
-  if (!o.output.empty()) {
-    keep_dir = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
-    persistent = std::make_unique<TempDir>(keep_dir);
-    lock = std::make_unique<RunLock>(keep_dir + "/lock", o.output);
+// One comparison, step by step (run_compare is their sequence). The lock, the kept
+// temporary directory and the budget are the job's for its whole life.
+class CompareJob {
+public:
+  CompareJob(const CompareOptions& o, const Control& ctl)
+      : o_(o), ctl_(ctl), memory_limit_(o.memory_limit ? o.memory_limit : default_memory_limit()),
+        threads_(o.threads ? o.threads : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency()))),
+        parallelism_(tbb::global_control::max_allowed_parallelism, threads_), plan_(plan_memory(memory_limit_)),
+        id_(identity_of(o)) {
+    r_.memory_limit = memory_limit_;
+    r_.threads = threads_;
+    // Temporary files: beside the run file (kept for a resume until the run completes),
+    // else a private directory. The run file's lock lives there, taken before the file is
+    // read.
+    if (!o.output.empty()) {
+      keep_dir_ = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
+      persistent_ = std::make_unique<TempDir>(keep_dir_);
+      lock_ = std::make_unique<RunLock>(keep_dir_ + "/lock", o.output);
+    }
   }
 
   // The work, with the lock held. A run that fails before its run file exists leaves
-  // nothing behind (its temporary directory would only confuse: there is nothing to resume);
-  // an interrupted one keeps its stores for the resume.
-  auto work = [&]() -> CompareResult {
-    // An earlier run to continue?
+  // nothing behind (its temporary directory would only confuse: there is nothing to
+  // resume); an interrupted one keeps its stores for the resume.
+  CompareResult run() {
+    try {
+      return work();
+    } catch (const Interrupted&) {
+      throw;
+    } catch (...) {
+      if (persistent_ && !file_exists(o_.output)) persistent_->set_remove(true);
+      throw;
+    }
+  }
+
+private:
+  CompareResult work() {
     std::unique_ptr<RunFile> run;
-    if (!o.output.empty() && o.resume && file_exists(o.output)) {
-      run = RunFile::resume(o.output, id);
-      if (run->complete()) {
-        r = result_of(run->summary());
-        r.memory_limit = o.memory_limit ? o.memory_limit : default_memory_limit();
-        r.threads = o.threads ? o.threads : r.threads;
-        r.seconds = t0.seconds();
-        write_visual_outputs(o, *run, plan.total, ctl);
-        persistent->set_remove(true);  // nothing to resume
-        return r;
-      }
+    if (!o_.output.empty() && o_.resume && file_exists(o_.output)) {
+      run = RunFile::resume(o_.output, id_);
+      if (run->complete()) return finished(*run);
     }
-
-    const bool visual = !o.text_only && (!o.color.empty() || o.color_mode != ColorMode::vertex);
-    TempDir scratch(o.tmp_dir.empty() && !keep_dir.empty() ? keep_dir : o.tmp_dir, "metro");
-
-    IngestOptions io;
-    io.memory_bytes = plan.ingest;
-    io.crease_angle = o.crease_angle;
-    io.build_store = true;
-    io.store_memory_max = plan.store_in_memory;
-    // Between phases, what the allocator kept of the last one goes back to the system:
-    // the budget is the process's, not malloc's.
-    IngestResult a = ingest_cached(o.mesh_a, io, keep_dir, "a", scratch, ctl);
-    malloc_trim(0);
-    IngestResult b = ingest_cached(o.mesh_b, io, keep_dir, "b", scratch, ctl);
-    malloc_trim(0);
-    r.a = a.stats;
-    r.b = b.stats;
-    r.read_seconds = t0.seconds();
-    if (r.b.faces == 0) throw InputError(o.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
-    if (o.symmetric && r.a.faces == 0) throw InputError(o.mesh_a + ": no faces: there is no surface to measure distances to");
-
+    TempDir scratch(o_.tmp_dir.empty() && !keep_dir_.empty() ? keep_dir_ : o_.tmp_dir, "metro");
+    IngestResult a, b;
+    ingest_both(scratch, a, b);
     SideSpec spec[2];
-    spec[0].side = Side::forward;
-    spec[0].h = lattice_spacing(r.a, o, o.mesh_a);
-    spec[0].diagonal = r.a.bbox_diagonal;
-    if (o.symmetric) {
-      spec[1].side = Side::backward;
-      spec[1].h = lattice_spacing(r.b, o, o.mesh_b);
-      spec[1].diagonal = r.b.bbox_diagonal;
-    }
-
-    // Visual outputs come from a run file: a temporary one if -o was not given.
-    std::string run_path = o.output;
-    if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
-    if (!run && !run_path.empty()) {
-      const double h[2] = {spec[0].h, spec[1].h};
-      const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
-      run = RunFile::create(run_path, id, command_line(o), r.a, r.b, h, step);
-    }
-
-    for (int s = 0; s < (o.symmetric ? 2 : 1); ++s) {
-      const TriangleStore& pivot = s == 0 ? *a.store : *b.store;
-      const TriangleStore& other = s == 0 ? *b.store : *a.store;
-      SideResult res;
-      if (run && run->side_done(side_of(s))) {
-        res = side_result_of(run->summary(), static_cast<std::size_t>(s));
-      } else if (run) {
-        RunSink sink(*run);
-        res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, &sink);
-        res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan.chunk, scratch.path());
-      } else {
-        res = run_side(pivot, other, spec[s], o, plan, scratch, ctl, nullptr);
-      }
-      // (Fewer than 10 expected were refused above; none at all is then a draw of odds
-      // below e^-10, but still never a result.)
-      if (res.stats.samples == 0)
-        throw InputError((s == 0 ? o.mesh_a : o.mesh_b) + ": no sample fell on it at the step h = " +
-                         std::to_string(spec[s].h) + " (its faces are smaller): give -n SAMPLES");
-      (s == 0 ? r.forward : r.backward.emplace()) = std::move(res);
+    side_specs(spec);
+    if (!run) run = new_run_file(scratch, spec);
+    for (int s = 0; s < (o_.symmetric ? 2 : 1); ++s) {
+      SideResult res = compare_side(s, s == 0 ? *a.store : *b.store, s == 0 ? *b.store : *a.store, spec[s], run.get(), scratch);
+      (s == 0 ? r_.forward : r_.backward.emplace()) = std::move(res);
       malloc_trim(0);
     }
-    set_hausdorff(r);
-    r.warnings = compare_warnings(r);
+    set_hausdorff(r_);
+    r_.warnings = compare_warnings(r_);
     if (run) {
-      run->finish(report_json(r, false));
-      write_visual_outputs(o, *run, plan.total, ctl);
+      run->finish(report_json(r_, false));
+      write_visual_outputs(o_, *run, plan_.total, ctl_);
     }
     a.store.reset();
     b.store.reset();
-    if (persistent) persistent->set_remove(true);  // complete: nothing left to resume
-    r.seconds = t0.seconds();
-    return r;
-  };
-  try {
-    return work();
-  } catch (const Interrupted&) {
-    throw;
-  } catch (...) {
-    if (persistent && !file_exists(o.output)) persistent->set_remove(true);
-    throw;
+    if (persistent_) persistent_->set_remove(true);  // complete: nothing left to resume
+    r_.seconds = t0_.seconds();
+    return r_;
   }
+
+  // A resumed run that was already complete: its report, and the visual outputs asked for.
+  CompareResult finished(RunFile& run) {
+    r_ = result_of(run.summary());
+    r_.memory_limit = memory_limit_;
+    r_.threads = o_.threads ? o_.threads : r_.threads;
+    r_.seconds = t0_.seconds();
+    write_visual_outputs(o_, run, plan_.total, ctl_);
+    persistent_->set_remove(true);  // nothing to resume
+    return r_;
+  }
+
+  // Both meshes read into their stores and statistics (or taken from a resume's cache).
+  void ingest_both(TempDir& scratch, IngestResult& a, IngestResult& b) {
+    IngestOptions io;
+    io.memory_bytes = plan_.ingest;
+    io.crease_angle = o_.crease_angle;
+    io.build_store = true;
+    io.store_memory_max = plan_.store_in_memory;
+    // Between phases, what the allocator kept of the last one goes back to the system:
+    // the budget is the process's, not malloc's.
+    a = ingest_cached(o_.mesh_a, io, keep_dir_, "a", scratch, ctl_);
+    malloc_trim(0);
+    b = ingest_cached(o_.mesh_b, io, keep_dir_, "b", scratch, ctl_);
+    malloc_trim(0);
+    r_.a = a.stats;
+    r_.b = b.stats;
+    r_.read_seconds = t0_.seconds();
+    if (r_.b.faces == 0)
+      throw InputError(o_.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
+    if (o_.symmetric && r_.a.faces == 0) throw InputError(o_.mesh_a + ": no faces: there is no surface to measure distances to");
+  }
+
+  void side_specs(SideSpec spec[2]) const {
+    spec[0].side = Side::forward;
+    spec[0].h = lattice_spacing(r_.a, o_, o_.mesh_a);
+    spec[0].diagonal = r_.a.bbox_diagonal;
+    if (o_.symmetric) {
+      spec[1].side = Side::backward;
+      spec[1].h = lattice_spacing(r_.b, o_, o_.mesh_b);
+      spec[1].diagonal = r_.b.bbox_diagonal;
+    }
+  }
+
+  // The run file of a new run: -o's, or a temporary one for the visual outputs (which come
+  // from a run file); none for a text report alone.
+  std::unique_ptr<RunFile> new_run_file(const TempDir& scratch, const SideSpec spec[2]) const {
+    const bool visual = !o_.text_only && (!o_.color.empty() || o_.color_mode != ColorMode::vertex);
+    std::string run_path = o_.output;
+    if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
+    if (run_path.empty()) return nullptr;
+    const double h[2] = {spec[0].h, spec[1].h};
+    const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
+    return RunFile::create(run_path, id_, command_line(o_), r_.a, r_.b, h, step);
+  }
+
+  // Side s: from the run file if it is done there, else computed (into the run file, if
+  // any, and finished there).
+  SideResult compare_side(int s, const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
+                          RunFile* run, TempDir& scratch) {
+    SideResult res;
+    if (run && run->side_done(side_of(s))) {
+      res = side_result_of(run->summary(), static_cast<std::size_t>(s));
+    } else if (run) {
+      RunSink sink(*run);
+      res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, &sink);
+      res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path());
+    } else {
+      res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, nullptr);
+    }
+    // (Fewer than 10 expected were refused above; none at all is then a draw of odds
+    // below e^-10, but still never a result.)
+    if (res.stats.samples == 0)
+      throw InputError((s == 0 ? o_.mesh_a : o_.mesh_b) + ": no sample fell on it at the step h = " +
+                       std::to_string(spec.h) + " (its faces are smaller): give -n SAMPLES");
+    return res;
+  }
+
+  const CompareOptions& o_;
+  const Control& ctl_;
+  const Stopwatch t0_;
+  const std::uint64_t memory_limit_;
+  const unsigned threads_;
+  tbb::global_control parallelism_;
+  const MemoryPlan plan_;
+  const RunIdentity id_;
+  std::string keep_dir_;
+  std::unique_ptr<TempDir> persistent_;
+  std::unique_ptr<RunLock> lock_;
+  CompareResult r_;
+};
+
+}  // namespace
+
+CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
+  check_outputs(o);  // before any work
+  return CompareJob(o, ctl).run();
 }
 
 }  // namespace metro
