@@ -431,6 +431,17 @@ struct RunFile::Impl {
   mutable std::vector<std::uint8_t> verified[2];  // chunks whose data digest was checked
   std::vector<ChunkRow> table[2];                  // the committed chunks' rows, read at open
   std::vector<ChunkRow> chunk_rows(int s, std::uint64_t n) const;
+  // Committed chunk k of side s's row (damage if there is no such chunk).
+  const ChunkRow& table_row(int s, std::uint64_t k) const {
+    if (k >= table[s].size()) damaged(std::string(side_name(s)) + ": chunk " + std::to_string(k) + " is not committed");
+    return table[s][k];
+  }
+  // Rows [first, first + n) of the samples' columns `what`, and of every chunk_faces
+  // column, as they are in the file (no digest checked).
+  void read_sample_columns(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const;
+  void read_face_columns(int s, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face, std::vector<double>& sum,
+                         std::vector<double>& weight, std::vector<double>& max, std::vector<std::uint32_t>& count,
+                         std::vector<double>& upper) const;
   // The state against the chunk table: every committed chunk's row digest, their rows
   // contiguous and adding up to the state's counts, "complete" only with every side done.
   // ParseError (exit 2) naming what disagrees.

@@ -15,11 +15,10 @@ std::uint64_t RunFile::samples(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_samples + static_cast<int>(side)]);
 }
 
+// The chunk table's rows come from Impl::table, read (and checked against their digests)
+// when the file was opened, and kept up to date by commit().
 SideAccumulator RunFile::chunk_accumulator(Side side, std::uint64_t chunk) const {
-  const int s = static_cast<int>(side);
-  std::array<std::int64_t, SideAccumulator::kStateWords> st;
-  impl_->read_rows(impl_->dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, chunk, 1, SideAccumulator::kStateWords, st.data());
-  return SideAccumulator::from_state(st);
+  return SideAccumulator::from_state(impl_->table_row(static_cast<int>(side), chunk).acc);
 }
 
 SideAccumulator RunFile::committed_accumulator(Side side) const {
@@ -98,29 +97,9 @@ void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
   const ChunkRow& r = table[s][k];
   SampleColumns c;
   FaceColumns f;
-  const std::uint64_t n0 = r.samples[0], n = r.samples[1], a0 = r.faces[0], na = r.faces[1];
-  c.position.resize(3 * n);
-  c.distance.resize(n);
-  c.face.resize(n);
-  c.weight.resize(n);
-  c.raster.resize(2 * n);
-  read_rows(dataset(s, "samples/position"), H5T_NATIVE_FLOAT, n0, n, 3, c.position.data());
-  read_rows(dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, n0, n, 0, c.distance.data());
-  read_rows(dataset(s, "samples/face"), H5T_NATIVE_UINT64, n0, n, 0, c.face.data());
-  read_rows(dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, n0, n, 0, c.weight.data());
-  read_rows(dataset(s, "samples/raster"), H5T_NATIVE_INT32, n0, n, 2, c.raster.data());
-  f.face.resize(na);
-  f.sum.resize(na);
-  f.weight.resize(na);
-  f.max.resize(na);
-  f.count.resize(na);
-  f.upper.resize(na);
-  read_rows(dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, a0, na, 0, f.face.data());
-  read_rows(dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, a0, na, 0, f.sum.data());
-  read_rows(dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, a0, na, 0, f.weight.data());
-  read_rows(dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, f.max.data());
-  read_rows(dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, f.count.data());
-  read_rows(dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, a0, na, 0, f.upper.data());
+  read_sample_columns(s, r.samples[0], r.samples[1], c,
+                      Column::position | Column::distance | Column::face | Column::weight | Column::raster);
+  read_face_columns(s, r.faces[0], r.faces[1], f.face, f.sum, f.weight, f.max, f.count, f.upper);
   std::uint64_t dg[2];
   read_rows(dataset(s, "chunks/digest"), H5T_NATIVE_UINT64, k, 1, 2, dg);
   if (dg[0] != chunk_data_digest(k, c, f))
@@ -136,45 +115,61 @@ void RunFile::Impl::verify_rows(int s, bool samples, std::uint64_t first, std::u
   }
 }
 
-void RunFile::read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
-  const int s = static_cast<int>(side);
-  const Impl& m = *impl_;
-  m.verify_rows(s, true, first, n);
+void RunFile::Impl::read_sample_columns(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
   if (what.has(Column::position)) {
     out.position.resize(3 * n);
-    m.read_rows(m.dataset(s, "samples/position"), H5T_NATIVE_FLOAT, first, n, 3, out.position.data());
+    read_rows(dataset(s, "samples/position"), H5T_NATIVE_FLOAT, first, n, 3, out.position.data());
   }
   if (what.has(Column::distance)) {
     out.distance.resize(n);
-    m.read_rows(m.dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, first, n, 0, out.distance.data());
+    read_rows(dataset(s, "samples/distance"), H5T_NATIVE_DOUBLE, first, n, 0, out.distance.data());
   }
   if (what.has(Column::weight)) {
     out.weight.resize(n);
-    m.read_rows(m.dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, first, n, 0, out.weight.data());
+    read_rows(dataset(s, "samples/weight"), H5T_NATIVE_DOUBLE, first, n, 0, out.weight.data());
   }
   if (what.has(Column::face)) {
     out.face.resize(n);
-    m.read_rows(m.dataset(s, "samples/face"), H5T_NATIVE_UINT64, first, n, 0, out.face.data());
+    read_rows(dataset(s, "samples/face"), H5T_NATIVE_UINT64, first, n, 0, out.face.data());
   }
   if (what.has(Column::raster)) {
     out.raster.resize(2 * n);
-    m.read_rows(m.dataset(s, "samples/raster"), H5T_NATIVE_INT32, first, n, 2, out.raster.data());
+    read_rows(dataset(s, "samples/raster"), H5T_NATIVE_INT32, first, n, 2, out.raster.data());
   }
+}
+
+void RunFile::Impl::read_face_columns(int s, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
+                                      std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
+                                      std::vector<std::uint32_t>& count, std::vector<double>& upper) const {
+  upper.assign(n, 0.0);
+  if (dataset(s, "chunk_faces/upper") >= 0) read_rows(dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
+  face.resize(n);
+  sum.resize(n);
+  weight.resize(n);
+  max.resize(n);
+  count.resize(n);
+  read_rows(dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, first, n, 0, face.data());
+  read_rows(dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, first, n, 0, sum.data());
+  read_rows(dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
+  read_rows(dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, first, n, 0, max.data());
+  read_rows(dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
+}
+
+void RunFile::read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
+  const int s = static_cast<int>(side);
+  impl_->verify_rows(s, true, first, n);
+  impl_->read_sample_columns(s, first, n, out, what);
 }
 
 std::vector<RunFile::ChunkInfo> RunFile::chunks(Side side) const {
   const int s = static_cast<int>(side);
-  const Impl& m = *impl_;
   const std::uint64_t n = committed(side_of(s));
-  std::vector<std::uint64_t> rows(2 * n);
-  std::vector<double> bounds(6 * n);
-  m.read_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, 0, n, 2, rows.data());
-  m.read_rows(m.dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, 0, n, 6, bounds.data());
   std::vector<ChunkInfo> out(n);
   for (std::uint64_t k = 0; k < n; ++k) {
-    out[k].first_sample = rows[2 * k];
-    out[k].samples = rows[2 * k + 1];
-    for (int i = 0; i < 6; ++i) out[k].bounds[i] = bounds[6 * k + i];
+    const ChunkRow& r = impl_->table_row(s, k);
+    out[k].first_sample = r.samples[0];
+    out[k].samples = r.samples[1];
+    for (int i = 0; i < 6; ++i) out[k].bounds[i] = r.bounds[i];
   }
   return out;
 }
@@ -216,15 +211,9 @@ std::vector<double> RunFile::percentiles(Side side, const std::vector<Percentile
 
 BoundStats RunFile::committed_bounds(Side side) const {
   const int s = static_cast<int>(side);
-  const Impl& m = *impl_;
   BoundStats b;
-  const hid_t ds = m.dataset(s, "chunks/upper");
-  if (ds < 0) return b;
-  for (std::uint64_t k = 0; k < committed(side); ++k) {
-    double st[BoundStats::kStateWords];
-    m.read_rows(ds, H5T_NATIVE_DOUBLE, k, 1, BoundStats::kStateWords, st);
-    b.merge(BoundStats::from_state(st));
-  }
+  if (impl_->dataset(s, "chunks/upper") < 0) return b;
+  for (std::uint64_t k = 0; k < committed(side); ++k) b.merge(BoundStats::from_state(impl_->table_row(s, k).certified));
   return b;
 }
 
@@ -249,20 +238,8 @@ void RunFile::read_chunk_faces(Side side, std::uint64_t first, std::size_t n, st
                                std::vector<double>& sum, std::vector<double>& weight, std::vector<double>& max,
                                std::vector<std::uint32_t>& count, std::vector<double>& upper) const {
   const int s = static_cast<int>(side);
-  const Impl& m = *impl_;
-  m.verify_rows(s, false, first, n);
-  upper.assign(n, 0.0);
-  if (m.dataset(s, "chunk_faces/upper") >= 0) m.read_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
-  face.resize(n);
-  sum.resize(n);
-  weight.resize(n);
-  max.resize(n);
-  count.resize(n);
-  m.read_rows(m.dataset(s, "chunk_faces/face"), H5T_NATIVE_UINT64, first, n, 0, face.data());
-  m.read_rows(m.dataset(s, "chunk_faces/sum"), H5T_NATIVE_DOUBLE, first, n, 0, sum.data());
-  m.read_rows(m.dataset(s, "chunk_faces/weight"), H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
-  m.read_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, first, n, 0, max.data());
-  m.read_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, first, n, 0, count.data());
+  impl_->verify_rows(s, false, first, n);
+  impl_->read_face_columns(s, first, n, face, sum, weight, max, count, upper);
 }
 
 Histogram RunFile::histogram(Side side) const {
