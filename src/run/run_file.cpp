@@ -329,25 +329,19 @@ void RunFile::commit(ChunkSamples&& c) {
   m.write_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.max.data());
   m.write_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, c.faces.count.data());
   m.write_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.upper.data());
-  const std::uint64_t samples_row[2] = {n0, n}, faces_row[2] = {a0, na};
-  m.write_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, c.index, 1, 2, samples_row);
-  m.write_rows(m.dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, c.index, 1, 2, faces_row);
+  // Its row of the chunk tables, and the digests of its rows (docs/hdf5.md), checked by
+  // every later read.
+  ChunkRow row{{n0, n}, {a0, na}, {}, c.accumulator.state(), {}};
   const Box3& b = c.bounds;
   const double bounds[6] = {b.empty() ? 0 : b.lo.x, b.empty() ? 0 : b.lo.y, b.empty() ? 0 : b.lo.z,
                             b.empty() ? -1 : b.hi.x, b.empty() ? -1 : b.hi.y, b.empty() ? -1 : b.hi.z};
-  m.write_rows(m.dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, c.index, 1, 6, bounds);
-  const auto acc = c.accumulator.state();
-  m.write_rows(m.dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, c.index, 1, SideAccumulator::kStateWords, acc.data());
-  double bs[BoundStats::kStateWords];
-  c.certified.to_state(bs);
-  m.write_rows(m.dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, c.index, 1, BoundStats::kStateWords, bs);
-  // The digests of its rows (docs/hdf5.md), checked by every later read.
-  ChunkRow row;
-  std::copy(samples_row, samples_row + 2, row.samples);
-  std::copy(faces_row, faces_row + 2, row.faces);
   std::copy(bounds, bounds + 6, row.bounds);
-  std::copy(acc.begin(), acc.end(), row.acc.begin());
-  std::copy(bs, bs + BoundStats::kStateWords, row.certified);
+  c.certified.to_state(row.certified);
+  m.write_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, c.index, 1, 2, row.samples);
+  m.write_rows(m.dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, c.index, 1, 2, row.faces);
+  m.write_rows(m.dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, c.index, 1, 6, row.bounds);
+  m.write_rows(m.dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, c.index, 1, SideAccumulator::kStateWords, row.acc.data());
+  m.write_rows(m.dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, c.index, 1, BoundStats::kStateWords, row.certified);
   const std::uint64_t digests[2] = {chunk_data_digest(c.index, c.samples, c.faces), row.digest(c.index)};
   m.write_rows(m.dataset(s, "chunks/digest"), H5T_NATIVE_UINT64, c.index, 1, 2, digests);
   // The data first, then the marker that makes it count.
