@@ -354,24 +354,22 @@ std::unique_ptr<NearestIndex> build_index(const TriangleStore& other, const Comp
 
 }  // namespace
 
-LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl, const char* what) {
+namespace {
+
+// SPEC.md's percentiles of a side (50, 90, 95, 99, 99.9), from passes over the samples a
+// run without a run file kept, as labelled values; `memory` bounds what a pass gathers.
+// Samples kept in memory: another histogram pass is cheaper than sorting a large bin, so
+// only small bins (2^15 samples) are gathered and sorted.
+LabelledPercentiles side_percentiles(ValueSpill& spill, std::size_t memory, const Control& ctl, const char* what) {
   ctl.begin(std::string(what) + ": percentiles", 0, "");
   const std::vector<PercentileSpec> ps = default_percentiles();
-  const std::vector<double> v = exact_percentiles(pass, ps, std::max<std::size_t>(memory / 16, std::size_t(1) << 16));
+  const std::size_t gather = spill.in_memory() ? std::size_t(1) << 15 : std::max<std::size_t>(memory / 16, std::size_t(1) << 16);
+  const std::vector<double> v = exact_percentiles(spill.pass(), ps, gather);
   ctl.end();
   return labelled(ps, v);
 }
 
-// Samples kept in memory: another histogram pass is cheaper than sorting a large bin, so
-// only small bins (2^15 samples) are gathered and sorted.
-static LabelledPercentiles spill_percentiles(ValueSpill& spill, std::size_t memory, const Control& ctl, const char* what) {
-  if (!spill.in_memory()) return side_percentiles(spill.pass(), memory, ctl, what);
-  ctl.begin(std::string(what) + ": percentiles", 0, "");
-  const std::vector<PercentileSpec> ps = default_percentiles();
-  const std::vector<double> v = exact_percentiles(spill.pass(), ps, std::size_t(1) << 15);
-  ctl.end();
-  return labelled(ps, v);
-}
+}  // namespace
 
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
                     const CompareOptions& o, const MemoryPlan& plan, TempDir& scratch, const Control& ctl,
@@ -435,7 +433,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;
   // The percentiles: here from the spill; with a run file, from its samples (finish_side).
-  if (spill) res.stats.percentiles = spill_percentiles(*spill, plan.chunk, ctl, what);
+  if (spill) res.stats.percentiles = side_percentiles(*spill, plan.chunk, ctl, what);
   if (res.bounds) {
     res.stats.upper = res.bounds->upper;
     res.bound_tolerance = o.bound_tolerance / 100.0 * spec.diagonal;

@@ -20,10 +20,6 @@ struct SideSpec {
   double diagonal = 0;  // of the pivot
 };
 
-// SPEC.md's percentiles of a side (50, 90, 95, 99, 99.9), from passes over its samples, as
-// labelled values; `memory` bounds what a pass holds.
-LabelledPercentiles side_percentiles(const SamplePass& pass, std::size_t memory, const Control& ctl, const char* what);
-
 // Throws what the index and the sink throw, Interrupted on Control's cancel flag (after
 // the sink has committed what was done).
 SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
