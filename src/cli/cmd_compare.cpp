@@ -24,8 +24,6 @@ int run_compare(const std::vector<std::string>& args, Context& ctx) {
   if (!o.output.empty()) ctx.interrupted_note = "; the committed work is in " + o.output + " (continue with --resume)";
   CompareResult r = run_compare(o, control);
   bar.end();
-  for (MeshStats* m : {&r.a, &r.b})
-    if (!in.copy().empty() && m->file == in.copy()) m->file = "-";
   for (const auto& w : r.warnings) std::fprintf(stderr, "metro: warning: %s\n", name_stdin(w, in.copy()).c_str());
   if (!o.json.empty()) write_text_output(o.json, name_stdin(report_json(r), in.copy()));
   if (o.json != "-") std::fputs(name_stdin(report_text(r, o.verbosity), in.copy()).c_str(), stdout);

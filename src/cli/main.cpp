@@ -64,11 +64,10 @@ void release_loader_pages() {
   std::fclose(maps);
 }
 
-std::string g_stdin_copy;  // Context::stdin_copy, for fail()
-
-int fail(int code, const std::string& message) {
+// The one error line; a copy of standard input is named "-" (Context::stdin_copy).
+int fail(int code, const std::string& message, const metro::cli::Context& ctx) {
   std::fflush(stdout);
-  std::fprintf(stderr, "metro: error: %s\n", metro::cli::name_stdin(message, g_stdin_copy).c_str());
+  std::fprintf(stderr, "metro: error: %s\n", metro::cli::name_stdin(message, ctx.stdin_copy).c_str());
   return code;
 }
 
@@ -80,46 +79,36 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   metro::cli::Context ctx{&g_cancel, "", ""};
   try {
-    if (!args.empty() && args[0] == "stats") {
-      struct Keep {
-        metro::cli::Context& c;
-        ~Keep() { g_stdin_copy = c.stdin_copy; }
-      } keep{ctx};
-      return metro::cli::run_stats({args.begin() + 1, args.end()}, ctx);
-    }
+    if (!args.empty() && args[0] == "stats") return metro::cli::run_stats({args.begin() + 1, args.end()}, ctx);
     if (!args.empty() && args[0] == "query") return metro::cli::run_query({args.begin() + 1, args.end()}, ctx);
     if (!args.empty() && args[0] == "compare") args.erase(args.begin());
     if (args.empty()) {
       std::fputs(metro::cli::compare_help().c_str(), stderr);
       return 1;
     }
-    struct Keep {  // the copy's name, for the messages of the catch clauses below
-      metro::cli::Context& c;
-      ~Keep() { g_stdin_copy = c.stdin_copy; }
-    } keep{ctx};
     return metro::cli::run_compare(args, ctx);
   } catch (const metro::cli::Exit& e) {
     std::fputs(e.text.c_str(), stdout);
     return 0;
   } catch (const metro::UsageError& e) {
-    return fail(1, e.what());
+    return fail(1, e.what(), ctx);
   } catch (const metro::ParseError& e) {
-    return fail(2, e.what());
+    return fail(2, e.what(), ctx);
   } catch (const metro::InputError& e) {
-    return fail(2, e.what());
+    return fail(2, e.what(), ctx);
   } catch (const metro::IoError& e) {
-    return fail(3, e.what());
+    return fail(3, e.what(), ctx);
   } catch (const metro::MismatchError& e) {
-    return fail(4, e.what());
+    return fail(4, e.what(), ctx);
   } catch (const metro::InternalError& e) {
-    return fail(5, std::string("internal error: ") + e.what());
+    return fail(5, std::string("internal error: ") + e.what(), ctx);
   } catch (const metro::Interrupted&) {
     std::fflush(stdout);
     std::fprintf(stderr, "metro: interrupted%s\n", ctx.interrupted_note.c_str());
     return 130;
   } catch (const std::bad_alloc&) {
-    return fail(5, "out of memory (try a smaller --memory-limit, which bounds metro's own buffers)");
+    return fail(5, "out of memory (try a smaller --memory-limit, which bounds metro's own buffers)", ctx);
   } catch (const std::exception& e) {
-    return fail(5, std::string("internal error: ") + e.what());
+    return fail(5, std::string("internal error: ") + e.what(), ctx);
   }
 }
