@@ -7,10 +7,10 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <memory>
 #include <string>
 
+#include "fuzz_input.h"
 #include "metro/core/error.h"
 #include "metro/core/temp_dir.h"
 #include "metro/ingest/ingest.h"
@@ -20,25 +20,8 @@
 #define METRO_FUZZ_EXT ".ply"
 #endif
 
-namespace {
-
-metro::TempDir& scratch() {
-  static metro::TempDir dir("", "metro-fuzz");
-  return dir;
-}
-
-void write(const std::string& path, const std::uint8_t* data, std::size_t size) {
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) std::abort();
-  if (size && std::fwrite(data, 1, size, f) != size) std::abort();
-  std::fclose(f);
-}
-
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string path = scratch().file(std::string("input") + METRO_FUZZ_EXT);
-  write(path, data, size);
+  const std::string path = metro::fuzz::write_input(std::string("input") + METRO_FUZZ_EXT, data, size);
   try {
     if (std::string(METRO_FUZZ_EXT).empty()) {
       (void)metro::detect_format(path);
@@ -48,7 +31,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     o.memory_bytes = std::size_t(32) << 20;
     o.build_store = true;
     o.store_memory_max = std::size_t(8) << 20;
-    metro::TempDir work(scratch().path(), "ingest");
+    metro::TempDir work(metro::fuzz::scratch().path(), "ingest");
     (void)metro::ingest_mesh(path, o, work);
   } catch (const metro::Error&) {
   }

@@ -5,28 +5,15 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <string>
 
+#include "fuzz_input.h"
 #include "metro/core/error.h"
-#include "metro/core/temp_dir.h"
 #include "metro/run/run_file.h"
 
-namespace {
-
-metro::TempDir& scratch() {
-  static metro::TempDir dir("", "metro-fuzz");
-  return dir;
-}
-
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const std::string path = scratch().file("run.h5");
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) std::abort();
-  if (size && std::fwrite(data, 1, size, f) != size) std::abort();
-  std::fclose(f);
+  const std::string path = metro::fuzz::write_input("run.h5", data, size);
   try {
     const auto run = metro::RunFile::open_read(path);
     (void)run->summary();
