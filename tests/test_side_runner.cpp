@@ -5,6 +5,7 @@
 #include <oneapi/tbb/global_control.h>
 
 #include <atomic>
+#include <random>
 
 #include "compare/vertex_pass.h"
 #include "helpers.h"
@@ -220,6 +221,34 @@ TEST(SideRunner, VerticesWeldedInMemoryOrSortedAlike) {
   // reference lies behind the pivot's normal there), a trough positive.
   EXPECT_EQ(hashed.max[SideAccumulator::negative], static_cast<double>(static_cast<float>(top)));
   EXPECT_EQ(hashed.max[SideAccumulator::positive], static_cast<double>(static_cast<float>(bottom)));
+}
+
+// Only the maxima are wanted, so the pass skips a vertex that one face proves below the
+// maxima of both signs found so far: on a noisy sheet over a plane (81 x 81 vertices, the
+// largest deviations anywhere in the order) the maxima are still the largest |z| of each
+// sign, exactly.
+TEST(SideRunner, VerticesSkippedOnlyBelowTheMaxima) {
+  Scratch s;
+  PolyMesh sheet = grid(80, 80);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-0.01, 0.01);
+  double top = 0, bottom = 0;
+  for (auto& v : sheet.vertices) {
+    v.z = u(rng);
+    top = std::max(top, static_cast<double>(static_cast<float>(v.z)));
+    bottom = std::max(bottom, -static_cast<double>(static_cast<float>(v.z)));
+  }
+  IngestOptions io;
+  io.build_store = true;
+  const IngestResult a = ingest_mesh(s.write("sheet.ply", ply_float(triangulated(sheet))), io, s.dir());
+  const IngestResult b = ingest_mesh(s.write("plane.ply", ply_float(triangulated(grid(1, 1)))), io, s.dir());
+  const auto index = make_memory_index(*b.store);
+  for (std::size_t memory : {std::size_t(1) << 30, std::size_t(0)}) {
+    const VertexMaxima m = evaluate_vertices(*a.store, a.stats.bbox, *index, SignFrom::pivot, 0.1, memory, s.dir(), Control(), "t");
+    EXPECT_EQ(m.evaluated, 81u * 81u);
+    EXPECT_EQ(m.max[SideAccumulator::negative], top) << memory;
+    EXPECT_EQ(m.max[SideAccumulator::positive], bottom) << memory;
+  }
 }
 
 }  // namespace

@@ -140,13 +140,21 @@ private:
 struct ThreadMaxima {
   std::unique_ptr<NearestIndex::Scratch> scratch;
   std::vector<double> error;
+  std::vector<NearestHit> hits;
+  std::vector<Sample> points;  // the block's vertices that may raise a maximum
+  std::vector<Vec3> normals;
   std::vector<std::uint32_t> begin;  // 0, 1, ..., kVerticesPerBlock: a sample a "face"
+  NearestHit last;                   // the nearest face of the last vertex located
   double max[3] = {0, 0, 0};
   std::uint64_t tested = 0;
 };
 
 // The batch's vertices (samples of weight 0, one a "face", with their pseudo-normals) on
-// all threads, in blocks of kVerticesPerBlock consecutive vertices.
+// all threads, in blocks of kVerticesPerBlock consecutive vertices. Only the maxima are
+// wanted: a vertex whose distance to one face g (the last vertex's nearest) is at most
+// the thread's maxima of both signs cannot raise either, and is not located. The bits
+// are those of locating it: its distance is the least over the faces of the same
+// closest_point computation, so at most its distance to g.
 void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const std::vector<Sample>& points,
                   const std::vector<Vec3>& normals, tbb::enumerable_thread_specific<ThreadMaxima>& tls) {
   const std::size_t n = points.size();
@@ -154,11 +162,30 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
     ThreadMaxima& t = tls.local();
     for (std::size_t b0 = r.begin(); b0 < r.end(); b0 += kVerticesPerBlock) {
       const std::size_t m = std::min(kVerticesPerBlock, r.end() - b0);
-      t.error.resize(m);
+      const double bar = std::min(t.max[SideAccumulator::positive], t.max[SideAccumulator::negative]);
+      t.points.clear();
+      t.normals.clear();
+      if (bar > 0 && t.last.found()) {
+        const PreparedTriangle g = index.triangle(t.last, *t.scratch);
+        const double bar2 = bar * bar;
+        for (std::size_t k = b0; k < b0 + m; ++k)
+          if (!(closest_point(points[k].p, g).distance2 <= bar2)) {
+            t.points.push_back(points[k]);
+            t.normals.push_back(normals[k]);
+          }
+      } else {
+        t.points.assign(points.begin() + static_cast<std::ptrdiff_t>(b0), points.begin() + static_cast<std::ptrdiff_t>(b0 + m));
+        t.normals.assign(normals.begin() + static_cast<std::ptrdiff_t>(b0), normals.begin() + static_cast<std::ptrdiff_t>(b0 + m));
+      }
+      const std::size_t left = t.points.size();
+      if (left == 0) continue;
+      t.error.resize(left);
+      t.hits.resize(left);
       // A vertex is a "face" of one sample, never larger than a tile: the engine reads no
       // triangle of the view.
-      const SampleBlockView view{nullptr, m, points.data() + b0, t.begin.data(), normals.data() + b0, false, 0.0};
-      index.signed_errors(view, sign, tile, *t.scratch, t.error.data(), t.tested);
+      const SampleBlockView view{nullptr, left, t.points.data(), t.begin.data(), t.normals.data(), false, 0.0};
+      index.signed_errors(view, sign, tile, *t.scratch, t.error.data(), t.tested, t.hits.data());
+      t.last = t.hits[left - 1];
       for (double e : t.error) {
         const int k = e > 0 ? SideAccumulator::positive : (e < 0 ? SideAccumulator::negative : SideAccumulator::zero);
         t.max[k] = std::max(t.max[k], std::fabs(e));
@@ -166,7 +193,6 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
     }
   });
 }
-
 
 // Locates the vertices in batches of kVerticesPerBatch; `next(points, normals)` appends
 // the next ones (up to a batch) and says whether any remain.

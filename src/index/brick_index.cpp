@@ -164,7 +164,7 @@ public:
   void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
                      std::uint64_t& tested, NearestHit* hits) const override {
     EngineState& es = static_cast<BrickScratch&>(s).engine;
-    settle_block(*this, es, block, sign, tile, kMergeGroups * tile, error, hits,
+    settle_block(*this, es, block, sign, tile, kMergeGroups * tile, kMergeGroups * tile, error, hits,
                  [&](const std::vector<std::uint32_t>& g, const BinFrame&, bool, auto& finish) {
                    settle_group(*this, es, g, tile, finish);
                  });

@@ -20,8 +20,12 @@
 namespace metro {
 
 // Small faces are merged into groups of at most half a tile a side when the bins settle
-// them (MemoryIndex), a tile when range queries do (bricks).
-constexpr double kMergeBins = 0.5, kMergeGroups = 1.0;
+// them (MemoryIndex), a tile when range queries do (bricks). The bins' groups of fewer
+// than kGroupFull samples grow on to kMergeBinsMost tiles: a bin's candidates cost about
+// the same for a few samples as for a few tens (dragon -> res3, 1.2 samples a face: 15%
+// faster than groups of half a tile, bench_sides).
+constexpr std::size_t kGroupFull = 32;
+constexpr double kMergeBins = 0.5, kMergeBinsMost = 1.5, kMergeGroups = 1.0;
 // A group's first range is the last group's distance plus its diameter, times this
 // margin: wide enough nearly always, and proven so when it is (settle_group).
 constexpr double kGroupGuessMargin = 1.1;
@@ -302,12 +306,12 @@ void settle_random_bins(EngineState& es, const Triangle& t, std::uint32_t s0, st
 
 // The signed errors of a block's samples, in coherent groups: consecutive faces (the store
 // is in Morton order, so they are neighbours) merged while their samples fit in a box of
-// side `merge`, and faces larger than a tile cut into tiles of their lattice. Each group
+// side `merge` (`merge_most` while the group has fewer than kGroupFull samples), and faces larger than a tile cut into tiles of their lattice. Each group
 // goes to settle(group, frame, planar, finish) (the index's: bins, else settle_group),
 // which calls finish(k, hit) once for every sample k of it.
 template <class Index, class Settle>
 void settle_block(const Index& index, EngineState& es, const SampleBlockView& b, SignFrom sign, double tile, double merge,
-                  double* error, NearestHit* hits, Settle&& settle) {
+                  double merge_most, double* error, NearestHit* hits, Settle&& settle) {
   es.samples = b.samples;
   const std::uint32_t* fb = b.face_begin;
   std::uint32_t face = 0;  // of the sample being finished (samples of a group may span faces)
@@ -335,7 +339,8 @@ void settle_block(const Index& index, EngineState& es, const SampleBlockView& b,
       Box3 merged = open;
       merged.add(box);
       const Vec3 m = merged.size();
-      if (std::max({m.x, m.y, m.z}) > merge) flush();
+      const double side = std::max({m.x, m.y, m.z});
+      if (side > merge_most || (side > merge && es.group.size() >= kGroupFull)) flush();
       open.add(box);
       for (std::uint32_t k = s0; k < s1; ++k) es.group.push_back(k);
       continue;

@@ -35,7 +35,7 @@ std::unique_ptr<NearestIndex::Scratch> MemoryIndex::make_scratch(bool check) con
 void MemoryIndex::signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
                                 std::uint64_t& tested, NearestHit* hits) const {
   EngineState& es = static_cast<GridScratch&>(s).engine;
-  settle_block(*this, es, block, sign, tile, kMergeBins * tile, error, hits,
+  settle_block(*this, es, block, sign, tile, kMergeBins * tile, kMergeBinsMost * tile, error, hits,
                [&](const std::vector<std::uint32_t>& g, const BinFrame& frame, bool planar, auto& finish) {
                  if (g.size() > 1 && (planar ? settle_bin<true>(*this, es, g, frame, tile, finish)
                                              : settle_bin<false>(*this, es, g, frame, tile, finish)))
