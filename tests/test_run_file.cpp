@@ -305,6 +305,27 @@ void edit_value(const std::string& path, const char* dataset, hsize_t row, hsize
   H5Fclose(f);
 }
 
+// A run file's bytes, edited by each case in a copy, must be refused by the case's query:
+// exit 2 with one line holding its message.
+struct EditCase {
+  const char* what;
+  std::function<void(const std::string&)> edit;
+  const char* query;
+  const char* message;
+};
+template <std::size_t N>
+void expect_refused(Scratch& s, const std::string& bytes, const EditCase (&cases)[N]) {
+  for (const EditCase& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string path = s.write("d.h5", bytes);
+    c.edit(path);
+    const RunResult q = run_metro(std::string("query ") + path + c.query);
+    EXPECT_EQ(q.code, 2) << q.err;
+    EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 1) << q.err;
+    EXPECT_NE(q.err.find(c.message), std::string::npos) << q.err;
+  }
+}
+
 // Run files prove themselves: every committed chunk carries digests of its rows and of its
 // row of the chunk table, checked by every read; the commit marker must agree with the
 // chunk table. An edited sample, an edited accumulator, an edited counter, a "complete"
@@ -317,13 +338,7 @@ TEST(RunFile, DigestsAndCountersProveTheFile) {
   ASSERT_EQ(run_metro(a + " " + b + " -q -t -o " + good).code, 0);
   ASSERT_EQ(run_metro("query " + good + " region --box -1 -1 -1 2 2 2").code, 0);
   const std::string bytes = read_file(good);
-  struct Case {
-    const char* what;
-    std::function<void(const std::string&)> edit;
-    const char* query;
-    const char* message;
-  };
-  const Case cases[] = {
+  const EditCase cases[] = {
       {"a sample", [](const std::string& p) { edit_value(p, "/forward/samples/distance", 3, 0, 0.125); },
        " region --box -1 -1 -1 2 2 2", "chunk 0: its rows do not match its digest"},
       {"an accumulator", [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/chunks/accumulator", 0, 2, 12345); },
@@ -333,15 +348,7 @@ TEST(RunFile, DigestsAndCountersProveTheFile) {
       {"complete, a side not done", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/state", 9, 0, 0); },
        " summary", "marked complete while a side is not done"},
   };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.what);
-    const std::string path = s.write("d.h5", bytes);
-    c.edit(path);
-    const RunResult q = run_metro(std::string("query ") + path + c.query);
-    EXPECT_EQ(q.code, 2) << q.err;
-    EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 1) << q.err;
-    EXPECT_NE(q.err.find(c.message), std::string::npos) << q.err;
-  }
+  expect_refused(s, bytes, cases);
   // A partial run (its forward side not done, not complete) with an edited sample: the
   // resume checks every committed chunk before it writes, refuses, and leaves it alone.
   const std::string partial = s.write("p.h5", bytes);
@@ -356,6 +363,37 @@ TEST(RunFile, DigestsAndCountersProveTheFile) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find("its rows do not match its digest"), std::string::npos) << r.err;
   EXPECT_TRUE(read_file(partial) == before);
+}
+
+// What a side's finish writes is digested too (since 0.5): an edited per-face bound, a
+// histogram count, a percentile, the vertices' maximum, the verify pair, the small faces'
+// area, or a byte of the stored report is exit 2 naming it, from the query that reads it.
+TEST(RunFile, FinishDigestsProveTheFile) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string good = s.path("good.h5");
+  ASSERT_EQ(run_metro(a + " " + b + " -q -t -o " + good).code, 0);
+  for (const char* q : {" summary", " above 0 --possible"}) ASSERT_EQ(run_metro("query " + good + q).code, 0) << q;
+  const std::string bytes = read_file(good);
+  const EditCase cases[] = {
+      {"a face's upper bound", [](const std::string& p) { edit_value(p, "/forward/faces/upper", 7, 0, 0.5); },
+       " above 0 --possible", "forward: faces 0 to 71 do not match their digest"},
+      {"a face's maximum", [](const std::string& p) { edit_value(p, "/forward/faces/max", 0, 0, 0.25); },
+       " above 0 --possible", "forward: faces 0 to 71 do not match their digest"},
+      {"a histogram count", [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/histogram/counts", 3, 0, 99); },
+       " summary", "forward: the histogram does not match its digest"},
+      {"a percentile", [](const std::string& p) { edit_value(p, "/forward/percentiles", 1, 0, 0.01); },
+       " summary", "forward: percentiles does not match its digest"},
+      {"the vertices' maximum", [](const std::string& p) { edit_value(p, "/forward/vertices", 1, 0, 0.75); },
+       " summary", "forward: vertices does not match its digest"},
+      {"verify", [](const std::string& p) { edit_value(p, "/forward/verify", 0, 0, 5.0); },
+       " summary", "forward: verify does not match its digest"},
+      {"small faces", [](const std::string& p) { edit_value(p, "/forward/small_faces", 0, 0, 0.5); },
+       " summary", "forward: small_faces does not match its digest"},
+      {"the report", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/report_digest", 0, 0, 1); },
+       " summary", "/run/report does not match its digest"},
+  };
+  expect_refused(s, bytes, cases);
 }
 
 // One writer: a second run on the same -o while the first holds it exits 3 at once, naming

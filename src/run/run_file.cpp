@@ -81,11 +81,12 @@ RunFile::~RunFile() {
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
     for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.faces_upper, &sd.hist_counts,
-                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices, &sd.percentiles})
+                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices, &sd.percentiles, &sd.digests, &sd.faces_digest})
       d->abandon();
   }
   impl_->state_ds.abandon();
   impl_->report_ds.abandon();
+  impl_->report_digest_ds.abandon();
   impl_->file.abandon();
 }
 
@@ -160,6 +161,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
     }
     create_fixed(file, part, "/run/state", H5T_STD_I64LE, kStateWords);
     create_dataset(file, part, "/run/report", H5T_STD_U8LE, 0, 0, 4096, false, true);
+    create_fixed(file, part, "/run/report_digest", H5T_STD_U64LE, 1);
     {
       Id st(H5Dopen2(file, "/run/state", H5P_DEFAULT));
       std::array<std::int64_t, kStateWords> zero{};
@@ -182,6 +184,8 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/small_faces", H5T_IEEE_F64LE, 2);
       create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
       create_fixed(file, part, base + "/percentiles", H5T_IEEE_F64LE, default_percentiles().size());
+      create_fixed(file, part, base + "/digests", H5T_STD_U64LE, kFinishDigests);
+      create_fixed(file, part, base + "/faces/digest", H5T_STD_U64LE, std::max<hsize_t>(1, (faces + kRunRowBlock - 1) / kRunRowBlock));
       {
         Id v(H5Dopen2(file, (base + "/vertices").c_str(), H5P_DEFAULT));
         const double none[4] = {-1, -1, -1, -1};  // not evaluated yet
@@ -397,6 +401,8 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     const std::uint64_t faces = m.side[s].faces;
     FaceAgg next{};
     bool have = sorter.next(next);
+    const bool with_upper = m.side[s].faces_upper.valid();
+    std::vector<std::uint64_t> digests;
     for (std::uint64_t first = 0; first < faces; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, faces - first));
       for (std::size_t i = 0; i < n; ++i) {
@@ -416,8 +422,12 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
       m.write_rows(m.side[s].faces_weight, H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
       m.write_rows(m.side[s].faces_max, H5T_NATIVE_DOUBLE, first, n, 0, mx.data());
       m.write_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
-      if (m.side[s].faces_upper.valid()) m.write_rows(m.side[s].faces_upper, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
+      if (with_upper) m.write_rows(m.side[s].faces_upper, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
+      const auto part = [n](auto& v) { return std::vector<std::decay_t<decltype(v[0])>>(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n)); };
+      digests.push_back(faces_block_digest(s, first / block, part(sum), part(weight), part(mx), part(count),
+                                           with_upper ? part(upper) : std::vector<double>()));
     }
+    if (m.side[s].faces_digest.valid()) m.write_rows(m.side[s].faces_digest, H5T_NATIVE_UINT64, 0, digests.size(), 0, digests.data());
   }
   // The histogram of |e| over [0, max].
   {
@@ -442,17 +452,25 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     check(H5Dwrite(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), path_, "histogram");
+    std::vector<unsigned char> bytes;
+    append_bytes(bytes, counts);
+    append_bytes(bytes, a);
+    append_bytes(bytes, edges);
+    m.write_finish_digest(s, fd_histogram, digest_bytes(finish_seed(s, fd_histogram), bytes.data(), bytes.size()));
   }
   // The percentiles of |e|.
   const std::vector<PercentileSpec> ps = default_percentiles();
   const std::vector<double> pv = percentiles(side_of(s), ps, memory);
   if (m.side[s].percentiles.valid())
     check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
+  m.write_finish_digest(s, fd_percentiles, digest_bytes(finish_seed(s, fd_percentiles), pv.data(), pv.size() * sizeof(double)));
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
   check(H5Dwrite(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
+  m.write_finish_digest(s, fd_verify, digest_bytes(finish_seed(s, fd_verify), v, sizeof v));
   if (m.side[s].small_faces.valid()) {
     const double f[2] = {small ? small->area : -1.0, small ? small->min_area : -1.0};
     check(H5Dwrite(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
+    m.write_finish_digest(s, fd_small_faces, digest_bytes(finish_seed(s, fd_small_faces), f, sizeof f));
   }
   m.flush();
   m.state[st_side_done + s] = 1;
@@ -468,6 +486,9 @@ void RunFile::store_vertices(Side side, const VertexMaxima& v) {
   if (!m.side[s].vertices.valid()) return;
   const double f[4] = {static_cast<double>(v.evaluated), v.max[0], v.max[1], v.max[2]};
   try {
+    // The digest first: a run killed between the two finds the vertices not stored yet.
+    m.write_finish_digest(s, fd_vertices, digest_bytes(finish_seed(s, fd_vertices), f, sizeof f));
+    m.flush();
     check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
     m.flush();
   } catch (...) {
@@ -480,6 +501,10 @@ void RunFile::finish(const std::string& report) {
   Impl& m = *impl_;
   try {
     m.write_rows(m.report_ds, H5T_NATIVE_UINT8, 0, report.size(), 0, report.data());
+    if (m.report_digest_ds.valid()) {
+      const std::uint64_t d = report_digest(report);
+      m.write_rows(m.report_digest_ds, H5T_NATIVE_UINT64, 0, 1, 0, &d);
+    }
     m.flush();
     m.state[st_complete] = 1;
     m.write_state();
@@ -495,6 +520,7 @@ void RunFile::finish(const std::string& report) {
   }
   m.state_ds = Id();
   m.report_ds = Id();
+  m.report_digest_ds = Id();
   if (m.file.close() < 0) fail(path_, "close");
   m.writable = false;
   // Reopen read-only for what the caller may still ask.

@@ -203,6 +203,34 @@ inline std::uint64_t chunk_data_digest(std::uint64_t index, const SampleColumns&
   h = digest_of(h, f.count);
   return digest_of(h, f.upper);
 }
+// What a side's finish writes (and the vertex pass before its chunks), each digested as
+// it is written, since 0.5 (docs/hdf5.md): /SIDE/digests holds one digest per entry, and
+// /SIDE/faces/digest one per block of kRunRowBlock faces. A seed per side and entry, so
+// that no value can be moved to another's place.
+enum FinishDigest : int { fd_vertices = 0, fd_histogram, fd_percentiles, fd_verify, fd_small_faces, kFinishDigests };
+inline std::uint64_t finish_seed(int side, std::uint64_t what) {
+  return digest_mix(0x6d6574726f000000ull ^ (static_cast<std::uint64_t>(side) << 40) ^ what);
+}
+// Faces [block x kRunRowBlock, ...) of the per-face columns, in face order.
+inline std::uint64_t faces_block_digest(int side, std::uint64_t block, const std::vector<double>& sum,
+                                        const std::vector<double>& weight, const std::vector<double>& max,
+                                        const std::vector<std::uint32_t>& count, const std::vector<double>& upper) {
+  std::uint64_t h = finish_seed(side, (std::uint64_t(1) << 32) + block);
+  h = digest_of(h, sum);
+  h = digest_of(h, weight);
+  h = digest_of(h, max);
+  h = digest_of(h, count);
+  return digest_of(h, upper);
+}
+template <class T>
+inline void append_bytes(std::vector<unsigned char>& out, const std::vector<T>& v) {
+  const auto* b = reinterpret_cast<const unsigned char*>(v.data());
+  out.insert(out.end(), b, b + v.size() * sizeof(T));
+}
+inline std::uint64_t report_digest(const std::string& report) {
+  return digest_bytes(finish_seed(2, 0), report.data(), report.size());
+}
+
 // A chunk's row of the chunk table: where its rows are, its bounds and accumulators.
 struct ChunkRow {
   std::uint64_t samples[2], faces[2];
@@ -350,8 +378,11 @@ struct RunFile::Impl {
     Id verify;
     Id small_faces, vertices;  // not in run files of metro before 0.2
     Id percentiles;            // nor before 0.3
+    Id digests, faces_digest;  // nor before 0.5
     std::uint64_t faces = 0;  // of the pivot
+    mutable std::vector<std::uint8_t> faces_verified;  // blocks of faces/* checked
   } side[2];
+  Id report_digest_ds;  // not before 0.5
 
   hid_t dataset(int s, const char* name) const {
     const std::vector<DatasetSpec>& specs = side_datasets();
@@ -446,6 +477,8 @@ struct RunFile::Impl {
   // contiguous and adding up to the state's counts, "complete" only with every side done.
   // ParseError (exit 2) naming what disagrees.
   void verify_structure();
+  // A complete run's /run/report against its digest.
+  void verify_report() const;
   // The data digest of chunk k of side s (once per open file).
   void verify_chunk(int s, std::uint64_t k) const;
   // Every committed chunk's (a resume's check before it writes anything).
@@ -491,15 +524,40 @@ struct RunFile::Impl {
     if (H5Lexists(file, (base + "/small_faces").c_str(), H5P_DEFAULT) > 0) sd.small_faces = open("small_faces");
     if (H5Lexists(file, (base + "/vertices").c_str(), H5P_DEFAULT) > 0) sd.vertices = open("vertices");
     if (H5Lexists(file, (base + "/percentiles").c_str(), H5P_DEFAULT) > 0) sd.percentiles = open("percentiles");
+    if (H5Lexists(file, (base + "/digests").c_str(), H5P_DEFAULT) > 0) {
+      sd.digests = open("digests");
+      sd.faces_digest = open("faces/digest");
+    }
     sd.faces = rows(sd.faces_sum);
+    sd.faces_verified.assign(sd.faces_digest.valid() ? (sd.faces + kRunRowBlock - 1) / kRunRowBlock : 0, 0);
   }
+
+  // ---- the finish's digests (since 0.5) ----
+  // Writes entry `what` of side s's digests.
+  void write_finish_digest(int s, int what, std::uint64_t d) {
+    if (side[s].digests.valid()) write_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
+  }
+  // Entry `what` against the digest of `data` (n bytes) just read: damage if they differ.
+  void check_finish_digest(int s, int what, const void* data, std::size_t n, const char* name) const {
+    if (!side[s].digests.valid()) return;  // (run files before 0.5)
+    std::uint64_t d = 0;
+    read_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
+    if (d != digest_bytes(finish_seed(s, static_cast<std::uint64_t>(what)), data, n))
+      damaged(std::string(side_name(s)) + ": " + name + " does not match its digest");
+  }
+  // Every block of faces/* holding rows [first, first + n) against its digest (once per
+  // open file), when the side is done.
+  void verify_face_blocks(int s, std::uint64_t first, std::uint64_t n) const;
 
   void open_datasets() {
     state_ds = Id(need(H5Dopen2(file, "/run/state", H5P_DEFAULT), "open /run/state"));
     report_ds = Id(need(H5Dopen2(file, "/run/report", H5P_DEFAULT), "open /run/report"));
+    if (H5Lexists(file, "/run/report_digest", H5P_DEFAULT) > 0)
+      report_digest_ds = Id(need(H5Dopen2(file, "/run/report_digest", H5P_DEFAULT), "open /run/report_digest"));
     read_state();
     for (int s = 0; s < 2; ++s) open_side_datasets(s);
     verify_structure();
+    verify_report();
   }
 };
 

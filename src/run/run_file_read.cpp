@@ -107,6 +107,43 @@ void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
   verified[s][k] = 1;
 }
 
+void RunFile::Impl::verify_report() const {
+  if (!report_digest_ds.valid() || state[st_complete] == 0) return;
+  std::vector<char> text(rows(report_ds));
+  read_rows(report_ds, H5T_NATIVE_UINT8, 0, text.size(), 0, text.data());
+  std::uint64_t d = 0;
+  read_rows(report_digest_ds, H5T_NATIVE_UINT64, 0, 1, 0, &d);
+  if (d != report_digest(std::string(text.begin(), text.end()))) damaged("/run/report does not match its digest");
+}
+
+void RunFile::Impl::verify_face_blocks(int s, std::uint64_t first, std::uint64_t n) const {
+  const SideSets& sd = side[s];
+  if (n == 0 || sd.faces_verified.empty() || state[st_side_done + s] == 0) return;
+  std::vector<double> sum, weight, max, upper;
+  std::vector<std::uint32_t> count;
+  for (std::uint64_t b = first / kRunRowBlock; b * kRunRowBlock < first + n && b < sd.faces_verified.size(); ++b) {
+    if (sd.faces_verified[b]) continue;
+    const std::uint64_t f0 = b * kRunRowBlock;
+    const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(kRunRowBlock, sd.faces - f0));
+    sum.resize(m);
+    weight.resize(m);
+    max.resize(m);
+    count.resize(m);
+    upper.resize(sd.faces_upper.valid() ? m : 0);
+    read_rows(sd.faces_sum, H5T_NATIVE_DOUBLE, f0, m, 0, sum.data());
+    read_rows(sd.faces_weight, H5T_NATIVE_DOUBLE, f0, m, 0, weight.data());
+    read_rows(sd.faces_max, H5T_NATIVE_DOUBLE, f0, m, 0, max.data());
+    read_rows(sd.faces_count, H5T_NATIVE_UINT32, f0, m, 0, count.data());
+    if (sd.faces_upper.valid()) read_rows(sd.faces_upper, H5T_NATIVE_DOUBLE, f0, m, 0, upper.data());
+    std::uint64_t d = 0;
+    read_rows(sd.faces_digest, H5T_NATIVE_UINT64, b, 1, 0, &d);
+    if (d != faces_block_digest(s, b, sum, weight, max, count, upper))
+      damaged(std::string(side_name(s)) + ": faces " + std::to_string(f0) + " to " + std::to_string(f0 + m - 1) +
+              " do not match their digest");
+    sd.faces_verified[b] = 1;
+  }
+}
+
 void RunFile::Impl::verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n) const {
   if (n == 0 || std::all_of(verified[s].begin(), verified[s].end(), [](std::uint8_t v) { return v != 0; })) return;
   for (std::uint64_t k = 0; k < table[s].size(); ++k) {
@@ -182,6 +219,7 @@ void RunFile::read_faces(Side side, std::uint64_t first, std::size_t n, std::vec
   weight.resize(n);
   max.resize(n);
   count.resize(n);
+  m.verify_face_blocks(s, first, n);
   m.read_rows(m.side[s].faces_sum, H5T_NATIVE_DOUBLE, first, n, 0, sum.data());
   m.read_rows(m.side[s].faces_weight, H5T_NATIVE_DOUBLE, first, n, 0, weight.data());
   m.read_rows(m.side[s].faces_max, H5T_NATIVE_DOUBLE, first, n, 0, max.data());
@@ -192,6 +230,7 @@ bool RunFile::read_face_upper(Side side, std::uint64_t first, std::size_t n, std
   const Impl& m = *impl_;
   const Id& ds = m.side[static_cast<int>(side)].faces_upper;
   if (!ds.valid()) return false;
+  m.verify_face_blocks(static_cast<int>(side), first, n);
   upper.resize(n);
   m.read_rows(ds, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
   return true;
@@ -224,6 +263,7 @@ std::optional<VertexMaxima> RunFile::stored_vertices(Side side) const {
   double f[4];
   impl_->read_ok(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "vertices");
   if (!(f[0] >= 0)) return std::nullopt;
+  m.check_finish_digest(s, fd_vertices, f, sizeof f, "vertices");
   VertexMaxima vm;
   vm.evaluated = m.count_of(f[0], "vertices");
   for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
@@ -252,6 +292,13 @@ Histogram RunFile::histogram(Side side) const {
   impl_->read_ok(H5Dread(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.counts.data()), "histogram");
   impl_->read_ok(H5Dread(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.area.data()), "histogram");
   impl_->read_ok(H5Dread(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), "histogram");
+  if (side_done(side)) {
+    std::vector<unsigned char> bytes;
+    append_bytes(bytes, h.counts);
+    append_bytes(bytes, h.area);
+    append_bytes(bytes, edges);
+    m.check_finish_digest(s, fd_histogram, bytes.data(), bytes.size(), "the histogram");
+  }
   h.lo = edges.front();
   h.hi = edges.back();
   return h;
@@ -282,10 +329,13 @@ RunSummary RunFile::summary() const {
     if (r.side_done[s]) {
       double v[2];
       impl_->read_ok(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), "verify");
+      m.check_finish_digest(s, fd_verify, v, sizeof v, "verify");
+      (void)histogram(side_of(s));  // (what outside scripts read: checked against its digest)
       if (v[0] >= 0) r.verify[s] = VerifyResult{m.count_of(v[0], "verify"), v[1]};
       if (m.side[s].small_faces.valid()) {
         double f[2];
         impl_->read_ok(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "small_faces");
+        m.check_finish_digest(s, fd_small_faces, f, sizeof f, "small_faces");
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
       if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
@@ -293,6 +343,7 @@ RunSummary RunFile::summary() const {
         const std::vector<PercentileSpec> ps = default_percentiles();
         std::vector<double> pv(ps.size());
         impl_->read_ok(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), "percentiles");
+        m.check_finish_digest(s, fd_percentiles, pv.data(), pv.size() * sizeof(double), "percentiles");
         r.percentiles[s] = labelled(ps, pv);
       }
     }
