@@ -73,6 +73,21 @@ TEST(ExternalSort, RunFilesAreRemoved) {
   EXPECT_EQ(n, 0);
 }
 
+// The scratch meter counts a sorter's run files while they live (timing.scratch_peak_bytes).
+TEST(ExternalSort, ScratchMeterCountsTheRuns) {
+  test::Scratch scratch;
+  const std::uint64_t before = scratch_bytes();
+  {
+    ExternalSorter<Rec> s(std::size_t(1) << 20, scratch.dir(), "t");
+    for (std::uint32_t i = 0; i < 200000; ++i) s.push({200000u - i, i, 0});
+    s.finish();
+    EXPECT_TRUE(s.spilled());
+    EXPECT_GE(scratch_bytes(), before + 200000 * sizeof(Rec));
+    EXPECT_GE(scratch_peak_bytes(), before + 200000 * sizeof(Rec));
+  }
+  EXPECT_EQ(scratch_bytes(), before);
+}
+
 TEST(ExternalSort, TakesTheBufferWhenItNeverSpilled) {
   test::Scratch scratch;
   ExternalSorter<Rec> s(std::size_t(8) << 20, scratch.dir(), "t");

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
 
+#include <algorithm>
+#include <cstring>
 #include <fstream>
+#include <random>
 #include <regex>
 #include <sstream>
 #include <set>
@@ -143,6 +147,41 @@ TEST(Ingest, SameStatisticsForAnyBudget) {
     MeshStats big = stats_of(path, std::size_t(1) << 30);
     MeshStats tiny = stats_of(path, std::size_t(2) << 20);
     EXPECT_EQ(big.to_json(), tiny.to_json());
+  }
+}
+
+// The sorts run on all threads: one thread and two give the same statistics and the same
+// store, bit for bit, whether the sorts stay in memory or spill runs to disk (a shuffled
+// generated scan, whose corners come in no order, and the dragon's res2 as VRIP wrote it).
+TEST(Ingest, SameStatisticsAndStoreForAnyThreads) {
+  Scratch s;
+  std::vector<std::string> inputs = {s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true)))};
+  {
+    PolyMesh shuffled = triangulated(grid(100, 80, 0, true));
+    std::mt19937 rng(3);
+    std::shuffle(shuffled.faces.begin(), shuffled.faces.end(), rng);
+    inputs.push_back(s.write("shuffled.ply", ply_float(shuffled)));
+  }
+  if (have_datasets()) inputs.push_back(datasets() + "/stanford_dragon/dragon_vrip_res2.ply");
+  for (const std::string& path : inputs) {
+    for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20}) {
+      SCOPED_TRACE(path + " " + std::to_string(memory));
+      std::string json[2];
+      std::vector<StoredTriangle> tris[2];
+      for (int t = 0; t < 2; ++t) {
+        tbb::global_control gc(tbb::global_control::max_allowed_parallelism, t + 1);
+        TempDir tmp("", "metro-threads");
+        IngestOptions o;
+        o.memory_bytes = memory;
+        o.build_store = true;
+        IngestResult r = ingest_mesh(path, o, tmp);
+        json[t] = r.stats.to_json();
+        r.store->read(0, r.store->size(), tris[t]);
+      }
+      EXPECT_EQ(json[0], json[1]);
+      ASSERT_EQ(tris[0].size(), tris[1].size());
+      EXPECT_EQ(std::memcmp(tris[0].data(), tris[1].data(), tris[0].size() * sizeof(StoredTriangle)), 0);
+    }
   }
 }
 

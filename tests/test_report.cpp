@@ -30,6 +30,13 @@ TEST(Report, JsonHasSpecsKeysAndTimingOnlyWhenAsked) {
     EXPECT_NE(bare.find(key), std::string::npos) << key;
   EXPECT_NE(j.find("\"timing\""), std::string::npos);
   EXPECT_EQ(bare.find("\"timing\""), std::string::npos);
+  // The ingest's stages of each mesh, which took some time, and the scratch's peak.
+  for (const char* key : {"\"ingest\"", "\"decode\"", "\"dereference\"", "\"faces\"", "\"edges\"", "\"components\"",
+                          "\"store\"", "\"scratch_peak_bytes\""})
+    EXPECT_NE(j.find(key, j.find("\"timing\"")), std::string::npos) << key;
+  EXPECT_GT(r.ingest_a.total(), 0);
+  EXPECT_GT(r.ingest_b.decode, 0);
+  EXPECT_GE(r.read_seconds, r.ingest_a.total() + r.ingest_b.total());
   const std::size_t end = bare.rfind(']');  // the warnings' end: the rest is the same up to there
   EXPECT_EQ(j.substr(0, end), bare.substr(0, end));
   EXPECT_NEAR(r.forward.stats.max, 0.05, 1e-7);

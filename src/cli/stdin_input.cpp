@@ -38,6 +38,7 @@ void StdinInput::take(std::string& path, const std::string& tmp_dir, const std::
     }
   }
   if (std::fclose(out) != 0) throw IoError(copy + ": cannot write the copy of standard input (disk full?)");
+  scratch_note(copy);  // (scratch space: the meter counts it)
   copy_ = copy;
   path = copy;
 }

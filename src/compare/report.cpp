@@ -174,6 +174,19 @@ std::string report_json(const CompareResult& r, bool with_timing) {
   j.field("seconds", r.seconds);
   j.field("samples_per_second", r.seconds > 0 ? static_cast<double>(r.samples()) / r.seconds : 0.0);
   j.field("read_seconds", r.read_seconds);
+  j.key("ingest").begin_object();
+  for (const auto& [name, t] : {std::pair<const char*, const IngestTiming&>{"a", r.ingest_a}, {"b", r.ingest_b}}) {
+    j.key(name).begin_object();
+    j.field("decode", t.decode);
+    j.field("dereference", t.dereference);
+    j.field("faces", t.faces);
+    j.field("edges", t.edges);
+    j.field("components", t.components);
+    j.field("store", t.store);
+    j.end_object();
+  }
+  j.end_object();
+  j.field("scratch_peak_bytes", r.scratch_peak_bytes);
   j.field("threads", static_cast<std::uint64_t>(r.threads));
   j.field("memory_limit", r.memory_limit);
   auto side_timing = [&](const char* name, const SideResult& s) {

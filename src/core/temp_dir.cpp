@@ -7,12 +7,79 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
+#include <mutex>
+#include <unordered_map>
 #include <vector>
 
 #include "metro/core/error.h"
 
 namespace metro {
+
+namespace {
+
+// The scratch meter (temp_dir.h): the live TempDirs' roots and their files' sizes.
+struct ScratchMeter {
+  std::mutex m;
+  std::vector<std::string> roots;
+  std::unordered_map<std::string, std::uint64_t> sizes;
+  std::uint64_t total = 0, peak = 0;
+
+  bool under_root(const std::string& path) const {
+    for (const std::string& r : roots)
+      if (path.size() > r.size() && path.compare(0, r.size(), r) == 0 && path[r.size()] == '/') return true;
+    return false;
+  }
+  void set(const std::string& path, std::uint64_t size) {
+    std::lock_guard<std::mutex> lock(m);
+    if (!under_root(path)) return;
+    std::uint64_t& s = sizes[path];
+    total = total - s + size;
+    s = size;
+    peak = std::max(peak, total);
+  }
+  void forget(const std::string& path) {
+    std::lock_guard<std::mutex> lock(m);
+    auto it = sizes.find(path);
+    if (it == sizes.end()) return;
+    total -= it->second;
+    sizes.erase(it);
+  }
+  void add_root(const std::string& r) {
+    std::lock_guard<std::mutex> lock(m);
+    roots.push_back(r);
+  }
+  void remove_root(const std::string& r) {
+    std::lock_guard<std::mutex> lock(m);
+    auto it = std::find(roots.begin(), roots.end(), r);
+    if (it != roots.end()) roots.erase(it);
+  }
+};
+
+ScratchMeter& meter() {
+  static ScratchMeter* m = new ScratchMeter;  // (never destroyed: TempDirs may outlive statics)
+  return *m;
+}
+
+void note_size(int fd, const std::string& path) {
+  struct stat st {};
+  if (::fstat(fd, &st) == 0) meter().set(path, static_cast<std::uint64_t>(st.st_size));
+}
+
+}  // namespace
+
+std::uint64_t scratch_bytes() {
+  std::lock_guard<std::mutex> lock(meter().m);
+  return meter().total;
+}
+
+std::uint64_t scratch_peak_bytes() {
+  std::lock_guard<std::mutex> lock(meter().m);
+  return meter().peak;
+}
+
+void scratch_note(const std::string& path) { meter().set(path, file_size(path)); }
 
 std::string default_temp_parent() {
   const char* t = std::getenv("TMPDIR");
@@ -27,15 +94,18 @@ TempDir::TempDir(const std::string& parent, const std::string& prefix) {
   buf.push_back('\0');
   if (!::mkdtemp(buf.data())) throw IoError(errno_message(base, errno) + " (cannot create a temporary directory)");
   path_ = buf.data();
+  meter().add_root(path_);
 }
 
 TempDir::TempDir(const std::string& path) : path_(path), remove_(false) {
   if (::mkdir(path.c_str(), 0700) != 0 && errno != EEXIST)
     throw IoError(errno_message(path, errno) + " (cannot create the temporary directory)");
+  meter().add_root(path_);
 }
 
 TempDir::~TempDir() {
   if (remove_) remove_tree(path_);
+  meter().remove_root(path_);
 }
 
 std::string TempDir::unique(const std::string& stem) { return file(stem + "." + std::to_string(counter_++)); }
@@ -54,12 +124,14 @@ void remove_tree(const std::string& path) {
     ::rmdir(path.c_str());
   } else {
     ::unlink(path.c_str());
+    meter().forget(path);
   }
 }
 
 int open_for_write(const std::string& path, bool truncate) {
   int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | (truncate ? O_TRUNC : 0), 0644);
   if (fd < 0) throw IoError(errno_message(path, errno));
+  note_size(fd, path);
   return fd;
 }
 
@@ -80,6 +152,7 @@ void write_all(int fd, const void* data, std::size_t n, const std::string& path)
     p += w;
     n -= static_cast<std::size_t>(w);
   }
+  note_size(fd, path);
 }
 
 void pwrite_all(int fd, const void* data, std::size_t n, std::uint64_t offset, const std::string& path) {
@@ -94,6 +167,7 @@ void pwrite_all(int fd, const void* data, std::size_t n, std::uint64_t offset, c
     n -= static_cast<std::size_t>(w);
     offset += static_cast<std::uint64_t>(w);
   }
+  note_size(fd, path);
 }
 
 void pread_all(int fd, void* data, std::size_t n, std::uint64_t offset, const std::string& path) {
@@ -124,6 +198,8 @@ bool file_exists(const std::string& path) {
 
 void rename_file(const std::string& from, const std::string& to) {
   if (::rename(from.c_str(), to.c_str()) != 0) throw IoError(errno_message(to, errno));
+  meter().forget(from);
+  scratch_note(to);
 }
 
 void close_fd(int fd, const std::string& path) {

@@ -10,6 +10,7 @@
 #include "metro/ingest/external_sort.h"
 #include "metro/io/mesh_reader.h"
 #include "metro/core/morton.h"
+#include "metro/core/timer.h"
 #include "metro/ingest/record_file.h"
 #include "metro/ingest/union_find.h"
 #include "ingest/store_impl.h"
@@ -186,6 +187,7 @@ public:
     soup_input_ = reader->soup();
     read_pass(*reader);
     reader.reset();
+    timing_.decode = lap();
     stats_.float_coordinates = all_float_;
     if (all_float_) return finish<float>();
     return finish<double>();
@@ -259,19 +261,25 @@ private:
     stats_.faces = faces_;
     auto deref = std::make_unique<ExternalSorter<DerefRec<T>>>(share(Shares::deref_sort), tmp_, "deref");
     join_pass<T>(*deref);
+    timing_.dereference = lap();
     face_pass<T>(*deref);
     deref.reset();
+    timing_.faces = lap();
     star_pass();
-    union_pass();
     duplicate_pass();
+    timing_.edges = lap();
+    union_pass();
     sphere_pass();
+    timing_.components = lap();
     IngestResult r;
     if (opt_.build_store) r.store = store_pass<T>();
     soup_float_.reset();
     soup_double_.reset();
     remove_tree(vertex_path_);
     finalize();
+    timing_.store = lap();
     r.stats = stats_;
+    r.timing = timing_;
     return r;
   }
 
@@ -628,8 +636,18 @@ private:
     if (faces_ > 0 && stats_.closed && stats_.edge_manifold && stats_.misoriented_edges == 0) stats_.volume = volume_;
   }
 
+  // Seconds since the last lap.
+  double lap() {
+    const double t = clock_.seconds(), d = t - last_lap_;
+    last_lap_ = t;
+    return d;
+  }
+
   std::string path_;
   IngestOptions opt_;
+  Stopwatch clock_;
+  double last_lap_ = 0;
+  IngestTiming timing_;
   TempDir& tmp_;
   const Control& ctl_;
   double M_;

@@ -6,6 +6,7 @@
 #include <cerrno>
 
 #include "metro/core/error.h"
+#include "metro/core/temp_dir.h"
 
 namespace metro {
 
@@ -18,6 +19,7 @@ PagedArray::PagedArray(std::uint64_t n, std::size_t cache_bytes, TempDir& tmp, c
   path_ = tmp.unique(name);
   fd_ = open_for_write(path_, true);
   if (::ftruncate(fd_, static_cast<off_t>(n * sizeof(std::uint32_t))) != 0) throw IoError(errno_message(path_, errno));
+  scratch_note(path_);
   std::size_t slots = std::max<std::size_t>(4, cache_bytes / (kPageWords * sizeof(std::uint32_t)));
   slots_.resize(slots);
   data_.assign(slots * kPageWords, 0);
@@ -27,7 +29,7 @@ PagedArray::PagedArray(std::uint64_t n, std::size_t cache_bytes, TempDir& tmp, c
 PagedArray::~PagedArray() {
   if (fd_ >= 0) {
     ::close(fd_);
-    ::unlink(path_.c_str());
+    remove_tree(path_);
   }
 }
 

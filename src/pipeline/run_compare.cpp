@@ -331,6 +331,7 @@ private:
     b.store.reset();
     if (persistent_) persistent_->set_remove(true);  // complete: nothing left to resume
     r_.seconds = t0_.seconds();
+    r_.scratch_peak_bytes = scratch_peak_bytes();
     return r_;
   }
 
@@ -341,6 +342,7 @@ private:
     r_.threads = o_.threads ? o_.threads : r_.threads;
     r_.seconds = t0_.seconds();
     write_visual_outputs(o_, run, plan_.total, ctl_);
+    r_.scratch_peak_bytes = scratch_peak_bytes();
     persistent_->set_remove(true);  // nothing to resume
     return r_;
   }
@@ -360,6 +362,8 @@ private:
     malloc_trim(0);
     r_.a = a.stats;
     r_.b = b.stats;
+    r_.ingest_a = a.timing;
+    r_.ingest_b = b.timing;
     r_.read_seconds = t0_.seconds();
     if (r_.b.faces == 0)
       throw InputError(o_.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");

@@ -39,6 +39,15 @@ std::string default_temp_parent();
 // Removes a file or a directory tree; errors are ignored.
 void remove_tree(const std::string& path);
 
+// The scratch meter: the bytes of the files under live TempDirs, as written through the
+// wrappers below (their size after each write; a removed or truncated file gives its
+// bytes back), and the largest total so far in this process: the JSON's
+// timing.scratch_peak_bytes.
+std::uint64_t scratch_bytes();
+std::uint64_t scratch_peak_bytes();
+// A file under a TempDir written by other means (a copy of standard input): its size now.
+void scratch_note(const std::string& path);
+
 // Thin wrappers over POSIX I/O that throw IoError (exit 3) naming the file.
 int open_for_write(const std::string& path, bool truncate);
 int open_for_read(const std::string& path);

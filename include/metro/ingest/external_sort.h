@@ -10,7 +10,11 @@
 // `Less` must be a strict total order on the records that matter (ties are broken by
 // nothing in particular), so that the output is the same whatever the budget.
 //
-// Cost: O(n log n) comparisons; I/O of 2 n sizeof(R) bytes per merge pass.
+// Cost: O(n log n) comparisons, a buffer's sort on all threads (tbb::parallel_sort, in
+// place: no memory beyond the buffer; ties are ordered by nothing in particular either
+// way); I/O of 2 n sizeof(R) bytes per merge pass.
+
+#include <oneapi/tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cstddef>
@@ -61,7 +65,7 @@ public:
     finished_ = true;
     merge_memory_ = merge_bytes ? std::max(merge_bytes, 2 * kMinReadBuffer) : memory_;
     if (runs_.empty()) {
-      std::sort(buffer_.begin(), buffer_.end(), less_);
+      tbb::parallel_sort(buffer_.begin(), buffer_.end(), less_);
       return;
     }
     if (!buffer_.empty()) spill();
@@ -107,7 +111,7 @@ private:
   };
 
   void spill() {
-    std::sort(buffer_.begin(), buffer_.end(), less_);
+    tbb::parallel_sort(buffer_.begin(), buffer_.end(), less_);
     std::string path = tmp_.unique(name_ + ".run");
     write_all_records(path, buffer_);
     runs_.push_back(path);

@@ -42,9 +42,20 @@ struct IngestOptions {
   bool force_store_file = false;
 };
 
+// Seconds of each stage of an ingest (the JSON's timing.ingest): reading the file into the
+// vertex file and the corners' sort (decode); each corner given its vertex's coordinates
+// (dereference); the faces' area, volume and topology records (faces); the stars, edges
+// and duplicates (edges); the connected components and the bounding sphere (components);
+// the Morton-ordered triangle store (store).
+struct IngestTiming {
+  double decode = 0, dereference = 0, faces = 0, edges = 0, components = 0, store = 0;
+  double total() const { return decode + dereference + faces + edges + components + store; }
+};
+
 struct IngestResult {
   MeshStats stats;
   std::unique_ptr<TriangleStore> store;  // with build_store
+  IngestTiming timing;                   // zeros when taken from a resume's cache
 };
 
 IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,
