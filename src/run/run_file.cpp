@@ -423,9 +423,8 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
       m.write_rows(m.side[s].faces_max, H5T_NATIVE_DOUBLE, first, n, 0, mx.data());
       m.write_rows(m.side[s].faces_count, H5T_NATIVE_UINT32, first, n, 0, count.data());
       if (with_upper) m.write_rows(m.side[s].faces_upper, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
-      const auto part = [n](auto& v) { return std::vector<std::decay_t<decltype(v[0])>>(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n)); };
-      digests.push_back(faces_block_digest(s, first / block, part(sum), part(weight), part(mx), part(count),
-                                           with_upper ? part(upper) : std::vector<double>()));
+      digests.push_back(faces_block_digest(s, first / block, n, sum.data(), weight.data(), mx.data(), count.data(),
+                                           with_upper ? upper.data() : nullptr));
     }
     if (m.side[s].faces_digest.valid()) m.write_rows(m.side[s].faces_digest, H5T_NATIVE_UINT64, 0, digests.size(), 0, digests.data());
   }

@@ -211,16 +211,16 @@ enum FinishDigest : int { fd_vertices = 0, fd_histogram, fd_percentiles, fd_veri
 inline std::uint64_t finish_seed(int side, std::uint64_t what) {
   return digest_mix(0x6d6574726f000000ull ^ (static_cast<std::uint64_t>(side) << 40) ^ what);
 }
-// Faces [block x kRunRowBlock, ...) of the per-face columns, in face order.
-inline std::uint64_t faces_block_digest(int side, std::uint64_t block, const std::vector<double>& sum,
-                                        const std::vector<double>& weight, const std::vector<double>& max,
-                                        const std::vector<std::uint32_t>& count, const std::vector<double>& upper) {
+// Faces [block x kRunRowBlock, + n) of the per-face columns, in face order (upper null
+// without bounds).
+inline std::uint64_t faces_block_digest(int side, std::uint64_t block, std::size_t n, const double* sum, const double* weight,
+                                        const double* max, const std::uint32_t* count, const double* upper) {
   std::uint64_t h = finish_seed(side, (std::uint64_t(1) << 32) + block);
-  h = digest_of(h, sum);
-  h = digest_of(h, weight);
-  h = digest_of(h, max);
-  h = digest_of(h, count);
-  return digest_of(h, upper);
+  h = digest_bytes(h, sum, n * sizeof(double));
+  h = digest_bytes(h, weight, n * sizeof(double));
+  h = digest_bytes(h, max, n * sizeof(double));
+  h = digest_bytes(h, count, n * sizeof(std::uint32_t));
+  return digest_bytes(h, upper, upper ? n * sizeof(double) : 0);
 }
 template <class T>
 inline void append_bytes(std::vector<unsigned char>& out, const std::vector<T>& v) {

@@ -137,7 +137,8 @@ void RunFile::Impl::verify_face_blocks(int s, std::uint64_t first, std::uint64_t
     if (sd.faces_upper.valid()) read_rows(sd.faces_upper, H5T_NATIVE_DOUBLE, f0, m, 0, upper.data());
     std::uint64_t d = 0;
     read_rows(sd.faces_digest, H5T_NATIVE_UINT64, b, 1, 0, &d);
-    if (d != faces_block_digest(s, b, sum, weight, max, count, upper))
+    if (d != faces_block_digest(s, b, m, sum.data(), weight.data(), max.data(), count.data(),
+                                sd.faces_upper.valid() ? upper.data() : nullptr))
       damaged(std::string(side_name(s)) + ": faces " + std::to_string(f0) + " to " + std::to_string(f0 + m - 1) +
               " do not match their digest");
     sd.faces_verified[b] = 1;
