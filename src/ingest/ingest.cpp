@@ -1,5 +1,9 @@
 #include "metro/ingest/ingest.h"
 
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/enumerable_thread_specific.h>
+#include <oneapi/tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -365,7 +369,64 @@ private:
   }
 
   // Pass 3: faces in file order with their corners: area, volume, degenerate faces, and the
-  // records of the topology sorts and of the store.
+  // records of the topology sorts and of the store. Blocks of kFaceBlock faces: their
+  // corners read in order, their records made on all threads (each face's into its own
+  // slot; the sums exact, so in any order), then pushed in face order.
+  template <class T>
+  struct FaceRecords {
+    StarRec star[3];
+    bool stars;  // a face with three distinct vertices
+    DupRec dup;
+    SoupRec<T> soup;
+  };
+  struct FaceSums {
+    ExactSum area2, volume6;
+    std::uint64_t degenerate = 0;
+  };
+  static constexpr std::size_t kFaceBlock = 4096;
+
+  template <class T>
+  static void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& origin, const Box3& box, bool soup,
+                           FaceRecords<T>& out, FaceSums& sums) {
+    const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
+    Vec3 p[3];
+    for (int k = 0; k < 3; ++k) p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+    const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
+    const double c_len = norm(c);
+    sums.area2.add(c_len);
+    if (c.x == 0 && c.y == 0 && c.z == 0) ++sums.degenerate;
+    sums.volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
+    out.stars = v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
+    if (out.stars) {
+      float n[3] = {0, 0, 0};
+      if (c_len > 0) {
+        n[0] = static_cast<float>(c.x / c_len);
+        n[1] = static_cast<float>(c.y / c_len);
+        n[2] = static_cast<float>(c.z / c_len);
+      }
+      for (int k = 0; k < 3; ++k) {
+        int kn = (k + 1) % 3, kp = (k + 2) % 3;
+        StarRec& st = out.star[k];
+        st.v = v[k];
+        st.next = v[kn];
+        st.prev = v[kp];
+        st.face = face;
+        std::memcpy(st.n, n, sizeof n);
+        st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
+        st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
+      }
+    }
+    std::uint32_t sv[3] = {v[0], v[1], v[2]};
+    std::sort(sv, sv + 3);
+    out.dup = {sv[0], sv[1], sv[2]};
+    if (soup) {
+      out.soup.key = morton_key((p[0] + p[1] + p[2]) / 3.0, box);
+      out.soup.face = face;
+      for (int k = 0; k < 3; ++k)
+        for (int a = 0; a < 3; ++a) out.soup.p[3 * k + a] = r[k].p[a];
+    }
+  }
+
   template <class T>
   void face_pass(ExternalSorter<DerefRec<T>>& deref) {
     deref.finish(share(Shares::deref_merge));
@@ -374,156 +435,182 @@ private:
     if (opt_.build_store) soup<T>() = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
     ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
-    ExactSum area2, volume6;
+    tbb::enumerable_thread_specific<FaceSums> sums;
+    std::vector<DerefRec<T>> corners(3 * kFaceBlock);
+    std::vector<FaceRecords<T>> out(kFaceBlock);
     ctl_.begin("faces", faces_, "faces");
-    DerefRec<T> r[3];
-    for (std::uint64_t f = 0; f < faces_; ++f) {
-      for (int k = 0; k < 3; ++k) {
-        if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
-          throw InternalError("corner records out of order");
+    for (std::uint64_t f0 = 0; f0 < faces_; f0 += kFaceBlock) {
+      const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(kFaceBlock, faces_ - f0));
+      for (std::size_t k = 0; k < 3 * m; ++k)
+        if (!deref.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
+        FaceSums& local = sums.local();
+        for (std::size_t i = b.begin(); i < b.end(); ++i)
+          face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr, out[i], local);
+      });
+      for (std::size_t i = 0; i < m; ++i) {
+        if (out[i].stars)
+          for (const StarRec& st : out[i].star) stars_->push(st);
+        dups_->push(out[i].dup);
+        if (soup) soup->push(out[i].soup);
       }
-      const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
-      Vec3 p[3];
-      for (int k = 0; k < 3; ++k) p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
-      const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
-      const double c_len = norm(c);
-      area2.add(c_len);
-      if (c.x == 0 && c.y == 0 && c.z == 0) ++stats_.degenerate_faces;
-      volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
-      const auto face = static_cast<std::uint32_t>(f);
-
-      if (v[0] != v[1] && v[1] != v[2] && v[0] != v[2]) {
-        float n[3] = {0, 0, 0};
-        if (c_len > 0) {
-          n[0] = static_cast<float>(c.x / c_len);
-          n[1] = static_cast<float>(c.y / c_len);
-          n[2] = static_cast<float>(c.z / c_len);
-        }
-        for (int k = 0; k < 3; ++k) {
-          int kn = (k + 1) % 3, kp = (k + 2) % 3;
-          StarRec s;
-          s.v = v[k];
-          s.next = v[kn];
-          s.prev = v[kp];
-          s.face = face;
-          std::memcpy(s.n, n, sizeof n);
-          s.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
-          s.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
-          stars_->push(s);
-        }
-      }
-      std::uint32_t s[3] = {v[0], v[1], v[2]};
-      std::sort(s, s + 3);
-      dups_->push({s[0], s[1], s[2]});
-
-      if (soup) {
-        SoupRec<T> sr;
-        sr.key = morton_key((p[0] + p[1] + p[2]) / 3.0, all_box_);
-        sr.face = face;
-        for (int k = 0; k < 3; ++k)
-          for (int a = 0; a < 3; ++a) sr.p[3 * k + a] = r[k].p[a];
-        soup->push(sr);
-      }
-      if ((f & 0xffff) == 0) {
-        ctl_.update(f);
-        ctl_.check();
-      }
+      ctl_.update(f0 + m);
+      ctl_.check();
     }
     ctl_.end();
+    ExactSum area2, volume6;
+    for (const FaceSums& t : sums) {
+      area2.add(t.area2);
+      volume6.add(t.volume6);
+      stats_.degenerate_faces += t.degenerate;
+    }
     stats_.area = 0.5 * area2.value();
     volume_ = volume6.value() / 6.0;
   }
 
   // Pass 4: around each vertex, its star: the edges to higher-numbered neighbours (each
   // undirected edge is seen once, at its lower end) and the vertex's manifoldness.
+  // The figures of the stars of some vertices (star_pass), summed exactly or counted, so
+  // that parts of them add up in any order.
+  struct StarSums {
+    ExactSum feature;
+    std::uint64_t edges = 0, misoriented = 0, boundary = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
+    std::vector<PairRec> pairs;  // in the stars' order
+    void add(const StarSums& o) {
+      feature.add(o.feature);
+      edges += o.edges;
+      misoriented += o.misoriented;
+      boundary += o.boundary;
+      non_manifold_edges += o.non_manifold_edges;
+      non_manifold_vertices += o.non_manifold_vertices;
+    }
+  };
+  struct Use {
+    std::uint32_t b;
+    std::uint32_t face;
+    bool out;  // v -> b
+    const float* n;
+    double len;
+    bool operator<(const Use& o) const {
+      if (b != o.b) return b < o.b;
+      if (face != o.face) return face < o.face;
+      return out < o.out;
+    }
+  };
+
+  // The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
+  // neighbours, their face pairs, and whether v is manifold.
+  static void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<Use>& uses,
+                       std::vector<std::uint32_t>& link, StarSums& out) {
+    const std::uint32_t v = star[0].v;
+    uses.clear();
+    for (std::size_t q = 0; q < n; ++q) {
+      const StarRec& r = star[q];
+      if (r.next > v) uses.push_back({r.next, r.face, true, r.n, r.len_next});
+      if (r.prev > v) uses.push_back({r.prev, r.face, false, r.n, r.len_prev});
+    }
+    std::sort(uses.begin(), uses.end());
+    for (std::size_t i = 0; i < uses.size();) {
+      std::size_t j = i;
+      while (j < uses.size() && uses[j].b == uses[i].b) ++j;
+      const std::size_t k = j - i;
+      ++out.edges;
+      // A directed edge used more than once: faces wound against each other there.
+      std::size_t outs = 0;
+      for (std::size_t m = i; m < j; ++m) outs += uses[m].out;
+      out.misoriented += (outs >= 2) + (k - outs >= 2);
+      if (k == 1) {
+        ++out.boundary;
+        out.feature.add(uses[i].len);
+      } else if (k == 2) {
+        const Use& a = uses[i];
+        const Use& b = uses[i + 1];
+        const bool same = a.out == b.out;
+        out.pairs.push_back({std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
+        double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
+        double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
+        if (la > 0 && lb > 0) {
+          double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
+          if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
+          if (cosang <= cos_crease) out.feature.add(a.len);
+        }
+      } else {
+        ++out.non_manifold_edges;
+        out.feature.add(uses[i].len);
+        for (std::size_t m = i + 1; m < j; ++m)
+          out.pairs.push_back({std::min(uses[i].face, uses[m].face), std::max(uses[i].face, uses[m].face), 0});
+      }
+      i = j;
+    }
+    if (!star_is_fan(star, n, link)) ++out.non_manifold_vertices;
+  }
+
+  // Pass 4: around each vertex, its star: the edges to higher-numbered neighbours (each
+  // undirected edge is seen once, at its lower end) and the vertex's manifoldness. Blocks
+  // of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
+  // (whatever the threads), the parts' stars settled on all threads, and their face pairs
+  // pushed part after part: the order of one thread.
+  static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
   void star_pass() {
     stars_->finish(share(Shares::star_merge));
     pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
-    ExactSum feature;
-    std::vector<StarRec> star;
-    struct Use {
-      std::uint32_t b;
-      std::uint32_t face;
-      bool out;  // v -> b
-      const float* n;
-      double len;
-      bool operator<(const Use& o) const {
-        if (b != o.b) return b < o.b;
-        if (face != o.face) return face < o.face;
-        return out < o.out;
-      }
+    StarSums total;
+    std::vector<StarRec> block;
+    std::vector<std::size_t> starts;  // of the block's stars, and its end
+    StarSums parts[kStarParts];
+    struct Buffers {
+      std::vector<Use> uses;
+      std::vector<std::uint32_t> link;
     };
-    std::vector<Use> uses;
-    std::vector<std::uint32_t> link;
+    tbb::enumerable_thread_specific<Buffers> buffers;
     ctl_.begin("edges", stars_->size(), "corners");
     std::uint64_t done = 0;
     StarRec s;
     bool have = stars_->next(s);
     while (have) {
-      star.clear();
-      const std::uint32_t v = s.v;
-      while (have && s.v == v) {
-        star.push_back(s);
+      block.clear();
+      starts.clear();
+      // Whole stars, until the block is full.
+      while (have && (block.size() < kStarBlock || s.v == block.back().v)) {
+        if (block.empty() || s.v != block.back().v) starts.push_back(block.size());
+        block.push_back(s);
         have = stars_->next(s);
       }
-      done += star.size();
-      uses.clear();
-      for (const StarRec& r : star) {
-        if (r.next > v) uses.push_back({r.next, r.face, true, r.n, r.len_next});
-        if (r.prev > v) uses.push_back({r.prev, r.face, false, r.n, r.len_prev});
+      starts.push_back(block.size());
+      const std::size_t stars = starts.size() - 1;
+      tbb::parallel_for(std::size_t(0), kStarParts, [&](std::size_t part) {
+        Buffers& b = buffers.local();
+        StarSums& out = parts[part];
+        for (std::size_t q = stars * part / kStarParts; q < stars * (part + 1) / kStarParts; ++q)
+          one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b.uses, b.link, out);
+      });
+      for (StarSums& part : parts) {
+        for (const PairRec& p : part.pairs) pairs_->push(p);
+        part.pairs.clear();
       }
-      std::sort(uses.begin(), uses.end());
-      for (std::size_t i = 0; i < uses.size();) {
-        std::size_t j = i;
-        while (j < uses.size() && uses[j].b == uses[i].b) ++j;
-        const std::size_t k = j - i;
-        ++stats_.edges;
-        // A directed edge used more than once: faces wound against each other there.
-        std::size_t outs = 0;
-        for (std::size_t m = i; m < j; ++m) outs += uses[m].out;
-        stats_.misoriented_edges += (outs >= 2) + (k - outs >= 2);
-        if (k == 1) {
-          ++stats_.boundary_edges;
-          feature.add(uses[i].len);
-        } else if (k == 2) {
-          const Use& a = uses[i];
-          const Use& b = uses[i + 1];
-          const bool same = a.out == b.out;
-          pairs_->push({std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
-          double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
-          double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
-          if (la > 0 && lb > 0) {
-            double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
-            if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
-            if (cosang <= cos_crease) feature.add(a.len);
-          }
-        } else {
-          ++stats_.non_manifold_edges;
-          feature.add(uses[i].len);
-          for (std::size_t m = i + 1; m < j; ++m)
-            pairs_->push({std::min(uses[i].face, uses[m].face), std::max(uses[i].face, uses[m].face), 0});
-        }
-        i = j;
-      }
-      if (!star_is_fan(star, link)) ++stats_.non_manifold_vertices;
-      if ((done & 0xfffff) < star.size()) {
-        ctl_.update(done);
-        ctl_.check();
-      }
+      done += block.size();
+      ctl_.update(done);
+      ctl_.check();
     }
     ctl_.end();
+    for (const StarSums& part : parts) total.add(part);
+    stats_.edges += total.edges;
+    stats_.misoriented_edges += total.misoriented;
+    stats_.boundary_edges += total.boundary;
+    stats_.non_manifold_edges += total.non_manifold_edges;
+    stats_.non_manifold_vertices += total.non_manifold_vertices;
     stars_.reset();
-    stats_.feature_edge_length = feature.value();
+    stats_.feature_edge_length = total.feature.value();
   }
 
   // A vertex is manifold when the link of its star (one edge prev-next per face) is a
   // single path or cycle: no neighbour in more than two faces, and connected.
-  static bool star_is_fan(const std::vector<StarRec>& star, std::vector<std::uint32_t>& nodes) {
+  static bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>& nodes) {
     nodes.clear();
-    for (const StarRec& r : star) {
-      nodes.push_back(r.next);
-      nodes.push_back(r.prev);
+    for (std::size_t q = 0; q < n; ++q) {
+      nodes.push_back(star[q].next);
+      nodes.push_back(star[q].prev);
     }
     std::sort(nodes.begin(), nodes.end());
     for (std::size_t i = 0; i + 2 < nodes.size(); ++i)
@@ -540,8 +627,8 @@ private:
       return x;
     };
     std::size_t sets = nodes.size();
-    for (const StarRec& r : star) {
-      std::uint32_t a = find(id(r.next)), b = find(id(r.prev));
+    for (std::size_t q = 0; q < n; ++q) {
+      std::uint32_t a = find(id(star[q].next)), b = find(id(star[q].prev));
       if (a != b) {
         up[std::max(a, b)] = std::min(a, b);
         --sets;
