@@ -83,4 +83,20 @@ TEST(Colorize, UnsampledVerticesAreGrey) {
   }
 }
 
+// The run file keeps the inputs' absolute paths: a run made with relative paths is
+// coloured from another directory, and resumed from there too.
+TEST(Colorize, RunFoundFromAnotherDirectory) {
+  Scratch s;
+  s.write("a.ply", ply_ascii(grid(6, 6)));
+  s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string dir = s.dir().path();
+  ASSERT_EQ(run_metro("a.ply b.ply -q -o run.h5", "cd " + dir + " &&").code, 0);
+  const RunResult c = run_metro("query " + dir + "/run.h5 colorize --out " + dir + "/c.ply", "cd / &&");
+  EXPECT_EQ(c.code, 0) << c.err;
+  EXPECT_TRUE(file_exists(dir + "/c.ply"));
+  // The same run named from elsewhere is the same run: its resume finds it complete.
+  const RunResult r = run_metro(dir + "/a.ply " + dir + "/b.ply -q -o " + dir + "/run.h5 --resume", "cd / &&");
+  EXPECT_EQ(r.code, 0) << r.err;
+}
+
 }  // namespace

@@ -62,6 +62,34 @@ TEST(Report, TextIsThePapersTableAtEachVerbosity) {
   EXPECT_LT(quiet.size(), normal.size());
   EXPECT_NE(quiet.find("Forward: samples"), std::string::npos) << quiet;
   EXPECT_NE(quiet.find("Backward: samples"), std::string::npos) << quiet;
+  // Labels that say what they count: the paper's legend for Edge Length, and the work per
+  // sample (not per second).
+  EXPECT_NE(normal.find("Edge Length = total length of the FEATURE edges only: dihedral angle over 30 degrees"),
+            std::string::npos)
+      << normal;
+  EXPECT_NE(verbose.find("| Faces tested/sample"), std::string::npos) << verbose;
+  EXPECT_EQ(verbose.find("Faces tested / s."), std::string::npos);
+}
+
+// Each side's step is the one given (-l), not 100 h / diagonal computed again: 0.1 reads
+// 0.1 on both sides, however the diagonals round.
+TEST(Report, StepIsTheOneGiven) {
+  static Scratch s;
+  CompareOptions o;
+  PolyMesh a = cube(), b = cube(1.1);
+  for (auto& v : a.vertices) v = v * 0.7071;  // diagonals where 100 (h / d) / 100 rounds off
+  for (auto& v : b.vertices) v = v * 1.3333;
+  o.mesh_a = s.write("sa.ply", ply_ascii(a));
+  o.mesh_b = s.write("sb.ply", ply_ascii(b));
+  o.symmetric = true;
+  o.step = 0.1;
+  const CompareResult r = run_compare(o);
+  ASSERT_TRUE(r.backward);
+  EXPECT_EQ(r.forward.step, 0.1);
+  EXPECT_EQ(r.backward->step, 0.1);
+  const std::string j = report_json(r, false);
+  EXPECT_EQ(j.find("0.09999999999999999"), std::string::npos) << j;
+  EXPECT_EQ(j.find("0.10000000000000001"), std::string::npos) << j;
 }
 
 }  // namespace

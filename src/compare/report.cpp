@@ -116,7 +116,7 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
     out += line;
     std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Samples / s", g(sps, "%.4g").c_str());
     out += line;
-    std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Faces tested / s.", g(fps, "%.3f").c_str());
+    std::snprintf(line, sizeof line, "| %-19s %24s |\n", "Faces tested/sample", g(fps, "%.3f").c_str());
     out += line;
     std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Index build (s)", g(s.index_seconds, "%.3f").c_str());
     out += line;

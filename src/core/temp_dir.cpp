@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <unordered_map>
 #include <vector>
@@ -80,6 +81,13 @@ std::uint64_t scratch_peak_bytes() {
 }
 
 void scratch_note(const std::string& path) { meter().set(path, file_size(path)); }
+
+std::string absolute_path(const std::string& path) {
+  if (path.empty() || path == "-") return path;
+  std::error_code ec;
+  const std::filesystem::path p = std::filesystem::absolute(path, ec);
+  return ec ? path : p.lexically_normal().string();
+}
 
 std::string default_temp_parent() {
   const char* t = std::getenv("TMPDIR");

@@ -203,6 +203,10 @@ std::string stats_table(const MeshStats* a, const MeshStats* b) {
     out += "| " + pad(r.label, w0, false) + " | " + pad(r.va, wa, true) + (b ? " | " + pad(r.vb, wb, true) : "") + " |\n";
   }
   out += rule;
+  // The paper's legend (its Figure 4) for the one label that reads otherwise.
+  const MeshStats& m = a ? *a : *b;
+  out += "Edge Length = total length of the FEATURE edges only: dihedral angle over " + g6(m.crease_angle) +
+         " degrees (-a), boundary and non-manifold edges\n";
   return out;
 }
 

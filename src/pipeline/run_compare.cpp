@@ -157,8 +157,9 @@ IngestResult ingest_cached(const std::string& input, const IngestOptions& base, 
 
 RunIdentity identity_of(const CompareOptions& o) {
   RunIdentity id;
-  id.mesh_a = o.mesh_a;
-  id.mesh_b = o.mesh_b;
+  // Absolute: the run file's queries (colorize, textures) find the meshes from anywhere.
+  id.mesh_a = absolute_path(o.mesh_a);
+  id.mesh_b = absolute_path(o.mesh_b);
   struct stat st {};
   if (::stat(o.mesh_a.c_str(), &st) == 0) {
     id.size_a = static_cast<std::uint64_t>(st.st_size);
@@ -379,6 +380,10 @@ private:
       spec[1].h = lattice_spacing(r_.b, o_, o_.mesh_b);
       spec[1].diagonal = r_.b.bbox_diagonal;
     }
+    // The step as the user gave it (-l), not 100 h / diagonal again (0.09999999999999999
+    // for 0.1); derived from h with -n.
+    for (int s = 0; s < (o_.symmetric ? 2 : 1); ++s)
+      spec[s].step = o_.samples ? (spec[s].diagonal > 0 ? 100 * spec[s].h / spec[s].diagonal : 0.0) : o_.step;
   }
 
   // The run file of a new run: -o's, or a temporary one for the visual outputs (which come
@@ -389,7 +394,7 @@ private:
     if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
     if (run_path.empty()) return nullptr;
     const double h[2] = {spec[0].h, spec[1].h};
-    const double step[2] = {100 * spec[0].h / spec[0].diagonal, spec[1].diagonal > 0 ? 100 * spec[1].h / spec[1].diagonal : 0};
+    const double step[2] = {spec[0].step, spec[1].step};
     return RunFile::create(run_path, id_, command_line(o_), r_.a, r_.b, h, step);
   }
 

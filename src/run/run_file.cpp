@@ -52,8 +52,12 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
     std::snprintf(b, sizeof b, "%.17g", v);
     return std::string(b);
   };
+  // (Run files before 0.5 hold the paths as given: relative ones are taken from here.)
+  auto path = [&](const char* what, const std::string& a, const std::string& b) {
+    return absolute_path(a) == b ? std::string() : d(what, a, b);
+  };
   for (const std::string& s :
-       {d("the first mesh", mesh_a, o.mesh_a), d("the second mesh", mesh_b, o.mesh_b),
+       {path("the first mesh", mesh_a, o.mesh_a), path("the second mesh", mesh_b, o.mesh_b),
         d("the first mesh's size", std::to_string(size_a), std::to_string(o.size_a)),
         d("the second mesh's size", std::to_string(size_b), std::to_string(o.size_b)),
         d("the first mesh's modification time", std::to_string(mtime_a), std::to_string(o.mtime_a)),

@@ -18,6 +18,7 @@ struct SideSpec {
   Side side = Side::forward;  // forward: A sampled; backward: B sampled
   double h = 0;
   double diagonal = 0;  // of the pivot
+  double step = 0;      // h as % of the diagonal: -l's value as given, or derived from -n's h
 };
 
 // Throws what the index and the sink throw, Interrupted on Control's cancel flag (after

@@ -36,6 +36,10 @@ private:
 // $TMPDIR, or /tmp.
 std::string default_temp_parent();
 
+// `path` made absolute from the working directory, lexically (no symbolic link followed;
+// "-" stays "-").
+std::string absolute_path(const std::string& path);
+
 // Removes a file or a directory tree; errors are ignored.
 void remove_tree(const std::string& path);
 
