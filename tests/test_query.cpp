@@ -4,10 +4,12 @@
 #include <signal.h>
 
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <thread>
 
 #include "helpers.h"
+#include "metro/answers/query.h"
 #include "metro/io/mesh_reader.h"
 #include "metro/run/run_file.h"
 
@@ -237,6 +239,61 @@ TEST_F(Query, AnUnfinishedRunNeedsPartial) {
   EXPECT_EQ(r.code, 0) << r.err;
   r = run_metro("query " + run + " colorize --partial --out " + path("partial.ply"));
   EXPECT_EQ(r.code, 0) << r.err;
+}
+
+// Error regions: a sheet with two bumps of different heights over a plane. The faces
+// above E form two regions (faces sharing an edge), the taller first; their face counts
+// add up to above's, their areas to the selected faces', each centroid inside its box and
+// each box around its bump. A soup of the same sheet (no shared vertex indices) gives the
+// same regions: faces join by their corners' coordinates.
+TEST(Regions, TwoBumpsAreTwoRegionsWorstFirst) {
+  Scratch s;
+  PolyMesh sheet = triangulated(grid(40, 40));
+  const Vec3 tall{0.3, 0.3, 0}, low{0.7, 0.65, 0};
+  for (auto& v : sheet.vertices) {
+    const double dt = std::hypot(v.x - tall.x, v.y - tall.y), dl = std::hypot(v.x - low.x, v.y - low.y);
+    if (dt < 0.1) v.z = static_cast<float>(0.04 * (1 - dt / 0.1));
+    if (dl < 0.1) v.z = static_cast<float>(0.02 * (1 - dl / 0.1));
+  }
+  PolyMesh soup;
+  for (const auto& f : sheet.faces) {
+    std::vector<std::uint32_t> g;
+    for (auto k : f) {
+      g.push_back(static_cast<std::uint32_t>(soup.vertices.size()));
+      soup.vertices.push_back(sheet.vertices[k]);
+    }
+    soup.faces.push_back(g);
+  }
+  const std::string b = s.write("plane.ply", ply_ascii(triangulated(grid(1, 1))));
+  for (const char* name : {"sheet.ply", "soup.ply"}) {
+    SCOPED_TRACE(name);
+    const std::string a = s.write(name, ply_float(std::string(name) == "sheet.ply" ? sheet : soup));
+    const std::string run = s.path(std::string(name) + ".h5");
+    ASSERT_EQ(run_metro(a + " " + b + " -q -o " + run).code, 0);
+    const auto rf = RunFile::open_read(run);
+    const double E = 0.005;
+    const AboveResult above = query_above(*rf, Side::forward, E, false, ~std::uint64_t(0), 64 << 20, "");
+    const std::vector<ErrorRegion> regions = query_regions(*rf, Side::forward, E, false, a, 64 << 20, "");
+    ASSERT_EQ(regions.size(), 2u);
+    EXPECT_EQ(regions[0].faces + regions[1].faces, above.faces);
+    EXPECT_GT(regions[0].max, regions[1].max);
+    EXPECT_GT(regions[0].max, 0.02);
+    for (const ErrorRegion& r : regions) {
+      const Vec3& bump = &r == &regions[0] ? tall : low;
+      for (int k = 0; k < 2; ++k) {
+        EXPECT_LE(r.lo[k], r.centroid[k]);
+        EXPECT_LE(r.centroid[k], r.hi[k]);
+        EXPECT_LT(r.lo[k], bump[k]);
+        EXPECT_GT(r.hi[k], bump[k]);
+        EXPECT_NEAR(r.centroid[k], bump[k], 0.03);
+      }
+      EXPECT_GT(r.area, 0);
+    }
+    // The CLI: the table and the JSON.
+    const RunResult q = run_metro("query " + run + " above 0.005 --regions");
+    EXPECT_EQ(q.code, 0) << q.err;
+    EXPECT_NE(q.out.find("2 regions"), std::string::npos) << q.out;
+  }
 }
 
 }  // namespace

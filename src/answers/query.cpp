@@ -10,6 +10,7 @@
 #include "metro/core/error.h"
 #include "metro/accumulate/exact_sum.h"
 #include "metro/ingest/external_sort.h"
+#include "metro/ingest/ingest.h"
 #include "metro/core/json.h"
 #include "metro/io/mesh_reader.h"
 #include "io/png_writer.h"
@@ -294,6 +295,118 @@ void for_faces_above(const RunFile& run, Side side, double threshold, bool possi
   }
 }
 }  // namespace
+
+std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
+                                       std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+  if (!run.side_done(side))
+    throw UsageError(std::string("--regions needs the ") + side_name(side) + " side done (resume the run first)");
+  std::vector<std::uint64_t> selected;
+  for_faces_above(run, side, threshold, possible, memory, tmp_dir, ctl, nullptr, nullptr,
+                  [&](std::uint64_t f) { selected.push_back(f); });
+  // The selected faces' corners, from the pivot mesh in file order.
+  const std::size_t n = selected.size();
+  std::vector<Triangle> tri(n);
+  std::size_t at = 0;
+  TempDir tmp(tmp_dir, "metro-regions");
+  stream_faces(mesh, memory, tmp, ctl, [&](std::uint32_t face, const Face&, const Triangle& t) {
+    if (at < n && selected[at] == face) tri[at++] = t;
+  });
+  if (at != n) throw MismatchError(mesh + ": the pivot mesh has fewer faces than the run sampled; give --mesh PATH");
+  // Faces sharing an edge: the edges as (lower corner, upper corner) by coordinates, sorted.
+  struct Edge {
+    Vec3 a, b;
+    std::uint32_t face;
+    bool operator<(const Edge& o) const {
+      for (int k = 0; k < 3; ++k)
+        if (a[k] != o.a[k]) return a[k] < o.a[k];
+      for (int k = 0; k < 3; ++k)
+        if (b[k] != o.b[k]) return b[k] < o.b[k];
+      return face < o.face;
+    }
+    bool same(const Edge& o) const { return a == o.a && b == o.b; }
+  };
+  auto lexless = [](const Vec3& p, const Vec3& q) {
+    for (int k = 0; k < 3; ++k)
+      if (p[k] != q[k]) return p[k] < q[k];
+    return false;
+  };
+  std::vector<Edge> edges;
+  edges.reserve(3 * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      Vec3 p = tri[i][k] + Vec3{0.0, 0.0, 0.0}, q = tri[i][(k + 1) % 3] + Vec3{0.0, 0.0, 0.0};  // (-0 is 0)
+      if (lexless(q, p)) std::swap(p, q);
+      edges.push_back({p, q, static_cast<std::uint32_t>(i)});
+    }
+  std::sort(edges.begin(), edges.end());
+  std::vector<std::uint32_t> up(n);
+  for (std::size_t i = 0; i < n; ++i) up[i] = static_cast<std::uint32_t>(i);
+  auto find = [&](std::uint32_t x) {
+    while (up[x] != x) x = up[x] = up[up[x]];
+    return x;
+  };
+  for (std::size_t e = 1; e < edges.size(); ++e)
+    if (edges[e].same(edges[e - 1])) {
+      const std::uint32_t a = find(edges[e].face), b = find(edges[e - 1].face);
+      if (a != b) up[std::max(a, b)] = std::min(a, b);
+    }
+  // Each face's largest error, from faces/max.
+  std::vector<double> face_max(n, 0.0);
+  {
+    std::vector<double> sum, weight, mx;
+    std::vector<std::uint32_t> count;
+    const RunSummary rs = run.summary();
+    const std::uint64_t faces = side == Side::forward ? rs.a.faces : rs.b.faces;
+    for (std::size_t i = 0; i < n;) {
+      const std::uint64_t first = selected[i] / kBlock * kBlock;
+      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, faces - first));
+      run.read_faces(side, first, k, sum, weight, mx, count);
+      for (; i < n && selected[i] < first + k; ++i) face_max[i] = mx[static_cast<std::size_t>(selected[i] - first)];
+      ctl.check();
+    }
+  }
+  // The regions, numbered by their lowest face (the root: union by the lower index).
+  std::vector<std::int64_t> region_of(n, -1);
+  std::vector<ErrorRegion> regions;
+  std::vector<ExactSum> area, cx, cy, cz;
+  std::vector<Box3> boxes;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t r = find(static_cast<std::uint32_t>(i));
+    if (region_of[r] < 0) {
+      region_of[r] = static_cast<std::int64_t>(regions.size());
+      regions.emplace_back();
+      regions.back().first_face = selected[r];
+      area.emplace_back();
+      cx.emplace_back();
+      cy.emplace_back();
+      cz.emplace_back();
+      boxes.emplace_back();
+    }
+    const auto g = static_cast<std::size_t>(region_of[r]);
+    ErrorRegion& reg = regions[g];
+    const Triangle& t = tri[i];
+    const double a = 0.5 * norm(cross(t[1] - t[0], t[2] - t[0]));
+    const Vec3 c = (t[0] + t[1] + t[2]) / 3.0;
+    ++reg.faces;
+    area[g].add(a);
+    cx[g].add(a * c.x);
+    cy[g].add(a * c.y);
+    cz[g].add(a * c.z);
+    for (int k = 0; k < 3; ++k) boxes[g].add(t[k]);
+    reg.max = std::max(reg.max, face_max[i]);
+  }
+  for (std::size_t g = 0; g < regions.size(); ++g) {
+    ErrorRegion& reg = regions[g];
+    reg.area = area[g].value();
+    reg.lo = boxes[g].lo;
+    reg.hi = boxes[g].hi;
+    reg.centroid = reg.area > 0 ? Vec3{cx[g].value(), cy[g].value(), cz[g].value()} / reg.area : (reg.lo + reg.hi) * 0.5;
+  }
+  std::sort(regions.begin(), regions.end(), [](const ErrorRegion& a, const ErrorRegion& b) {
+    return a.max != b.max ? a.max > b.max : a.first_face < b.first_face;
+  });
+  return regions;
+}
 
 AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
                         std::size_t memory, const std::string& tmp_dir, const Control& ctl) {

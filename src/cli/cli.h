@@ -40,6 +40,7 @@ struct QueryArgs {
   std::optional<double> max_error;
   bool signed_histogram = false;
   bool possible = false;  // above --possible
+  bool regions = false;   // above --regions
   std::vector<std::string> percentiles;  // summary --percentiles P,...
   std::string png, csv;
   // colorize / above

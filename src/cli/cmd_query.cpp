@@ -140,16 +140,31 @@ int ask_region(Query& x) {
   return 0;
 }
 
+// The regions as a short table: the 20 worst, and how many more.
+void print_regions(const std::vector<ErrorRegion>& regions) {
+  std::printf("%zu regions (faces sharing an edge), worst first:\n", regions.size());
+  std::printf("%6s %9s %12s %12s  %-38s %s\n", "region", "faces", "area", "max", "centroid", "bbox size");
+  const std::size_t shown = std::min<std::size_t>(regions.size(), 20);
+  for (std::size_t i = 0; i < shown; ++i) {
+    const ErrorRegion& r = regions[i];
+    const Vec3 d = r.hi - r.lo;
+    std::printf("%6zu %9llu %12.6g %12.6g  (%-11.6g %-11.6g %-11.6g) %.3g x %.3g x %.3g\n", i + 1,
+                static_cast<unsigned long long>(r.faces), r.area, r.max, r.centroid.x, r.centroid.y, r.centroid.z, d.x, d.y,
+                d.z);
+  }
+  if (regions.size() > shown) std::printf("... and %zu more (all of them with --json)\n", regions.size() - shown);
+}
+
 int ask_above(Query& x) {
   const QueryArgs& q = x.q;
   const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
   const auto memory = static_cast<std::size_t>(x.memory / 4);
   AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control);
+  const std::string pivot = !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
+  std::vector<ErrorRegion> regions;
+  if (q.regions) regions = query_regions(*x.run, x.side, q.threshold, q.possible, pivot, memory, q.tmp_dir, x.control);
   x.bar.end();
-  if (!q.out.empty()) {
-    const std::string mesh = !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
-    write_faces_above(*x.run, x.side, q.threshold, q.possible, mesh, q.out, memory, q.tmp_dir, x.control);
-  }
+  if (!q.out.empty()) write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control);
   if (!q.json.empty()) {
     std::string json;
     JsonWriter j(json, 0);
@@ -162,6 +177,26 @@ int ask_above(Query& x) {
     j.key("face_ids").begin_array();
     for (auto f : a.face_ids) j.value(f);
     j.end_array();
+    if (q.regions) {
+      auto vec = [&](const char* key, const Vec3& v) {
+        j.key(key).begin_array();
+        for (int k = 0; k < 3; ++k) j.value(v[k]);
+        j.end_array();
+      };
+      j.key("regions").begin_array();
+      for (const ErrorRegion& r : regions) {
+        j.begin_object();
+        j.field("faces", r.faces);
+        j.field("area", r.area);
+        vec("centroid", r.centroid);
+        vec("bbox_min", r.lo);
+        vec("bbox_max", r.hi);
+        j.field("max", r.max);
+        j.field("first_face", r.first_face);
+        j.end_object();
+      }
+      j.end_array();
+    }
     j.end_object();
     write_text_output(q.json, json + "\n");
   }
@@ -178,6 +213,7 @@ int ask_above(Query& x) {
     for (auto f : a.face_ids) ids += " " + std::to_string(f);
     std::printf("faces:%s%s\n", ids.c_str(), a.faces > a.face_ids.size() ? " ..." : "");
   }
+  if (q.regions) print_regions(regions);
   if (!q.out.empty()) std::printf("wrote %s\n", q.out.c_str());
   return 0;
 }

@@ -340,8 +340,10 @@ std::string query_help() {
          "                                    the pivot coloured by the error (upper: by each\n"
          "                                    face's certified bound, a vertex by its largest)\n"
          "  region --box X0 Y0 Z0 X1 Y1 Z1    statistics of the samples inside a box\n"
-         "  above E [--possible] [--out P.ply] samples with |error| > E, their area and faces;\n"
-         "                                    --possible: every face whose certified bound > E\n"
+         "  above E [--possible] [--regions] [--out P.ply]\n"
+         "                                    samples with |error| > E, their area and faces;\n"
+         "                                    --possible: every face whose certified bound > E;\n"
+         "                                    --regions: those faces in connected regions\n"
          "\n"
          "Common options:\n"
          "  --side forward|backward           which side [forward]; backward needs a -s run\n"
@@ -355,7 +357,8 @@ std::string query_help() {
          "  metro query run.h5 histogram --bins 64 --csv h.csv --png h.png\n"
          "  metro query run.h5 colorize --mode signed-texture --out err.obj\n"
          "  metro query run.h5 region --box -0.1 0 -0.05 0 0.1 0.05\n"
-         "  metro query run.h5 above 0.001 --out bad_faces.ply\n";
+         "  metro query run.h5 above 0.001 --out bad_faces.ply\n"
+         "  metro query run.h5 above 0.001 --regions\n";
 }
 
 QueryArgs parse_query(const std::vector<std::string>& args) {
@@ -400,6 +403,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       }
     } else if (a == "--possible") {
       q.possible = true;
+    } else if (a == "--regions") {
+      q.regions = true;
     } else if (a == "--signed") {
       q.signed_histogram = true;
     } else if (a == "--png") {
@@ -452,6 +457,7 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
                          std::to_string(q.box[k]) + " > " + std::to_string(q.box[k + 3]) + ")");
     }
   }
+  if (q.regions && q.what != "above") throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
   if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
   (void)have_threshold;
   return q;
