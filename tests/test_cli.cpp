@@ -7,6 +7,8 @@
 #include <algorithm>
 
 #include <regex>
+#include <sstream>
+#include <set>
 
 #include "helpers.h"
 
@@ -21,7 +23,7 @@ TEST(Cli, HelpListsEveryOptionWithAnExample) {
                           "--crease-angle", "-e#", "--max-error", "-b", "--texture", "-bs", "--signed-texture", "-t",
                           "--text-only", "-q", "--quiet", "-v", "--verbose", "-o", "--output", "--resume",
                           "--memory-limit", "--threads", "--seed", "--verify", "--json", "--color", "-h", "--help",
-                          "--version", "--sign-from", "--tmp-dir", "Example"})
+                          "--version", "--sign-from", "--tmp-dir", "--progress", "Example"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   EXPECT_EQ(run_metro("stats --help").code, 0);
   EXPECT_NE(run_metro("query --help").out.find("histogram"), std::string::npos);
@@ -36,11 +38,41 @@ TEST(Cli, VersionNamesTheLibraries) {
 
 TEST(Cli, UsageErrorsExitOneWithOneLine) {
   for (const char* args : {"a.ply", "a.ply b.ply -x", "a.ply b.ply -l0", "a.ply b.ply --threads 0", "stats",
-                           "stats a b", "query", "query r.h5 frobnicate"}) {
+                           "stats a b", "query", "query r.h5 frobnicate", "a.ply b.ply --progress sometimes",
+                           "query r.h5 summary --progress"}) {
     RunResult r = run_metro(args);
     EXPECT_EQ(r.code, 1) << args;
     EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+\n"))) << args << ": " << r.err;
   }
+}
+
+// --progress lines: on a non-terminal stderr, a line at each phase's start and at each
+// tenth of it (never the same tenth twice), for batch logs; the report is unchanged.
+TEST(Cli, ProgressLinesForBatchLogs) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(grid(60, 60))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const RunResult plain = run_metro(a + " " + b + " -q -s");
+  const RunResult r = run_metro(a + " " + b + " -q -s --progress lines");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, plain.out);
+  EXPECT_TRUE(plain.err.empty()) << plain.err;  // (the bar itself only on a terminal)
+  std::istringstream in(r.err);
+  std::string line;
+  std::set<std::string> seen, mesh;
+  int lines = 0;
+  while (std::getline(in, line)) {
+    ++lines;
+    EXPECT_TRUE(std::regex_match(line, std::regex(R"(metro: \[ *[0-9.]+ s\] .+)"))) << line;
+    const std::string what = line.substr(line.find(']') + 2);
+    if (what.rfind("reading ", 0) == 0 && what.find('%') == std::string::npos) mesh.clear();  // each mesh's ingest
+    EXPECT_TRUE(mesh.insert(what).second) << "twice: " << what;
+    seen.insert(what);
+  }
+  for (const char* phase : {"reading " , "forward: sampling", "backward: sampling", "forward: vertices"})
+    EXPECT_TRUE(std::any_of(seen.begin(), seen.end(), [&](const std::string& w) { return w.find(phase) == 0; })) << phase;
+  EXPECT_TRUE(std::any_of(seen.begin(), seen.end(), [](const std::string& w) { return w.find("% (") != std::string::npos; }));
+  EXPECT_GT(lines, 8);
+  EXPECT_EQ(run_metro("stats " + a + " --progress lines").code, 0);
 }
 
 // Every bad-input fixture: exit 2 and "metro: error: FILE: line L: ..." (or byte B).

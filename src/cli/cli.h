@@ -26,6 +26,7 @@ struct StatsArgs {
   std::uint64_t memory_limit = 0;
   std::string tmp_dir;
   bool progress = true;
+  bool progress_lines = false;  // --progress lines
 };
 StatsArgs parse_stats(const std::vector<std::string>& args);
 
@@ -54,6 +55,7 @@ struct QueryArgs {
   std::uint64_t memory_limit = 0;
   std::string tmp_dir;
   bool progress = true;
+  bool progress_lines = false;  // --progress lines
 };
 QueryArgs parse_query(const std::vector<std::string>& args);
 

@@ -19,7 +19,7 @@ int run_compare(const std::vector<std::string>& args, Context& ctx) {
   in.take(o.mesh_a, o.tmp_dir, ctx.cancel);
   in.take(o.mesh_b, o.tmp_dir, ctx.cancel);
   ctx.stdin_copy = in.copy();
-  ProgressBar bar(o.progress);
+  ProgressBar bar(o.progress, o.progress_lines);
   Control control{&bar, ctx.cancel};
   if (!o.output.empty()) ctx.interrupted_note = "; the committed work is in " + o.output + " (continue with --resume)";
   CompareResult r = run_compare(o, control);

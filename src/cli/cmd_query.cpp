@@ -222,7 +222,7 @@ int ask_above(Query& x) {
 
 int run_query(const std::vector<std::string>& args, Context& ctx) {
   const QueryArgs q = parse_query(args);
-  ProgressBar bar(q.progress);
+  ProgressBar bar(q.progress, q.progress_lines);
   Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
           RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
   x.sum = query_summary(*x.run, x.side, q.partial);

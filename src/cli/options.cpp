@@ -109,7 +109,9 @@ std::string compare_help() {
        "       --threads N          worker threads [all cores: "
     << std::max(1u, std::thread::hardware_concurrency())
     << "]\n"
-       "       --no-progress        no progress bar (it is drawn only when stderr is a terminal)\n"
+       "       --progress MODE      bar (drawn only when stderr is a terminal), lines (a line per\n"
+       "                            phase and per 10% on stderr, for batch logs) or none [bar]\n"
+       "       --no-progress        the same as --progress none\n"
        "       --cell-factor F      grid cell size in mean edge lengths of the other mesh [2]\n"
        "  -h,  --help               this text\n"
        "       --version            metro's version and its libraries'\n"
@@ -160,10 +162,19 @@ po::options_description compare_options() {
     ("sign-from", po::value<std::string>(), "")
     ("tmp-dir", po::value<std::string>(), "")
     ("no-progress", "")
+    ("progress", po::value<std::string>(), "")
     ("cell-factor", po::value<double>(), "")
     ("meshes", po::value<std::vector<std::string>>(), "");
   // clang-format on
   return desc;
+}
+
+// --progress bar|lines|none.
+void progress_mode(const std::string& mode, bool& progress, bool& lines) {
+  if (mode != "bar" && mode != "lines" && mode != "none")
+    throw UsageError("--progress must be bar, lines or none (got '" + mode + "')");
+  progress = mode != "none";
+  lines = mode == "lines";
 }
 
 // The visual outputs asked for must go together.
@@ -265,6 +276,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   }
   if (vm.count("tmp-dir")) o.tmp_dir = vm["tmp-dir"].as<std::string>();
   o.progress = !vm.count("no-progress");
+  if (vm.count("progress")) progress_mode(vm["progress"].as<std::string>(), o.progress, o.progress_lines);
   if (vm.count("cell-factor")) o.cell_factor = checked(vm["cell-factor"].as<double>(), "--cell-factor", 0.1, 16, false);
 
   check_visual_outputs(o);
@@ -284,6 +296,7 @@ std::string stats_help() {
          "  -a#, --crease-angle DEG   feature-edge angle [30]\n"
          "  --memory-limit SIZE       working-set budget [half of RAM]\n"
          "  --tmp-dir DIR             temporary files [$TMPDIR or /tmp]\n"
+         "  --progress bar|lines|none a bar on a terminal, a line per phase and per 10%, or none\n"
          "  --no-progress             no progress bar\n"
          "\n"
          "Example:\n"
@@ -300,6 +313,7 @@ StatsArgs parse_stats(const std::vector<std::string>& args) {
     ("memory-limit", po::value<std::string>(), "")
     ("tmp-dir", po::value<std::string>(), "")
     ("no-progress", "")
+    ("progress", po::value<std::string>(), "")
     ("file", po::value<std::vector<std::string>>(), "");
   // clang-format on
   po::positional_options_description pos;
@@ -322,6 +336,7 @@ StatsArgs parse_stats(const std::vector<std::string>& args) {
   }
   if (vm.count("tmp-dir")) s.tmp_dir = vm["tmp-dir"].as<std::string>();
   s.progress = !vm.count("no-progress");
+  if (vm.count("progress")) progress_mode(vm["progress"].as<std::string>(), s.progress, s.progress_lines);
   return s;
 }
 
@@ -350,7 +365,7 @@ std::string query_help() {
          "  --json PATH                       numbers as JSON (- = stdout)\n"
          "  --partial                         answer for the committed part of an unfinished run\n"
          "  --mesh PATH                       the pivot, if it moved since the run\n"
-         "  --memory-limit SIZE, --tmp-dir DIR, --no-progress\n"
+         "  --memory-limit SIZE, --tmp-dir DIR, --progress bar|lines|none, --no-progress\n"
          "\n"
          "Examples:\n"
          "  metro query run.h5 summary --json -\n"
@@ -429,6 +444,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       q.tmp_dir = need(i, a);
     } else if (a == "--no-progress") {
       q.progress = false;
+    } else if (a == "--progress") {
+      progress_mode(need(i, a), q.progress, q.progress_lines);
     } else if (a.size() > 1 && a[0] == '-' && !(pos.size() == 2 && pos[1] == "above")) {
       throw UsageError("unrecognised option '" + a + "' (see metro query --help)");
     } else {

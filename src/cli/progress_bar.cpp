@@ -41,8 +41,10 @@ long rss_mb() {
 }
 }  // namespace
 
-ProgressBar::ProgressBar(bool enabled)
-    : active_(enabled && ::isatty(STDERR_FILENO)), log_(std::getenv("METRO_PROGRESS_LOG") != nullptr) {
+ProgressBar::ProgressBar(bool enabled, bool lines)
+    : active_(enabled && !lines && ::isatty(STDERR_FILENO)),
+      lines_(enabled && lines),
+      log_(std::getenv("METRO_PROGRESS_LOG") != nullptr) {
   origin_ = std::chrono::steady_clock::now();
   if (const char* hook = std::getenv("METRO_TEST_SIGNAL")) {
     std::istringstream in(hook);
@@ -68,12 +70,37 @@ void ProgressBar::begin(const std::string& phase, std::uint64_t total, const cha
   total_ = total;
   unit_ = unit;
   done_ = 0;
+  tenths_ = 0;
   start_ = last_ = std::chrono::steady_clock::now();
+  if (lines_) line(nullptr);
+}
+
+// A line of the lines mode: "metro: [  12.3 s] PHASE" at the start, then
+// "metro: [  14.0 s] PHASE: 30% (1.2M faces), 4.1 s left".
+void ProgressBar::line(const char* what) const {
+  const auto now = std::chrono::steady_clock::now();
+  const double t = std::chrono::duration<double>(now - origin_).count();
+  std::string text = phase_;
+  if (what) text += std::string(": ") + what;
+  std::fprintf(stderr, "metro: [%7.1f s] %s\n", t, text.c_str());
+  std::fflush(stderr);
 }
 
 void ProgressBar::update(std::uint64_t done) {
   done_ = done;
   if (test_signal_ && phase_.find(test_phase_) != std::string::npos && ++test_updates_ == test_count_) std::raise(test_signal_);
+  if (lines_ && total_ > 0) {
+    const int tenths = static_cast<int>(std::min<std::uint64_t>(10, 10 * std::min(done_, total_) / total_));
+    if (tenths > tenths_ && tenths < 10) {
+      tenths_ = tenths;
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      const double rate = secs > 0 ? static_cast<double>(done_) / secs : 0;
+      const double left = rate > 0 ? static_cast<double>(total_ - std::min(done_, total_)) / rate : 0;
+      const std::string what = std::to_string(10 * tenths) + "% (" + human(static_cast<double>(done_)) + " " + unit_ +
+                               "), " + clock_text(left) + " left";
+      line(what.c_str());
+    }
+  }
   if (!active_) return;
   auto now = std::chrono::steady_clock::now();
   if (now - last_ < std::chrono::milliseconds(100)) return;

@@ -1,6 +1,8 @@
 #pragma once
 // The terminal progress bar: phase, percent, rate and time left, redrawn at most ten
-// times a second on stderr, and only when stderr is a terminal. With the environment
+// times a second on stderr, and only when stderr is a terminal. In lines mode (--progress
+// lines) it is instead a line on stderr at each phase's start and at each tenth of it,
+// with the elapsed time and the time left, whatever stderr is: for batch logs. With the environment
 // variable METRO_PROGRESS_LOG set, each phase is also logged as a line with the elapsed
 // time and the resident set size, whatever stderr is (docs/cli.md).
 //
@@ -21,7 +23,7 @@ class ProgressBar final : public Progress {
 public:
   // enabled: the user did not ask --no-progress; the bar still stays silent unless
   // stderr is a terminal.
-  explicit ProgressBar(bool enabled);
+  explicit ProgressBar(bool enabled, bool lines = false);
   ~ProgressBar() override;
   void begin(const std::string& phase, std::uint64_t total, const char* unit) override;
   void update(std::uint64_t done) override;
@@ -30,7 +32,10 @@ public:
 
 private:
   void draw(bool final);
+  void line(const char* what) const;
   bool active_;
+  bool lines_;   // --progress lines
+  int tenths_ = 0;  // of the phase, already printed (lines)
   bool log_;  // METRO_PROGRESS_LOG: a line per phase with time and resident set (any stderr)
   std::chrono::steady_clock::time_point origin_;
   std::string phase_;

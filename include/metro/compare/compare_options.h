@@ -40,6 +40,7 @@ struct CompareOptions {
   SignFrom sign_from = SignFrom::pivot;  // --sign-from
   std::string tmp_dir;                   // --tmp-dir
   bool progress = true;                  // --no-progress turns the bar off
+  bool progress_lines = false;           // --progress lines: a line per phase and per 10%
   double cell_factor = 2.0;              // --cell-factor: grid cell = factor x mean edge (tuning)
   bool check_groups = false;             // tests: every group answer rechecked by its own query
 
