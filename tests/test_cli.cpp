@@ -19,11 +19,16 @@ namespace {
 TEST(Cli, HelpListsEveryOptionWithAnExample) {
   RunResult r = run_metro("--help");
   EXPECT_EQ(r.code, 0);
-  for (const char* opt : {"-l#", "--step", "-n#", "--samples", "-r", "--montecarlo", "-s", "--symmetric", "-a#",
-                          "--crease-angle", "-e#", "--max-error", "-b", "--texture", "-bs", "--signed-texture", "-t",
-                          "--text-only", "-q", "--quiet", "-v", "--verbose", "-o", "--output", "--resume",
-                          "--memory-limit", "--threads", "--seed", "--verify", "--json", "--color", "-h", "--help",
-                          "--version", "--sign-from", "--tmp-dir", "--progress", "Example"})
+  for (const char* opt : {"-l#",        "--step",         "-n#",         "--samples",
+                          "-r",         "--montecarlo",   "-s",          "--symmetric",
+                          "-a#",        "--crease-angle", "-e#",         "--max-error",
+                          "-b",         "--texture",      "-bs",         "--signed-texture",
+                          "-t",         "--text-only",    "-q",          "--quiet",
+                          "-v",         "--verbose",      "-o",          "--output",
+                          "--resume",   "--memory-limit", "--threads",   "--seed",
+                          "--verify",   "--json",         "--color",     "-h",
+                          "--help",     "--version",      "--sign-from", "--tmp-dir",
+                          "--progress", "Example"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   EXPECT_EQ(run_metro("stats --help").code, 0);
   EXPECT_NE(run_metro("query --help").out.find("histogram"), std::string::npos);
@@ -37,9 +42,9 @@ TEST(Cli, VersionNamesTheLibraries) {
 }
 
 TEST(Cli, UsageErrorsExitOneWithOneLine) {
-  for (const char* args : {"a.ply", "a.ply b.ply -x", "a.ply b.ply -l0", "a.ply b.ply --threads 0", "stats",
-                           "stats a b", "query", "query r.h5 frobnicate", "a.ply b.ply --progress sometimes",
-                           "query r.h5 summary --progress"}) {
+  for (const char* args :
+       {"a.ply", "a.ply b.ply -x", "a.ply b.ply -l0", "a.ply b.ply --threads 0", "stats", "stats a b", "query",
+        "query r.h5 frobnicate", "a.ply b.ply --progress sometimes", "query r.h5 summary --progress"}) {
     RunResult r = run_metro(args);
     EXPECT_EQ(r.code, 1) << args;
     EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+\n"))) << args << ": " << r.err;
@@ -50,7 +55,8 @@ TEST(Cli, UsageErrorsExitOneWithOneLine) {
 // tenth of it (never the same tenth twice), for batch logs; the report is unchanged.
 TEST(Cli, ProgressLinesForBatchLogs) {
   Scratch s;
-  const std::string a = s.write("a.ply", ply_ascii(grid(60, 60))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string a = s.write("a.ply", ply_ascii(grid(60, 60))),
+                    b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
   const RunResult plain = run_metro(a + " " + b + " -q -s");
   const RunResult r = run_metro(a + " " + b + " -q -s --progress lines");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -68,9 +74,11 @@ TEST(Cli, ProgressLinesForBatchLogs) {
     EXPECT_TRUE(mesh.insert(what).second) << "twice: " << what;
     seen.insert(what);
   }
-  for (const char* phase : {"reading " , "forward: sampling", "backward: sampling", "forward: vertices"})
-    EXPECT_TRUE(std::any_of(seen.begin(), seen.end(), [&](const std::string& w) { return w.find(phase) == 0; })) << phase;
-  EXPECT_TRUE(std::any_of(seen.begin(), seen.end(), [](const std::string& w) { return w.find("% (") != std::string::npos; }));
+  for (const char* phase : {"reading ", "forward: sampling", "backward: sampling", "forward: vertices"})
+    EXPECT_TRUE(std::any_of(seen.begin(), seen.end(), [&](const std::string& w) { return w.find(phase) == 0; }))
+        << phase;
+  EXPECT_TRUE(
+      std::any_of(seen.begin(), seen.end(), [](const std::string& w) { return w.find("% (") != std::string::npos; }));
   EXPECT_GT(lines, 8);
   EXPECT_EQ(run_metro("stats " + a + " --progress lines").code, 0);
 }

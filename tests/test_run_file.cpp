@@ -341,7 +341,8 @@ TEST(RunFile, DigestsAndCountersProveTheFile) {
   const EditCase cases[] = {
       {"a sample", [](const std::string& p) { edit_value(p, "/forward/samples/distance", 3, 0, 0.125); },
        " region --box -1 -1 -1 2 2 2", "chunk 0: its rows do not match its digest"},
-      {"an accumulator", [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/chunks/accumulator", 0, 2, 12345); },
+      {"an accumulator",
+       [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/chunks/accumulator", 0, 2, 12345); },
        " summary", "chunk 0: its row of the chunk table does not match its digest"},
       {"the sample counter", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/state", 3, 0, 17); },
        " summary", "the commit marker counts 17 samples"},
@@ -370,7 +371,8 @@ TEST(RunFile, DigestsAndCountersProveTheFile) {
 // area, or a byte of the stored report is exit 2 naming it, from the query that reads it.
 TEST(RunFile, FinishDigestsProveTheFile) {
   Scratch s;
-  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))), b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
+  const std::string a = s.write("a.ply", ply_ascii(grid(6, 6))),
+                    b = s.write("b.ply", ply_ascii(grid(5, 5, 0.05, true)));
   const std::string good = s.path("good.h5");
   ASSERT_EQ(run_metro(a + " " + b + " -q -t -o " + good).code, 0);
   for (const char* q : {" summary", " above 0 --possible"}) ASSERT_EQ(run_metro("query " + good + q).code, 0) << q;
@@ -380,16 +382,17 @@ TEST(RunFile, FinishDigestsProveTheFile) {
        " above 0 --possible", "forward: faces 0 to 71 do not match their digest"},
       {"a face's maximum", [](const std::string& p) { edit_value(p, "/forward/faces/max", 0, 0, 0.25); },
        " above 0 --possible", "forward: faces 0 to 71 do not match their digest"},
-      {"a histogram count", [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/histogram/counts", 3, 0, 99); },
-       " summary", "forward: the histogram does not match its digest"},
-      {"a percentile", [](const std::string& p) { edit_value(p, "/forward/percentiles", 1, 0, 0.01); },
-       " summary", "forward: percentiles does not match its digest"},
+      {"a histogram count",
+       [](const std::string& p) { edit_value<std::int64_t>(p, "/forward/histogram/counts", 3, 0, 99); }, " summary",
+       "forward: the histogram does not match its digest"},
+      {"a percentile", [](const std::string& p) { edit_value(p, "/forward/percentiles", 1, 0, 0.01); }, " summary",
+       "forward: percentiles does not match its digest"},
       {"the vertices' maximum", [](const std::string& p) { edit_value(p, "/forward/vertices", 1, 0, 0.75); },
        " summary", "forward: vertices does not match its digest"},
-      {"verify", [](const std::string& p) { edit_value(p, "/forward/verify", 0, 0, 5.0); },
-       " summary", "forward: verify does not match its digest"},
-      {"small faces", [](const std::string& p) { edit_value(p, "/forward/small_faces", 0, 0, 0.5); },
-       " summary", "forward: small_faces does not match its digest"},
+      {"verify", [](const std::string& p) { edit_value(p, "/forward/verify", 0, 0, 5.0); }, " summary",
+       "forward: verify does not match its digest"},
+      {"small faces", [](const std::string& p) { edit_value(p, "/forward/small_faces", 0, 0, 0.5); }, " summary",
+       "forward: small_faces does not match its digest"},
       {"the report", [](const std::string& p) { edit_value<std::int64_t>(p, "/run/report_digest", 0, 0, 1); },
        " summary", "/run/report does not match its digest"},
   };

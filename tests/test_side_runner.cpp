@@ -244,7 +244,8 @@ TEST(SideRunner, VerticesSkippedOnlyBelowTheMaxima) {
   const IngestResult b = ingest_mesh(s.write("plane.ply", ply_float(triangulated(grid(1, 1)))), io, s.dir());
   const auto index = make_memory_index(*b.store);
   for (std::size_t memory : {std::size_t(1) << 30, std::size_t(0)}) {
-    const VertexMaxima m = evaluate_vertices(*a.store, a.stats.bbox, *index, SignFrom::pivot, 0.1, memory, s.dir(), Control(), "t");
+    const VertexMaxima m =
+        evaluate_vertices(*a.store, a.stats.bbox, *index, SignFrom::pivot, 0.1, memory, s.dir(), Control(), "t");
     EXPECT_EQ(m.evaluated, 81u * 81u);
     EXPECT_EQ(m.max[SideAccumulator::negative], top) << memory;
     EXPECT_EQ(m.max[SideAccumulator::positive], bottom) << memory;

@@ -296,8 +296,9 @@ void for_faces_above(const RunFile& run, Side side, double threshold, bool possi
 }
 }  // namespace
 
-std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
-                                       std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible,
+                                       const std::string& mesh, std::size_t memory, const std::string& tmp_dir,
+                                       const Control& ctl) {
   if (!run.side_done(side))
     throw UsageError(std::string("--regions needs the ") + side_name(side) + " side done (resume the run first)");
   std::vector<std::uint64_t> selected;
@@ -400,7 +401,8 @@ std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double thr
     reg.area = area[g].value();
     reg.lo = boxes[g].lo;
     reg.hi = boxes[g].hi;
-    reg.centroid = reg.area > 0 ? Vec3{cx[g].value(), cy[g].value(), cz[g].value()} / reg.area : (reg.lo + reg.hi) * 0.5;
+    reg.centroid =
+        reg.area > 0 ? Vec3{cx[g].value(), cy[g].value(), cz[g].value()} / reg.area : (reg.lo + reg.hi) * 0.5;
   }
   std::sort(regions.begin(), regions.end(), [](const ErrorRegion& a, const ErrorRegion& b) {
     return a.max != b.max ? a.max > b.max : a.first_face < b.first_face;

@@ -149,8 +149,8 @@ void print_regions(const std::vector<ErrorRegion>& regions) {
     const ErrorRegion& r = regions[i];
     const Vec3 d = r.hi - r.lo;
     std::printf("%6zu %9llu %12.6g %12.6g  (%-11.6g %-11.6g %-11.6g) %.3g x %.3g x %.3g\n", i + 1,
-                static_cast<unsigned long long>(r.faces), r.area, r.max, r.centroid.x, r.centroid.y, r.centroid.z, d.x, d.y,
-                d.z);
+                static_cast<unsigned long long>(r.faces), r.area, r.max, r.centroid.x, r.centroid.y, r.centroid.z, d.x,
+                d.y, d.z);
   }
   if (regions.size() > shown) std::printf("... and %zu more (all of them with --json)\n", regions.size() - shown);
 }
@@ -160,11 +160,13 @@ int ask_above(Query& x) {
   const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
   const auto memory = static_cast<std::size_t>(x.memory / 4);
   AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control);
-  const std::string pivot = !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
+  const std::string pivot =
+      !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
   std::vector<ErrorRegion> regions;
   if (q.regions) regions = query_regions(*x.run, x.side, q.threshold, q.possible, pivot, memory, q.tmp_dir, x.control);
   x.bar.end();
-  if (!q.out.empty()) write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control);
+  if (!q.out.empty())
+    write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control);
   if (!q.json.empty()) {
     std::string json;
     JsonWriter j(json, 0);

@@ -474,7 +474,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
                          std::to_string(q.box[k]) + " > " + std::to_string(q.box[k + 3]) + ")");
     }
   }
-  if (q.regions && q.what != "above") throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
+  if (q.regions && q.what != "above")
+    throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
   if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
   (void)have_threshold;
   return q;

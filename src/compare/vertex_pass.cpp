@@ -174,8 +174,10 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
             t.normals.push_back(normals[k]);
           }
       } else {
-        t.points.assign(points.begin() + static_cast<std::ptrdiff_t>(b0), points.begin() + static_cast<std::ptrdiff_t>(b0 + m));
-        t.normals.assign(normals.begin() + static_cast<std::ptrdiff_t>(b0), normals.begin() + static_cast<std::ptrdiff_t>(b0 + m));
+        t.points.assign(points.begin() + static_cast<std::ptrdiff_t>(b0),
+                        points.begin() + static_cast<std::ptrdiff_t>(b0 + m));
+        t.normals.assign(normals.begin() + static_cast<std::ptrdiff_t>(b0),
+                         normals.begin() + static_cast<std::ptrdiff_t>(b0 + m));
       }
       const std::size_t left = t.points.size();
       if (left == 0) continue;

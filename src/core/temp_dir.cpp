@@ -80,7 +80,9 @@ std::uint64_t scratch_peak_bytes() {
   return meter().peak;
 }
 
-void scratch_note(const std::string& path) { meter().set(path, file_size(path)); }
+void scratch_note(const std::string& path) {
+  meter().set(path, file_size(path));
+}
 
 std::string absolute_path(const std::string& path) {
   if (path.empty() || path == "-") return path;

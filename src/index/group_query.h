@@ -306,12 +306,13 @@ void settle_random_bins(EngineState& es, const Triangle& t, std::uint32_t s0, st
 
 // The signed errors of a block's samples, in coherent groups: consecutive faces (the store
 // is in Morton order, so they are neighbours) merged while their samples fit in a box of
-// side `merge` (`merge_most` while the group has fewer than kGroupFull samples), and faces larger than a tile cut into tiles of their lattice. Each group
-// goes to settle(group, frame, planar, finish) (the index's: bins, else settle_group),
-// which calls finish(k, hit) once for every sample k of it.
+// side `merge` (`merge_most` while the group has fewer than kGroupFull samples), and
+// faces larger than a tile cut into tiles of their lattice. Each group goes to
+// settle(group, frame, planar, finish) (the index's: bins, else settle_group), which calls
+// finish(k, hit) once for every sample k of it.
 template <class Index, class Settle>
-void settle_block(const Index& index, EngineState& es, const SampleBlockView& b, SignFrom sign, double tile, double merge,
-                  double merge_most, double* error, NearestHit* hits, Settle&& settle) {
+void settle_block(const Index& index, EngineState& es, const SampleBlockView& b, SignFrom sign, double tile,
+                  double merge, double merge_most, double* error, NearestHit* hits, Settle&& settle) {
   es.samples = b.samples;
   const std::uint32_t* fb = b.face_begin;
   std::uint32_t face = 0;  // of the sample being finished (samples of a group may span faces)

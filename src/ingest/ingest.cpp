@@ -390,7 +390,8 @@ private:
                            FaceRecords<T>& out, FaceSums& sums) {
     const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
     Vec3 p[3];
-    for (int k = 0; k < 3; ++k) p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+    for (int k = 0; k < 3; ++k)
+      p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
     const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
     const double c_len = norm(c);
     sums.area2.add(c_len);
@@ -446,7 +447,8 @@ private:
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
         FaceSums& local = sums.local();
         for (std::size_t i = b.begin(); i < b.end(); ++i)
-          face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr, out[i], local);
+          face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr,
+                          out[i], local);
       });
       for (std::size_t i = 0; i < m; ++i) {
         if (out[i].stars)
@@ -526,7 +528,8 @@ private:
         const Use& a = uses[i];
         const Use& b = uses[i + 1];
         const bool same = a.out == b.out;
-        out.pairs.push_back({std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
+        out.pairs.push_back(
+            {std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
         double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
         double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
         if (la > 0 && lb > 0) {

@@ -62,10 +62,13 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
         d("the second mesh's size", std::to_string(size_b), std::to_string(o.size_b)),
         d("the first mesh's modification time", std::to_string(mtime_a), std::to_string(o.mtime_a)),
         d("the second mesh's modification time", std::to_string(mtime_b), std::to_string(o.mtime_b)),
-        d("the step", num(step), num(o.step)), d("the sample count", std::to_string(samples), std::to_string(o.samples)),
-        d("the sampling", montecarlo ? "montecarlo" : "scan conversion", o.montecarlo ? "montecarlo" : "scan conversion"),
-        d("-s", symmetric ? "on" : "off", o.symmetric ? "on" : "off"), d("the seed", std::to_string(seed), std::to_string(o.seed)),
-        d("--sign-from", sign_from, o.sign_from), d("the crease angle", num(crease_angle), num(o.crease_angle)),
+        d("the step", num(step), num(o.step)),
+        d("the sample count", std::to_string(samples), std::to_string(o.samples)),
+        d("the sampling", montecarlo ? "montecarlo" : "scan conversion",
+          o.montecarlo ? "montecarlo" : "scan conversion"),
+        d("-s", symmetric ? "on" : "off", o.symmetric ? "on" : "off"),
+        d("the seed", std::to_string(seed), std::to_string(o.seed)), d("--sign-from", sign_from, o.sign_from),
+        d("the crease angle", num(crease_angle), num(o.crease_angle)),
         d("--verify", std::to_string(verify), std::to_string(o.verify)),
         d("the bound tolerance", bounds() ? num(bound_tolerance) : "none (--no-bounds)",
           o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)")}) {
@@ -84,8 +87,9 @@ RunFile::~RunFile() {
   // left it (a resume clears its open-for-writing flags).
   for (auto& sd : impl_->side) {
     for (auto& d : sd.ds) d.abandon();
-    for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.faces_upper, &sd.hist_counts,
-                  &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices, &sd.percentiles, &sd.digests, &sd.faces_digest})
+    for (Id* d : {&sd.group, &sd.faces_sum, &sd.faces_weight, &sd.faces_max, &sd.faces_count, &sd.faces_upper,
+                  &sd.hist_counts, &sd.hist_area, &sd.hist_edges, &sd.verify, &sd.small_faces, &sd.vertices,
+                  &sd.percentiles, &sd.digests, &sd.faces_digest})
       d->abandon();
   }
   impl_->state_ds.abandon();
@@ -189,7 +193,8 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
       create_fixed(file, part, base + "/percentiles", H5T_IEEE_F64LE, default_percentiles().size());
       create_fixed(file, part, base + "/digests", H5T_STD_U64LE, kFinishDigests);
-      create_fixed(file, part, base + "/faces/digest", H5T_STD_U64LE, std::max<hsize_t>(1, (faces + kRunRowBlock - 1) / kRunRowBlock));
+      create_fixed(file, part, base + "/faces/digest", H5T_STD_U64LE,
+                   std::max<hsize_t>(1, (faces + kRunRowBlock - 1) / kRunRowBlock));
       {
         Id v(H5Dopen2(file, (base + "/vertices").c_str(), H5P_DEFAULT));
         const double none[4] = {-1, -1, -1, -1};  // not evaluated yet
@@ -430,7 +435,8 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
       digests.push_back(faces_block_digest(s, first / block, n, sum.data(), weight.data(), mx.data(), count.data(),
                                            with_upper ? upper.data() : nullptr));
     }
-    if (m.side[s].faces_digest.valid()) m.write_rows(m.side[s].faces_digest, H5T_NATIVE_UINT64, 0, digests.size(), 0, digests.data());
+    if (m.side[s].faces_digest.valid())
+      m.write_rows(m.side[s].faces_digest, H5T_NATIVE_UINT64, 0, digests.size(), 0, digests.data());
   }
   // The histogram of |e| over [0, max].
   {
@@ -466,7 +472,8 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
   const std::vector<double> pv = percentiles(side_of(s), ps, memory);
   if (m.side[s].percentiles.valid())
     check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
-  m.write_finish_digest(s, fd_percentiles, digest_bytes(finish_seed(s, fd_percentiles), pv.data(), pv.size() * sizeof(double)));
+  m.write_finish_digest(s, fd_percentiles,
+                        digest_bytes(finish_seed(s, fd_percentiles), pv.data(), pv.size() * sizeof(double)));
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
   check(H5Dwrite(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
   m.write_finish_digest(s, fd_verify, digest_bytes(finish_seed(s, fd_verify), v, sizeof v));

@@ -213,8 +213,9 @@ inline std::uint64_t finish_seed(int side, std::uint64_t what) {
 }
 // Faces [block x kRunRowBlock, + n) of the per-face columns, in face order (upper null
 // without bounds).
-inline std::uint64_t faces_block_digest(int side, std::uint64_t block, std::size_t n, const double* sum, const double* weight,
-                                        const double* max, const std::uint32_t* count, const double* upper) {
+inline std::uint64_t faces_block_digest(int side, std::uint64_t block, std::size_t n, const double* sum,
+                                        const double* weight, const double* max, const std::uint32_t* count,
+                                        const double* upper) {
   std::uint64_t h = finish_seed(side, (std::uint64_t(1) << 32) + block);
   h = digest_bytes(h, sum, n * sizeof(double));
   h = digest_bytes(h, weight, n * sizeof(double));
@@ -535,7 +536,8 @@ struct RunFile::Impl {
   // ---- the finish's digests (since 0.5) ----
   // Writes entry `what` of side s's digests.
   void write_finish_digest(int s, int what, std::uint64_t d) {
-    if (side[s].digests.valid()) write_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
+    if (side[s].digests.valid())
+      write_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
   }
   // Entry `what` against the digest of `data` (n bytes) just read: damage if they differ.
   void check_finish_digest(int s, int what, const void* data, std::size_t n, const char* name) const {

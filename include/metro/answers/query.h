@@ -75,8 +75,9 @@ struct ErrorRegion {
   double max = 0;
   std::uint64_t first_face = 0;  // its lowest face id
 };
-std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
-                                       std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
+std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible,
+                                       const std::string& mesh, std::size_t memory, const std::string& tmp_dir,
+                                       const Control& ctl = Control());
 
 // Writes those faces of the pivot `mesh` as a PLY (all the pivot's vertices, the selected
 // faces).

@@ -45,8 +45,8 @@ struct CompareResult {
   std::vector<std::string> warnings;
   double seconds = 0;       // the whole run
   double read_seconds = 0;  // ingest of both meshes
-  IngestTiming ingest_a, ingest_b;          // their stages
-  std::uint64_t scratch_peak_bytes = 0;     // the temporary files' largest total
+  IngestTiming ingest_a, ingest_b;       // their stages
+  std::uint64_t scratch_peak_bytes = 0;  // the temporary files' largest total
   std::uint64_t memory_limit = 0;
   unsigned threads = 1;
 
