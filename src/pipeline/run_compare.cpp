@@ -408,7 +408,7 @@ private:
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, &sink);
-      res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path());
+      res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
     } else {
       res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, nullptr);
     }

@@ -382,7 +382,7 @@ struct FaceAgg {
 
 LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyResult>& verify,
                                          const std::optional<SmallFaces>& small, std::size_t memory,
-                                         const std::string& tmp_dir) {
+                                         const std::string& tmp_dir, const Control& ctl) {
   const int s = static_cast<int>(side);
   Impl& m = *impl_;
   struct Guard {
@@ -398,6 +398,7 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     TempDir tmp(tmp_dir, "metro-faces");
     ExternalSorter<FaceAgg> sorter(memory, tmp, "faces");
     const auto total = static_cast<std::uint64_t>(m.state[st_aggregates + s]);
+    ctl.begin(std::string(side_name(s)) + ": the faces' table", total + m.side[s].faces, "rows");
     std::vector<std::uint64_t> face(block);
     std::vector<double> sum(block), weight(block), mx(block), upper(block);
     std::vector<std::uint32_t> count(block);
@@ -405,6 +406,7 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
       read_chunk_faces(side, first, n, face, sum, weight, mx, count, upper);
       for (std::size_t i = 0; i < n; ++i) sorter.push({face[i], sum[i], weight[i], mx[i], upper[i], count[i]});
+      ctl.update(first + n);
     }
     sorter.finish();
     const std::uint64_t faces = m.side[s].faces;
@@ -434,7 +436,9 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
       if (with_upper) m.write_rows(m.side[s].faces_upper, H5T_NATIVE_DOUBLE, first, n, 0, upper.data());
       digests.push_back(faces_block_digest(s, first / block, n, sum.data(), weight.data(), mx.data(), count.data(),
                                            with_upper ? upper.data() : nullptr));
+      ctl.update(total + first + n);
     }
+    ctl.end();
     if (m.side[s].faces_digest.valid())
       m.write_rows(m.side[s].faces_digest, H5T_NATIVE_UINT64, 0, digests.size(), 0, digests.data());
   }
@@ -446,6 +450,7 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     const std::uint64_t total = samples(side_of(s));
     SampleColumns b;
     const HistogramBinning binning(0.0, top, kHistogramBins);
+    ctl.begin(std::string(side_name(s)) + ": histogram", total, "samples");
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
       read_samples(side_of(s), first, n, b, Column::distance | Column::weight);
@@ -454,7 +459,9 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
         ++counts[k];
         area[k].add(b.weight[i]);
       }
+      ctl.update(first + n);
     }
+    ctl.end();
     std::vector<double> a(kHistogramBins), edges(kHistogramBins + 1);
     for (unsigned k = 0; k < kHistogramBins; ++k) a[k] = area[k].value();
     for (unsigned k = 0; k <= kHistogramBins; ++k) edges[k] = binning.edge(k);
@@ -469,7 +476,9 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
   }
   // The percentiles of |e|.
   const std::vector<PercentileSpec> ps = default_percentiles();
+  ctl.begin(std::string(side_name(s)) + ": percentiles", 0, "");
   const std::vector<double> pv = percentiles(side_of(s), ps, memory);
+  ctl.end();
   if (m.side[s].percentiles.valid())
     check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
   m.write_finish_digest(s, fd_percentiles,

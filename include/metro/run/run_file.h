@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "metro/accumulate/histogram.h"
+#include "metro/core/control.h"
 #include "metro/accumulate/percentiles.h"
 #include "metro/accumulate/side_stats.h"
 #include "metro/core/side.h"
@@ -125,9 +126,12 @@ public:
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
   // the chunks' rows within `memory` bytes), the histogram, the percentiles, the verify
   // result and the small faces' figures (the vertices were stored before the chunks:
-  // store_vertices); marks the side done. Returns the side's default percentiles.
+  // store_vertices); marks the side done. Returns the side's default percentiles. Its
+  // three passes are phases of `ctl`'s progress (never cancelled: the finish is short
+  // against the side, and a resume would do it again).
   LabelledPercentiles finish_side(Side side, const std::optional<VerifyResult>& verify,
-                                  const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir);
+                                  const std::optional<SmallFaces>& small, std::size_t memory, const std::string& tmp_dir,
+                                  const Control& ctl = Control());
   // Marks the run complete and stores the report (JSON without timing).
   void finish(const std::string& report_json);
   bool side_done(Side side) const;
