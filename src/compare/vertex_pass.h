@@ -20,8 +20,10 @@ namespace metro {
 // positions (within `memory` bytes, spilling to `tmp`). Each vertex's pseudo-normal is
 // the sum, over its corners in store order (the face's place, then the corner), of the
 // corner's angle times its face's unit normal: the same bits either way. The vertices are
-// then located in blocks of consecutive ones, through the index's engine, on all threads. `box` is the pivot's
-// bounding box (the Morton keys' frame). Deterministic: maxima and a count.
+// then located in blocks of consecutive ones, through the index's engine, on all threads,
+// but for those that one face proves below the thread's maxima of both signs (only the
+// maxima are wanted: the same bits). `box` is the pivot's bounding box (the Morton keys'
+// frame). Deterministic: maxima and a count.
 VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
                                double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what);
 
