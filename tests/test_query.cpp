@@ -273,7 +273,7 @@ TEST(Regions, TwoBumpsAreTwoRegionsWorstFirst) {
     const auto rf = RunFile::open_read(run);
     const double E = 0.005;
     const AboveResult above = query_above(*rf, Side::forward, E, false, ~std::uint64_t(0), 64 << 20, "");
-    const std::vector<ErrorRegion> regions = query_regions(*rf, Side::forward, E, false, a, 64 << 20, "");
+    const std::vector<ErrorRegion> regions = query_regions(*rf, Side::forward, above.face_ids, a, 64 << 20, "");
     ASSERT_EQ(regions.size(), 2u);
     EXPECT_EQ(regions[0].faces + regions[1].faces, above.faces);
     EXPECT_GT(regions[0].max, regions[1].max);

@@ -11,6 +11,7 @@
 #include "metro/accumulate/exact_sum.h"
 #include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
+#include "metro/ingest/union_find.h"
 #include "metro/core/json.h"
 #include "metro/io/mesh_reader.h"
 #include "io/png_writer.h"
@@ -296,14 +297,11 @@ void for_faces_above(const RunFile& run, Side side, double threshold, bool possi
 }
 }  // namespace
 
-std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible,
+std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, const std::vector<std::uint64_t>& selected,
                                        const std::string& mesh, std::size_t memory, const std::string& tmp_dir,
                                        const Control& ctl) {
   if (!run.side_done(side))
     throw UsageError(std::string("--regions needs the ") + side_name(side) + " side done (resume the run first)");
-  std::vector<std::uint64_t> selected;
-  for_faces_above(run, side, threshold, possible, memory, tmp_dir, ctl, nullptr, nullptr,
-                  [&](std::uint64_t f) { selected.push_back(f); });
   // The selected faces' corners, from the pivot mesh in file order.
   const std::size_t n = selected.size();
   std::vector<Triangle> tri(n);
@@ -340,29 +338,21 @@ std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double thr
       edges.push_back({p, q, static_cast<std::uint32_t>(i)});
     }
   std::sort(edges.begin(), edges.end());
-  std::vector<std::uint32_t> up(n);
-  for (std::size_t i = 0; i < n; ++i) up[i] = static_cast<std::uint32_t>(i);
-  auto find = [&](std::uint32_t x) {
-    while (up[x] != x) x = up[x] = up[up[x]];
-    return x;
-  };
+  UnionFind joined(n, memory, tmp, "regions");  // (roots: each region's lowest face)
   for (std::size_t e = 1; e < edges.size(); ++e)
-    if (edges[e].same(edges[e - 1])) {
-      const std::uint32_t a = find(edges[e].face), b = find(edges[e - 1].face);
-      if (a != b) up[std::max(a, b)] = std::min(a, b);
-    }
+    if (edges[e].same(edges[e - 1])) joined.unite(edges[e].face, edges[e - 1].face);
   // Each face's largest error, from faces/max.
   std::vector<double> face_max(n, 0.0);
   {
     std::vector<double> sum, weight, mx;
     std::vector<std::uint32_t> count;
-    const RunSummary rs = run.summary();
-    const std::uint64_t faces = side == Side::forward ? rs.a.faces : rs.b.faces;
     for (std::size_t i = 0; i < n;) {
+      // A block's rows up to its last selected face.
       const std::uint64_t first = selected[i] / kBlock * kBlock;
-      const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, faces - first));
-      run.read_faces(side, first, k, sum, weight, mx, count);
-      for (; i < n && selected[i] < first + k; ++i) face_max[i] = mx[static_cast<std::size_t>(selected[i] - first)];
+      std::size_t j = i;
+      while (j < n && selected[j] < first + kBlock) ++j;
+      run.read_faces(side, first, static_cast<std::size_t>(selected[j - 1] - first + 1), sum, weight, mx, count);
+      for (; i < j; ++i) face_max[i] = mx[static_cast<std::size_t>(selected[i] - first)];
       ctl.check();
     }
   }
@@ -372,7 +362,7 @@ std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double thr
   std::vector<ExactSum> area, cx, cy, cz;
   std::vector<Box3> boxes;
   for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t r = find(static_cast<std::uint32_t>(i));
+    const auto r = static_cast<std::size_t>(joined.find(i));
     if (region_of[r] < 0) {
       region_of[r] = static_cast<std::int64_t>(regions.size());
       regions.emplace_back();

@@ -157,13 +157,14 @@ void print_regions(const std::vector<ErrorRegion>& regions) {
 
 int ask_above(Query& x) {
   const QueryArgs& q = x.q;
-  const std::uint64_t max_ids = q.json.empty() ? 20 : ~std::uint64_t(0);
+  constexpr std::size_t kShown = 20;  // face ids in the text
+  const std::uint64_t max_ids = q.json.empty() && !q.regions ? kShown : ~std::uint64_t(0);
   const auto memory = static_cast<std::size_t>(x.memory / 4);
   AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control);
   const std::string pivot =
       !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
   std::vector<ErrorRegion> regions;
-  if (q.regions) regions = query_regions(*x.run, x.side, q.threshold, q.possible, pivot, memory, q.tmp_dir, x.control);
+  if (q.regions) regions = query_regions(*x.run, x.side, a.face_ids, pivot, memory, q.tmp_dir, x.control);
   x.bar.end();
   if (!q.out.empty())
     write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control);
@@ -212,8 +213,10 @@ int ask_above(Query& x) {
                 format_double(q.threshold).c_str(), faces);
   if (!a.face_ids.empty()) {
     std::string ids;
-    for (auto f : a.face_ids) ids += " " + std::to_string(f);
-    std::printf("faces:%s%s\n", ids.c_str(), a.faces > a.face_ids.size() ? " ..." : "");
+    // (All of them beside a JSON file, as that holds.)
+    const std::size_t shown = q.json.empty() ? std::min(a.face_ids.size(), kShown) : a.face_ids.size();
+    for (std::size_t i = 0; i < shown; ++i) ids += " " + std::to_string(a.face_ids[i]);
+    std::printf("faces:%s%s\n", ids.c_str(), a.faces > shown ? " ..." : "");
   }
   if (q.regions) print_regions(regions);
   if (!q.out.empty()) std::printf("wrote %s\n", q.out.c_str());

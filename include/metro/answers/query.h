@@ -62,12 +62,13 @@ struct AboveResult {
 };
 AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
                         std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
-// Those faces grouped into connected regions: faces that share an edge (two corners at the
-// same coordinates, so that a soup's faces join too) are in one region. Each region's
-// face count, area, area-weighted centroid, bounding box and largest error (the largest
-// faces/max of its faces: every |e| evaluated there), sorted by that, largest first (ties:
-// by the lowest face id). The pivot `mesh` is read once; memory is about 200 bytes a
-// selected face. UsageError for a side not done (faces/max is written when it is).
+// Faces of the pivot (sorted ids, such as query_above's face_ids) grouped into connected
+// regions: faces that share an edge (two corners at the same coordinates, so that a soup's
+// faces join too) are in one region. Each region's face count, area, area-weighted
+// centroid, bounding box and largest error (the largest faces/max of its faces: every |e|
+// evaluated there), sorted by that, largest first (ties: by the lowest face id). The pivot
+// `mesh` is read once; memory is about 200 bytes a face. UsageError for a side not done
+// (faces/max is written when it is).
 struct ErrorRegion {
   std::uint64_t faces = 0;
   double area = 0;
@@ -75,7 +76,7 @@ struct ErrorRegion {
   double max = 0;
   std::uint64_t first_face = 0;  // its lowest face id
 };
-std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, double threshold, bool possible,
+std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, const std::vector<std::uint64_t>& faces,
                                        const std::string& mesh, std::size_t memory, const std::string& tmp_dir,
                                        const Control& ctl = Control());
 
