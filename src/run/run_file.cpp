@@ -468,11 +468,7 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     check(H5Dwrite(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, a.data()), path_, "histogram");
     check(H5Dwrite(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), path_, "histogram");
-    std::vector<unsigned char> bytes;
-    append_bytes(bytes, counts);
-    append_bytes(bytes, a);
-    append_bytes(bytes, edges);
-    m.write_finish_digest(s, fd_histogram, digest_bytes(finish_seed(s, fd_histogram), bytes.data(), bytes.size()));
+    m.write_finish_digest(s, fd_histogram, histogram_digest(s, counts, a, edges));
   }
   // The percentiles of |e|.
   const std::vector<PercentileSpec> ps = default_percentiles();
@@ -481,15 +477,14 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
   ctl.end();
   if (m.side[s].percentiles.valid())
     check(H5Dwrite(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), path_, "percentiles");
-  m.write_finish_digest(s, fd_percentiles,
-                        digest_bytes(finish_seed(s, fd_percentiles), pv.data(), pv.size() * sizeof(double)));
+  m.write_finish_digest(s, fd_percentiles, finish_digest(s, fd_percentiles, pv.data(), pv.size() * sizeof(double)));
   const double v[2] = {verify ? static_cast<double>(verify->samples) : -1.0, verify ? verify->max_abs_diff : -1.0};
   check(H5Dwrite(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), path_, "verify");
-  m.write_finish_digest(s, fd_verify, digest_bytes(finish_seed(s, fd_verify), v, sizeof v));
+  m.write_finish_digest(s, fd_verify, finish_digest(s, fd_verify, v, sizeof v));
   if (m.side[s].small_faces.valid()) {
     const double f[2] = {small ? small->area : -1.0, small ? small->min_area : -1.0};
     check(H5Dwrite(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "small_faces");
-    m.write_finish_digest(s, fd_small_faces, digest_bytes(finish_seed(s, fd_small_faces), f, sizeof f));
+    m.write_finish_digest(s, fd_small_faces, finish_digest(s, fd_small_faces, f, sizeof f));
   }
   m.flush();
   m.state[st_side_done + s] = 1;
@@ -506,7 +501,7 @@ void RunFile::store_vertices(Side side, const VertexMaxima& v) {
   const double f[4] = {static_cast<double>(v.evaluated), v.max[0], v.max[1], v.max[2]};
   try {
     // The digest first: a run killed between the two finds the vertices not stored yet.
-    m.write_finish_digest(s, fd_vertices, digest_bytes(finish_seed(s, fd_vertices), f, sizeof f));
+    m.write_finish_digest(s, fd_vertices, finish_digest(s, fd_vertices, f, sizeof f));
     m.flush();
     check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
     m.flush();

@@ -223,10 +223,17 @@ inline std::uint64_t faces_block_digest(int side, std::uint64_t block, std::size
   h = digest_bytes(h, count, n * sizeof(std::uint32_t));
   return digest_bytes(h, upper, upper ? n * sizeof(double) : 0);
 }
-template <class T>
-inline void append_bytes(std::vector<unsigned char>& out, const std::vector<T>& v) {
-  const auto* b = reinterpret_cast<const unsigned char*>(v.data());
-  out.insert(out.end(), b, b + v.size() * sizeof(T));
+// Entry `what` of side s's digests: of the n bytes it holds.
+inline std::uint64_t finish_digest(int side, int what, const void* data, std::size_t n) {
+  return digest_bytes(finish_seed(side, static_cast<std::uint64_t>(what)), data, n);
+}
+// The histogram's entry: its counts, areas and edges, one after the other.
+inline std::uint64_t histogram_digest(int side, const std::vector<std::uint64_t>& counts, const std::vector<double>& area,
+                                      const std::vector<double>& edges) {
+  std::uint64_t h = finish_seed(side, fd_histogram);
+  h = digest_of(h, counts);
+  h = digest_of(h, area);
+  return digest_of(h, edges);
 }
 inline std::uint64_t report_digest(const std::string& report) {
   return digest_bytes(finish_seed(2, 0), report.data(), report.size());
@@ -539,13 +546,12 @@ struct RunFile::Impl {
     if (side[s].digests.valid())
       write_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
   }
-  // Entry `what` against the digest of `data` (n bytes) just read: damage if they differ.
-  void check_finish_digest(int s, int what, const void* data, std::size_t n, const char* name) const {
+  // Entry `what` against `d`, the digest of what was just read: damage if they differ.
+  void check_finish_digest(int s, int what, std::uint64_t d, const char* name) const {
     if (!side[s].digests.valid()) return;  // (run files before 0.5)
-    std::uint64_t d = 0;
-    read_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &d);
-    if (d != digest_bytes(finish_seed(s, static_cast<std::uint64_t>(what)), data, n))
-      damaged(std::string(side_name(s)) + ": " + name + " does not match its digest");
+    std::uint64_t stored = 0;
+    read_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &stored);
+    if (stored != d) damaged(std::string(side_name(s)) + ": " + name + " does not match its digest");
   }
   // Every block of faces/* holding rows [first, first + n) against its digest (once per
   // open file), when the side is done.

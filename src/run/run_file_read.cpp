@@ -264,7 +264,7 @@ std::optional<VertexMaxima> RunFile::stored_vertices(Side side) const {
   double f[4];
   impl_->read_ok(H5Dread(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "vertices");
   if (!(f[0] >= 0)) return std::nullopt;
-  m.check_finish_digest(s, fd_vertices, f, sizeof f, "vertices");
+  m.check_finish_digest(s, fd_vertices, finish_digest(s, fd_vertices, f, sizeof f), "vertices");
   VertexMaxima vm;
   vm.evaluated = m.count_of(f[0], "vertices");
   for (int k = 0; k < 3; ++k) vm.max[k] = f[k + 1];
@@ -293,13 +293,7 @@ Histogram RunFile::histogram(Side side) const {
   impl_->read_ok(H5Dread(m.side[s].hist_counts, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.counts.data()), "histogram");
   impl_->read_ok(H5Dread(m.side[s].hist_area, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, h.area.data()), "histogram");
   impl_->read_ok(H5Dread(m.side[s].hist_edges, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, edges.data()), "histogram");
-  if (side_done(side)) {
-    std::vector<unsigned char> bytes;
-    append_bytes(bytes, h.counts);
-    append_bytes(bytes, h.area);
-    append_bytes(bytes, edges);
-    m.check_finish_digest(s, fd_histogram, bytes.data(), bytes.size(), "the histogram");
-  }
+  if (side_done(side)) m.check_finish_digest(s, fd_histogram, histogram_digest(s, h.counts, h.area, edges), "the histogram");
   h.lo = edges.front();
   h.hi = edges.back();
   return h;
@@ -330,13 +324,13 @@ RunSummary RunFile::summary() const {
     if (r.side_done[s]) {
       double v[2];
       impl_->read_ok(H5Dread(m.side[s].verify, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), "verify");
-      m.check_finish_digest(s, fd_verify, v, sizeof v, "verify");
+      m.check_finish_digest(s, fd_verify, finish_digest(s, fd_verify, v, sizeof v), "verify");
       (void)histogram(side_of(s));  // (what outside scripts read: checked against its digest)
       if (v[0] >= 0) r.verify[s] = VerifyResult{m.count_of(v[0], "verify"), v[1]};
       if (m.side[s].small_faces.valid()) {
         double f[2];
         impl_->read_ok(H5Dread(m.side[s].small_faces, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), "small_faces");
-        m.check_finish_digest(s, fd_small_faces, f, sizeof f, "small_faces");
+        m.check_finish_digest(s, fd_small_faces, finish_digest(s, fd_small_faces, f, sizeof f), "small_faces");
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
       if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
@@ -344,7 +338,8 @@ RunSummary RunFile::summary() const {
         const std::vector<PercentileSpec> ps = default_percentiles();
         std::vector<double> pv(ps.size());
         impl_->read_ok(H5Dread(m.side[s].percentiles, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pv.data()), "percentiles");
-        m.check_finish_digest(s, fd_percentiles, pv.data(), pv.size() * sizeof(double), "percentiles");
+        m.check_finish_digest(s, fd_percentiles, finish_digest(s, fd_percentiles, pv.data(), pv.size() * sizeof(double)),
+                              "percentiles");
         r.percentiles[s] = labelled(ps, pv);
       }
     }
