@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <sstream>
 
@@ -93,11 +94,8 @@ void ProgressBar::update(std::uint64_t done) {
     const int tenths = static_cast<int>(std::min<std::uint64_t>(10, 10 * std::min(done_, total_) / total_));
     if (tenths > tenths_ && tenths < 10) {
       tenths_ = tenths;
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-      const double rate = secs > 0 ? static_cast<double>(done_) / secs : 0;
-      const double left = rate > 0 ? static_cast<double>(total_ - std::min(done_, total_)) / rate : 0;
       const std::string what = std::to_string(10 * tenths) + "% (" + human(static_cast<double>(done_)) + " " + unit_ +
-                               "), " + clock_text(left) + " left";
+                               "), " + clock_text(left_seconds(rate())) + " left";
       line(what.c_str());
     }
   }
@@ -106,6 +104,15 @@ void ProgressBar::update(std::uint64_t done) {
   if (now - last_ < std::chrono::milliseconds(100)) return;
   last_ = now;
   draw(false);
+}
+
+double ProgressBar::rate() const {
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  return secs > 0 ? static_cast<double>(done_) / secs : 0;
+}
+
+double ProgressBar::left_seconds(double rate) const {
+  return rate > 0 ? static_cast<double>(total_ - std::min(done_, total_)) / rate : 0;
 }
 
 void ProgressBar::end() {
@@ -117,9 +124,8 @@ void ProgressBar::end() {
 }
 
 void ProgressBar::draw(bool) {
-  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  if (secs < 0.5) return;  // quick phases leave no trace
-  double rate = secs > 0 ? static_cast<double>(done_) / secs : 0;
+  if (std::chrono::steady_clock::now() - start_ < std::chrono::milliseconds(500)) return;  // quick phases leave no trace
+  const double rate = this->rate();
   std::string phase = phase_.size() > 40 ? "..." + phase_.substr(phase_.size() - 37) : phase_;
   char line[256];
   if (total_ > 0) {
@@ -127,9 +133,9 @@ void ProgressBar::draw(bool) {
     int w = 24, fill = static_cast<int>(f * w);
     std::string bar(static_cast<std::size_t>(fill), '#');
     bar.resize(static_cast<std::size_t>(w), '.');
-    double left = rate > 0 ? static_cast<double>(total_ - std::min(done_, total_)) / rate : 0;
     std::snprintf(line, sizeof line, "\r%s [%s] %3.0f%% %s %s/s, %s left\033[K", phase.c_str(), bar.c_str(), 100 * f,
-                  human(static_cast<double>(done_)).c_str(), (human(rate) + " " + unit_).c_str(), clock_text(left).c_str());
+                  human(static_cast<double>(done_)).c_str(), (human(rate) + " " + unit_).c_str(),
+                  clock_text(left_seconds(rate)).c_str());
   } else {
     std::snprintf(line, sizeof line, "\r%s %s %s, %s/s\033[K", phase.c_str(), human(static_cast<double>(done_)).c_str(),
                   unit_, human(rate).c_str());

@@ -33,6 +33,8 @@ public:
 private:
   void draw(bool final);
   void line(const char* what) const;
+  double rate() const;                    // of the phase so far, units a second
+  double left_seconds(double rate) const;  // of the phase, at that rate
   bool active_;
   bool lines_;   // --progress lines
   int tenths_ = 0;  // of the phase, already printed (lines)
