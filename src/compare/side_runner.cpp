@@ -376,7 +376,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
                     ChunkSink* sink) {
   SideResult res;
   res.h = spec.h;
-  res.step = spec.step > 0 ? spec.step : spec.diagonal > 0 ? 100.0 * spec.h / spec.diagonal : 0.0;
+  res.step = spec.step_percent();
   const Stopwatch clock;
   const char* what = side_name(spec.side);
   const std::unique_ptr<NearestIndex> index = build_index(other, o, plan, scratch, ctl, what);

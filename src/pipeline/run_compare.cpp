@@ -381,9 +381,8 @@ private:
       spec[1].diagonal = r_.b.bbox_diagonal;
     }
     // The step as the user gave it (-l), not 100 h / diagonal again (0.09999999999999999
-    // for 0.1); derived from h with -n.
-    for (int s = 0; s < (o_.symmetric ? 2 : 1); ++s)
-      spec[s].step = o_.samples ? (spec[s].diagonal > 0 ? 100 * spec[s].h / spec[s].diagonal : 0.0) : o_.step;
+    // for 0.1); with -n it is derived from h (SideSpec::step_percent).
+    for (int s = 0; s < (o_.symmetric ? 2 : 1); ++s) spec[s].step = o_.samples ? 0.0 : o_.step;
   }
 
   // The run file of a new run: -o's, or a temporary one for the visual outputs (which come
@@ -394,7 +393,7 @@ private:
     if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
     if (run_path.empty()) return nullptr;
     const double h[2] = {spec[0].h, spec[1].h};
-    const double step[2] = {spec[0].step, spec[1].step};
+    const double step[2] = {spec[0].step_percent(), spec[1].step_percent()};
     return RunFile::create(run_path, id_, command_line(o_), r_.a, r_.b, h, step);
   }
 

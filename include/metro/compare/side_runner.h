@@ -18,7 +18,9 @@ struct SideSpec {
   Side side = Side::forward;  // forward: A sampled; backward: B sampled
   double h = 0;
   double diagonal = 0;  // of the pivot
-  double step = 0;      // h as % of the diagonal: -l's value as given, or derived from -n's h
+  double step = 0;      // -l's value as given (0: none, as with -n)
+  // h as % of the diagonal: the step given, else derived from h.
+  double step_percent() const { return step > 0 ? step : diagonal > 0 ? 100.0 * h / diagonal : 0.0; }
 };
 
 // Throws what the index and the sink throw, Interrupted on Control's cancel flag (after
