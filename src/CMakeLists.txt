@@ -16,6 +16,7 @@ add_library(metro_core STATIC
   core/json.cpp
   ingest/mesh_stats.cpp
   ingest/ingest.cpp
+  ingest/topology.cpp
   ingest/triangle_store.cpp
   core/memory_budget.cpp
   core/version.cpp

@@ -17,139 +17,22 @@
 #include "metro/core/timer.h"
 #include "metro/ingest/record_file.h"
 #include "metro/ingest/union_find.h"
+#include "ingest/ingest_records.h"
+#include "ingest/sphere_fit.h"
 #include "ingest/store_impl.h"
+#include "ingest/topology.h"
 
 namespace metro {
 
 namespace {
 
-using detail::FileStore;
-using detail::MemoryStore;
-using detail::SoupRec;
-
-// ---- records of the sorts (packed: they are what the disk holds) ----
-#pragma pack(push, 1)
-struct CornerRec {  // a face corner, by vertex
-  std::uint32_t v;
-  std::uint64_t fc;  // 3 * face + corner
-  bool operator<(const CornerRec& o) const { return v != o.v ? v < o.v : fc < o.fc; }
-};
-
-struct WeldRec {  // a soup corner, by position
-  double p[3];
-  std::uint64_t fc;
-  bool operator<(const WeldRec& o) const {
-    for (int k = 0; k < 3; ++k) {
-      if (p[k] != o.p[k]) return p[k] < o.p[k];
-    }
-    return fc < o.fc;
-  }
-};
-
-template <class T>
-struct DerefRec {  // a corner with its vertex and coordinates, by face
-  std::uint64_t fc;
-  std::uint32_t v;
-  T p[3];
-  bool operator<(const DerefRec& o) const { return fc < o.fc; }
-};
-
-struct StarRec {  // one face around vertex v: v -> next -> prev -> v
-  std::uint32_t v, next, prev, face;
-  float n[3];         // unit normal of the face (0 if degenerate)
-  double len_next;    // |v next|
-  double len_prev;    // |prev v|
-  bool operator<(const StarRec& o) const {
-    if (v != o.v) return v < o.v;
-    if (next != o.next) return next < o.next;
-    if (prev != o.prev) return prev < o.prev;
-    return face < o.face;
-  }
-};
-
-struct DupRec {  // a face's sorted vertex triple
-  std::uint32_t a, b, c;
-  bool operator<(const DupRec& o) const {
-    if (a != o.a) return a < o.a;
-    if (b != o.b) return b < o.b;
-    return c < o.c;
-  }
-  bool operator==(const DupRec& o) const { return a == o.a && b == o.b && c == o.c; }
-};
-
-struct PairRec {  // two faces sharing an edge
-  std::uint32_t f1, f2;
-  std::uint8_t flags;  // bit 0: a two-face edge (orientation constraint), bit 1: same direction
-  bool operator<(const PairRec& o) const {
-    if (f1 != o.f1) return f1 < o.f1;
-    if (f2 != o.f2) return f2 < o.f2;
-    return flags < o.flags;
-  }
-};
-
-#pragma pack(pop)
+using namespace detail;
 
 constexpr std::uint64_t kMaxFaces = 0x7ffffffeull;  // the parity union-find's limit
 
 bool float_exact(double x) { return static_cast<double>(static_cast<float>(x)) == x; }
 
 double canonical(double x) { return x == 0.0 ? 0.0 : x; }
-
-// Length of the edge between vertices (ia, pa) and (ib, pb), computed in an order fixed
-// by the indices so that every face sharing the edge gets the same bits.
-double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, const Vec3& pb) {
-  return ia < ib ? norm(pa - pb) : norm(pb - pa);
-}
-
-// EPOS-13 + Ritter: an approximate minimal bounding sphere (Larsson, "Fast and tight
-// fitting bounding spheres", 2008). Deterministic: points are taken in vertex order.
-class SphereFit {
-public:
-  void extremes(const Vec3& p) {
-    for (int k = 0; k < 13; ++k) {
-      double d = dot(p, kDir[k]);
-      if (!have_ || d < lo_[k]) {
-        lo_[k] = d;
-        lop_[k] = p;
-      }
-      if (!have_ || d > hi_[k]) {
-        hi_[k] = d;
-        hip_[k] = p;
-      }
-    }
-    have_ = true;
-  }
-  void start() {
-    if (!have_) return;
-    double best = -1;
-    for (int k = 0; k < 13; ++k) {
-      double d = norm2(hip_[k] - lop_[k]);
-      if (d > best) {
-        best = d;
-        c_ = (hip_[k] + lop_[k]) * 0.5;
-        r_ = 0.5 * std::sqrt(d);
-      }
-    }
-  }
-  void grow(const Vec3& p) {
-    double d = norm(p - c_);
-    if (d <= r_) return;
-    double nr = 0.5 * (r_ + d);
-    c_ = c_ + (p - c_) * ((nr - r_) / d);
-    r_ = nr;
-  }
-  double diameter() const { return have_ ? 2 * r_ : 0.0; }
-
-private:
-  static constexpr Vec3 kDir[13] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},  {1, 1, 1},  {1, 1, -1},
-                                    {1, -1, 1}, {1, -1, -1}, {1, 1, 0},  {1, -1, 0}, {1, 0, 1},
-                                    {1, 0, -1}, {0, 1, 1},  {0, 1, -1}};
-  bool have_ = false;
-  double lo_[13] = {}, hi_[13] = {};
-  Vec3 lop_[13], hip_[13];
-  Vec3 c_;
-  double r_ = 0;
-};
 
 // ---- the ingest proper ----
 struct Shares {
@@ -369,64 +252,10 @@ private:
   }
 
   // Pass 3: faces in file order with their corners: area, volume, degenerate faces, and the
-  // records of the topology sorts and of the store. Blocks of kFaceBlock faces: their
-  // corners read in order, their records made on all threads (each face's into its own
-  // slot; the sums exact, so in any order), then pushed in face order.
-  template <class T>
-  struct FaceRecords {
-    StarRec star[3];
-    bool stars;  // a face with three distinct vertices
-    DupRec dup;
-    SoupRec<T> soup;
-  };
-  struct FaceSums {
-    ExactSum area2, volume6;
-    std::uint64_t degenerate = 0;
-  };
+  // records of the topology sorts and of the store (face_records, topology.h). Blocks of
+  // kFaceBlock faces: their corners read in order, their records made on all threads (each
+  // face's into its own slot; the sums exact, so in any order), then pushed in face order.
   static constexpr std::size_t kFaceBlock = 4096;
-
-  template <class T>
-  static void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& origin, const Box3& box, bool soup,
-                           FaceRecords<T>& out, FaceSums& sums) {
-    const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
-    Vec3 p[3];
-    for (int k = 0; k < 3; ++k)
-      p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
-    const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
-    const double c_len = norm(c);
-    sums.area2.add(c_len);
-    if (c.x == 0 && c.y == 0 && c.z == 0) ++sums.degenerate;
-    sums.volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
-    out.stars = v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
-    if (out.stars) {
-      float n[3] = {0, 0, 0};
-      if (c_len > 0) {
-        n[0] = static_cast<float>(c.x / c_len);
-        n[1] = static_cast<float>(c.y / c_len);
-        n[2] = static_cast<float>(c.z / c_len);
-      }
-      for (int k = 0; k < 3; ++k) {
-        int kn = (k + 1) % 3, kp = (k + 2) % 3;
-        StarRec& st = out.star[k];
-        st.v = v[k];
-        st.next = v[kn];
-        st.prev = v[kp];
-        st.face = face;
-        std::memcpy(st.n, n, sizeof n);
-        st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
-        st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
-      }
-    }
-    std::uint32_t sv[3] = {v[0], v[1], v[2]};
-    std::sort(sv, sv + 3);
-    out.dup = {sv[0], sv[1], sv[2]};
-    if (soup) {
-      out.soup.key = morton_key((p[0] + p[1] + p[2]) / 3.0, box);
-      out.soup.face = face;
-      for (int k = 0; k < 3; ++k)
-        for (int a = 0; a < 3; ++a) out.soup.p[3 * k + a] = r[k].p[a];
-    }
-  }
 
   template <class T>
   void face_pass(ExternalSorter<DerefRec<T>>& deref) {
@@ -470,87 +299,9 @@ private:
     volume_ = volume6.value() / 6.0;
   }
 
-  // Pass 4: around each vertex, its star: the edges to higher-numbered neighbours (each
-  // undirected edge is seen once, at its lower end) and the vertex's manifoldness.
-  // The figures of the stars of some vertices (star_pass), summed exactly or counted, so
-  // that parts of them add up in any order.
-  struct StarSums {
-    ExactSum feature;
-    std::uint64_t edges = 0, misoriented = 0, boundary = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
-    std::vector<PairRec> pairs;  // in the stars' order
-    void add(const StarSums& o) {
-      feature.add(o.feature);
-      edges += o.edges;
-      misoriented += o.misoriented;
-      boundary += o.boundary;
-      non_manifold_edges += o.non_manifold_edges;
-      non_manifold_vertices += o.non_manifold_vertices;
-    }
-  };
-  struct Use {
-    std::uint32_t b;
-    std::uint32_t face;
-    bool out;  // v -> b
-    const float* n;
-    double len;
-    bool operator<(const Use& o) const {
-      if (b != o.b) return b < o.b;
-      if (face != o.face) return face < o.face;
-      return out < o.out;
-    }
-  };
-
-  // The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
-  // neighbours, their face pairs, and whether v is manifold.
-  static void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<Use>& uses,
-                       std::vector<std::uint32_t>& link, StarSums& out) {
-    const std::uint32_t v = star[0].v;
-    uses.clear();
-    for (std::size_t q = 0; q < n; ++q) {
-      const StarRec& r = star[q];
-      if (r.next > v) uses.push_back({r.next, r.face, true, r.n, r.len_next});
-      if (r.prev > v) uses.push_back({r.prev, r.face, false, r.n, r.len_prev});
-    }
-    std::sort(uses.begin(), uses.end());
-    for (std::size_t i = 0; i < uses.size();) {
-      std::size_t j = i;
-      while (j < uses.size() && uses[j].b == uses[i].b) ++j;
-      const std::size_t k = j - i;
-      ++out.edges;
-      // A directed edge used more than once: faces wound against each other there.
-      std::size_t outs = 0;
-      for (std::size_t m = i; m < j; ++m) outs += uses[m].out;
-      out.misoriented += (outs >= 2) + (k - outs >= 2);
-      if (k == 1) {
-        ++out.boundary;
-        out.feature.add(uses[i].len);
-      } else if (k == 2) {
-        const Use& a = uses[i];
-        const Use& b = uses[i + 1];
-        const bool same = a.out == b.out;
-        out.pairs.push_back(
-            {std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
-        double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
-        double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
-        if (la > 0 && lb > 0) {
-          double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
-          if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
-          if (cosang <= cos_crease) out.feature.add(a.len);
-        }
-      } else {
-        ++out.non_manifold_edges;
-        out.feature.add(uses[i].len);
-        for (std::size_t m = i + 1; m < j; ++m)
-          out.pairs.push_back({std::min(uses[i].face, uses[m].face), std::max(uses[i].face, uses[m].face), 0});
-      }
-      i = j;
-    }
-    if (!star_is_fan(star, n, link)) ++out.non_manifold_vertices;
-  }
-
-  // Pass 4: around each vertex, its star: the edges to higher-numbered neighbours (each
-  // undirected edge is seen once, at its lower end) and the vertex's manifoldness. Blocks
-  // of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
+  // Pass 4: around each vertex, its star (one_star, topology.h): the edges to
+  // higher-numbered neighbours (each undirected edge is seen once, at its lower end) and the
+  // vertex's manifoldness. Blocks of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
   // (whatever the threads), the parts' stars settled on all threads, and their face pairs
   // pushed part after part: the order of one thread.
   static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
@@ -563,7 +314,7 @@ private:
     std::vector<std::size_t> starts;  // of the block's stars, and its end
     StarSums parts[kStarParts];
     struct Buffers {
-      std::vector<Use> uses;
+      std::vector<StarUse> uses;
       std::vector<std::uint32_t> link;
     };
     tbb::enumerable_thread_specific<Buffers> buffers;
@@ -605,39 +356,6 @@ private:
     stats_.non_manifold_vertices += total.non_manifold_vertices;
     stars_.reset();
     stats_.feature_edge_length = total.feature.value();
-  }
-
-  // A vertex is manifold when the link of its star (one edge prev-next per face) is a
-  // single path or cycle: no neighbour in more than two faces, and connected.
-  static bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>& nodes) {
-    nodes.clear();
-    for (std::size_t q = 0; q < n; ++q) {
-      nodes.push_back(star[q].next);
-      nodes.push_back(star[q].prev);
-    }
-    std::sort(nodes.begin(), nodes.end());
-    for (std::size_t i = 0; i + 2 < nodes.size(); ++i)
-      if (nodes[i] == nodes[i + 2]) return false;  // in three faces or more
-    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-    // Connectivity of the link graph: a small union-find over the neighbours.
-    std::vector<std::uint32_t> up(nodes.size());
-    for (std::size_t i = 0; i < up.size(); ++i) up[i] = static_cast<std::uint32_t>(i);
-    auto id = [&](std::uint32_t x) {
-      return static_cast<std::uint32_t>(std::lower_bound(nodes.begin(), nodes.end(), x) - nodes.begin());
-    };
-    auto find = [&](std::uint32_t x) {
-      while (up[x] != x) x = up[x] = up[up[x]];
-      return x;
-    };
-    std::size_t sets = nodes.size();
-    for (std::size_t q = 0; q < n; ++q) {
-      std::uint32_t a = find(id(star[q].next)), b = find(id(star[q].prev));
-      if (a != b) {
-        up[std::max(a, b)] = std::min(a, b);
-        --sets;
-      }
-    }
-    return sets == 1;
   }
 
   // Pass 5: components and orientability from the face pairs, in face order.

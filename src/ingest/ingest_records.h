@@ -1,0 +1,70 @@
+#pragma once
+// The records of the ingest's external sorts (ingest.cpp), packed: they are what the disk
+// holds. Private to the ingest stage.
+
+#include <cstdint>
+
+namespace metro::detail {
+
+#pragma pack(push, 1)
+struct CornerRec {  // a face corner, by vertex
+  std::uint32_t v;
+  std::uint64_t fc;  // 3 * face + corner
+  bool operator<(const CornerRec& o) const { return v != o.v ? v < o.v : fc < o.fc; }
+};
+
+struct WeldRec {  // a soup corner, by position
+  double p[3];
+  std::uint64_t fc;
+  bool operator<(const WeldRec& o) const {
+    for (int k = 0; k < 3; ++k) {
+      if (p[k] != o.p[k]) return p[k] < o.p[k];
+    }
+    return fc < o.fc;
+  }
+};
+
+template <class T>
+struct DerefRec {  // a corner with its vertex and coordinates, by face
+  std::uint64_t fc;
+  std::uint32_t v;
+  T p[3];
+  bool operator<(const DerefRec& o) const { return fc < o.fc; }
+};
+
+struct StarRec {  // one face around vertex v: v -> next -> prev -> v
+  std::uint32_t v, next, prev, face;
+  float n[3];         // unit normal of the face (0 if degenerate)
+  double len_next;    // |v next|
+  double len_prev;    // |prev v|
+  bool operator<(const StarRec& o) const {
+    if (v != o.v) return v < o.v;
+    if (next != o.next) return next < o.next;
+    if (prev != o.prev) return prev < o.prev;
+    return face < o.face;
+  }
+};
+
+struct DupRec {  // a face's sorted vertex triple
+  std::uint32_t a, b, c;
+  bool operator<(const DupRec& o) const {
+    if (a != o.a) return a < o.a;
+    if (b != o.b) return b < o.b;
+    return c < o.c;
+  }
+  bool operator==(const DupRec& o) const { return a == o.a && b == o.b && c == o.c; }
+};
+
+struct PairRec {  // two faces sharing an edge
+  std::uint32_t f1, f2;
+  std::uint8_t flags;  // bit 0: a two-face edge (orientation constraint), bit 1: same direction
+  bool operator<(const PairRec& o) const {
+    if (f1 != o.f1) return f1 < o.f1;
+    if (f2 != o.f2) return f2 < o.f2;
+    return flags < o.flags;
+  }
+};
+
+#pragma pack(pop)
+
+}  // namespace metro::detail

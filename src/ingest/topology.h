@@ -1,0 +1,114 @@
+#pragma once
+// What one face and one vertex's star tell about a mesh (ingest.cpp's passes 3 and 4): a
+// face's records for the topology sorts and the store, with its area and volume; a star's
+// edges, face pairs, feature length and manifoldness. Pure functions of their records, so
+// that the passes run them on all threads. Private to the ingest stage.
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "metro/accumulate/exact_sum.h"
+#include "metro/core/vec.h"
+#include "metro/ingest/ingest.h"
+#include "ingest/ingest_records.h"
+#include "ingest/store_impl.h"
+
+namespace metro::detail {
+
+// Length of the edge between vertices (ia, pa) and (ib, pb), computed in an order fixed
+// by the indices so that every face sharing the edge gets the same bits.
+inline double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, const Vec3& pb) {
+  return ia < ib ? norm(pa - pb) : norm(pb - pa);
+}
+
+// A face's records and the sums of some faces (pass 3).
+template <class T>
+struct FaceRecords {
+  StarRec star[3];
+  bool stars;  // a face with three distinct vertices
+  DupRec dup;
+  SoupRec<T> soup;
+};
+struct FaceSums {
+  ExactSum area2, volume6;
+  std::uint64_t degenerate = 0;
+};
+template <class T>
+inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& origin, const Box3& box, bool soup,
+                         FaceRecords<T>& out, FaceSums& sums) {
+  const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
+  Vec3 p[3];
+  for (int k = 0; k < 3; ++k)
+    p[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
+  const Vec3 c = cross(p[1] - p[0], p[2] - p[0]);
+  const double c_len = norm(c);
+  sums.area2.add(c_len);
+  if (c.x == 0 && c.y == 0 && c.z == 0) ++sums.degenerate;
+  sums.volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
+  out.stars = v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
+  if (out.stars) {
+    float n[3] = {0, 0, 0};
+    if (c_len > 0) {
+      n[0] = static_cast<float>(c.x / c_len);
+      n[1] = static_cast<float>(c.y / c_len);
+      n[2] = static_cast<float>(c.z / c_len);
+    }
+    for (int k = 0; k < 3; ++k) {
+      int kn = (k + 1) % 3, kp = (k + 2) % 3;
+      StarRec& st = out.star[k];
+      st.v = v[k];
+      st.next = v[kn];
+      st.prev = v[kp];
+      st.face = face;
+      std::memcpy(st.n, n, sizeof n);
+      st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
+      st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
+    }
+  }
+  std::uint32_t sv[3] = {v[0], v[1], v[2]};
+  std::sort(sv, sv + 3);
+  out.dup = {sv[0], sv[1], sv[2]};
+  if (soup) {
+    out.soup.key = morton_key((p[0] + p[1] + p[2]) / 3.0, box);
+    out.soup.face = face;
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) out.soup.p[3 * k + a] = r[k].p[a];
+  }
+}
+
+// The figures of the stars of some vertices (star_pass), summed exactly or counted, so
+// that parts of them add up in any order.
+struct StarSums {
+  ExactSum feature;
+  std::uint64_t edges = 0, misoriented = 0, boundary = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
+  std::vector<PairRec> pairs;  // in the stars' order
+  void add(const StarSums& o) {
+    feature.add(o.feature);
+    edges += o.edges;
+    misoriented += o.misoriented;
+    boundary += o.boundary;
+    non_manifold_edges += o.non_manifold_edges;
+    non_manifold_vertices += o.non_manifold_vertices;
+  }
+};
+struct StarUse {
+  std::uint32_t b;
+  std::uint32_t face;
+  bool out;  // v -> b
+  const float* n;
+  double len;
+  bool operator<(const StarUse& o) const {
+    if (b != o.b) return b < o.b;
+    if (face != o.face) return face < o.face;
+    return out < o.out;
+  }
+};
+
+// The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
+// neighbours, their face pairs, and whether v is manifold (topology.cpp).
+void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
+              std::vector<std::uint32_t>& link, StarSums& out);
+
+}  // namespace metro::detail
