@@ -87,6 +87,30 @@ TEST(Percentiles, MatchABruteForceAtEveryLevel) {
   }
 }
 
+// Targets exactly on a bin's edge, where the double sums cannot decide (equal weights: the
+// cumulative sum reaches p exactly at a value), and weights of every magnitude, whose
+// double sums round: the exact histograms decide them.
+TEST(Percentiles, TargetsOnABinEdgeAndWeightsOfEveryMagnitude) {
+  std::vector<PercentileSpec> ps = default_percentiles();
+  for (const char* t : {"25", "75", "1", "0.1"}) ps.push_back(parse_percentile(t));
+  std::mt19937_64 rng(5);
+  for (int trial = 0; trial < 6; ++trial) {
+    std::vector<std::pair<double, double>> v;
+    for (int i = 1; i <= 1000; ++i) {
+      // Distinct values one bin (or a few) apart, or values spread over octaves.
+      const double e = trial < 3 ? 32 + i * (trial + 1) : std::ldexp(1.0 + i / 1000.0, i % 40 - 20);
+      const double w = trial % 2 == 0 ? 1.0 : std::ldexp(1.0, static_cast<int>(rng() % 200) - 100);
+      v.push_back({e, w});
+    }
+    std::shuffle(v.begin(), v.end(), rng);
+    for (std::size_t limit : {std::size_t(0), std::size_t(10)}) {
+      const std::vector<double> got = exact_percentiles(pass_of(v, 97), ps, limit);
+      for (std::size_t q = 0; q < ps.size(); ++q)
+        EXPECT_EQ(got[q], brute(v, ps[q])) << "trial " << trial << " limit " << limit << " p " << ps[q].label;
+    }
+  }
+}
+
 TEST(Percentiles, NoSamplesGiveNaN) {
   std::vector<std::pair<double, double>> none;
   const auto got = exact_percentiles(pass_of(none, 10), default_percentiles(), 100);

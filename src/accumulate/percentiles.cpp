@@ -61,7 +61,10 @@ LabelledPercentiles labelled(const std::vector<PercentileSpec>& ps, const std::v
 
 namespace {
 
-constexpr int kBinBits = 12;  // 4096 bins a histogram
+// Bins of a histogram: 4096, but 65536 in the first pass over the whole range (the
+// exponent of |e| and 5 bits of it), which leaves most quantiles in a bin small enough to
+// gather.
+constexpr int kBinBits = 12, kFirstBinBits = 16;
 
 std::uint64_t key_of(double e) {
   const double a = std::fabs(e);
@@ -92,23 +95,116 @@ bool reaches(const ExactSum& c, double approx, double target, const PercentileSp
 }
 
 // A key range [lo, hi] that some quantiles are known to fall in, with the exact weight of
-// the samples below it, and what the next pass gathers of it.
+// the samples below it (`below`, summed by the pass over the range), and what the pass
+// gathers of it. A range's histogram sums its bins' weights in
+// double, which decides the bin of a quantile unless it lies within their rounding of a
+// bin's edge; the bins that rounding leaves in doubt make a range whose histogram is
+// summed exactly (`exact`).
 struct Range {
   std::uint64_t lo = 0, hi = std::numeric_limits<std::uint64_t>::max();
   ExactSum below;
+  bool exact = false;
+  int bits = kBinBits;  // of the histogram
   std::uint64_t count = 0;  // samples in the range (known after the pass that made it)
   bool gather = false;
   int shift = 0;  // histogram: bin = (key - lo) >> shift
   std::vector<std::uint64_t> counts;
-  std::vector<ExactSum> sums;
+  std::vector<double> sums;         // !exact
+  std::vector<ExactSum> exact_sums;  // exact
   std::vector<std::pair<std::uint64_t, double>> samples;  // gathered (key, w)
 };
 
-int shift_for(std::uint64_t lo, std::uint64_t hi) {
+int shift_for(std::uint64_t lo, std::uint64_t hi, int bin_bits) {
   const std::uint64_t width = hi - lo;  // + 1, which may overflow
   int bits = 64;
   while (bits > 0 && !(width >> (bits - 1))) --bits;
-  return std::max(0, bits - kBinBits);
+  return std::max(0, bits - bin_bits);
+}
+
+// The range of bins [b0, b1] of r.
+Range sub_range(const Range& r, std::size_t b0, std::size_t b1) {
+  Range nr;
+  nr.lo = r.lo + (static_cast<std::uint64_t>(b0) << r.shift);
+  const std::uint64_t last = r.lo + (static_cast<std::uint64_t>(b1) << r.shift);
+  nr.hi = std::min(r.hi, last + ((std::uint64_t(1) << r.shift) - 1));
+  for (std::size_t b = b0; b <= b1; ++b) nr.count += r.counts[b];
+  return nr;
+}
+
+// The last bin with samples (every range has one).
+std::size_t last_bin(const Range& r) {
+  std::size_t b = r.counts.size();
+  while (b > 1 && r.counts[b - 1] == 0) --b;
+  return b - 1;
+}
+
+// A quantile in a gathered range: the smallest key whose cumulative weight reaches it.
+double gathered_value(Range& r, const PercentileSpec& p, double target, const ExactSum& total) {
+  std::sort(r.samples.begin(), r.samples.end());
+  ExactSum c = r.below;
+  double approx = c.value();
+  for (std::size_t i = 0; i < r.samples.size();) {
+    std::size_t j = i;
+    for (; j < r.samples.size() && r.samples[j].first == r.samples[i].first; ++j) {
+      c.add(r.samples[j].second);
+      approx += r.samples[j].second;
+    }
+    if (reaches(c, approx, target, p, total)) return value_of(r.samples[i].first);
+    i = j;
+  }
+  return value_of(r.samples.empty() ? r.lo : r.samples.back().first);
+}
+
+// The bin of an exactly summed histogram that a quantile falls in.
+Range exact_bin(const Range& r, const PercentileSpec& p, double target, const ExactSum& total) {
+  ExactSum c = r.below;
+  double approx = c.value();
+  std::size_t b = 0;
+  for (; b < r.counts.size(); ++b) {
+    if (r.counts[b] == 0) continue;
+    const double with_approx = approx + r.exact_sums[b].value();
+    if (with_approx < target * (1 - 1e-6)) {  // clearly not yet (see reaches)
+      c += r.exact_sums[b];
+      approx = with_approx;
+      continue;
+    }
+    ExactSum with = c;
+    with += r.exact_sums[b];
+    if (reaches(with, p, total)) break;
+    c = with;
+    approx = with_approx;
+  }
+  if (b == r.counts.size()) b = last_bin(r);  // (only by a NaN weight): the largest value
+  return sub_range(r, b, b);
+}
+
+// The bins of a histogram summed in double that a quantile may fall in. Positive weights:
+// each bin's sum, and each prefix of them from `below`'s rounded value, is within a
+// relative gamma(m) = m u / (1 - m u) of its exact value (m: the terms added, u = 2^-53;
+// twice that is taken, with the rounding of the comparisons' products),
+// and the target num/den x total within 3u of its own. The first bin whose prefix may
+// reach the target and the first whose prefix surely does bound the quantile's; when they
+// differ (a target within rounding of a bin's edge, as with equal weights), the next pass
+// sums them exactly.
+Range double_bins(const Range& r, double target) {
+  constexpr double u = 0x1p-53;
+  const double m = static_cast<double>(r.count + r.counts.size() + 2) * u;
+  const double g = 2 * m / (1 - m), t_lo = target * (1 - 3 * u) * (1 - u), t_hi = target * (1 + 3 * u) * (1 + u);
+  double prefix = r.below.value();
+  std::size_t b_min = r.counts.size(), b_max = r.counts.size();
+  for (std::size_t b = 0; b < r.counts.size() && b_max == r.counts.size(); ++b) {
+    if (r.counts[b] == 0) continue;
+    prefix += r.sums[b];
+    if (b_min == r.counts.size() && prefix * (1 + g) * (1 + u) >= t_lo) b_min = b;
+    if (prefix * (1 - g) * (1 - u) >= t_hi) b_max = b;
+  }
+  // None that may (only by a NaN weight): the largest value; none that surely does: up to
+  // the last bin.
+  if (b_min == r.counts.size()) b_min = b_max = last_bin(r);
+  if (b_max == r.counts.size()) b_max = last_bin(r);
+  Range nr = sub_range(r, b_min, b_max);
+  nr.exact = b_min != b_max;
+  return nr;
 }
 
 }  // namespace
@@ -119,100 +215,82 @@ std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<
   if (ps.empty()) return out;
   ExactSum total;
   std::uint64_t n = 0;
-  // Every quantile starts in the whole range; requests in the same range share it.
+  // Every quantile starts in the whole range (keys of |e|: the sign bit is 0); requests in
+  // the same range share it.
   std::vector<Range> ranges(1);
+  ranges[0].hi = std::numeric_limits<std::uint64_t>::max() >> 1;
   ranges[0].count = std::numeric_limits<std::uint64_t>::max();  // unknown before the first pass
+  ranges[0].bits = kFirstBinBits;
   std::vector<int> where(ps.size(), 0);  // each request's range, -1 when decided
   bool first = true;
   while (true) {
+    // The weight below each range, from one exact sum per segment between the ranges'
+    // distinct lower ends: one addition a sample, whatever the number of ranges.
+    std::vector<std::uint64_t> los;
     for (Range& r : ranges) {
       r.gather = r.count <= gather_limit;
-      r.shift = shift_for(r.lo, r.hi);
+      r.shift = shift_for(r.lo, r.hi, r.bits);
+      r.count = 0;
+      r.below = ExactSum();
       if (!r.gather) {
         r.counts.assign(((r.hi - r.lo) >> r.shift) + 1, 0);
-        r.sums.assign(r.counts.size(), ExactSum());
+        if (r.exact) r.exact_sums.assign(r.counts.size(), ExactSum());
+        else r.sums.assign(r.counts.size(), 0.0);
       }
+      los.push_back(r.lo);
     }
+    std::sort(los.begin(), los.end());
+    los.erase(std::unique(los.begin(), los.end()), los.end());
+    std::vector<ExactSum> segments(los.size());  // segment j: keys in [los[j-1], los[j])
     pass([&](const double* e, const double* w, std::size_t m) {
       for (std::size_t i = 0; i < m; ++i) {
         const std::uint64_t k = key_of(e[i]);
         if (first) {
-          total.add(w[i]);
+          total.add_nonnegative(w[i]);
           ++n;
         }
+        std::size_t j = 0;  // (without a branch: the keys are in no order)
+        for (std::uint64_t lo : los) j += k >= lo;
+        if (j < los.size()) segments[j].add_nonnegative(w[i]);
         for (Range& r : ranges) {
           if (k < r.lo || k > r.hi) continue;
+          ++r.count;
           if (r.gather) {
             r.samples.push_back({k, w[i]});
           } else {
             const std::size_t b = static_cast<std::size_t>((k - r.lo) >> r.shift);
             ++r.counts[b];
-            r.sums[b].add(w[i]);
+            if (r.exact) r.exact_sums[b].add(w[i]);
+            else r.sums[b] += w[i];
           }
         }
       }
     });
+    for (std::size_t j = 1; j < segments.size(); ++j) segments[j] += segments[j - 1];
+    for (Range& r : ranges) r.below = segments[std::lower_bound(los.begin(), los.end(), r.lo) - los.begin()];
     first = false;
     if (n == 0) return out;
     // Each request: decided in its range (gathered, or a bin of one value), or narrowed to
-    // a bin.
+    // a bin or a few.
     std::vector<Range> next;
     std::vector<int> next_where(ps.size(), -1);
     for (std::size_t q = 0; q < ps.size(); ++q) {
       if (where[q] < 0) continue;
       Range& r = ranges[static_cast<std::size_t>(where[q])];
-      ExactSum c = r.below;
-      double approx = c.value();
       const double target = static_cast<double>(ps[q].num) / ps[q].den * total.value();
       if (r.gather) {
-        std::sort(r.samples.begin(), r.samples.end());
-        double v = value_of(r.samples.empty() ? r.lo : r.samples.back().first);
-        for (std::size_t i = 0; i < r.samples.size();) {
-          std::size_t j = i;
-          for (; j < r.samples.size() && r.samples[j].first == r.samples[i].first; ++j) {
-            c.add(r.samples[j].second);
-            approx += r.samples[j].second;
-          }
-          if (reaches(c, approx, target, ps[q], total)) {
-            v = value_of(r.samples[i].first);
-            break;
-          }
-          i = j;
-        }
-        out[q] = v;
+        out[q] = gathered_value(r, ps[q], target, total);
         continue;
       }
-      std::size_t b = 0;
-      for (; b < r.counts.size(); ++b) {
-        if (r.counts[b] == 0) continue;
-        const double with_approx = approx + r.sums[b].value();
-        if (with_approx < target * (1 - 1e-6)) {  // clearly not yet (see reaches)
-          c += r.sums[b];
-          approx = with_approx;
-          continue;
-        }
-        ExactSum with = c;
-        with += r.sums[b];
-        if (reaches(with, ps[q], total)) break;
-        c = with;
-        approx = with_approx;
-      }
-      if (b == r.counts.size()) {  // (only by a NaN weight): the largest value
-        for (b = r.counts.size(); b-- > 0 && r.counts[b] == 0;) {
-        }
-      }
-      Range nr;
-      nr.lo = r.lo + (static_cast<std::uint64_t>(b) << r.shift);
-      nr.hi = r.shift >= 64 ? r.hi : std::min(r.hi, nr.lo + ((std::uint64_t(1) << r.shift) - 1));
-      nr.below = c;
-      nr.count = r.counts[b];
+      Range nr = r.exact ? exact_bin(r, ps[q], target, total) : double_bins(r, target);
       if (nr.lo == nr.hi) {  // one value
         out[q] = value_of(nr.lo);
         continue;
       }
       int found = -1;
       for (std::size_t k = 0; k < next.size(); ++k)
-        if (next[k].lo == nr.lo && next[k].hi == nr.hi) found = static_cast<int>(k);
+        if (next[k].lo == nr.lo && next[k].hi == nr.hi && next[k].exact == nr.exact)
+          found = static_cast<int>(k);
       if (found < 0) {
         found = static_cast<int>(next.size());
         next.push_back(std::move(nr));

@@ -5,11 +5,12 @@
 // a fraction), whatever the order of the samples.
 //
 // Out of core: the samples are read in passes (a run file's columns, or a side's spill),
-// never held. The first pass bins |e| by its exponent (a histogram of exact weight sums,
-// keyed by the bits of the double); each later pass narrows every quantile to the bin it
-// falls in (4096 sub-bins of its bits, or, once that bin has few enough samples, the
-// samples themselves, sorted), until one value remains. A quantile costs at most six passes
-// and typically two. docs/algorithms.md, "Percentiles".
+// never held. The first pass bins |e| by its exponent and 5 bits more (a histogram of
+// weight sums in double, keyed by the bits of the double); each later pass narrows every
+// quantile to the bin it falls in (4096 sub-bins of its bits, summed exactly where the
+// double sums leave the bin in doubt, or, once that bin has few enough samples, the
+// samples themselves, sorted), until one value remains. A quantile typically costs two
+// passes. docs/algorithms.md, "Percentiles".
 
 #include <cstdint>
 #include <functional>
