@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
 #include <sstream>
 
 #include "helpers.h"
@@ -69,6 +70,40 @@ TEST(Texture, PlyWithTextureCoordinatesAndItsPages) {
   EXPECT_TRUE(texture_file);
   EXPECT_TRUE(texcoord);
   EXPECT_EQ(read_file(s.path("t_0.png")).substr(1, 3), "PNG");
+}
+
+// Faces of many sizes (a grid with random row and column widths, 1 to 12 units) packed
+// into the atlas: the pages' texels are at least 70% used (not black), the last page
+// cropped to its blocks (0.5.0 packed shelves in face order into whole 4096 x 4096 pages).
+TEST(Texture, AtlasPagesAreMostlyUsed) {
+  Scratch s;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> width(1, 12);
+  std::vector<double> xs{0}, ys{0};
+  for (int i = 0; i < 40; ++i) xs.push_back(xs.back() + width(rng)), ys.push_back(ys.back() + width(rng));
+  PolyMesh a, b;
+  for (double z : {0.0, 0.5})
+    for (double y : ys)
+      for (double x : xs) (z == 0 ? a : b).vertices.push_back({x, y, z});
+  const auto n = static_cast<std::uint32_t>(xs.size());
+  for (std::uint32_t j = 0; j + 1 < n; ++j)
+    for (std::uint32_t i = 0; i + 1 < n; ++i) a.faces.push_back({j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i});
+  b.faces = a.faces;
+  const std::string pa = s.write("a.ply", ply_ascii(a)), pb = s.write("b.ply", ply_ascii(b));
+  RunResult r = run_metro(pa + " " + pb + " -q -n 3000000 -b --color " + s.path("t.obj"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  RunResult p = run_python("import open3d as o3d, numpy as np, glob\nused = total = 0\nfor f in glob.glob('" + s.path("t_*.png") +
+                           "'):\n    im = np.asarray(o3d.io.read_image(f))\n    used += np.any(im[:, :, :3] != 0, axis=2).sum()\n"
+                           "    total += im.shape[0] * im.shape[1]\nprint('%.3f' % (used / total))\n");
+  ASSERT_FALSE(p.out.empty()) << p.err;
+  EXPECT_GE(std::stod(p.out), 0.70) << p.out;
+  std::printf("atlas texels used: %s", p.out.c_str());
+  // Every UV within its page.
+  for (const auto& vt : lines_starting(read_file(s.path("t.obj")), "vt ")) {
+    double u = -1, v = -1;
+    std::istringstream(vt.substr(3)) >> u >> v;
+    ASSERT_TRUE(u >= 0 && u <= 1 && v >= 0 && v <= 1) << vt;
+  }
 }
 
 TEST(Texture, RandomSamplingHasNoRasterToTexture) {

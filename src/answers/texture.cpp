@@ -29,9 +29,9 @@ struct TexelRec {  // one sample at its texel
     return i < o.i;
   }
 };
-struct PlyFaceRec {
+struct FaceRec {  // a face's corners, their texel coordinates (x, y, down) and page
   std::uint32_t v[3];
-  float uv[6];
+  double xy[6];
   std::int32_t page;
 };
 #pragma pack(pop)
@@ -80,80 +80,110 @@ struct Block {
   std::vector<TexelRec> samples;
 };
 
-// Shelf packing in face order, written to PNG pages shelf by shelf.
+// Skyline packing in face order (bottom-left: each block where its top is lowest, then
+// leftmost, over the profile that the blocks placed so far leave), into a page held in
+// memory (3 x kPage x kPage bytes: what the texture needs whatever the mesh), written
+// when the next block does not fit, cropped to what its blocks cover.
 class Atlas {
 public:
   Atlas(std::string stem, ColorMode mode, double top) : stem_(std::move(stem)), mode_(mode), top_(top) {}
 
-  int pages() const { return page_ + 1; }
+  int pages() const { return static_cast<int>(sizes_.size()); }
   std::string page_name(int p) const { return base_name(stem_) + "_" + std::to_string(p) + ".png"; }
+  // Page p's size in texels, once written.
+  std::pair<int, int> size(int p) const { return sizes_[static_cast<std::size_t>(p)]; }
 
   struct Placement {
     int page, x, y;
   };
-  // Places a block of w x h interior texels (plus a one-texel gutter).
+  // Places and paints a block of w x h interior texels (plus a one-texel gutter).
   Placement place(Block&& b) {
     const int W = b.w + 2, H = b.h + 2;
-    if (x_ + W > kPage) next_shelf();
-    if (y_ + H > kPage) next_page();
-    if (!png_) open_page();
-    b.x = x_;
-    b.y = y_;
-    x_ += W;
-    shelf_h_ = std::max(shelf_h_, H);
-    const Placement at{page_, b.x, b.y};
-    shelf_.push_back(std::move(b));
-    return at;
+    int x = 0, y = 0;
+    if (page_.empty() || !fit(W, H, x, y)) {
+      write_page();
+      page_.assign(static_cast<std::size_t>(3) * kPage * kPage, 0);
+      sky_.assign(1, Segment{0, kPage, 0});
+      used_w_ = used_h_ = 0;
+      fit(W, H, x, y);  // (an empty page holds any block)
+    }
+    raise(x, W, y + H);
+    b.x = x;
+    b.y = y;
+    used_w_ = std::max(used_w_, x + W);
+    used_h_ = std::max(used_h_, y + H);
+    paint(b);
+    return {static_cast<int>(sizes_.size()), x, y};
   }
-  void finish() {
-    next_shelf();
-    if (png_) {
-      std::vector<std::uint8_t> black(3 * kPage, 0);
-      while (png_->rows_written() < static_cast<std::uint32_t>(kPage)) png_->row(black.data());
-      png_->close();
-      png_.reset();
+  void finish() { write_page(); }
+
+private:
+  struct Segment {  // the profile over [x, x + w): its lowest free row
+    int x, w, y;
+  };
+
+  // The lowest, then leftmost, position of a W x H block on the profile.
+  bool fit(int W, int H, int& bx, int& by) const {
+    bool found = false;
+    for (std::size_t i = 0; i < sky_.size(); ++i) {
+      const int x = sky_[i].x;
+      if (x + W > kPage) break;
+      int y = 0;
+      for (std::size_t j = i; j < sky_.size() && sky_[j].x < x + W; ++j) y = std::max(y, sky_[j].y);
+      if (y + H <= kPage && (!found || y < by)) {
+        found = true;
+        bx = x;
+        by = y;
+      }
+    }
+    return found;
+  }
+  // The profile over [x, x + W) becomes `top` (the segments stay in order, covering the
+  // page's width; neighbours at one height merge).
+  void raise(int x, int W, int top) {
+    std::vector<Segment> out;
+    bool placed = false;
+    for (const Segment& s : sky_) {
+      const int end = s.x + s.w;
+      if (end <= x || s.x >= x + W) {
+        if (s.x >= x + W && !placed) out.push_back({x, W, top}), placed = true;
+        out.push_back(s);
+        continue;
+      }
+      if (s.x < x) out.push_back({s.x, x - s.x, s.y});
+      if (!placed) out.push_back({x, W, top}), placed = true;
+      if (end > x + W) out.push_back({x + W, end - (x + W), s.y});
+    }
+    if (!placed) out.push_back({x, W, top});
+    sky_.clear();
+    for (const Segment& s : out) {
+      if (!sky_.empty() && sky_.back().y == s.y) sky_.back().w += s.w;
+      else sky_.push_back(s);
     }
   }
 
-private:
   std::array<std::uint8_t, 3> color(float e) const {
     return mode_ == ColorMode::signed_texture ? signed_error_color(e, top_) : error_color(std::fabs(e), top_);
   }
 
-  void open_page() { png_ = std::make_unique<PngWriter>(dir_of(stem_) + page_name(page_), kPage, kPage); }
   static std::string dir_of(const std::string& p) {
     auto s = p.find_last_of('/');
     return s == std::string::npos ? "" : p.substr(0, s + 1);
   }
 
-  void next_page() {
-    next_shelf();
-    if (png_) {
-      std::vector<std::uint8_t> black(3 * kPage, 0);
-      while (png_->rows_written() < static_cast<std::uint32_t>(kPage)) png_->row(black.data());
-      png_->close();
-      png_.reset();
-    }
-    ++page_;
-    x_ = y_ = 0;
+  // The page in memory, cropped to its blocks.
+  void write_page() {
+    if (page_.empty()) return;
+    const int w = std::max(1, used_w_), h = std::max(1, used_h_);
+    PngWriter png(dir_of(stem_) + page_name(static_cast<int>(sizes_.size())), static_cast<std::uint32_t>(w),
+                  static_cast<std::uint32_t>(h));
+    for (int r = 0; r < h; ++r) png.row(page_.data() + static_cast<std::size_t>(3) * kPage * r);
+    png.close();
+    sizes_.push_back({w, h});
+    page_.clear();
   }
 
-  // Rasterises the shelf's blocks into a band of rows and writes it.
-  void next_shelf() {
-    if (shelf_.empty()) {
-      x_ = 0;
-      return;
-    }
-    std::vector<std::uint8_t> band(static_cast<std::size_t>(3) * kPage * shelf_h_, 0);
-    for (const Block& b : shelf_) paint(b, band);
-    for (int r = 0; r < shelf_h_; ++r) png_->row(band.data() + static_cast<std::size_t>(3) * kPage * r);
-    shelf_.clear();
-    y_ += shelf_h_;
-    x_ = 0;
-    shelf_h_ = 0;
-  }
-
-  void paint(const Block& b, std::vector<std::uint8_t>& band) const {
+  void paint(const Block& b) {
     const int W = b.w + 2, H = b.h + 2;
     std::vector<std::array<std::uint8_t, 3>> tex(static_cast<std::size_t>(W) * H);
     std::vector<char> have(static_cast<std::size_t>(W) * H, 0);
@@ -212,7 +242,7 @@ private:
     // Texel row j is image row y + j: v grows downwards in the image, upwards in UVs.
     for (int j = 0; j < H; ++j)
       for (int i = 0; i < W; ++i) {
-        std::uint8_t* px = &band[3 * (static_cast<std::size_t>(j + b.y - y_) * kPage + static_cast<std::size_t>(b.x + i))];
+        std::uint8_t* px = &page_[3 * (static_cast<std::size_t>(j + b.y) * kPage + static_cast<std::size_t>(b.x + i))];
         std::copy(tex[at(i, j)].begin(), tex[at(i, j)].end(), px);
       }
   }
@@ -220,9 +250,10 @@ private:
   std::string stem_;
   ColorMode mode_;
   double top_;
-  int page_ = 0, x_ = 0, y_ = 0, shelf_h_ = 0;
-  std::vector<Block> shelf_;
-  std::unique_ptr<PngWriter> png_;
+  std::vector<std::uint8_t> page_;  // RGB, kPage x kPage; empty between pages
+  std::vector<Segment> sky_;
+  int used_w_ = 0, used_h_ = 0;
+  std::vector<std::pair<int, int>> sizes_;  // of the pages written
 };
 
 std::string fmt(double v) {
@@ -248,9 +279,10 @@ void sort_texels(const RunFile& run, Side side, ExternalSorter<TexelRec>& texels
 }
 
 // Face f (corners t) placed in the atlas with its texels (the next ones of the sorted
-// `texels`: `next`, while `have`): its page, and its corners' texture coordinates in uv.
+// `texels`: `next`, while `have`): its page, and its corners' texel coordinates in xy
+// (normalised once the page's size is known).
 int place_face(Atlas& atlas, ExternalSorter<TexelRec>& texels, TexelRec& next, bool& have, std::uint32_t f,
-               const Triangle& t, double h, float uv[6]) {
+               const Triangle& t, double h, double xy[6]) {
   Block b;
   while (have && next.face < f) have = texels.next(next);
   while (have && next.face == f) {
@@ -275,8 +307,8 @@ int place_face(Atlas& atlas, ExternalSorter<TexelRec>& texels, TexelRec& next, b
       X = placed.x + 1 + 0.5 * bw;
       Y = placed.y + 1 + 0.5 * bh;
     }
-    uv[2 * k] = static_cast<float>(X / kPage);
-    uv[2 * k + 1] = static_cast<float>(1.0 - Y / kPage);
+    xy[2 * k] = X;
+    xy[2 * k + 1] = Y;
   }
   return page;
 }
@@ -296,8 +328,36 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   ExternalSorter<TexelRec> texels(static_cast<std::size_t>(o.memory / 3), tmp, "texels");
   sort_texels(run, side, texels, ctl);
 
+  // The faces placed, in face order, with their texel coordinates.
+  RecordWriter<FaceRec> placed(tmp.file("faces"), std::size_t(1) << 20);
+  Atlas atlas(stem, o.mode, top);
+  TexelRec next{};
+  bool have = texels.next(next);
+  std::uint64_t faces = 0;
+  ctl.begin("texture: atlas", stats.faces, "faces");
+  stream_faces(mesh, static_cast<std::size_t>(o.memory / 2), tmp, ctl, [&](std::uint32_t f, const Face& v, const Triangle& t) {
+    if (f >= stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
+    ++faces;
+    FaceRec r;
+    std::copy(v.begin(), v.end(), r.v);
+    r.page = place_face(atlas, texels, next, have, f, t, h, r.xy);
+    placed.push(r);
+    if ((f & 0xfff) == 0) ctl.update(f);
+  });
+  atlas.finish();
+  placed.close();
+  ctl.end();
+  if (faces != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
+  // A corner's UV: its texel coordinates over its page's size, v up.
+  auto uv_of = [&](const FaceRec& r, float uv[6]) {
+    const auto [w, hgt] = atlas.size(r.page);
+    for (int k = 0; k < 3; ++k) {
+      uv[2 * k] = static_cast<float>(r.xy[2 * k] / w);
+      uv[2 * k + 1] = static_cast<float>(1.0 - r.xy[2 * k + 1] / hgt);
+    }
+  };
+
   // The vertices, as the pivot has them.
-  std::unique_ptr<TextOut> objfile;
   auto write_vertices = [&](auto&& emit) {
     auto reader = open_mesh(mesh);
     MeshChunk c;
@@ -308,59 +368,35 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
       ctl.check();
     }
   };
+  RecordReader<FaceRec> fr(tmp.file("faces"), std::size_t(1) << 20);
+  FaceRec r;
+  float uv[6];
   if (obj) {
-    objfile = std::make_unique<TextOut>(o.out);
-    objfile->put("# metro error texture (" + std::string(o.mode == ColorMode::signed_texture ? "signed" : "unsigned") +
-                 "), colour top " + fmt(top) + "\nmtllib " + base_name(stem) + ".mtl\n");
-    write_vertices([&](const Vec3& p) { objfile->put("v " + fmt(p.x) + " " + fmt(p.y) + " " + fmt(p.z) + "\n"); });
-  }
-  RecordWriter<PlyFaceRec> ply_faces;
-  if (!obj) ply_faces.open(tmp.file("faces"), std::size_t(1) << 20);
-
-  Atlas atlas(stem, o.mode, top);
-  TexelRec next{};
-  bool have = texels.next(next);
-  int current_page = -1;
-  std::uint64_t faces = 0;
-  ctl.begin("texture: atlas", stats.faces, "faces");
-  stream_faces(mesh, static_cast<std::size_t>(o.memory / 2), tmp, ctl, [&](std::uint32_t f, const Face& v, const Triangle& t) {
-    if (f >= stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
-    ++faces;
-    float uv[6];
-    const int page = place_face(atlas, texels, next, have, f, t, h, uv);
-    if (obj) {
-      std::string s;
-      for (int k = 0; k < 3; ++k) s += "vt " + fmt(uv[2 * k]) + " " + fmt(uv[2 * k + 1]) + "\n";
-      if (page != current_page) {
-        s += "usemtl page_" + std::to_string(page) + "\n";
-        current_page = page;
+    TextOut objfile(o.out);
+    objfile.put("# metro error texture (" + std::string(o.mode == ColorMode::signed_texture ? "signed" : "unsigned") +
+                "), colour top " + fmt(top) + "\nmtllib " + base_name(stem) + ".mtl\n");
+    write_vertices([&](const Vec3& p) { objfile.put("v " + fmt(p.x) + " " + fmt(p.y) + " " + fmt(p.z) + "\n"); });
+    int current_page = -1;
+    for (std::uint64_t f = 0; fr.next(r); ++f) {
+      uv_of(r, uv);
+      std::string line;
+      for (int k = 0; k < 3; ++k) line += "vt " + fmt(uv[2 * k]) + " " + fmt(uv[2 * k + 1]) + "\n";
+      if (r.page != current_page) {
+        line += "usemtl page_" + std::to_string(r.page) + "\n";
+        current_page = r.page;
       }
-      const std::uint64_t t0 = 3 * static_cast<std::uint64_t>(f) + 1;
-      s += "f " + std::to_string(v[0] + 1) + "/" + std::to_string(t0) + " " + std::to_string(v[1] + 1) + "/" +
-           std::to_string(t0 + 1) + " " + std::to_string(v[2] + 1) + "/" + std::to_string(t0 + 2) + "\n";
-      objfile->put(s);
-    } else {
-      PlyFaceRec r;
-      std::copy(v.begin(), v.end(), r.v);
-      std::copy(uv, uv + 6, r.uv);
-      r.page = page;
-      ply_faces.push(r);
+      const std::uint64_t t0 = 3 * f + 1;
+      line += "f " + std::to_string(r.v[0] + 1) + "/" + std::to_string(t0) + " " + std::to_string(r.v[1] + 1) + "/" +
+              std::to_string(t0 + 1) + " " + std::to_string(r.v[2] + 1) + "/" + std::to_string(t0 + 2) + "\n";
+      objfile.put(line);
     }
-    if ((f & 0xfff) == 0) ctl.update(f);
-  });
-  atlas.finish();
-  ctl.end();
-  if (faces != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
-
-  if (obj) {
     TextOut mtl(stem + ".mtl");
     for (int p = 0; p < atlas.pages(); ++p)
       mtl.put("newmtl page_" + std::to_string(p) + "\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd " + atlas.page_name(p) + "\n");
     mtl.close();
-    objfile->close();
+    objfile.close();
     return;
   }
-  ply_faces.close();
   PlyLayout layout;
   layout.double_coords = !stats.float_coordinates;
   layout.texcoords = true;
@@ -369,9 +405,10 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   const bool soup = open_mesh(mesh)->soup();
   PlyWriter out(o.out, layout, soup ? 3 * stats.faces : stats.vertices, stats.faces);
   write_vertices([&](const Vec3& p) { out.vertex(p); });
-  RecordReader<PlyFaceRec> fr(tmp.file("faces"), std::size_t(1) << 20);
-  PlyFaceRec r;
-  while (fr.next(r)) out.face(r.v, r.uv, r.page);
+  while (fr.next(r)) {
+    uv_of(r, uv);
+    out.face(r.v, uv, r.page);
+  }
   out.close();
 }
 
