@@ -11,5 +11,5 @@ mkdir -p build/demo
 build/metro_gen heightfield --faces 400000 --shuffle --coarse-faces 20000 \
   --coarse build/demo/coarse.ply -o build/demo/scan.ply
 build/metro build/demo/scan.ply build/demo/coarse.ply -s -v --verify 10000 \
-  --json build/demo/report.json --color build/demo/scan_error.ply
-echo "report: build/demo/report.json  coloured scan: build/demo/scan_error.ply"
+  --json build/demo/report.json --color build/demo/scan_error.ply --html build/demo/report.html
+echo "report: build/demo/report.json  coloured scan: build/demo/scan_error.ply  web page: build/demo/report.html"

@@ -14,11 +14,15 @@ packages=(
   # libraries metro links
   libembree-dev libopenvdb-dev libhdf5-dev libboost-program-options-dev
   libtbb-dev libpng-dev zlib1g-dev
+  # three.js r111, embedded in the HTML report at build time
+  libjs-three
   # what OpenVDB's CMake module asks for
   libboost-iostreams-dev libblosc-dev
   # tests: GoogleTest, the HDF5 command-line tools, h5py and Open3D for the
   # end-to-end checks of run files and textured outputs
   libgtest-dev hdf5-tools python3 python3-numpy python3-h5py python3-open3d
+  # the HTML report's tests: headless Chromium (WebGL by SwiftShader)
+  chromium
   # /usr/bin/time -v for peak RSS
   time
   # scripts/fuzz.sh: clang and its libFuzzer runtime

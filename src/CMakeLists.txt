@@ -46,7 +46,27 @@ add_library(metro_core STATIC
   answers/texture.cpp
   io/png_writer.cpp
   answers/query.cpp
+  answers/html_mesh.cpp
+  answers/html_report.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/html_assets_three.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/html_assets_js.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/html_assets_css.cpp
 )
+# The HTML report's JavaScript, embedded at build time: three.js r111 and its
+# OrbitControls from Debian's libjs-three, and the page's own script and style.
+find_file(METRO_THREE_JS three.min.js PATHS /usr/share/javascript/three NO_DEFAULT_PATH)
+find_file(METRO_ORBIT_JS OrbitControls.js PATHS /usr/share/javascript/three/examples/js/controls NO_DEFAULT_PATH)
+if(NOT METRO_THREE_JS OR NOT METRO_ORBIT_JS)
+  message(FATAL_ERROR "three.js not found: install libjs-three (scripts/install-deps.sh)")
+endif()
+function(metro_embed out name)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DNAME=${name} "-DIN=${ARGN}" -DOUT=${out} -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+    DEPENDS ${ARGN} ${PROJECT_SOURCE_DIR}/cmake/embed.cmake VERBATIM)
+endfunction()
+metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_three.cpp kThreeJs ${METRO_THREE_JS} ${METRO_ORBIT_JS})
+metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_js.cpp kReportJs ${CMAKE_CURRENT_SOURCE_DIR}/answers/html_report.js)
+metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_css.cpp kReportCss ${CMAKE_CURRENT_SOURCE_DIR}/answers/html_report.css)
 target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # sqrt() as one instruction: nothing reads errno, and the results are the same.
 target_compile_options(metro_core PRIVATE ${METRO_WARNINGS} -fno-math-errno)

@@ -49,3 +49,12 @@ gtest_discover_tests(metro_tests
 # The layering of src/ and include/ (docs/architecture.md): no stage includes a higher one,
 # no include cycle.
 add_test(NAME Layering COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_layering.py ${PROJECT_SOURCE_DIR})
+
+# The HTML report in headless Chromium (tests/html_report_test.py): from a comparison of
+# the bunny (datasets; skipped without them) and from a run file of generated meshes.
+foreach(_case bunny run)
+  add_test(NAME HtmlReport.${_case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/html_report_test.py $<TARGET_FILE:metro>
+            $<TARGET_FILE:metro_gen> ${_case} ${CMAKE_CURRENT_BINARY_DIR}/html_${_case})
+  set_tests_properties(HtmlReport.${_case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 ENVIRONMENT "${_test_env}")
+endforeach()

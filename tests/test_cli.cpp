@@ -224,10 +224,20 @@ TEST(Cli, OutputsCheckedFirstAndFailuresLeaveNothing) {
   }
   const std::string mesh = s.write("c.ply", ply_ascii(cube()));
   for (const std::string& args : {mesh + " " + mesh + " -o " + s.path(""), mesh + " " + mesh + " --json /nonexistent/r.json",
-                                  mesh + " " + mesh + " --color /nonexistent/c.ply", mesh + " " + mesh + " --tmp-dir /nonexistent"}) {
-    RunResult r = run_metro(args + " -q");
+                                  mesh + " " + mesh + " --color /nonexistent/c.ply", mesh + " " + mesh + " --tmp-dir /nonexistent",
+                                  mesh + " " + mesh + " --html /nonexistent/r.html", mesh + " " + mesh + " --html " + s.path(""),
+                                  // a query's outputs, before its run file is opened
+                                  "query " + s.path("none.h5") + " report --html /nonexistent/r.html",
+                                  "query " + s.path("none.h5") + " summary --json /nonexistent/r.json"}) {
+    RunResult r = run_metro(args + (args.rfind("query", 0) == 0 ? " --no-progress" : " -q"));
     EXPECT_EQ(r.code, 3) << args << ": " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  // The HTML report's options go together (exit 1).
+  for (const std::string& args : {mesh + " " + mesh + " --html-faces 10", mesh + " " + mesh + " -t --html " + s.path("p.html"),
+                                  "query " + s.path("none.h5") + " report", "query " + s.path("none.h5") + " summary --html " + s.path("p.html")}) {
+    RunResult u = run_metro(args + (args.rfind("query", 0) == 0 ? " --no-progress" : " -q"));
+    EXPECT_EQ(u.code, 1) << args << ": " << u.err;
   }
   const std::string bad = s.write("bad.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n");
   RunResult r = run_metro(bad + " " + mesh + " -q -o " + s.path("r.h5"));

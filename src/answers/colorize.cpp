@@ -16,6 +16,21 @@
 namespace metro {
 
 
+// The pivot mesh of a side: where the run file says, unless --mesh says otherwise; it must
+// still have the faces the run sampled.
+std::string run_pivot_path(const RunSummary& s, Side side, const std::string& mesh) {
+  const std::string p = !mesh.empty() ? mesh : (side == Side::forward ? s.identity.mesh_a : s.identity.mesh_b);
+  if (mesh.empty()) {
+    struct stat st {};
+    const std::uint64_t size = side == Side::forward ? s.identity.size_a : s.identity.size_b;
+    if (::stat(p.c_str(), &st) != 0)
+      throw ParseError(p, ParseError::Where::none, 0, "cannot open the run's pivot mesh (moved? give --mesh PATH)");
+    if (static_cast<std::uint64_t>(st.st_size) != size)
+      throw MismatchError(p + ": the pivot mesh changed since the run (its size differs); give --mesh PATH to use it anyway");
+  }
+  return p;
+}
+
 std::array<std::uint8_t, 3> error_color(double e, double top) {
   double t = top > 0 ? std::clamp(e / top, 0.0, 1.0) : 0.0;
   if (!std::isfinite(t)) t = 1.0;
@@ -54,20 +69,7 @@ struct VertexValue {  // one face's value at one of its corners
 };
 #pragma pack(pop)
 
-// The pivot mesh of a side: where the run file says, unless --mesh says otherwise; it must
-// still have the faces the run sampled.
-std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) {
-  const std::string p = !o.mesh.empty() ? o.mesh : (o.side == Side::forward ? s.identity.mesh_a : s.identity.mesh_b);
-  if (o.mesh.empty()) {
-    struct stat st {};
-    const std::uint64_t size = o.side == Side::forward ? s.identity.size_a : s.identity.size_b;
-    if (::stat(p.c_str(), &st) != 0)
-      throw ParseError(p, ParseError::Where::none, 0, "cannot open the run's pivot mesh (moved? give --mesh PATH)");
-    if (static_cast<std::uint64_t>(st.st_size) != size)
-      throw MismatchError(p + ": the pivot mesh changed since the run (its size differs); give --mesh PATH to use it anyway");
-  }
-  return p;
-}
+std::string pivot_path(const RunSummary& s, const ColorizeOptions& o) { return run_pivot_path(s, o.side, o.mesh); }
 
 // Each face's sum |e| w, sum w, count and certified upper bound, in face order: the side's
 // face datasets once it is done; for a partial run, the committed chunks' rows, sorted.

@@ -32,7 +32,7 @@ StatsArgs parse_stats(const std::vector<std::string>& args);
 
 struct QueryArgs {
   std::string run_file;
-  std::string what;  // summary, histogram, colorize, region, above
+  std::string what;  // summary, histogram, colorize, region, above, report
   std::string side = "forward";
   std::string json;
   bool partial = false;
@@ -48,6 +48,9 @@ struct QueryArgs {
   std::string out;
   std::string mode = "vertex";
   std::string mesh;
+  // report
+  std::string html;
+  std::uint64_t html_faces = 1000000;
   // region
   double box[6] = {0, 0, 0, 0, 0, 0};
   // above

@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "metro/answers/colorize.h"
+#include "metro/answers/html_report.h"
 #include "metro/pipeline/run_compare.h"
 #include "metro/core/error.h"
 #include "metro/core/json.h"
@@ -223,10 +224,31 @@ int ask_above(Query& x) {
   return 0;
 }
 
+int ask_report(Query& x) {
+  const QueryArgs& q = x.q;
+  HtmlOptions h;
+  h.out = q.html;
+  h.max_error = q.max_error;
+  h.max_faces = q.html_faces;
+  h.mesh = q.mesh;
+  h.memory = x.memory;
+  h.tmp_dir = q.tmp_dir;
+  write_html_report(*x.run, report_json(result_of(x.sum), false), h, x.control);
+  x.bar.end();
+  std::printf("wrote %s\n", q.html.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int run_query(const std::vector<std::string>& args, Context& ctx) {
   const QueryArgs q = parse_query(args);
+  // Outputs checked before the file is read (exit 3 at once).
+  check_output(q.html, "--html");
+  check_output(q.json, "--json");
+  check_output(q.out, "--out");
+  check_output(q.png, "--png");
+  check_output(q.csv, "--csv");
   ProgressBar bar(q.progress, q.progress_lines);
   Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
           RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
@@ -237,6 +259,7 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   if (q.what == "histogram") return ask_histogram(x);
   if (q.what == "colorize") return ask_colorize(x);
   if (q.what == "region") return ask_region(x);
+  if (q.what == "report") return ask_report(x);
   return ask_above(x);
 }
 

@@ -66,7 +66,7 @@ std::string compare_help() {
   std::ostringstream h;
   h << "Usage: metro A B [options]        (also: metro compare A B [options])\n"
        "       metro stats FILE [--json PATH|-]\n"
-       "       metro query RUN.h5 summary|histogram|colorize|region|above [options]\n"
+       "       metro query RUN.h5 summary|histogram|colorize|region|above|report [options]\n"
        "A mesh (A, B or FILE) may be - : standard input (one of them; no --resume).\n"
        "\n"
        "Measures the distance from mesh A (the pivot, which is sampled) to mesh B, the way\n"
@@ -98,6 +98,9 @@ std::string compare_help() {
        "  -b,  --texture            error texture, one texel per raster sample\n"
        "  -bs, --signed-texture     signed error texture: 0 green, negative red, positive blue\n"
        "  -e#, --max-error E        top of the colour scale and histogram [the data's max]\n"
+       "       --html PATH          a self-contained web page: figures, histograms, the pivot\n"
+       "                            coloured by the error in 3-D, the worst regions\n"
+       "       --html-faces N       faces shown in the page; a larger pivot is simplified [1M]\n"
        "  -t,  --text-only          no visual outputs\n"
        "Large inputs and run files:\n"
        "  -o,  --output RUN.h5      keep every sample in an HDF5 run file (metro query reads it)\n"
@@ -120,6 +123,7 @@ std::string compare_help() {
        "  metro bunny.ply bunny_res3.ply -s                 both directions, Hausdorff distance\n"
        "  metro -v mesh.iv meshcomp.iv -l0.5 -a45           the paper's example\n"
        "  metro scan.ply simplified.ply -n1000000 --json report.json --color err.ply -e0.01\n"
+       "  metro bunny.ply bunny_res3.ply -s --html report.html    (open it in a browser)\n"
        "  metro huge.ply coarse.ply -s -o run.h5 --memory-limit 1G   (resume with --resume)\n"
        "\n"
        "Exit codes: 0 done, 1 usage, 2 bad input mesh, 3 cannot write output,\n"
@@ -159,6 +163,8 @@ po::options_description compare_options() {
     ("no-bounds", "")
     ("json", po::value<std::string>(), "")
     ("color", po::value<std::string>(), "")
+    ("html", po::value<std::string>(), "")
+    ("html-faces", po::value<std::string>(), "")
     ("sign-from", po::value<std::string>(), "")
     ("tmp-dir", po::value<std::string>(), "")
     ("no-progress", "")
@@ -179,8 +185,8 @@ void progress_mode(const std::string& mode, bool& progress, bool& lines) {
 
 // The visual outputs asked for must go together.
 void check_visual_outputs(const CompareOptions& o) {
-  if (o.text_only && (!o.color.empty() || o.color_mode_given))
-    throw UsageError("-t/--text-only asks for no visual outputs: drop --color, -b and -bs, or -t");
+  if (o.text_only && (!o.color.empty() || o.color_mode_given || !o.html.empty()))
+    throw UsageError("-t/--text-only asks for no visual outputs: drop --color, --html, -b and -bs, or -t");
   if (o.montecarlo && o.color_mode != ColorMode::vertex)
     throw UsageError("error textures need the raster of scan conversion: -b/-bs cannot go with -r/--montecarlo");
   if (!o.color.empty()) {
@@ -267,6 +273,14 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   if (vm.count("color")) {
     o.color = vm["color"].as<std::string>();
     if (o.color.empty()) throw UsageError("--color needs a path");
+  }
+  if (vm.count("html")) {
+    o.html = vm["html"].as<std::string>();
+    if (o.html.empty()) throw UsageError("--html needs a path");
+  }
+  if (vm.count("html-faces")) {
+    o.html_faces = parse_count(vm["html-faces"].as<std::string>(), "--html-faces", 1);
+    if (o.html.empty()) throw UsageError("--html-faces goes with --html PATH");
   }
   if (vm.count("sign-from")) {
     std::string s = vm["sign-from"].as<std::string>();
@@ -359,6 +373,9 @@ std::string query_help() {
          "                                    samples with |error| > E, their area and faces;\n"
          "                                    --possible: every face whose certified bound > E;\n"
          "                                    --regions: those faces in connected regions\n"
+         "  report --html P.html [--html-faces N] [--max-error E]\n"
+         "                                    the run as a self-contained web page (figures,\n"
+         "                                    histograms, the pivot in 3-D, worst regions)\n"
          "\n"
          "Common options:\n"
          "  --side forward|backward           which side [forward]; backward needs a -s run\n"
@@ -373,7 +390,8 @@ std::string query_help() {
          "  metro query run.h5 colorize --mode signed-texture --out err.obj\n"
          "  metro query run.h5 region --box -0.1 0 -0.05 0 0.1 0.05\n"
          "  metro query run.h5 above 0.001 --out bad_faces.ply\n"
-         "  metro query run.h5 above 0.001 --regions\n";
+         "  metro query run.h5 above 0.001 --regions\n"
+         "  metro query run.h5 report --html run.html\n";
 }
 
 QueryArgs parse_query(const std::vector<std::string>& args) {
@@ -434,6 +452,11 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
         throw UsageError("--mode must be vertex, texture, signed-texture or upper (got '" + q.mode + "')");
     } else if (a == "--mesh") {
       q.mesh = need(i, a);
+    } else if (a == "--html") {
+      q.html = need(i, a);
+      if (q.html.empty()) throw UsageError("--html needs a path");
+    } else if (a == "--html-faces") {
+      q.html_faces = parse_count(need(i, a), "--html-faces", 1);
     } else if (a == "--box") {
       for (int k = 0; k < 6; ++k) q.box[k] = number(need(i, a), "--box");
       have_box = true;
@@ -455,10 +478,10 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
   if (pos.size() < 2) throw UsageError("metro query RUN.h5 WHAT: give the run file and what to ask (see metro query --help)");
   q.run_file = pos[0];
   q.what = pos[1];
-  static const char* const verbs[] = {"summary", "histogram", "colorize", "region", "above"};
+  static const char* const verbs[] = {"summary", "histogram", "colorize", "region", "above", "report"};
   bool known = false;
   for (const char* v : verbs) known = known || q.what == v;
-  if (!known) throw UsageError("unknown query '" + q.what + "' (summary, histogram, colorize, region or above)");
+  if (!known) throw UsageError("unknown query '" + q.what + "' (summary, histogram, colorize, region, above or report)");
   if (q.what == "above") {
     if (pos.size() != 3) throw UsageError("above needs the error threshold: metro query RUN.h5 above E");
     q.threshold = checked(number(pos[2], "above"), "above E", 0, INFINITY, false);
@@ -477,6 +500,8 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
   if (q.regions && q.what != "above")
     throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
   if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
+  if (q.what == "report" && q.html.empty()) throw UsageError("report needs --html P.html");
+  if (!q.html.empty() && q.what != "report") throw UsageError("--html goes with report: metro query RUN.h5 report --html P.html");
   (void)have_threshold;
   return q;
 }

@@ -12,17 +12,7 @@ void write_text_output(const std::string& path, const std::string& text) {
       throw IoError("stdout: write failed");
     return;
   }
-  std::string part = path + ".part";
-  int fd = open_for_write(part, true);
-  try {
-    write_all(fd, text.data(), text.size(), part);
-  } catch (...) {
-    close_fd(fd, part);
-    remove_tree(part);
-    throw;
-  }
-  close_fd(fd, part);
-  rename_file(part, path);
+  write_whole_file(path, text);
 }
 
 }  // namespace metro::cli

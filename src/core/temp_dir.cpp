@@ -216,4 +216,18 @@ void close_fd(int fd, const std::string& path) {
   if (fd >= 0 && ::close(fd) != 0 && errno != EINTR) throw IoError(errno_message(path, errno));
 }
 
+void write_whole_file(const std::string& path, const std::string& data) {
+  const std::string part = path + ".part";
+  const int fd = open_for_write(part, true);
+  try {
+    write_all(fd, data.data(), data.size(), part);
+  } catch (...) {
+    close_fd(fd, part);
+    remove_tree(part);
+    throw;
+  }
+  close_fd(fd, part);
+  rename_file(part, path);
+}
+
 }  // namespace metro

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "metro/answers/colorize.h"
+#include "metro/answers/html_report.h"
 #include "metro/core/error.h"
 #include "metro/ingest/ingest.h"
 #include "metro/core/json.h"
@@ -237,8 +238,6 @@ double lattice_spacing(const MeshStats& pivot, const CompareOptions& o, const st
   return h;
 }
 
-namespace {
-
 // An output path that the run could not write once its work is done: a directory, or in a
 // directory that is missing or not writable. IoError (exit 3) before any reading.
 void check_output(const std::string& path, const char* what) {
@@ -253,10 +252,13 @@ void check_output(const std::string& path, const char* what) {
   if (::access(dir.c_str(), W_OK) != 0) throw IoError(path + ": " + what + ": the directory " + dir + " is not writable");
 }
 
+namespace {
+
 void check_outputs(const CompareOptions& o) {
   check_output(o.output, "-o");
   check_output(o.json, "--json");
   check_output(o.color, "--color");
+  check_output(o.html, "--html");
   if (!o.tmp_dir.empty()) {
     struct stat st {};
     if (::stat(o.tmp_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
@@ -326,7 +328,7 @@ private:
     r_.warnings = compare_warnings(r_);
     if (run) {
       run->finish(report_json(r_, false));
-      write_visual_outputs(o_, *run, plan_.total, ctl_);
+      visual_outputs(*run);
     }
     a.store.reset();
     b.store.reset();
@@ -342,10 +344,23 @@ private:
     r_.memory_limit = memory_limit_;
     r_.threads = o_.threads ? o_.threads : r_.threads;
     r_.seconds = t0_.seconds();
-    write_visual_outputs(o_, run, plan_.total, ctl_);
+    visual_outputs(run);
     r_.scratch_peak_bytes = scratch_peak_bytes();
     persistent_->set_remove(true);  // nothing to resume
     return r_;
+  }
+
+  // --color (or -b, -bs) and --html, from the run file.
+  void visual_outputs(const RunFile& run) const {
+    write_visual_outputs(o_, run, plan_.total, ctl_);
+    if (o_.html.empty()) return;
+    HtmlOptions h;
+    h.out = o_.html;
+    h.max_error = o_.max_error;
+    h.max_faces = o_.html_faces;
+    h.memory = plan_.total;
+    h.tmp_dir = o_.tmp_dir;
+    write_html_report(run, report_json(r_, false), h, ctl_);
   }
 
   // Both meshes read into their stores and statistics (or taken from a resume's cache).
@@ -388,7 +403,7 @@ private:
   // The run file of a new run: -o's, or a temporary one for the visual outputs (which come
   // from a run file); none for a text report alone.
   std::unique_ptr<RunFile> new_run_file(const TempDir& scratch, const SideSpec spec[2]) const {
-    const bool visual = !o_.text_only && (!o_.color.empty() || o_.color_mode != ColorMode::vertex);
+    const bool visual = !o_.text_only && (!o_.color.empty() || o_.color_mode != ColorMode::vertex || !o_.html.empty());
     std::string run_path = o_.output;
     if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
     if (run_path.empty()) return nullptr;

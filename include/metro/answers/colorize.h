@@ -20,6 +20,11 @@
 namespace metro {
 
 class RunFile;
+struct RunSummary;
+
+// The pivot mesh of a run's side: `mesh` if given, else the one the run file names, which
+// must exist with the size it had (ParseError, MismatchError).
+std::string run_pivot_path(const RunSummary& s, Side side, const std::string& mesh);
 
 // The ramp of unsigned errors, t = e / top clamped to [0, 1]: blue (0), cyan, green,
 // yellow, red (1).

@@ -37,6 +37,8 @@ struct CompareOptions {
   double bound_tolerance = 0.01;         // --bound-tolerance, % of the pivot's diagonal
   std::string json;                      // --json PATH, "-" = stdout
   std::string color;                     // --color PATH.ply (or .obj in the texture modes)
+  std::string html;                      // --html PATH
+  std::uint64_t html_faces = 1000000;    // --html-faces N
   SignFrom sign_from = SignFrom::pivot;  // --sign-from
   std::string tmp_dir;                   // --tmp-dir
   bool progress = true;                  // --no-progress turns the bar off

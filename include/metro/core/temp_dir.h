@@ -62,5 +62,8 @@ std::uint64_t file_size(const std::string& path);  // 0 if absent
 bool file_exists(const std::string& path);
 void rename_file(const std::string& from, const std::string& to);
 void close_fd(int fd, const std::string& path);
+// `data` as the file `path`, written as `path.part` and renamed when complete (a file that
+// looks complete is); the .part is removed if the write fails.
+void write_whole_file(const std::string& path, const std::string& data);
 
 }  // namespace metro

@@ -20,6 +20,11 @@ CompareResult run_compare(const CompareOptions& options, const Control& control 
 // What a resumed run must share with the one that made its run file.
 RunIdentity identity_of(const CompareOptions& o);
 
+// An output path that could not be written once the work is done: a directory, or in a
+// directory that is missing or not writable. IoError (exit 3), to be thrown before any
+// work. "" and "-" (stdout) pass.
+void check_output(const std::string& path, const char* what);
+
 // The comparison's result as far as a run file goes (no timing).
 CompareResult result_of(const RunSummary& run);
 
