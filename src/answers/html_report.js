@@ -278,7 +278,7 @@
   regionData.regions.forEach((r, i) => {
     const li = el('li');
     li.appendChild(el('span', `max ${fmt(r.max)}`, 'num'));
-    li.appendChild(el('span', ` \u2014 ${fmt(r.faces)} faces, area ${fmt(r.area)}`));
+    li.appendChild(el('span', ` \u2014 ${fmt(r.faces)} face${r.faces === 1 ? '' : 's'}, area ${fmt(r.area)}`));
     li.dataset.region = String(i);
     li.addEventListener('click', () => fly(r));
     list.appendChild(li);
