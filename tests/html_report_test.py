@@ -7,8 +7,8 @@ SwiftShader) loads the page from a file.
 CASE bunny: bunny <-> res3 with -s (../shared/datasets; exit 77, skipped, without them).
 CASE run: a generated sphere against its coarse version, -o run.h5, then
 `query run.h5 report --html`, whole and with --html-faces (simplified).
-Each page: no console message at all, the script ran to its end, the canvas screenshot has
-more than 1,000 distinct colours, the histograms are drawn, and every figure in the page
+Each page: no console message at all, the script ran to its end, the screenshot's canvas
+has more than 1,000 distinct colours and its first histogram coloured bars, and every figure in the page
 (data-key / data-value) equals the JSON report's, as its text shows it to 6 digits.
 """
 import json
@@ -41,7 +41,7 @@ def run(*args):
 def chromium(page, *mode):
     """Chromium's stderr console lines and stdout, for --dump-dom or --screenshot."""
     r = subprocess.run(['chromium', '--headless', '--no-sandbox', '--enable-unsafe-swiftshader',
-                        '--use-angle=swiftshader', '--window-size=1280,1400', '--virtual-time-budget=5000',
+                        '--use-angle=swiftshader', '--window-size=1280,2400', '--virtual-time-budget=5000',
                         '--enable-logging=stderr', '--v=0', *mode, 'file://' + os.path.abspath(page)],
                        capture_output=True, text=True, timeout=120, cwd=WORK)
     console = [l for l in r.stderr.splitlines() if ':CONSOLE' in l]
@@ -128,19 +128,26 @@ def check_page(page, report, name, simplified=None):
         if simplified:
             check(0 < info['faces'] <= simplified, f'{name}: {info["faces"]} faces shown, budget {simplified}')
             check('Simplified for the browser' in dom, f'{name}: the page does not say it is simplified')
-    rect = [int(x) for x in re.search(r'data-rect="([\d,]+)"', dom).group(1).split(',')]
+    rects = {m.group(1): [int(x) for x in m.group(2).split(',')]
+             for m in re.finditer(r'id="(canvas|histogram-plots)"[^>]*data-rect="([\d,]+)"', dom)}
+    check(set(rects) == {'canvas', 'histogram-plots'}, f'{name}: the canvas and histogram rectangles: {sorted(rects)}')
     png = os.path.join(WORK, name + '.png')
     console, _ = chromium(page, '--screenshot=' + png)
     check(not console, f'{name}: console messages on the screenshot: {console[:3]}')
     w, h, rows = png_rgb(png)
-    x0, y0, cw, ch = rect
-    colours = set()
-    for y in range(max(0, y0), min(h, y0 + ch)):
-        row = rows[y]
-        for x in range(max(0, x0), min(w, x0 + cw)):
-            colours.add(row[3 * x:3 * x + 3])
+
+    def pixels(rect):
+        x0, y0, cw, ch = rect
+        for y in range(max(0, y0), min(h, y0 + ch)):
+            row = rows[y]
+            for x in range(max(0, x0), min(w, x0 + cw)):
+                yield row[3 * x:3 * x + 3]
+    colours = set(pixels(rects.get('canvas', [0, 0, 0, 0])))
     check(len(colours) > 1000, f'{name}: {len(colours)} distinct colours in the canvas')
-    print(f'{name}: {len(figures)} figures, {bars} bars, {len(colours)} colours in the canvas, '
+    # The first histogram in the screenshot: bars in the ramp's saturated colours.
+    bar_pixels = sum(1 for p in pixels(rects.get('histogram-plots', [0, 0, 0, 0])) if max(p) - min(p) > 150)
+    check(bar_pixels > 2000, f'{name}: {bar_pixels} coloured pixels in the histogram')
+    print(f'{name}: {len(figures)} figures, {bars} bars, {len(colours)} colours in the canvas, {bar_pixels} in the histogram, '
           f'{info["faces"]} faces shown of {info["source_faces"]}')
 
 

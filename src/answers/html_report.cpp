@@ -148,11 +148,11 @@ void write_html_report(const RunFile& run, const std::string& report, const Html
           "<div id=\"legend\"></div><div id=\"view-controls\"><label><input type=\"checkbox\" id=\"signed-ramp\"> "
           "signed ramp</label> <button id=\"reset-view\">reset view</button></div><div id=\"mesh-note\"></div></section>\n";
   page += "<aside id=\"regions\"><h2>Worst regions</h2><p id=\"regions-note\"></p><ol id=\"region-list\"></ol></aside>\n";
-  page += "</main>\n<section id=\"figures\"><h2>Figures</h2><div id=\"side-table\"></div>"
+  page += "</main>\n<section id=\"histograms\"><h2>Histograms</h2><div id=\"histogram-controls\"><label><input "
+          "type=\"checkbox\" id=\"hist-log\"> log counts</label> <label><input type=\"checkbox\" id=\"hist-signed\"> "
+          "signed</label></div><div id=\"histogram-plots\"></div></section>\n";
+  page += "<section id=\"figures\"><h2>Figures</h2><div id=\"side-table\"></div>"
           "<h2>Meshes</h2><div id=\"mesh-table\"></div><div id=\"warnings\"></div></section>\n";
-  page += "<section id=\"histograms\"><h2>Histograms</h2><div id=\"histogram-controls\"><label><input type=\"checkbox\" "
-          "id=\"hist-log\"> log counts</label> <label><input type=\"checkbox\" id=\"hist-signed\"> signed</label></div>"
-          "<div id=\"histogram-plots\"></div></section>\n";
   page += "<footer>metro " + std::string(version()) + " &mdash; three.js r111 (MIT licence) embedded</footer>\n";
   page += "<script type=\"application/json\" id=\"report\">" + script_safe(report) + "</script>\n";
   page += "<script type=\"application/json\" id=\"histogram-data\">" + script_safe(hist) + "</script>\n";

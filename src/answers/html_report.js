@@ -155,6 +155,11 @@
       s.appendChild(svg('text', {x: (L + W - R) / 2, y: H - 6, class: 'tick', 'text-anchor': 'middle'}, signed ? 'signed error' : '|error|'));
       box.appendChild(s);
     }
+    const first = box.querySelector('svg');  // (for the tests' screenshots)
+    if (first) {
+      const r = first.getBoundingClientRect();
+      box.dataset.rect = [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height].map(Math.round).join(',');
+    }
   }
 
   // ---- colours: metro's ramps (colorize.cpp) ----
@@ -250,7 +255,7 @@
     camera.updateProjectionMatrix();
     render();
     const r = canvas.getBoundingClientRect();  // (for the tests' screenshots)
-    canvas.dataset.rect = [r.left, r.top, r.width, r.height].map(Math.round).join(',');
+    canvas.dataset.rect = [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height].map(Math.round).join(',');
   }
   controls.addEventListener('change', render);
   window.addEventListener('resize', resize);
