@@ -154,20 +154,16 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
   std::vector<std::uint32_t> vcluster;
   RecordWriter<Face> faces(tmp.file("faces"), std::size_t(1) << 20);
   std::uint64_t nf = 0;
+  bool soup = false;  // (then the faces written are clusters already)
   {
     auto reader = open_mesh(mesh);
+    soup = reader->soup();
     MeshChunk chunk;
     ctl.begin("html: clustering " + mesh, reader->bytes_total(), "bytes");
     while (reader->next(chunk, kReadChunk)) {
       for (const Vec3& p : chunk.vertices) vcluster.push_back(cl.add(p));
       for (const Face& f : chunk.faces) faces.push(f);
-      for (const Triangle& t : chunk.soup) {
-        // A soup's corners: welded by their cells. (The vertex ids pushed are clusters,
-        // marked by the top bit.)
-        Face f;
-        for (int k = 0; k < 3; ++k) f[k] = cl.add(t[k]) | 0x80000000u;
-        faces.push(f);
-      }
+      for (const Triangle& t : chunk.soup) faces.push({cl.add(t[0]), cl.add(t[1]), cl.add(t[2])});  // welded by cells
       nf += chunk.faces.size() + chunk.soup.size();
       check_faces(mesh, nf, stats.faces, false);
       ctl.update(reader->bytes_read());
@@ -193,7 +189,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
         Face face;
         if (!fr.next(face)) throw IoError(tmp.file("faces") + ": ended early");
         std::uint32_t q[3];
-        for (int k = 0; k < 3; ++k) q[k] = face[k] & 0x80000000u ? face[k] & 0x7fffffffu : vcluster.at(face[k]);
+        for (int k = 0; k < 3; ++k) q[k] = soup ? face[k] : vcluster.at(face[k]);
         const bool valued = c[i] > 0 || mx[i] > 0;
         for (int k = 0; k < 3 && valued; ++k)
           if (!(m.error[q[k]] >= static_cast<float>(mx[i]))) m.error[q[k]] = static_cast<float>(mx[i]);

@@ -74,12 +74,13 @@ void data_script(std::string& page, const char* id, const std::vector<T>& v) {
   page += "</script>\n";
 }
 
-std::string regions_json(const std::vector<ErrorRegion>& regions, double threshold, std::uint64_t faces_above) {
+std::string regions_json(const std::vector<ErrorRegion>& regions, double threshold, const AboveResult& above) {
   std::string out;
   JsonWriter j(out, 0);
   j.begin_object();
   j.field("threshold", threshold);
-  j.field("faces_above", faces_above);
+  j.field("faces_above", above.faces);
+  j.field("faces_grouped", static_cast<std::uint64_t>(above.face_ids.size()));
   j.key("regions").begin_array();
   for (const ErrorRegion& r : regions) {
     j.raw("{\"faces\": " + std::to_string(r.faces) + ", \"area\": " + format_double(r.area) + ", \"max\": " +
@@ -116,7 +117,10 @@ void write_html_report(const RunFile& run, const std::string& report, const Html
   // The worst regions of the forward pivot.
   const double threshold = kHtmlRegionFraction * sum.accumulator[0].stats().max;
   const std::size_t memory = static_cast<std::size_t>(o.memory / 2);
-  const AboveResult above = query_above(run, Side::forward, threshold, false, std::uint64_t(1) << 22, memory, o.tmp_dir, ctl);
+  // (query_regions takes about 200 bytes a face: the first faces that a quarter of the
+  // budget holds are grouped, and the page says so when that is not all of them.)
+  const std::uint64_t max_ids = std::max<std::uint64_t>(1000, o.memory / 4 / 200);
+  const AboveResult above = query_above(run, Side::forward, threshold, false, max_ids, memory, o.tmp_dir, ctl);
   std::vector<ErrorRegion> regions = query_regions(run, Side::forward, above.face_ids, mesh, memory, o.tmp_dir, ctl);
   if (regions.size() > kHtmlRegions) regions.resize(kHtmlRegions);
 
@@ -157,7 +161,7 @@ void write_html_report(const RunFile& run, const std::string& report, const Html
   page += "<script type=\"application/json\" id=\"report\">" + script_safe(report) + "</script>\n";
   page += "<script type=\"application/json\" id=\"histogram-data\">" + script_safe(hist) + "</script>\n";
   page += "<script type=\"application/json\" id=\"region-data\">" +
-          script_safe(regions_json(regions, threshold, above.faces)) + "</script>\n";
+          script_safe(regions_json(regions, threshold, above)) + "</script>\n";
   page += "<script type=\"application/json\" id=\"mesh-info\">" + script_safe(info) + "</script>\n";
   page += "<script type=\"application/json\" id=\"command-line\">" + script_safe("\"" + json_escape(sum.command_line) + "\"") + "</script>\n";
   data_script(page, "mesh-positions", m.positions);

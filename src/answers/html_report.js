@@ -278,7 +278,9 @@
   }
   const list = $('region-list');
   $('regions-note').textContent = regionData.regions.length
-    ? `Connected faces above ${fmt(regionData.threshold)} (half the forward maximum), the worst ${regionData.regions.length}; click one to fly there.`
+    ? `Connected faces above ${fmt(regionData.threshold)} (half the forward maximum), the worst ${regionData.regions.length}` +
+      (regionData.faces_grouped < regionData.faces_above ? ` among the first ${fmt(regionData.faces_grouped)} of those ${fmt(regionData.faces_above)} faces` : '') +
+      '; click one to fly there.'
     : 'No face above half the forward maximum.';
   regionData.regions.forEach((r, i) => {
     const li = el('li');
