@@ -100,3 +100,50 @@ TEST(Colorize, RunFoundFromAnotherDirectory) {
 }
 
 }  // namespace
+
+#include "answers/html_mesh.h"
+#include "metro/run/run_file.h"
+
+namespace {
+
+// The HTML report's mesh (answers/html_mesh.cpp): whole, each vertex with the mean of its
+// faces' errors; simplified within a face budget, with the vertices' clusters in memory
+// or (budget 0) in a mapped file: the same mesh either way.
+TEST(HtmlMesh, WholeOrSimplifiedTheSameFromMemoryOrAMappedFile) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(triangulated(grid(40, 40, 0, true))));
+  const std::string b = s.write("b.ply", ply_ascii(grid(8, 8, 0.02)));
+  ASSERT_EQ(run_metro(a + " " + b + " -q -o " + s.path("r.h5")).code, 0);
+  const auto run = RunFile::open_read(s.path("r.h5"));
+  const RunSummary sum = run->summary();
+  const detail::HtmlMesh whole = detail::html_mesh(*run, sum, Side::forward, a, 1000000, 1 << 30, "", Control());
+  EXPECT_FALSE(whole.simplified);
+  EXPECT_EQ(whole.index.size(), 3 * sum.a.faces);
+  EXPECT_EQ(whole.positions.size(), 3 * sum.a.vertices);
+  std::size_t valued = 0;
+  for (std::size_t v = 0; v < whole.error.size(); ++v) {
+    if (std::isnan(whole.error[v])) continue;
+    ++valued;
+    EXPECT_GE(whole.error[v], 0) << v;
+    EXPECT_LE(whole.error[v], sum.accumulator[0].stats().max * (1 + 1e-6)) << v;
+    EXPECT_LE(std::fabs(whole.signed_error[v]), whole.error[v] * (1 + 1e-6) + 1e-12) << v;
+  }
+  EXPECT_GT(valued, whole.error.size() / 2);
+  const detail::HtmlMesh mem = detail::html_mesh(*run, sum, Side::forward, a, 400, 1 << 30, "", Control());
+  const detail::HtmlMesh file = detail::html_mesh(*run, sum, Side::forward, a, 400, 0, "", Control());
+  EXPECT_TRUE(mem.simplified);
+  EXPECT_GT(mem.index.size(), 0u);
+  EXPECT_LE(mem.index.size(), 3u * 400);
+  EXPECT_EQ(mem.positions, file.positions);
+  EXPECT_EQ(mem.index, file.index);
+  ASSERT_EQ(mem.error.size(), file.error.size());
+  for (std::size_t c = 0; c < mem.error.size(); ++c) {
+    EXPECT_TRUE(mem.error[c] == file.error[c] || (std::isnan(mem.error[c]) && std::isnan(file.error[c]))) << c;
+    // A cluster's colour is its worst face's: at most the side's maximum.
+    if (!std::isnan(mem.error[c])) {
+      EXPECT_LE(mem.error[c], sum.accumulator[0].stats().max * (1 + 1e-6));
+    }
+  }
+}
+
+}  // namespace

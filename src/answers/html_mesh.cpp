@@ -1,5 +1,8 @@
 #include "answers/html_mesh.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -145,13 +148,59 @@ private:
   std::vector<std::uint32_t> count_;
 };
 
+// Each vertex's cluster: in memory while a quarter of the budget holds them (4 bytes a
+// vertex), else in a temporary file mapped read-only, which the kernel pages (its
+// resident pages are clean, dropped under pressure): the simplification stays out of
+// core for any vertex count.
+class VertexClusters {
+public:
+  VertexClusters(std::uint64_t vertices, std::uint64_t memory, const TempDir& tmp)
+      : path_(tmp.file("vertex-clusters")), in_file_(vertices * 4 > memory / 4) {
+    if (in_file_) writer_.open(path_, std::size_t(1) << 20);
+  }
+  ~VertexClusters() {
+    if (map_) ::munmap(map_, static_cast<std::size_t>(n_) * 4);
+  }
+  VertexClusters(const VertexClusters&) = delete;
+  VertexClusters& operator=(const VertexClusters&) = delete;
+
+  void push(std::uint32_t c) {
+    if (in_file_) writer_.push(c);
+    else mem_.push_back(c);
+    ++n_;
+  }
+  // After the last push.
+  void finish() {
+    if (!in_file_) return;
+    writer_.close();
+    if (n_ == 0) return;
+    const int fd = open_for_read(path_);
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(n_) * 4, PROT_READ, MAP_SHARED, fd, 0);
+    ::close(fd);
+    if (p == MAP_FAILED) throw IoError(path_ + ": cannot map the vertices' clusters");
+    map_ = static_cast<std::uint32_t*>(p);
+  }
+  std::uint32_t at(std::uint64_t v) const {
+    if (v >= n_) throw InternalError("a face names vertex " + std::to_string(v) + " of " + std::to_string(n_));
+    return in_file_ ? map_[v] : mem_[v];
+  }
+
+private:
+  std::string path_;
+  bool in_file_;
+  std::uint64_t n_ = 0;
+  std::vector<std::uint32_t> mem_;
+  RecordWriter<std::uint32_t> writer_;
+  std::uint32_t* map_ = nullptr;
+};
+
 HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const std::string& mesh, double cell,
-                   const std::string& tmp_dir, const Control& ctl) {
+                   std::uint64_t memory, const std::string& tmp_dir, const Control& ctl) {
   Clusters cl(stats, cell);
   TempDir tmp(tmp_dir, "metro-html");
   // Pass 1: each vertex to its cluster; the faces, as clusters, to a file in face order
   // (a face may name a vertex read after it).
-  std::vector<std::uint32_t> vcluster;
+  VertexClusters vcluster(stats.vertices, memory, tmp);
   RecordWriter<Face> faces(tmp.file("faces"), std::size_t(1) << 20);
   std::uint64_t nf = 0;
   bool soup = false;  // (then the faces written are clusters already)
@@ -161,7 +210,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
     MeshChunk chunk;
     ctl.begin("html: clustering " + mesh, reader->bytes_total(), "bytes");
     while (reader->next(chunk, kReadChunk)) {
-      for (const Vec3& p : chunk.vertices) vcluster.push_back(cl.add(p));
+      for (const Vec3& p : chunk.vertices) vcluster.push(cl.add(p));
       for (const Face& f : chunk.faces) faces.push(f);
       for (const Triangle& t : chunk.soup) faces.push({cl.add(t[0]), cl.add(t[1]), cl.add(t[2])});  // welded by cells
       nf += chunk.faces.size() + chunk.soup.size();
@@ -172,6 +221,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
     ctl.end();
   }
   faces.close();
+  vcluster.finish();
   check_faces(mesh, nf, stats.faces, true);
   // Pass 2: the faces in order with their rows: each cluster's worst error; the faces over
   // three clusters, once.
@@ -228,7 +278,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
 }  // namespace
 
 HtmlMesh html_mesh(const RunFile& run, const RunSummary& sum, Side side, const std::string& mesh, std::uint64_t max_faces,
-                   const std::string& tmp_dir, const Control& ctl) {
+                   std::uint64_t memory, const std::string& tmp_dir, const Control& ctl) {
   const MeshStats& stats = side == Side::forward ? sum.a : sum.b;
   if (stats.faces <= max_faces) return whole(run, stats, side, mesh, ctl);
   // About max_faces / 2 clusters on a surface of this area: cells of side s hold about
@@ -239,7 +289,7 @@ HtmlMesh html_mesh(const RunFile& run, const RunSummary& sum, Side side, const s
   const double widest = std::max({ext.x, ext.y, ext.z, 1e-300});
   double cell = std::max(std::sqrt(2 * stats.area / target), widest / 2e6);
   for (int attempt = 0;; ++attempt) {
-    HtmlMesh m = clustered(run, stats, side, mesh, cell, tmp_dir, ctl);
+    HtmlMesh m = clustered(run, stats, side, mesh, cell, memory, tmp_dir, ctl);
     const double faces = static_cast<double>(m.index.size() / 3);
     if (faces <= static_cast<double>(max_faces) || attempt == 5) return m;
     cell *= std::sqrt(faces / static_cast<double>(max_faces)) * 1.05;

@@ -9,8 +9,9 @@
 //    cluster is the mean of its vertices, a face is kept when its corners fall in three
 //    clusters (once). A cluster's error is the worst of its faces' (faces/max: every |e|
 //    evaluated there), its signed error the sample of largest |e| in its cell. The mesh
-//    is streamed (4 bytes a vertex and the clusters stay in memory); the cell grows until
-//    the faces fit.
+//    is streamed (each vertex's cluster kept in memory, or past a quarter of the budget
+//    in a mapped temporary file; the clusters in memory); the cell grows until the faces
+//    fit.
 // Errors are NaN where nothing was sampled (grey in the page).
 
 #include <cstdint>
@@ -31,7 +32,8 @@ struct HtmlMesh {
   double cell = 0;  // the clusters' cell (simplified)
 };
 
+// `memory`: the budget (the vertices' clusters go to a mapped file past a quarter of it).
 HtmlMesh html_mesh(const RunFile& run, const RunSummary& sum, Side side, const std::string& mesh, std::uint64_t max_faces,
-                   const std::string& tmp_dir, const Control& ctl);
+                   std::uint64_t memory, const std::string& tmp_dir, const Control& ctl);
 
 }  // namespace metro::detail

@@ -124,7 +124,7 @@ void write_html_report(const RunFile& run, const std::string& report, const Html
   std::vector<ErrorRegion> regions = query_regions(run, Side::forward, above.face_ids, mesh, memory, o.tmp_dir, ctl);
   if (regions.size() > kHtmlRegions) regions.resize(kHtmlRegions);
 
-  const detail::HtmlMesh m = detail::html_mesh(run, sum, Side::forward, mesh, o.max_faces, o.tmp_dir, ctl);
+  const detail::HtmlMesh m = detail::html_mesh(run, sum, Side::forward, mesh, o.max_faces, o.memory, o.tmp_dir, ctl);
   std::string info;
   {
     JsonWriter j(info, 0);
