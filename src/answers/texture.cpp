@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <optional>
 
 #include "metro/core/error.h"
@@ -339,8 +340,10 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
     if (f >= stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
     ++faces;
     FaceRec r;
-    std::copy(v.begin(), v.end(), r.v);
-    r.page = place_face(atlas, texels, next, have, f, t, h, r.xy);
+    std::memcpy(r.v, v.data(), sizeof r.v);
+    double xy[6];  // (a packed record's fields are not aligned: copied in)
+    r.page = place_face(atlas, texels, next, have, f, t, h, xy);
+    std::memcpy(r.xy, xy, sizeof xy);
     placed.push(r);
     if ((f & 0xfff) == 0) ctl.update(f);
   });
@@ -351,9 +354,11 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   // A corner's UV: its texel coordinates over its page's size, v up.
   auto uv_of = [&](const FaceRec& r, float uv[6]) {
     const auto [w, hgt] = atlas.size(r.page);
+    double xy[6];
+    std::memcpy(xy, r.xy, sizeof xy);
     for (int k = 0; k < 3; ++k) {
-      uv[2 * k] = static_cast<float>(r.xy[2 * k] / w);
-      uv[2 * k + 1] = static_cast<float>(1.0 - r.xy[2 * k + 1] / hgt);
+      uv[2 * k] = static_cast<float>(xy[2 * k] / w);
+      uv[2 * k + 1] = static_cast<float>(1.0 - xy[2 * k + 1] / hgt);
     }
   };
 
@@ -407,7 +412,9 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   write_vertices([&](const Vec3& p) { out.vertex(p); });
   while (fr.next(r)) {
     uv_of(r, uv);
-    out.face(r.v, uv, r.page);
+    std::uint32_t corners[3];
+    std::memcpy(corners, r.v, sizeof corners);
+    out.face(corners, uv, r.page);
   }
   out.close();
 }
