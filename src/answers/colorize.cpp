@@ -31,6 +31,11 @@ std::string run_pivot_path(const RunSummary& s, Side side, const std::string& me
   return p;
 }
 
+void check_pivot_faces(const std::string& mesh, std::uint64_t seen, std::uint64_t expected, bool end) {
+  if (seen > expected) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
+  if (end && seen != expected) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
+}
+
 std::array<std::uint8_t, 3> error_color(double e, double top) {
   double t = top > 0 ? std::clamp(e / top, 0.0, 1.0) : 0.0;
   if (!std::isfinite(t)) t = 1.0;
@@ -143,7 +148,7 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
     std::uint64_t face = 0;
     while (reader->next(chunk, kReadChunk)) {
       const std::size_t nf = chunk.faces.size() + chunk.soup.size();
-      if (face + nf > stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
+      check_pivot_faces(mesh, face + nf, stats.faces, false);
       rows.read(face, nf, fsum, fw, fcount, fup);
       for (std::size_t i = 0; i < nf; ++i) {
         if (!by_upper && fcount[i] == 0) continue;
@@ -159,7 +164,7 @@ void colorize_vertices(const RunFile& run, const RunSummary& sum, const Colorize
       ctl.check();
     }
     ctl.end();
-    if (face != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
+    check_pivot_faces(mesh, face, stats.faces, true);
   }
   values.finish();
   // Pass 2: the mesh again, each vertex with the mean of its faces' values (the largest, by

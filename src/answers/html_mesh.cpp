@@ -9,6 +9,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "metro/answers/colorize.h"
 #include "metro/core/error.h"
 #include "metro/core/temp_dir.h"
 #include "metro/ingest/record_file.h"
@@ -20,11 +21,6 @@ namespace metro::detail {
 namespace {
 
 constexpr float kNone = std::numeric_limits<float>::quiet_NaN();
-
-void check_faces(const std::string& mesh, std::uint64_t seen, std::uint64_t expected, bool end) {
-  if (seen > expected) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
-  if (end && seen != expected) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
-}
 
 // Every sample of the side, block by block: visit(columns, n).
 template <class Visit>
@@ -52,13 +48,13 @@ HtmlMesh whole(const RunFile& run, const MeshStats& stats, Side side, const std:
         for (int k = 0; k < 3; ++k) m.positions.push_back(static_cast<float>(t[c][k]));
       }
     }
-    check_faces(mesh, m.index.size() / 3, stats.faces, false);
+    check_pivot_faces(mesh, m.index.size() / 3, stats.faces, false);
     ctl.update(reader->bytes_read());
     ctl.check();
   }
   ctl.end();
   const std::uint64_t nf = m.index.size() / 3;
-  check_faces(mesh, nf, stats.faces, true);
+  check_pivot_faces(mesh, nf, stats.faces, true);
   std::vector<double> face_mean(nf, std::nan("")), signed_sum(nf, 0.0), weight(nf, 0.0);
   std::vector<double> s, w, mx;
   std::vector<std::uint32_t> c;
@@ -214,7 +210,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
       for (const Face& f : chunk.faces) faces.push(f);
       for (const Triangle& t : chunk.soup) faces.push({cl.add(t[0]), cl.add(t[1]), cl.add(t[2])});  // welded by cells
       nf += chunk.faces.size() + chunk.soup.size();
-      check_faces(mesh, nf, stats.faces, false);
+      check_pivot_faces(mesh, nf, stats.faces, false);
       ctl.update(reader->bytes_read());
       ctl.check();
     }
@@ -222,7 +218,7 @@ HtmlMesh clustered(const RunFile& run, const MeshStats& stats, Side side, const 
   }
   faces.close();
   vcluster.finish();
-  check_faces(mesh, nf, stats.faces, true);
+  check_pivot_faces(mesh, nf, stats.faces, true);
   // Pass 2: the faces in order with their rows: each cluster's worst error; the faces over
   // three clusters, once.
   HtmlMesh m;

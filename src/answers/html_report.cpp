@@ -1,7 +1,6 @@
 #include "metro/answers/html_report.h"
 
 #include <algorithm>
-#include <cstring>
 
 #include "answers/html_mesh.h"
 #include "metro/answers/colorize.h"

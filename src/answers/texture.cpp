@@ -337,7 +337,7 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   std::uint64_t faces = 0;
   ctl.begin("texture: atlas", stats.faces, "faces");
   stream_faces(mesh, static_cast<std::size_t>(o.memory / 2), tmp, ctl, [&](std::uint32_t f, const Face& v, const Triangle& t) {
-    if (f >= stats.faces) throw MismatchError(mesh + ": more faces than the run sampled: not the run's pivot");
+    check_pivot_faces(mesh, std::uint64_t(f) + 1, stats.faces, false);
     ++faces;
     FaceRec r;
     std::memcpy(r.v, v.data(), sizeof r.v);
@@ -350,7 +350,7 @@ void write_texture(const RunFile& run, const RunSummary& sum, const ColorizeOpti
   atlas.finish();
   placed.close();
   ctl.end();
-  if (faces != stats.faces) throw MismatchError(mesh + ": fewer faces than the run sampled: not the run's pivot");
+  check_pivot_faces(mesh, faces, stats.faces, true);
   // A corner's UV: its texel coordinates over its page's size, v up.
   auto uv_of = [&](const FaceRec& r, float uv[6]) {
     const auto [w, hgt] = atlas.size(r.page);

@@ -25,6 +25,9 @@ struct RunSummary;
 // The pivot mesh of a run's side: `mesh` if given, else the one the run file names, which
 // must exist with the size it had (ParseError, MismatchError).
 std::string run_pivot_path(const RunSummary& s, Side side, const std::string& mesh);
+// A pivot read again must have the faces the run sampled: MismatchError (exit 4) once more
+// than `expected` are `seen`, or, at the `end`, fewer.
+void check_pivot_faces(const std::string& mesh, std::uint64_t seen, std::uint64_t expected, bool end);
 
 // The ramp of unsigned errors, t = e / top clamped to [0, 1]: blue (0), cyan, green,
 // yellow, red (1).
