@@ -383,21 +383,39 @@ inline PolyMesh icosphere(int levels, double r = 1.0) {
 
 namespace metro::test {
 
-// Binary little-endian PLY with float coordinates (what scanners and most tools write).
-inline std::string ply_float(const PolyMesh& m) {
+// Binary little-endian PLY with float coordinates (what scanners and most tools write);
+// `int_counts`: the faces' corner counts as int (polygons of more than 255 corners).
+inline std::string ply_float(const PolyMesh& m, bool int_counts = false) {
   std::string s = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(m.vertices.size()) +
                   "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
-                  std::to_string(m.faces.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+                  std::to_string(m.faces.size()) + "\nproperty list " + (int_counts ? "int" : "uchar") +
+                  " int vertex_indices\nend_header\n";
   for (const auto& v : m.vertices) {
     put(s, float(v.x), false);
     put(s, float(v.y), false);
     put(s, float(v.z), false);
   }
   for (const auto& f : m.faces) {
-    put(s, static_cast<std::uint8_t>(f.size()), false);
+    if (int_counts)
+      put(s, static_cast<std::int32_t>(f.size()), false);
+    else
+      put(s, static_cast<std::uint8_t>(f.size()), false);
     for (auto i : f) put(s, static_cast<std::int32_t>(i), false);
   }
   return s;
+}
+
+// One polygon of k corners on the unit circle at z = 0, starting at (1, 0): as metro
+// reads it, a fan of k - 2 slivers meeting at its first corner.
+inline PolyMesh disk_polygon(std::uint32_t k) {
+  PolyMesh m;
+  m.faces.emplace_back();
+  for (std::uint32_t i = 0; i < k; ++i) {
+    const double a = 2 * M_PI * i / k;
+    m.vertices.push_back({std::cos(a), std::sin(a), 0});
+    m.faces[0].push_back(i);
+  }
+  return m;
 }
 
 // The report without its "timing" object (the only part that may vary between runs).

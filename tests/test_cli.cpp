@@ -13,6 +13,7 @@
 #include "helpers.h"
 
 using namespace metro::test;
+using metro::Vec3;
 
 namespace {
 
@@ -28,7 +29,7 @@ TEST(Cli, HelpListsEveryOptionWithAnExample) {
                           "--resume",   "--memory-limit", "--threads",   "--seed",
                           "--verify",   "--json",         "--color",     "-h",
                           "--help",     "--version",      "--sign-from", "--tmp-dir",
-                          "--progress", "Example"})
+                          "--progress", "--max-valence",  "Example"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   EXPECT_EQ(run_metro("stats --help").code, 0);
   EXPECT_NE(run_metro("query --help").out.find("histogram"), std::string::npos);
@@ -245,6 +246,53 @@ TEST(Cli, OutputsCheckedFirstAndFailuresLeaveNothing) {
   EXPECT_FALSE(metro::file_exists(s.path("r.h5")));
   EXPECT_FALSE(metro::file_exists(s.path("r.h5.tmp")));
   EXPECT_FALSE(metro::file_exists(s.path("r.h5.part")));
+}
+
+// The number after `"key":` in the object `"side":{...}` of a JSON report (the first such
+// key after the side's name).
+double json_number(const std::string& json, const std::string& side, const std::string& key) {
+  const std::size_t at = json.find("\"" + side + "\":");
+  const std::size_t k = json.find("\"" + key + "\":", at == std::string::npos ? 0 : at);
+  if (at == std::string::npos || k == std::string::npos) return NAN;
+  return std::strtod(json.c_str() + k + key.size() + 3, nullptr);
+}
+
+// A polygon of 200,000 corners is a fan of slivers meeting at its first corner, which no
+// grid separates: as the mesh measured against, every query tested 35,000 of them and the
+// run took hours. It is refused at once (exit 2, naming the file and the vertex) unless
+// --max-valence allows it; as the pivot it is compared, its bound's subdivision capped per
+// face (a warning), in bounded time.
+TEST(Cli, APolygonOfManyCornersIsRefusedAsTheMeshMeasuredAgainst) {
+  Scratch s;
+  PolyMesh plane = grid(32, 32, 0.01);
+  for (Vec3& v : plane.vertices) v = {2 * v.x - 1, 2 * v.y - 1, v.z};  // [-1, 1]^2, above the disk
+  const std::string above = s.write("plane.ply", ply_ascii(plane));
+  const std::string fan = s.write("fan.ply", ply_float(disk_polygon(200000), true));
+  for (const std::string& args : {above + " " + fan, fan + " " + above + " -s"}) {
+    RunResult r = run_metro(args + " --memory-limit 64M -q");
+    EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    for (const std::string& part : {fan + ": vertex 0 is a corner of 199998 faces", std::string("--max-valence")})
+      EXPECT_NE(r.err.find(part), std::string::npos) << r.err;
+  }
+  // Allowed, a smaller one gives the analytic maximum: the plane's corner (1, 1, 0.01)
+  // over the polygon's corner at 45 degrees.
+  const std::string small = s.write("small.ply", ply_float(disk_polygon(5000), true));
+  EXPECT_EQ(run_metro(above + " " + small + " -q -n 2000").code, 2);
+  RunResult ok = run_metro(above + " " + small + " -n 2000 --max-valence 0 --json -");
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  const double c = std::sqrt(0.5);
+  const double expect = metro::norm(Vec3{1, 1, double(float(0.01))} - Vec3{double(float(c)), double(float(c)), 0});
+  EXPECT_NEAR(json_number(ok.out, "forward", "max"), expect, 1e-9);
+  EXPECT_GE(json_number(ok.out, "forward", "upper"), json_number(ok.out, "forward", "max"));
+  // As the pivot: every sliver is 0.01 below the plane; the bound holds, looser where the
+  // subdivision stopped.
+  const std::string pivot = s.write("pivot.ply", ply_float(disk_polygon(20000), true));
+  RunResult p = run_metro(pivot + " " + above + " --json -");
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NEAR(json_number(p.out, "forward", "max"), double(float(0.01)), 1e-12);
+  EXPECT_GE(json_number(p.out, "forward", "upper"), json_number(p.out, "forward", "max"));
+  EXPECT_NE(p.err.find("subdivision limit"), std::string::npos) << p.err;
 }
 
 }  // namespace

@@ -44,6 +44,22 @@ TEST(Ingest, UnitCube) {
   EXPECT_DOUBLE_EQ(m.feature_edge_length, 12.0);       // the face diagonals are flat
   EXPECT_DOUBLE_EQ(stats_of(s.path("cube.ply"), 1 << 26, 0).feature_edge_length, 12.0 + 6 * std::sqrt(2.0));
   EXPECT_EQ(stats_of(s.path("cube.ply"), 1 << 26, 91).feature_edge_length, 0.0);
+  EXPECT_EQ(m.max_vertex_faces, 6u);  // vertices 0 and 7; the first is named
+  EXPECT_EQ(m.busiest_vertex, 0u);
+}
+
+// A polygon is a fan at its first corner: that vertex has all its triangles (for
+// --max-valence), whatever the budget (a star larger than a block of stars).
+TEST(Ingest, TheBusiestVertexIsAPolygonsFirstCorner) {
+  Scratch s;
+  PolyMesh m = disk_polygon(100000);
+  std::rotate(m.faces[0].begin(), m.faces[0].begin() + 7, m.faces[0].end());
+  for (std::size_t memory : {std::size_t(256) << 20, std::size_t(32) << 20}) {
+    MeshStats st = stats_of(s.write("fan.ply", ply_float(m, true)), memory);
+    EXPECT_EQ(st.faces, 99998u);
+    EXPECT_EQ(st.max_vertex_faces, 99998u);
+    EXPECT_EQ(st.busiest_vertex, 7u);
+  }
 }
 
 TEST(Ingest, ScaledAndInvertedCubes) {

@@ -116,6 +116,8 @@ std::string compare_help() {
        "                            phase and per 10% on stderr, for batch logs) or none [bar]\n"
        "       --no-progress        the same as --progress none\n"
        "       --cell-factor F      grid cell size in mean edge lengths of the other mesh [2]\n"
+       "       --max-valence N      most faces at one vertex of a mesh measured against; a\n"
+       "                            polygon of many corners is a fan of slivers [4096, 0: any]\n"
        "  -h,  --help               this text\n"
        "       --version            metro's version and its libraries'\n"
        "\n"
@@ -170,6 +172,7 @@ po::options_description compare_options() {
     ("no-progress", "")
     ("progress", po::value<std::string>(), "")
     ("cell-factor", po::value<double>(), "")
+    ("max-valence", po::value<std::string>(), "")
     ("meshes", po::value<std::vector<std::string>>(), "");
   // clang-format on
   return desc;
@@ -292,6 +295,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   o.progress = !vm.count("no-progress");
   if (vm.count("progress")) progress_mode(vm["progress"].as<std::string>(), o.progress, o.progress_lines);
   if (vm.count("cell-factor")) o.cell_factor = checked(vm["cell-factor"].as<double>(), "--cell-factor", 0.1, 16, false);
+  if (vm.count("max-valence")) o.max_valence = parse_count(vm["max-valence"].as<std::string>(), "--max-valence", 0);
 
   check_visual_outputs(o);
   return o;

@@ -181,7 +181,7 @@ void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& s
       u = std::min(u, add_up(corners_bound(nd.p, pick_.data(), pick_.size(), b), slack));
     }
     ++sd.nodes;
-    if (u <= target(sd.lower) || sd.nodes + 4 * split_.size() >= p_.node_cap) {
+    if (u <= target(sd.lower) || sd.nodes + 4 * split_.size() >= sd.cap) {
       sd.capped |= u > target(sd.lower);
       sd.upper = std::max(sd.upper, u);
       continue;
@@ -223,6 +223,7 @@ void FaceBounder::split_level() {
 FaceBound FaceBounder::bound(const StoredTriangle& t, const Vec3& normal, const Sample* samples, const double* err,
                              const NearestHit* hits, std::size_t n, BoundStats& stats, std::uint64_t& tested) {
   Subdivision sd;
+  sd.cap = std::min<std::uint64_t>(p_.node_cap, p_.nodes_per_point * (n + 1));
   for (std::size_t i = 0; i < n; ++i) sd.lower = std::max(sd.lower, std::fabs(err[i]));
   const Vec3 corners[3] = {t.v[0], t.v[1], t.v[2]};
   // The stored corners are exact: no slack. The points' bound first (one certified

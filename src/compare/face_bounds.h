@@ -32,7 +32,14 @@ struct BoundParams {
   double slack = 0;      // per level of subdivision: how far a computed midpoint may be from the real one
   SignFrom sign = SignFrom::pivot;
   double tile = 0;
-  std::uint64_t node_cap = std::uint64_t(1) << 16;  // parts of one face bounded at most
+  // Parts of one face bounded at most: nodes_per_point x (its evaluated points + 1), and
+  // never more than node_cap. The work of a side's bounds is then at most
+  // nodes_per_point x (samples + 2 faces), whatever the meshes: a fan of 200,000 slivers
+  // crossing a grid of reference faces wanted 65,536 parts each. The side sets it from the
+  // tolerance (side_runner.cpp: 64 at the default, more below it). (Measured: no face of
+  // the Stanford pairs needs more than 43 x its points at 1e-5 of the diagonal.)
+  std::uint64_t node_cap = std::uint64_t(1) << 16;
+  std::uint64_t nodes_per_point = 64;
 };
 
 struct FaceBound {
@@ -78,7 +85,7 @@ private:
   // the parts bounded, whether one was left above the target at the node cap.
   struct Subdivision {
     double lower = 0, upper = 0;
-    std::uint64_t nodes = 0;
+    std::uint64_t nodes = 0, cap = 0;
     bool capped = false;
   };
   double target(double lower) const { return std::max(p_.threshold, lower) + p_.tolerance; }

@@ -203,6 +203,10 @@ public:
     bp_.slack = 4e-16 * l1;
     bp_.sign = o_.sign_from;
     bp_.tile = tile_;
+    // A tolerance t below the default 0.01% wants more parts: about sqrt(0.01% / t) more
+    // along each line where the nearest reference face changes.
+    bp_.nodes_per_point = static_cast<std::uint64_t>(
+        std::ceil(64.0 * std::max(1.0, std::sqrt(kDefaultBoundTolerance / o_.bound_tolerance))));
   }
 
   // The chunks, the sink's plan if it has one (resume), and what was committed before.

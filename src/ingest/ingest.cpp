@@ -333,6 +333,11 @@ private:
       }
       starts.push_back(block.size());
       const std::size_t stars = starts.size() - 1;
+      for (std::size_t q = 0; q < stars; ++q)
+        if (starts[q + 1] - starts[q] > stats_.max_vertex_faces) {
+          stats_.max_vertex_faces = starts[q + 1] - starts[q];
+          stats_.busiest_vertex = block[starts[q]].v;
+        }
       tbb::parallel_for(std::size_t(0), kStarParts, [&](std::size_t part) {
         Buffers& b = buffers.local();
         StarSums& out = parts[part];

@@ -79,7 +79,9 @@ std::string MeshStats::serialize() const {
     << "non_manifold_vertices " << non_manifold_vertices << "\n"
     << "feature_edge_length " << d(feature_edge_length) << "\n"
     << "crease_angle " << d(crease_angle) << "\n"
-    << "float_coordinates " << float_coordinates << "\n";
+    << "float_coordinates " << float_coordinates << "\n"
+    << "max_vertex_faces " << max_vertex_faces << "\n"
+    << "busiest_vertex " << busiest_vertex << "\n";
   return o.str();
 }
 
@@ -145,6 +147,9 @@ MeshStats MeshStats::deserialize(const std::string& text) {
   s.feature_edge_length = num("feature_edge_length");
   s.crease_angle = num("crease_angle");
   s.float_coordinates = flag("float_coordinates");
+  // (absent from the caches of metro 0.5.1 and before)
+  if (kv.count("max_vertex_faces")) s.max_vertex_faces = u64("max_vertex_faces");
+  if (kv.count("busiest_vertex")) s.busiest_vertex = u64("busiest_vertex");
   return s;
 }
 

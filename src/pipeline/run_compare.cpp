@@ -384,6 +384,21 @@ private:
     if (r_.b.faces == 0)
       throw InputError(o_.mesh_b + ": no faces (a point cloud?): there is no surface to measure distances to");
     if (o_.symmetric && r_.a.faces == 0) throw InputError(o_.mesh_a + ": no faces: there is no surface to measure distances to");
+    check_valence(r_.b, o_.mesh_b);
+    if (o_.symmetric) check_valence(r_.a, o_.mesh_a);
+  }
+
+  // A mesh measured against whose vertex has more than --max-valence faces: those faces
+  // pass through every cell around the vertex, and all are tested by the queries there (a
+  // polygon of 200,000 corners, a fan of slivers at its first corner, took hours: every
+  // query tested 35,000 of them). Refused before any index is built.
+  void check_valence(const MeshStats& m, const std::string& name) const {
+    if (o_.max_valence == 0 || m.max_vertex_faces <= o_.max_valence) return;
+    throw InputError(name + ": vertex " + std::to_string(m.busiest_vertex) + " is a corner of " +
+                     std::to_string(m.max_vertex_faces) +
+                     " faces (a polygon of many corners, triangulated as a fan?): " +
+                     "in the mesh measured against, every query near them would test them all; split it into smaller " +
+                     "polygons, or raise --max-valence (now " + std::to_string(o_.max_valence) + "; 0: no limit)");
   }
 
   void side_specs(SideSpec spec[2]) const {

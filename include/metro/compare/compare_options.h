@@ -14,6 +14,9 @@ namespace metro {
 enum class ColorMode { vertex, texture, signed_texture, upper };  // upper: queries only
 enum class Verbosity { quiet, normal, verbose };
 
+// The certified bound's default tolerance, % of the pivot's diagonal (1e-4 x diagonal).
+constexpr double kDefaultBoundTolerance = 0.01;
+
 struct CompareOptions {
   std::string mesh_a;  // the pivot: sampled
   std::string mesh_b;  // distances to it
@@ -34,7 +37,7 @@ struct CompareOptions {
   std::uint64_t seed = 0;                // --seed
   std::uint64_t verify = 0;              // --verify N
   bool bounds = true;                    // --no-bounds turns the certified upper bound off
-  double bound_tolerance = 0.01;         // --bound-tolerance, % of the pivot's diagonal
+  double bound_tolerance = kDefaultBoundTolerance;  // --bound-tolerance, % of the pivot's diagonal
   std::string json;                      // --json PATH, "-" = stdout
   std::string color;                     // --color PATH.ply (or .obj in the texture modes)
   std::string html;                      // --html PATH
@@ -44,6 +47,7 @@ struct CompareOptions {
   bool progress = true;                  // --no-progress turns the bar off
   bool progress_lines = false;           // --progress lines: a line per phase and per 10%
   double cell_factor = 2.0;              // --cell-factor: grid cell = factor x mean edge (tuning)
+  std::uint64_t max_valence = 4096;      // --max-valence: most faces at a vertex of a mesh measured against (0: any)
   bool check_groups = false;             // tests: every group answer rechecked by its own query
 
   // The command line as typed, for the run file.

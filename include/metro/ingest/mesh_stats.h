@@ -55,6 +55,11 @@ struct MeshStats {
   double feature_edge_length = 0;
   double crease_angle = 30;
   bool float_coordinates = false;  // every coordinate is exactly a float32
+  // The most faces (with three distinct corners) at one vertex, and that vertex (the
+  // first such in index order): a polygon of many corners is a fan of slivers at its
+  // first corner, which no spatial index can separate (not in the JSON; --max-valence).
+  std::uint64_t max_vertex_faces = 0;
+  std::uint64_t busiest_vertex = 0;
 
   // The MESH object of SPEC.md (plus the extra keys above).
   std::string to_json(int indent = 2) const;
