@@ -489,6 +489,13 @@ private:
         return it->second.first;
       }
     }
+    {
+      // Room first: the brick is built beside the cache, not on top of a full one (the
+      // vertex pass of a 40M-face scan's side under 128M peaked there, 161 MB).
+      std::lock_guard<std::mutex> l(m_);
+      const double expect = static_cast<double>(bricks_[id].count) * kBrickBytesPerFace;
+      while (!lru_.empty() && static_cast<double>(used_) + expect > static_cast<double>(cache_bytes_)) evict_oldest();
+    }
     std::vector<StoredTriangle> tris;
     load_(bricks_[id], tris);
     auto b = std::make_shared<Brick>();
@@ -504,13 +511,7 @@ private:
       cache_[id] = {b, lru_.begin()};
       used_ += b->bytes;
       ++loads_;
-      while (used_ > cache_bytes_ && lru_.size() > 1) {
-        const std::uint32_t old = lru_.back();
-        lru_.pop_back();
-        used_ -= cache_[old].first->bytes;
-        evicted_ += cache_[old].first->bytes;
-        cache_.erase(old);
-      }
+      while (used_ > cache_bytes_ && lru_.size() > 1) evict_oldest();
       // Bricks freed and loaded again leave holes in the heap that would count against the
       // budget (glibc serves blocks of this size from the heap once it has freed one);
       // give them back now and then, outside the lock (a 10M-face scan at --memory-limit
@@ -522,6 +523,16 @@ private:
     }
     if (trim) malloc_trim(0);
     return b;
+  }
+
+  // The least recently used brick out of the cache (m_ held; a query that pins it keeps
+  // it until the query lets it go).
+  void evict_oldest() const {
+    const std::uint32_t old = lru_.back();
+    lru_.pop_back();
+    used_ -= cache_[old].first->bytes;
+    evicted_ += cache_[old].first->bytes;
+    cache_.erase(old);
   }
 
   std::size_t cache_bytes_;
