@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <random>
 
 #include "helpers.h"
@@ -86,6 +89,43 @@ TEST(ExternalSort, ScratchMeterCountsTheRuns) {
     EXPECT_GE(scratch_peak_bytes(), before + 200000 * sizeof(Rec));
   }
   EXPECT_EQ(scratch_bytes(), before);
+}
+
+// The blocks the files under `dir` hold on the disk.
+std::uint64_t disk_bytes(const std::string& dir) {
+  std::uint64_t b = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    struct stat st {};
+    if (e.is_regular_file() && ::stat(e.path().c_str(), &st) == 0) b += static_cast<std::uint64_t>(st.st_blocks) * 512;
+  }
+  return b;
+}
+
+// A merge gives back what it has read: the runs shrink as their records come out, on the
+// scratch meter and on the disk, and the output is the same.
+TEST(ExternalSort, AMergeGivesBackWhatItHasRead) {
+  test::Scratch scratch;
+  const std::uint64_t before = scratch_bytes();
+  std::mt19937_64 rng(3);
+  const std::uint32_t n = 400000;  // 6.4 MB in runs of 1 MB
+  std::vector<Rec> in(n);
+  for (std::uint32_t i = 0; i < n; ++i) in[i] = {rng(), i, float(i)};
+  ExternalSorter<Rec> s(std::size_t(1) << 20, scratch.dir(), "t");
+  for (const Rec& r : in) s.push(r);
+  s.finish();
+  ASSERT_TRUE(s.spilled());
+  const std::uint64_t full = scratch_bytes() - before, on_disk = disk_bytes(scratch.path(""));
+  EXPECT_GE(full, n * sizeof(Rec));
+  EXPECT_GE(on_disk, n * sizeof(Rec));
+  std::vector<Rec> out;
+  Rec r;
+  while (out.size() < n / 8 * 7 && s.next(r)) out.push_back(r);
+  EXPECT_LT(scratch_bytes() - before, full / 2);
+  EXPECT_LT(disk_bytes(scratch.path("")), on_disk / 2);
+  while (s.next(r)) out.push_back(r);
+  std::sort(in.begin(), in.end());
+  ASSERT_EQ(out.size(), in.size());
+  for (std::uint32_t i = 0; i < n; ++i) ASSERT_TRUE(out[i].key == in[i].key && out[i].id == in[i].id) << i;
 }
 
 TEST(ExternalSort, TakesTheBufferWhenItNeverSpilled) {

@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "metro/core/temp_dir.h"
+
 namespace metro::cli {
 
 namespace {
@@ -63,9 +65,11 @@ ProgressBar::~ProgressBar() {
 
 void ProgressBar::begin(const std::string& phase, std::uint64_t total, const char* unit) {
   if (log_) {
-    // A line per phase, with the time and the resident set: for tracing long runs.
+    // A line per phase, with the time, the resident set and the temporary files (now and
+    // their peak so far): for tracing long runs.
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - origin_).count();
-    std::fprintf(stderr, "[%8.2f s, %5ld MB] %s\n", t, rss_mb(), phase.c_str());
+    std::fprintf(stderr, "[%8.2f s, %5ld MB, scratch %6.0f / %6.0f MB] %s\n", t, rss_mb(),
+                 static_cast<double>(scratch_bytes()) / 1e6, static_cast<double>(scratch_peak_bytes()) / 1e6, phase.c_str());
   }
   phase_ = phase;
   total_ = total;

@@ -151,6 +151,24 @@ int open_for_read(const std::string& path) {
   return fd;
 }
 
+int open_for_consuming(const std::string& path) {
+  int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) throw IoError(errno_message(path, errno));
+  return fd;
+}
+
+std::uint64_t give_back(int fd, const std::string& path, std::uint64_t freed, std::uint64_t offset) {
+  constexpr std::uint64_t kGrain = std::uint64_t(1) << 16;
+  const std::uint64_t upto = offset / kGrain * kGrain;
+  if (upto <= freed) return freed;
+  if (::fallocate(fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(freed),
+                  static_cast<off_t>(upto - freed)) != 0)
+    return freed;  // (EOPNOTSUPP and the like: the file keeps its blocks)
+  const std::uint64_t size = file_size(path);
+  meter().set(path, size > upto ? size - upto : 0);
+  return upto;
+}
+
 void write_all(int fd, const void* data, std::size_t n, const std::string& path) {
   const char* p = static_cast<const char*>(data);
   while (n > 0) {

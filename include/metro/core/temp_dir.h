@@ -55,6 +55,14 @@ void scratch_note(const std::string& path);
 // Thin wrappers over POSIX I/O that throw IoError (exit 3) naming the file.
 int open_for_write(const std::string& path, bool truncate);
 int open_for_read(const std::string& path);
+// A file read once, front to back (a sort run): opened for reading and writing, so that
+// give_back() can free what has been read.
+int open_for_consuming(const std::string& path);
+// Frees the file's blocks below `offset` (rounded down to 64 KiB) beyond the `freed` ones
+// already freed (a hole; the size stays), and tells the scratch meter: the disk a merge
+// reads from shrinks as the output it writes grows. Returns the new `freed`; a file
+// system without holes frees nothing (no error).
+std::uint64_t give_back(int fd, const std::string& path, std::uint64_t freed, std::uint64_t offset);
 void write_all(int fd, const void* data, std::size_t n, const std::string& path);
 void pwrite_all(int fd, const void* data, std::size_t n, std::uint64_t offset, const std::string& path);
 void pread_all(int fd, void* data, std::size_t n, std::uint64_t offset, const std::string& path);

@@ -12,7 +12,9 @@
 //
 // Cost: O(n log n) comparisons, a buffer's sort on all threads (tbb::parallel_sort, in
 // place: no memory beyond the buffer; ties are ordered by nothing in particular either
-// way); I/O of 2 n sizeof(R) bytes per merge pass.
+// way); I/O of 2 n sizeof(R) bytes per merge pass. The runs are read once, and a merge
+// gives back each block it has read (RecordReader::consuming): the disk holds about the
+// records not yet merged, not all of them until the merge ends.
 
 #include <oneapi/tbb/parallel_sort.h>
 
@@ -133,7 +135,7 @@ private:
   void merge_front(std::size_t k) {
     std::vector<RecordReader<R>> in;
     std::size_t buf = merge_memory_ / (k + 1);
-    for (std::size_t i = 0; i < k; ++i) in.emplace_back(runs_[i], buf);
+    for (std::size_t i = 0; i < k; ++i) in.push_back(RecordReader<R>::consuming(runs_[i], buf));
     std::string path = tmp_.unique(name_ + ".merge");
     RecordWriter<R> out(path, buf);
     std::priority_queue<Head, std::vector<Head>, HeadGreater> heap(HeadGreater{less_});
@@ -161,7 +163,7 @@ private:
     std::size_t buf = merge_memory_ / runs_.size();
     readers_.clear();
     for (std::size_t i = 0; i < runs_.size(); ++i) {
-      readers_.emplace_back(runs_[i], buf);
+      readers_.push_back(RecordReader<R>::consuming(runs_[i], buf));
       Head h{R{}, i};
       if (readers_[i].next(h.rec)) heap_.push(h);
     }

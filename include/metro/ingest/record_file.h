@@ -77,6 +77,17 @@ public:
                std::uint64_t count = ~std::uint64_t(0)) {
     open(path, buffer_bytes, first, count);
   }
+  // A file read once from its start (a sort run): each block read is given back to the
+  // disk (give_back, temp_dir.h); the file must not be read again.
+  static RecordReader consuming(const std::string& path, std::size_t buffer_bytes) {
+    RecordReader r;
+    r.open(path, buffer_bytes);
+    ::close(r.fd_);
+    r.fd_ = -1;
+    r.fd_ = open_for_consuming(path);
+    r.consume_ = true;
+    return r;
+  }
   ~RecordReader() {
     if (fd_ >= 0) ::close(fd_);
   }
@@ -91,6 +102,8 @@ public:
     std::swap(buf_len_, o.buf_len_);
     std::swap(next_, o.next_);
     std::swap(end_, o.end_);
+    std::swap(consume_, o.consume_);
+    std::swap(freed_, o.freed_);
     return *this;
   }
 
@@ -131,6 +144,7 @@ private:
     next_ += n;
     pos_ = 0;
     buf_len_ = n;
+    if (consume_) freed_ = give_back(fd_, path_, freed_, next_ * sizeof(R));  // (now in the buffer)
     return true;
   }
 
@@ -139,6 +153,8 @@ private:
   std::vector<R> buf_;
   std::size_t pos_ = 0, buf_len_ = 0;
   std::uint64_t next_ = 0, end_ = 0;
+  bool consume_ = false;
+  std::uint64_t freed_ = 0;  // bytes given back from the file's start
 };
 
 // Random access to a record file: read(first, n, out).
