@@ -148,6 +148,9 @@ private:
     stats_.faces = faces_;
     auto deref = std::make_unique<ExternalSorter<DerefRec<T>>>(share(Shares::deref_sort), tmp_, "deref");
     join_pass<T>(*deref);
+    // The vertex file's last reader: gone before the faces' sorts fill the disk.
+    sphere_pass();
+    remove_tree(vertex_path_);
     timing_.dereference = lap();
     face_pass<T>(*deref);
     deref.reset();
@@ -156,13 +159,11 @@ private:
     duplicate_pass();
     timing_.edges = lap();
     union_pass();
-    sphere_pass();
     timing_.components = lap();
     IngestResult r;
     if (opt_.build_store) r.store = store_pass<T>();
     soup_float_.reset();
     soup_double_.reset();
-    remove_tree(vertex_path_);
     finalize();
     timing_.store = lap();
     r.stats = stats_;
