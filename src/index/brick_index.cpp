@@ -139,6 +139,12 @@ public:
     else build<double>(store, tmp, ctl);
   }
 
+  // The bricks' file goes with the index (a side's bricks stayed on disk through the
+  // next side).
+  ~BrickIndex() override {
+    if (!path_.empty()) remove_tree(path_);
+  }
+
   struct BrickScratch final : Scratch {
     struct Entry {
       std::uint64_t serial = 0;
