@@ -37,6 +37,7 @@ add_library(metro_core STATIC
   compare/face_bounds.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp
+  pipeline/disk_plan.cpp
   compare/report.cpp
   run/run_file.cpp
   run/run_file_read.cpp

@@ -295,4 +295,34 @@ TEST(Cli, APolygonOfManyCornersIsRefusedAsTheMeshMeasuredAgainst) {
   EXPECT_NE(p.err.find("subdivision limit"), std::string::npos) << p.err;
 }
 
+// The disk plan (pipeline/disk_plan.h): a run whose temporary files cannot fit stops before
+// any work (exit 3, one line with the numbers, nothing left in --tmp-dir); one that fits
+// reports the estimate beside the peak it had, and the estimate is not below it nor far
+// above. In memory there is nothing to check.
+TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true))));
+  const std::string b = s.write("b.ply", ply_float(triangulated(grid(350, 350, 0.01, true))));
+  const std::string dir = s.path("tmp");
+  std::filesystem::create_directory(dir);
+  for (const std::string& args : {a + " " + b + " -s -q", "stats " + a}) {
+    RunResult r = run_metro(args + " --memory-limit 32M --tmp-dir " + dir, "METRO_TEST_FREE_BYTES=1000000");
+    EXPECT_EQ(r.code, 3) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    for (const std::string& part : {dir + ": 0.0 GB free", std::string("need about"), std::string("245000")})
+      EXPECT_NE(r.err.find(part), std::string::npos) << r.err;
+    EXPECT_TRUE(std::filesystem::is_empty(dir)) << args;
+  }
+  RunResult ok = run_metro(a + " " + b + " -s -n 20000 --memory-limit 32M --tmp-dir " + dir + " --json -");
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  const double peak = json_number(ok.out, "timing", "scratch_peak_bytes");
+  const double estimate = json_number(ok.out, "timing", "scratch_estimate_bytes");
+  EXPECT_GT(peak, 50e6);  // (out of core: the stores, the bricks and the vertex sort)
+  EXPECT_GE(estimate, peak);
+  EXPECT_LE(estimate, 1.25 * peak);
+  RunResult memory = run_metro(a + " " + b + " --json -", "METRO_TEST_FREE_BYTES=0");
+  ASSERT_EQ(memory.code, 0) << memory.err;
+  EXPECT_EQ(json_number(memory.out, "timing", "scratch_estimate_bytes"), 0.0);
+}
+
 }  // namespace

@@ -6,6 +6,7 @@
 #include "commands.h"
 #include "metro/ingest/ingest.h"
 #include "metro/core/memory_budget.h"
+#include "metro/pipeline/disk_plan.h"
 #include "progress_bar.h"
 #include "stdin_input.h"
 
@@ -22,6 +23,7 @@ int run_stats(const std::vector<std::string>& args, Context& ctx) {
   TempDir scratch(a.tmp_dir, "metro-stats");
   IngestOptions o;
   o.memory_bytes = static_cast<std::size_t>(budget / 5 * 4);
+  check_disk(scratch.path(), plan_stats_disk(estimate_mesh(a.file), o.memory_bytes, budget));
   o.crease_angle = a.crease_angle;
   IngestResult r = ingest_mesh(a.file, o, scratch, control);
   if (!in.copy().empty()) r.stats.file = "-";

@@ -187,6 +187,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
   }
   j.end_object();
   j.field("scratch_peak_bytes", r.scratch_peak_bytes);
+  j.field("scratch_estimate_bytes", r.scratch_estimate_bytes);
   j.field("threads", static_cast<std::uint64_t>(r.threads));
   j.field("memory_limit", r.memory_limit);
   auto side_timing = [&](const char* name, const SideResult& s) {

@@ -52,6 +52,7 @@ public:
 
   std::uint64_t bytes_read() const override { return in_.offset(); }
   std::uint64_t bytes_total() const override { return in_.size(); }
+  std::uint64_t declared_faces() const override { return nf_; }
 
   bool next(MeshChunk& chunk, std::size_t max_items) override {
     begin_chunk(chunk);

@@ -35,6 +35,7 @@ public:
   }
 
   std::uint64_t bytes_read() const override { return in_.offset(); }
+  std::uint64_t declared_faces() const override { return count_; }
   std::uint64_t bytes_total() const override { return in_.size(); }
 
   bool next(MeshChunk& chunk, std::size_t max_items) override {

@@ -22,6 +22,7 @@
 #include "metro/answers/html_report.h"
 #include "metro/core/error.h"
 #include "metro/ingest/ingest.h"
+#include "metro/pipeline/disk_plan.h"
 #include "metro/core/json.h"
 #include "metro/core/memory_budget.h"
 #include "metro/run/run_file.h"
@@ -314,6 +315,12 @@ private:
       if (run->complete()) return finished(*run);
     }
     TempDir scratch(o_.tmp_dir.empty() && !keep_dir_.empty() ? keep_dir_ : o_.tmp_dir, "metro");
+    if (!run) {
+      // The disk first (a resume has its stores and its plan already).
+      const DiskPlan disk = plan_compare_disk(estimate_mesh(o_.mesh_a), estimate_mesh(o_.mesh_b), o_.symmetric, plan_);
+      r_.scratch_estimate_bytes = disk.bytes;
+      check_disk(scratch.path(), disk);
+    }
     IngestResult a, b;
     ingest_both(scratch, a, b);
     SideSpec spec[2];

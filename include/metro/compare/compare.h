@@ -47,6 +47,7 @@ struct CompareResult {
   double read_seconds = 0;  // ingest of both meshes
   IngestTiming ingest_a, ingest_b;       // their stages
   std::uint64_t scratch_peak_bytes = 0;  // the temporary files' largest total
+  std::uint64_t scratch_estimate_bytes = 0;  // what the disk plan expected of it (0: in memory, or a resume)
   std::uint64_t memory_limit = 0;
   unsigned threads = 1;
 

@@ -91,6 +91,10 @@ public:
   // Returns false, with `chunk` empty, once the whole file has been read.
   virtual bool next(MeshChunk& chunk, std::size_t max_items) = 0;
 
+  // The faces (polygons) the header declares, or 0 where the format declares none (for the
+  // scratch estimate: pipeline/disk_plan.h).
+  virtual std::uint64_t declared_faces() const { return 0; }
+
   // Progress through the file, in bytes.
   virtual std::uint64_t bytes_read() const = 0;
   virtual std::uint64_t bytes_total() const = 0;
