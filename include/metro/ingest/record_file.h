@@ -81,11 +81,7 @@ public:
   // disk (give_back, temp_dir.h); the file must not be read again.
   static RecordReader consuming(const std::string& path, std::size_t buffer_bytes) {
     RecordReader r;
-    r.open(path, buffer_bytes);
-    ::close(r.fd_);
-    r.fd_ = -1;
-    r.fd_ = open_for_consuming(path);
-    r.consume_ = true;
+    r.open(path, buffer_bytes, 0, ~std::uint64_t(0), true);
     return r;
   }
   ~RecordReader() {
@@ -108,9 +104,11 @@ public:
   }
 
   void open(const std::string& path, std::size_t buffer_bytes, std::uint64_t first = 0,
-            std::uint64_t count = ~std::uint64_t(0)) {
+            std::uint64_t count = ~std::uint64_t(0), bool consume = false) {
     path_ = path;
-    fd_ = open_for_read(path);
+    fd_ = consume ? open_for_consuming(path) : open_for_read(path);
+    consume_ = consume;
+    freed_ = 0;
     std::uint64_t total = file_size(path) / sizeof(R);
     next_ = std::min(first, total);
     end_ = count == ~std::uint64_t(0) ? total : std::min(total, first + count);
