@@ -282,11 +282,15 @@ VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const 
 
 }  // namespace
 
+bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory) {
+  const std::uint64_t corners = 3 * faces;
+  return corners < (std::uint64_t(1) << 31) && VertexTable::bytes_at_most(corners) <= memory;
+}
+
 VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
                                double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what) {
   ctl.begin(std::string(what) + ": vertices", pivot.size(), "faces");
-  const std::uint64_t corners = 3 * pivot.size();
-  const VertexMaxima out = corners < (std::uint64_t(1) << 31) && VertexTable::bytes_at_most(corners) <= memory
+  const VertexMaxima out = vertices_fit_in_memory(pivot.size(), memory)
                                ? vertices_in_memory(pivot, index, sign, tile, ctl)
                                : vertices_sorted(pivot, box, index, sign, tile, memory, tmp, ctl);
   ctl.end();

@@ -24,6 +24,9 @@ namespace metro {
 // but for those that one face proves below the thread's maxima of both signs (only the
 // maxima are wanted: the same bits). `box` is the pivot's bounding box (the Morton keys'
 // frame). Deterministic: maxima and a count.
+// Whether the hash table of a pivot of `faces` triangles fits `memory` (else the external
+// sort, on disk): evaluate_vertices' choice, for the disk plan too.
+bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory);
 VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
                                double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what);
 

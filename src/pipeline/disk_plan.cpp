@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cstdlib>
 
+#include "compare/vertex_pass.h"
 #include "metro/core/error.h"
+#include "metro/index/nearest_index.h"
 #include "metro/core/parse_number.h"
 #include "metro/core/temp_dir.h"
 #include "metro/io/mesh_reader.h"
@@ -40,7 +42,7 @@ double bytes_per_face(MeshFormat f) {
 // the store's sort 48 or 84); the store (48 or 84); the vertex pass's external sort (3
 // corners of 61); the bricks' sort and files (45 or 81, about 1.3 copies a face for
 // the halos, twice while the sort's runs are merged into the files).
-constexpr double kIngestStats = 144, kStarsAndDuplicates = 144, kVertexSort = 183;
+constexpr double kStarsAndDuplicates = 144, kVertexSort = 183;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
 constexpr double kMargin = 1.1;
@@ -65,8 +67,8 @@ double store_on_disk(const MeshEstimate& m, const MemoryPlan& plan) {
 double side_bytes(const MeshEstimate& p, const MeshEstimate& r, const MemoryPlan& plan) {
   const double fp = static_cast<double>(p.faces), fr = static_cast<double>(r.faces);
   double b = 0;
-  if (3 * fp * 152 > static_cast<double>(plan.chunk)) b += kVertexSort * fp;  // (the vertex table's 152 bytes a corner)
-  if (fr * static_cast<double>(kGridBuildBytesPerTriangle) > static_cast<double>(plan.index)) b += brick_bytes(r) * fr;
+  if (!vertices_fit_in_memory(p.faces, plan.chunk)) b += kVertexSort * fp;
+  if (!index_fits_in_memory(r.faces, plan.index)) b += brick_bytes(r) * fr;
   return b;
 }
 
@@ -114,7 +116,7 @@ DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool sy
 }
 
 DiskPlan plan_stats_disk(const MeshEstimate& m, std::uint64_t ingest, std::uint64_t total) {
-  const double peak = kIngestStats * static_cast<double>(m.faces);
+  const double peak = kStarsAndDuplicates * static_cast<double>(m.faces);  // (no store)
   DiskPlan d;
   d.bytes = peak > static_cast<double>(ingest) ? static_cast<std::uint64_t>(kMargin * peak) : 0;
   d.detail = "reading " + m.path + " (" + std::to_string(m.faces) + " faces" + (m.from_size ? ", estimated" : "") +

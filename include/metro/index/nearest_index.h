@@ -16,6 +16,7 @@
 
 #include "metro/core/control.h"
 #include "metro/core/side.h"
+#include "metro/core/memory_budget.h"
 #include "metro/core/temp_dir.h"
 #include "metro/index/face_grid.h"
 #include "metro/ingest/triangle_store.h"
@@ -124,7 +125,12 @@ std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, doub
 // Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp).
 std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
                                                TempDir& tmp, const Control& ctl);
-// One grid if it fits `budget` (kGridBuildBytesPerTriangle a triangle), else bricks.
+// Whether a mesh of `faces` triangles gets one grid within `budget` (kGridBuildBytesPerTriangle
+// a triangle); make_index's choice, for the disk plan too.
+inline bool index_fits_in_memory(std::uint64_t faces, std::uint64_t budget) {
+  return faces * kGridBuildBytesPerTriangle <= budget;
+}
+// One grid if it fits `budget`, else bricks.
 std::unique_ptr<NearestIndex> make_index(const TriangleStore& store, double cell_factor, std::size_t budget, TempDir& tmp,
                                          const Control& ctl);
 
