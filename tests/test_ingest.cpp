@@ -201,6 +201,95 @@ TEST(Ingest, SameStatisticsAndStoreForAnyThreads) {
   }
 }
 
+// The vertex window (src/ingest/vertex_window.h) dereferences the corners near the faces'
+// front with no sort, the sort the others: a grid in row order finds every corner in a
+// window of a fifth of its vertices, the same grid with its vertices shuffled a part of
+// them, a file whose faces come before its vertices few; in every case the statistics
+// and the store are those of a budget whose window holds every vertex.
+TEST(Ingest, TheVertexWindowTakesTheLocalCornersAndTheSortTheRest) {
+  Scratch s;
+  const PolyMesh ordered = triangulated(grid(200, 150, 0, true));  // 30,351 vertices
+  PolyMesh shuffled = ordered;
+  {
+    std::vector<std::uint32_t> to(ordered.vertices.size());
+    for (std::uint32_t i = 0; i < to.size(); ++i) to[i] = i;
+    std::mt19937 rng(5);
+    std::shuffle(to.begin(), to.end(), rng);
+    for (std::size_t i = 0; i < to.size(); ++i) shuffled.vertices[to[i]] = ordered.vertices[i];
+    for (auto& f : shuffled.faces)
+      for (auto& v : f) v = to[v];
+  }
+  std::string faces_first = ply_ascii(ordered);
+  {
+    // The same file with its face element (and the faces' lines) before the vertices'.
+    const std::size_t head = faces_first.find("end_header\n") + 11, nv = ordered.vertices.size();
+    std::istringstream in(faces_first.substr(head));
+    std::string line, vertices, faces;
+    for (std::size_t i = 0; std::getline(in, line); ++i) (i < nv ? vertices : faces) += line + "\n";
+    std::string header = faces_first.substr(0, head);
+    const std::size_t ev = header.find("element vertex"), ef = header.find("element face"),
+                      end = header.find("end_header");
+    faces_first = header.substr(0, ev) + header.substr(ef, end - ef) + header.substr(ev, ef - ev) + "end_header\n" +
+                  faces + vertices;
+  }
+  const std::uint64_t corners = 3 * ordered.faces.size();
+  struct Case {
+    std::string path;
+    bool all_local;  // every corner in a window of 6% of a 2 MiB budget (5,242 vertices)
+  } cases[] = {{s.write("ordered.ply", ply_float(ordered)), true},
+               {s.write("shuffled.ply", ply_float(shuffled)), false},
+               {s.write("ordered.obj", obj(ordered)), true},
+               {s.write("faces_first.ply", faces_first), false}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.path);
+    std::string json[2];
+    std::vector<StoredTriangle> tris[2];
+    std::uint64_t in_window[2];
+    const std::size_t budgets[2] = {std::size_t(1) << 30, std::size_t(2) << 20};
+    for (int b = 0; b < 2; ++b) {
+      TempDir tmp("", "metro-window");
+      IngestOptions o;
+      o.memory_bytes = budgets[b];
+      o.build_store = true;
+      IngestResult r = ingest_mesh(c.path, o, tmp);
+      json[b] = r.stats.to_json();
+      r.store->read(0, r.store->size(), tris[b]);
+      in_window[b] = r.timing.corners_in_window;
+    }
+    EXPECT_EQ(json[0], json[1]);
+    ASSERT_EQ(tris[0].size(), tris[1].size());
+    EXPECT_EQ(std::memcmp(tris[0].data(), tris[1].data(), tris[0].size() * sizeof(StoredTriangle)), 0);
+    // Each face's corners where the file put them.
+    const PolyMesh& m = c.path.find("shuffled") != std::string::npos ? shuffled : ordered;
+    std::size_t wrong = 0;
+    for (const StoredTriangle& t : tris[1])
+      for (int k = 0; k < 3; ++k) {
+        const Vec3& p = m.vertices[m.faces[t.face][static_cast<std::size_t>(k)]];
+        const Vec3 q = {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)};
+        if (!(t.v[k] == q)) ++wrong;
+      }
+    EXPECT_EQ(wrong, 0u);
+    if (c.path.find("faces_first") != std::string::npos) {
+      // (only corners of vertices read in the faces' last chunk: the others are not yet read)
+      EXPECT_LT(in_window[0], corners / 2);
+      EXPECT_LT(in_window[1], corners / 2);
+      continue;
+    }
+    EXPECT_EQ(in_window[0], corners);
+    if (c.all_local)
+      EXPECT_EQ(in_window[1], corners);
+    else {
+      EXPECT_GT(in_window[1], 0u);
+      EXPECT_LT(in_window[1], corners / 2);
+    }
+  }
+  // The faces-first file is the same mesh.
+  MeshStats a = stats_of(cases[0].path), b = stats_of(cases[3].path);
+  b.file = a.file;
+  b.format = a.format;
+  EXPECT_EQ(a.to_json(), b.to_json());
+}
+
 TEST(Ingest, StoreHoldsEveryFaceOnceInMortonOrder) {
   Scratch s;
   std::string path = s.write("g.ply", ply_little_endian_camera_zyx(grid(30, 20, 0, true)));

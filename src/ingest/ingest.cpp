@@ -21,6 +21,7 @@
 #include "ingest/sphere_fit.h"
 #include "ingest/store_impl.h"
 #include "ingest/topology.h"
+#include "ingest/vertex_window.h"
 
 namespace metro {
 
@@ -34,13 +35,66 @@ bool float_exact(double x) { return static_cast<double>(static_cast<float>(x)) =
 
 double canonical(double x) { return x == 0.0 ? 0.0 : x; }
 
+// A corner record with its vertex's coordinates (through memcpy: DerefRec<double>'s are
+// not aligned).
+template <class T>
+DerefRec<T> deref_record(std::uint64_t fc, std::uint32_t v, const Vec3& p) {
+  DerefRec<T> d;
+  d.fc = fc;
+  d.v = v;
+  const T c[3] = {static_cast<T>(p.x), static_cast<T>(p.y), static_cast<T>(p.z)};
+  std::memcpy(d.p, c, sizeof c);
+  return d;
+}
+
+// The corners in face order (3 face + corner). An indexed mesh's from its faces' spool:
+// those that the first pass found in the vertex window from a second window over the same
+// faces (the same rule, the same corners: vertex_window.h), the others from the sort; a
+// soup's all from the sort.
+template <class T>
+class FaceCorners {
+public:
+  FaceCorners(Spool<FaceRec>* spool, const std::string& vertex_path, std::size_t window, std::uint64_t vertices,
+              ExternalSorter<DerefRec<T>>& sorted)
+      : spool_(spool), sorted_(sorted) {
+    if (!spool_) return;
+    window_ = std::make_unique<VertexWindow>(vertex_path, window, true);
+    window_->set_available(vertices);
+  }
+  bool next(DerefRec<T>& out) {
+    if (!spool_) return sorted_.next(out);
+    if (k_ == 3) {
+      if (!spool_->next(face_)) return false;
+      k_ = 0;
+    }
+    const int k = k_++;
+    const std::uint64_t fc = 3 * f_ + static_cast<std::uint64_t>(k);
+    if (k_ == 3) ++f_;
+    if (!(face_.in_window >> k & 1)) return sorted_.next(out);
+    Vec3 p;
+    if (!window_->find(face_.v[k], p)) throw InternalError("a corner left the vertex window");
+    out = deref_record<T>(fc, face_.v[k], p);
+    return true;
+  }
+
+private:
+  Spool<FaceRec>* spool_;
+  ExternalSorter<DerefRec<T>>& sorted_;
+  std::unique_ptr<VertexWindow> window_;
+  FaceRec face_{};
+  int k_ = 3;
+  std::uint64_t f_ = 0;
+};
+
 // ---- the ingest proper ----
 struct Shares {
   // Fractions of the budget given to the buffers that are alive at the same time.
-  static constexpr double read_sort = 0.80;   // pass 1: corners by vertex
+  static constexpr double window = 0.06;      // passes 1 and 3: the vertex window,
+  static constexpr double spool = 0.06;       // the faces' spool (in memory),
+  static constexpr double read_sort = 0.66;   // pass 1: corners outside the window by vertex
   static constexpr double join_merge = 0.25;  // pass 2: merging them...
   static constexpr double deref_sort = 0.55;  // ...into corners by face
-  static constexpr double deref_merge = 0.15; // pass 3: merging those...
+  static constexpr double deref_merge = 0.10;  // pass 3: merging those...
   static constexpr double star_sort = 0.35;   // ...into stars,
   static constexpr double dup_sort = 0.05;    // duplicate keys,
   static constexpr double soup_sort = 0.30;   // and the store
@@ -83,12 +137,22 @@ public:
 private:
   std::size_t share(double f) const { return static_cast<std::size_t>(M_ * f); }
 
-  // Pass 1: the file, once. Vertices to a file, corners to a sort.
+  // Pass 1: the file, once. Vertices to a file; an indexed mesh's faces to the spool, with
+  // their corners in the vertex window marked referenced, and the others to a sort; a
+  // soup's corners to a sort.
   void read_pass(MeshReader& reader) {
     vertex_path_ = tmp_.unique("vertices");
     RecordWriter<Vec3> vertices(vertex_path_, std::size_t(1) << 20);
-    if (soup_input_) weld_ = std::make_unique<ExternalSorter<WeldRec>>(share(Shares::read_sort), tmp_, "weld");
-    else corners_ = std::make_unique<ExternalSorter<CornerRec>>(share(Shares::read_sort), tmp_, "corners");
+    std::uint64_t written = 0, flushed = 0;
+    std::unique_ptr<VertexWindow> window;
+    if (soup_input_) {
+      weld_ = std::make_unique<ExternalSorter<WeldRec>>(share(Shares::read_sort), tmp_, "weld");
+    } else {
+      corners_ = std::make_unique<ExternalSorter<CornerRec>>(share(Shares::read_sort), tmp_, "corners");
+      faces_spool_ = std::make_unique<Spool<FaceRec>>(share(Shares::spool), tmp_, "faces");
+      faces_spool_->reserve(reader.declared_faces());
+      window = std::make_unique<VertexWindow>(vertex_path_, window_vertices());
+    }
     MeshChunk chunk;
     ctl_.begin("reading " + path_, reader.bytes_total(), "bytes");
     while (reader.next(chunk, kReadChunk)) {
@@ -97,9 +161,28 @@ private:
         all_box_.add(v);
         vertices.push(v);
       }
+      written += chunk.vertices.size();
+      if (!chunk.faces.empty() && flushed < written) {
+        vertices.flush();  // for the window to read
+        flushed = written;
+        window->set_available(flushed);
+        referenced_.resize((flushed + 63) / 64, 0);
+      }
       for (const Face& f : chunk.faces) {
         std::uint64_t id = next_face();
-        for (int k = 0; k < 3; ++k) corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
+        FaceRec r{{f[0], f[1], f[2]}, 0};
+        for (int k = 0; k < 3; ++k) {
+          Vec3 p;
+          // (a vertex the file has not given yet, as when faces come first: sorted)
+          if (f[k] < flushed && window->find(f[k], p)) {
+            r.in_window |= static_cast<std::uint8_t>(1u << k);
+            reference(f[k], p);
+            ++timing_.corners_in_window;
+          } else {
+            corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
+          }
+        }
+        faces_spool_->push(r);
       }
       for (const Triangle& t : chunk.soup) {
         std::uint64_t id = next_face();
@@ -117,6 +200,20 @@ private:
     stats_.vertices = reader.vertices_read();
   }
 
+  std::size_t window_vertices() const { return std::max<std::size_t>(1, share(Shares::window) / sizeof(Vec3)); }
+
+  // A corner's vertex p (index v), the first time: referenced, in the box and the sphere's
+  // extremes (all the same in any order).
+  void reference(std::uint32_t v, const Vec3& p) {
+    std::uint64_t& word = referenced_[v >> 6];
+    const std::uint64_t bit = std::uint64_t(1) << (v & 63);
+    if (word & bit) return;
+    word |= bit;
+    ++referenced_count_;
+    ref_box_.add(p);
+    sphere_.extremes(p, v);
+  }
+
   std::uint64_t next_face() {
     if (faces_ == kMaxFaces) throw InputError(path_ + ": more than " + std::to_string(kMaxFaces) + " triangles");
     return faces_++;
@@ -128,12 +225,13 @@ private:
     ExternalSorter<DerefRec<T>> deref(share(Shares::deref_sort), tmp_, "deref");
     join_pass<T>(deref);
     deref.finish(share(Shares::deref_merge));
+    FaceCorners<T> corners(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref);
     DerefRec<T> r[3];
     for (std::uint64_t f = 0; f < faces_; ++f) {
       Face v;
       Triangle t;
       for (int k = 0; k < 3; ++k) {
-        if (!deref.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
+        if (!corners.next(r[k]) || r[k].fc != 3 * f + static_cast<std::uint64_t>(k))
           throw InternalError("corner records out of order");
         v[k] = soup_input_ ? static_cast<std::uint32_t>(3 * f + static_cast<std::uint64_t>(k)) : r[k].v;
         t[k] = {static_cast<double>(r[k].p[0]), static_cast<double>(r[k].p[1]), static_cast<double>(r[k].p[2])};
@@ -148,12 +246,12 @@ private:
     stats_.faces = faces_;
     auto deref = std::make_unique<ExternalSorter<DerefRec<T>>>(share(Shares::deref_sort), tmp_, "deref");
     join_pass<T>(*deref);
-    // The vertex file's last reader: gone before the faces' sorts fill the disk.
     sphere_pass();
-    remove_tree(vertex_path_);
     timing_.dereference = lap();
     face_pass<T>(*deref);
     deref.reset();
+    faces_spool_.reset();
+    remove_tree(vertex_path_);  // (its last reader: the faces' window)
     timing_.faces = lap();
     star_pass();
     duplicate_pass();
@@ -175,46 +273,30 @@ private:
   // vertex file; soup: corners with equal positions become one vertex).
   template <class T>
   void join_pass(ExternalSorter<DerefRec<T>>& deref) {
-    // Into a packed record's coordinates through memcpy: DerefRec<double>'s are not aligned.
-    auto cast = [](const Vec3& p, DerefRec<T>& d) {
-      const T v[3] = {static_cast<T>(p.x), static_cast<T>(p.y), static_cast<T>(p.z)};
-      std::memcpy(d.p, v, sizeof v);
-    };
-    ctl_.begin("joining corners with vertices", 3 * faces_, "corners");
+    ctl_.begin("joining corners with vertices", soup_input_ ? 3 * faces_ : corners_->size(), "corners");
     std::uint64_t done = 0;
     if (!soup_input_) {
       corners_->finish(share(Shares::join_merge));
-      referenced_.assign((stats_.vertices + 63) / 64, 0);
+      referenced_.resize((stats_.vertices + 63) / 64, 0);
       RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
       std::int64_t vi = -1;
       Vec3 p;
       CornerRec c;
-      std::uint64_t referenced = 0;
       while (corners_->next(c)) {
         while (vi < static_cast<std::int64_t>(c.v)) {
           if (!vr.next(p)) throw IoError(vertex_path_ + ": vertex file shorter than expected");
           ++vi;
         }
-        std::uint64_t& word = referenced_[c.v >> 6];
-        std::uint64_t bit = std::uint64_t(1) << (c.v & 63);
-        if (!(word & bit)) {
-          word |= bit;
-          ++referenced;
-          ref_box_.add(p);
-          sphere_.extremes(p);
-        }
-        DerefRec<T> d;
-        d.fc = c.fc;
-        d.v = c.v;
-        cast(p, d);
-        deref.push(d);
+        reference(c.v, p);
+        deref.push(deref_record<T>(c.fc, c.v, p));
         if ((++done & 0xfffff) == 0) {
           ctl_.update(done);
           ctl_.check();
         }
       }
       corners_.reset();
-      stats_.unreferenced_vertices = stats_.vertices - referenced;
+      faces_spool_->finish();
+      stats_.unreferenced_vertices = stats_.vertices - referenced_count_;
     } else {
       weld_->finish(share(Shares::join_merge));
       // Welded vertices replace the (empty) vertex file, in position order.
@@ -232,13 +314,9 @@ private:
           last = p;
           vw.push(p);
           ref_box_.add(p);
-          sphere_.extremes(p);
+          sphere_.extremes(p, id);
         }
-        DerefRec<T> d;
-        d.fc = w.fc;
-        d.v = static_cast<std::uint32_t>(id);
-        cast(p, d);
-        deref.push(d);
+        deref.push(deref_record<T>(w.fc, static_cast<std::uint32_t>(id), p));
         if ((++done & 0xfffff) == 0) {
           ctl_.update(done);
           ctl_.check();
@@ -267,13 +345,14 @@ private:
     ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
     tbb::enumerable_thread_specific<FaceSums> sums;
+    FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref);
     std::vector<DerefRec<T>> corners(3 * kFaceBlock);
     std::vector<FaceRecords<T>> out(kFaceBlock);
     ctl_.begin("faces", faces_, "faces");
     for (std::uint64_t f0 = 0; f0 < faces_; f0 += kFaceBlock) {
       const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(kFaceBlock, faces_ - f0));
       for (std::size_t k = 0; k < 3 * m; ++k)
-        if (!deref.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
+        if (!source.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
         FaceSums& local = sums.local();
         for (std::size_t i = b.begin(); i < b.end(); ++i)
@@ -472,6 +551,8 @@ private:
   std::uint64_t faces_ = 0;
   std::string vertex_path_;
   std::vector<std::uint64_t> referenced_;
+  std::uint64_t referenced_count_ = 0;
+  std::unique_ptr<Spool<FaceRec>> faces_spool_;  // an indexed mesh's faces, in order
   SphereFit sphere_;
   double volume_ = 0;
   std::unique_ptr<ExternalSorter<CornerRec>> corners_;

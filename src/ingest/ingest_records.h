@@ -13,6 +13,11 @@ struct CornerRec {  // a face corner, by vertex
   bool operator<(const CornerRec& o) const { return v != o.v ? v < o.v : fc < o.fc; }
 };
 
+struct FaceRec {  // a face of an indexed mesh in file order (the faces' spool)
+  std::uint32_t v[3];
+  std::uint8_t in_window;  // bit k: corner k dereferenced in the window (vertex_window.h)
+};
+
 struct WeldRec {  // a soup corner, by position
   double p[3];
   std::uint64_t fc;

@@ -2,25 +2,29 @@
 // The mesh's bounding sphere for its diameter (ingest.cpp). Private to the ingest stage.
 
 #include <cmath>
+#include <cstdint>
 
 #include "metro/core/vec.h"
 
 namespace metro::detail {
 
 // EPOS-13 + Ritter: an approximate minimal bounding sphere (Larsson, "Fast and tight
-// fitting bounding spheres", 2008). Deterministic: points are taken in vertex order.
+// fitting bounding spheres", 2008). Deterministic: the extremes are the same in any order
+// (of equal projections, the lowest vertex's), and the growth takes points in vertex order.
 class SphereFit {
 public:
-  void extremes(const Vec3& p) {
+  void extremes(const Vec3& p, std::uint64_t id) {
     for (int k = 0; k < 13; ++k) {
       double d = dot(p, kDir[k]);
-      if (!have_ || d < lo_[k]) {
+      if (!have_ || d < lo_[k] || (d == lo_[k] && id < loi_[k])) {
         lo_[k] = d;
         lop_[k] = p;
+        loi_[k] = id;
       }
-      if (!have_ || d > hi_[k]) {
+      if (!have_ || d > hi_[k] || (d == hi_[k] && id < hii_[k])) {
         hi_[k] = d;
         hip_[k] = p;
+        hii_[k] = id;
       }
     }
     have_ = true;
@@ -52,6 +56,7 @@ private:
                                     {1, 0, -1}, {0, 1, 1},  {0, 1, -1}};
   bool have_ = false;
   double lo_[13] = {}, hi_[13] = {};
+  std::uint64_t loi_[13] = {}, hii_[13] = {};
   Vec3 lop_[13], hip_[13];
   Vec3 c_;
   double r_ = 0;

@@ -49,6 +49,7 @@ struct IngestOptions {
 // the Morton-ordered triangle store (store).
 struct IngestTiming {
   double decode = 0, dereference = 0, faces = 0, edges = 0, components = 0, store = 0;
+  std::uint64_t corners_in_window = 0;  // of an indexed mesh: dereferenced with no sort (vertex_window.h)
   double total() const { return decode + dereference + faces + edges + components + store; }
 };
 

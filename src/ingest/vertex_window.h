@@ -1,0 +1,158 @@
+#pragma once
+// The ingest's local dereference (ingest.cpp). Private to the ingest stage.
+//
+// Scanners, VRIP, Poisson and every "streaming mesh" (Isenburg & Lindstrom 2005) write
+// faces whose corners refer to vertices near one another in the file: a front that moves
+// through the vertex list as the faces go. A corner whose vertex lies in a window of the
+// `window` vertices below the front (the largest index referred to so far, plus one) gets
+// its coordinates from the window, in face order, with no sort; the others (behind the
+// window) go through the external sort by vertex and the merge with the vertex file, as
+// every corner did before. The rule depends on the sequence of indices only, so a second
+// window over the same faces (the faces' pass) finds the same corners in it, in the same
+// order, and takes the others from the sort.
+//
+// A mesh whose vertices all fit the window is dereferenced without a sort whatever its
+// order; a shuffled one (metro_gen --shuffle) finds about window / vertices of its
+// corners in it.
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "metro/core/error.h"
+#include "metro/core/temp_dir.h"
+#include "metro/core/vec.h"
+#include "metro/ingest/record_file.h"
+
+namespace metro::detail {
+
+class VertexWindow {
+public:
+  // Over the vertex file `path` (Vec3 records), of which the first `available` are
+  // written (set_available: more, as a reader produces them). A consuming window is the
+  // file's last reader: it gives back the blocks behind it (give_back, temp_dir.h).
+  VertexWindow(const std::string& path, std::size_t window, bool consuming = false)
+      : path_(path), window_(window), consuming_(consuming) {
+    std::size_t c = 1;
+    while (c < window_ + kBlock) c <<= 1;
+    mask_ = c - 1;
+    // malloc: pages the window never reaches stay unmapped.
+    ring_.reset(static_cast<Vec3*>(std::malloc(c * sizeof(Vec3))));
+    if (!ring_) throw std::bad_alloc();
+    fd_ = consuming_ ? open_for_consuming(path_) : open_for_read(path_);
+  }
+  ~VertexWindow() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  VertexWindow(const VertexWindow&) = delete;
+  VertexWindow& operator=(const VertexWindow&) = delete;
+
+  void set_available(std::uint64_t n) { available_ = n; }
+
+  // Whether vertex v is in the window after the front has moved past it; if so, its
+  // coordinates. v < available.
+  bool find(std::uint32_t v, Vec3& p) {
+    if (v >= front_) {
+      front_ = std::uint64_t(v) + 1;
+      if (front_ > read_) advance();
+    }
+    if (std::uint64_t(v) + window_ < front_) return false;
+    p = ring_[v & mask_];
+    return true;
+  }
+
+private:
+  static constexpr std::size_t kBlock = std::size_t(1) << 12;  // vertices read ahead at once
+
+  struct Free {
+    void operator()(Vec3* p) const { std::free(p); }
+  };
+
+  // Reads up to a block past the front, keeping the window below it.
+  void advance() {
+    if (front_ > available_) throw InternalError(path_ + ": a corner refers to a vertex not yet read");
+    const std::uint64_t cap = mask_ + 1;
+    std::uint64_t to = std::min<std::uint64_t>(available_, std::max<std::uint64_t>(front_, read_ + kBlock));
+    std::uint64_t from = to - read_ > cap ? to - cap : read_;
+    while (from < to) {
+      const std::uint64_t slot = from & mask_, n = std::min(to - from, cap - slot);
+      pread_all(fd_, ring_.get() + slot, n * sizeof(Vec3), from * sizeof(Vec3), path_);
+      from += n;
+    }
+    read_ = to;
+    if (consuming_ && front_ > window_) freed_ = give_back(fd_, path_, freed_, (front_ - window_) * sizeof(Vec3));
+  }
+
+  std::string path_;
+  std::uint64_t window_;
+  bool consuming_;
+  std::uint64_t freed_ = 0;  // bytes given back from the file's start
+  std::uint64_t mask_ = 0;
+  std::unique_ptr<Vec3[], Free> ring_;
+  int fd_ = -1;
+  std::uint64_t available_ = 0;
+  std::uint64_t front_ = 0;  // the largest index found so far, plus one
+  std::uint64_t read_ = 0;   // vertices [read_ - capacity, read_) are in the ring
+};
+
+// Records pushed in order and read back once in that order: in memory up to
+// `memory_bytes`, then in a file of the TempDir.
+template <class R>
+class Spool {
+public:
+  Spool(std::size_t memory_bytes, TempDir& tmp, std::string name)
+      : cap_(std::max<std::size_t>(1, memory_bytes / sizeof(R))), tmp_(tmp), name_(std::move(name)) {}
+  ~Spool() {
+    reader_.reset();
+    if (!path_.empty()) remove_tree(path_);
+  }
+  Spool(const Spool&) = delete;
+  Spool& operator=(const Spool&) = delete;
+
+  void reserve(std::uint64_t n) { mem_.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(n, cap_))); }
+  void push(const R& r) {
+    if (writer_) {
+      writer_->push(r);
+      return;
+    }
+    if (mem_.size() < cap_) {
+      mem_.push_back(r);
+      return;
+    }
+    path_ = tmp_.unique(name_);
+    writer_ = std::make_unique<RecordWriter<R>>(path_, std::size_t(1) << 20);
+    for (const R& m : mem_) writer_->push(m);
+    std::vector<R>().swap(mem_);
+    writer_->push(r);
+  }
+  // Ends the input; next() then reads it back from the start.
+  void finish() {
+    if (!writer_) return;
+    writer_->close();
+    writer_.reset();
+    reader_ = std::make_unique<RecordReader<R>>(RecordReader<R>::consuming(path_, std::size_t(1) << 20));
+  }
+  bool next(R& out) {
+    if (reader_) return reader_->next(out);
+    if (pos_ == mem_.size()) return false;
+    out = mem_[pos_++];
+    return true;
+  }
+
+private:
+  std::size_t cap_;
+  TempDir& tmp_;
+  std::string name_;
+  std::vector<R> mem_;
+  std::size_t pos_ = 0;
+  std::string path_;
+  std::unique_ptr<RecordWriter<R>> writer_;
+  std::unique_ptr<RecordReader<R>> reader_;
+};
+
+}  // namespace metro::detail
