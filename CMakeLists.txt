@@ -51,6 +51,9 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Boost REQUIRED COMPONENTS program_options)
 find_package(TBB REQUIRED)
 find_package(PNG REQUIRED)
+# Blosc packs the external sorts' runs (src/ingest/packed_file.cpp); OpenVDB needs it too.
+find_path(BLOSC_INCLUDE_DIR blosc.h REQUIRED)
+find_library(BLOSC_LIBRARY blosc REQUIRED)
 
 set(METRO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
                    -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wconversion

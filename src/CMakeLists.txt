@@ -16,6 +16,7 @@ add_library(metro_core STATIC
   core/json.cpp
   ingest/mesh_stats.cpp
   ingest/ingest.cpp
+  ingest/packed_file.cpp
   ingest/topology.cpp
   ingest/triangle_store.cpp
   core/memory_budget.cpp
@@ -68,13 +69,13 @@ endfunction()
 metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_three.cpp kThreeJs ${METRO_THREE_JS} ${METRO_ORBIT_JS})
 metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_js.cpp kReportJs ${CMAKE_CURRENT_SOURCE_DIR}/answers/html_report.js)
 metro_embed(${CMAKE_CURRENT_BINARY_DIR}/html_assets_css.cpp kReportCss ${CMAKE_CURRENT_SOURCE_DIR}/answers/html_report.css)
-target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(metro_core PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${BLOSC_INCLUDE_DIR})
 # sqrt() as one instruction: nothing reads errno, and the results are the same.
 target_compile_options(metro_core PRIVATE ${METRO_WARNINGS} -fno-math-errno)
 target_compile_definitions(metro_core PRIVATE METRO_VERSION="${PROJECT_VERSION}")
 target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb
-  PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers)
+  PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers ${BLOSC_LIBRARY})
 if(METRO_NATIVE)
   # No fused multiply-adds: GCC would contract a * b + c wherever the CPU has FMA, and the
   # results would then differ in the last bits from those of a portable build.

@@ -298,7 +298,8 @@ TEST(Cli, APolygonOfManyCornersIsRefusedAsTheMeshMeasuredAgainst) {
 // The disk plan (pipeline/disk_plan.h): a run whose temporary files cannot fit stops before
 // any work (exit 3, one line with the numbers, nothing left in --tmp-dir); one that fits
 // reports the estimate beside the peak it had, and the estimate is not below it nor far
-// above. In memory there is nothing to check.
+// above (it counts the sorts' runs unpacked: packed, this smooth grid's take 0.6-0.7 of
+// that). In memory there is nothing to check.
 TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   Scratch s;
   const std::string a = s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true))));
@@ -319,7 +320,7 @@ TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   const double estimate = json_number(ok.out, "timing", "scratch_estimate_bytes");
   EXPECT_GT(peak, 50e6);  // (out of core: the stores, the bricks and the vertex sort)
   EXPECT_GE(estimate, peak);
-  EXPECT_LE(estimate, 1.25 * peak);
+  EXPECT_LE(estimate, 1.6 * peak);
   RunResult memory = run_metro(a + " " + b + " --json -", "METRO_TEST_FREE_BYTES=0");
   ASSERT_EQ(memory.code, 0) << memory.err;
   EXPECT_EQ(json_number(memory.out, "timing", "scratch_estimate_bytes"), 0.0);

@@ -85,8 +85,12 @@ TEST(ExternalSort, ScratchMeterCountsTheRuns) {
     for (std::uint32_t i = 0; i < 200000; ++i) s.push({200000u - i, i, 0});
     s.finish();
     EXPECT_TRUE(s.spilled());
-    EXPECT_GE(scratch_bytes(), before + 200000 * sizeof(Rec));
-    EXPECT_GE(scratch_peak_bytes(), before + 200000 * sizeof(Rec));
+    std::uint64_t files = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(scratch.path("")))
+      if (e.is_regular_file()) files += e.file_size();
+    EXPECT_GT(files, 0u);
+    EXPECT_EQ(scratch_bytes(), before + files);
+    EXPECT_GE(scratch_peak_bytes(), before + files);
   }
   EXPECT_EQ(scratch_bytes(), before);
 }
@@ -115,8 +119,8 @@ TEST(ExternalSort, AMergeGivesBackWhatItHasRead) {
   s.finish();
   ASSERT_TRUE(s.spilled());
   const std::uint64_t full = scratch_bytes() - before, on_disk = disk_bytes(scratch.path(""));
-  EXPECT_GE(full, n * sizeof(Rec));
-  EXPECT_GE(on_disk, n * sizeof(Rec));
+  EXPECT_GE(full, n * sizeof(Rec) / 4);  // (packed: random keys, sequential ids)
+  EXPECT_GE(on_disk, n * sizeof(Rec) / 4);
   std::vector<Rec> out;
   Rec r;
   while (out.size() < n / 8 * 7 && s.next(r)) out.push_back(r);
@@ -140,3 +144,68 @@ TEST(ExternalSort, TakesTheBufferWhenItNeverSpilled) {
 }
 
 }  // namespace
+
+namespace {
+
+#pragma pack(push, 1)
+struct Odd {  // 13 bytes: frames of 5,041 records, not a power of two
+  std::uint64_t key;
+  std::uint32_t id;
+  std::uint8_t tag;
+};
+#pragma pack(pop)
+
+std::vector<Odd> read_packed(const std::string& path, std::size_t buffer) {
+  PackedReader<Odd> r(path, buffer);
+  std::vector<Odd> out;
+  Odd o;
+  while (r.next(o)) out.push_back(o);
+  return out;
+}
+
+}  // namespace
+
+// Packed runs give back what was written, through either writer and any read buffer; the
+// two writers write the same bytes; sorted keys pack small; a truncated or corrupt file is
+// an IoError, never a wrong record.
+TEST(PackedFile, RoundTripsAndRefusesDamage) {
+  test::Scratch scratch;
+  std::mt19937_64 rng(9);
+  for (bool random : {false, true}) {
+    SCOPED_TRACE(random);
+    std::vector<Odd> in(123457);
+    for (std::size_t i = 0; i < in.size(); ++i)
+      in[i] = {random ? rng() : 1000 + 3 * i, static_cast<std::uint32_t>(i), static_cast<std::uint8_t>(i % 7)};
+    const std::string a = scratch.path(random ? "ra" : "sa"), b = scratch.path(random ? "rb" : "sb");
+    PackedWriter<Odd>::write_all_records(a, in);
+    {
+      PackedWriter<Odd> w(b, std::size_t(1) << 16);
+      for (const Odd& o : in) w.push(o);
+      w.close();
+    }
+    const std::string bytes = test::read_file(a);
+    EXPECT_EQ(bytes, test::read_file(b));
+    if (!random) {
+      EXPECT_LT(bytes.size(), in.size() * sizeof(Odd) / 4);
+    }
+    EXPECT_LT(bytes.size(), in.size() * sizeof(Odd) + 4096);
+    for (std::size_t buffer : {std::size_t(1), std::size_t(1) << 20}) {
+      test::write_file(a, bytes);
+      const std::vector<Odd> out = read_packed(a, buffer);
+      ASSERT_EQ(out.size(), in.size());
+      EXPECT_EQ(std::memcmp(out.data(), in.data(), in.size() * sizeof(Odd)), 0);
+    }
+    test::write_file(a, bytes.substr(0, bytes.size() - 5));
+    EXPECT_THROW(read_packed(a, 1 << 16), IoError);
+    test::write_file(a, bytes.substr(0, bytes.size() / 2));
+    EXPECT_THROW(read_packed(a, 1 << 16), IoError);
+    std::string bad = bytes;
+    bad[4] = static_cast<char>(bad[4] ^ 0x40);  // the first frame's packed size
+    test::write_file(a, bad);
+    EXPECT_THROW(read_packed(a, 1 << 16), IoError);
+    bad = bytes;
+    bad[1] = static_cast<char>(bad[1] ^ 0x01);  // its raw size: not a whole record
+    test::write_file(a, bad);
+    EXPECT_THROW(read_packed(a, 1 << 16), IoError);
+  }
+}

@@ -8,6 +8,7 @@
 
 #include "metro/core/error.h"
 #include "metro/ingest/external_sort.h"
+#include "metro/ingest/record_file.h"
 #include "metro/io/mesh_reader.h"
 #include "metro/run/run_file.h"
 #include "io/ply_writer.h"

@@ -10,6 +10,7 @@
 #include "metro/core/error.h"
 #include "metro/accumulate/exact_sum.h"
 #include "metro/ingest/external_sort.h"
+#include "metro/ingest/record_file.h"
 #include "metro/ingest/ingest.h"
 #include "metro/ingest/union_find.h"
 #include "metro/core/json.h"

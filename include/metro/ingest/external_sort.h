@@ -12,9 +12,10 @@
 //
 // Cost: O(n log n) comparisons, a buffer's sort on all threads (tbb::parallel_sort, in
 // place: no memory beyond the buffer; ties are ordered by nothing in particular either
-// way); I/O of 2 n sizeof(R) bytes per merge pass. The runs are read once, and a merge
-// gives back each block it has read (RecordReader::consuming): the disk holds about the
-// records not yet merged, not all of them until the merge ends.
+// way); I/O of 2 n sizeof(R) bytes per merge pass, less what the packing saves: the runs
+// are packed (packed_file.h), read once, and a merge gives back each block it has read:
+// the disk holds about the records not yet merged, packed, not all of them until the
+// merge ends.
 
 #include <oneapi/tbb/parallel_sort.h>
 
@@ -27,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "metro/ingest/record_file.h"
+#include "metro/ingest/packed_file.h"
 #include "metro/core/temp_dir.h"
 
 namespace metro {
@@ -115,29 +116,18 @@ private:
   void spill() {
     tbb::parallel_sort(buffer_.begin(), buffer_.end(), less_);
     std::string path = tmp_.unique(name_ + ".run");
-    write_all_records(path, buffer_);
+    PackedWriter<R>::write_all_records(path, buffer_);
     runs_.push_back(path);
     buffer_.clear();
   }
 
-  static void write_all_records(const std::string& path, const std::vector<R>& v) {
-    int fd = open_for_write(path, true);
-    try {
-      write_all(fd, v.data(), v.size() * sizeof(R), path);
-    } catch (...) {
-      ::close(fd);
-      throw;
-    }
-    close_fd(fd, path);
-  }
-
   // Merges the first `k` runs into one new run at the end of the list.
   void merge_front(std::size_t k) {
-    std::vector<RecordReader<R>> in;
+    std::vector<PackedReader<R>> in;
     std::size_t buf = merge_memory_ / (k + 1);
-    for (std::size_t i = 0; i < k; ++i) in.push_back(RecordReader<R>::consuming(runs_[i], buf));
+    for (std::size_t i = 0; i < k; ++i) in.emplace_back(runs_[i], buf);
     std::string path = tmp_.unique(name_ + ".merge");
-    RecordWriter<R> out(path, buf);
+    PackedWriter<R> out(path, buf);
     std::priority_queue<Head, std::vector<Head>, HeadGreater> heap(HeadGreater{less_});
     for (std::size_t i = 0; i < k; ++i) {
       Head h{R{}, i};
@@ -163,7 +153,7 @@ private:
     std::size_t buf = merge_memory_ / runs_.size();
     readers_.clear();
     for (std::size_t i = 0; i < runs_.size(); ++i) {
-      readers_.push_back(RecordReader<R>::consuming(runs_[i], buf));
+      readers_.emplace_back(runs_[i], buf);
       Head h{R{}, i};
       if (readers_[i].next(h.rec)) heap_.push(h);
     }
@@ -181,7 +171,7 @@ private:
   bool merging_ = false;
   std::size_t merge_memory_ = 0;
   std::vector<std::string> runs_;
-  std::vector<RecordReader<R>> readers_;
+  std::vector<PackedReader<R>> readers_;
 };
 
 }  // namespace metro
