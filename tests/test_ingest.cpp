@@ -17,12 +17,21 @@ using namespace metro::test;
 
 namespace {
 
+// A mesh's statistics, with its stars in memory and through their sort: the same bits.
 MeshStats stats_of(const std::string& path, std::size_t memory = std::size_t(256) << 20, double crease = 30) {
-  TempDir tmp("", "metro-ingest");
-  IngestOptions o;
-  o.memory_bytes = memory;
-  o.crease_angle = crease;
-  return ingest_mesh(path, o, tmp).stats;
+  MeshStats m[2];
+  for (bool sorted : {false, true}) {
+    TempDir tmp("", "metro-ingest");
+    IngestOptions o;
+    o.memory_bytes = memory;
+    o.crease_angle = crease;
+    o.force_sorted_stars = sorted;
+    m[sorted] = ingest_mesh(path, o, tmp).stats;
+  }
+  EXPECT_EQ(m[0].to_json(), m[1].to_json()) << path;
+  EXPECT_EQ(m[0].max_vertex_faces, m[1].max_vertex_faces) << path;
+  EXPECT_EQ(m[0].busiest_vertex, m[1].busiest_vertex) << path;
+  return m[0];
 }
 
 TEST(Ingest, UnitCube) {

@@ -339,7 +339,15 @@ private:
   template <class T>
   void face_pass(ExternalSorter<DerefRec<T>>& deref) {
     deref.finish(share(Shares::deref_merge));
-    stars_ = std::make_unique<ExternalSorter<StarRec>>(share(Shares::star_sort), tmp_, "stars");
+    // The stars in memory when their faces and positions fit the stars' share, else sorted.
+    stars_in_memory_ =
+        !opt_.force_sorted_stars && stars_in_memory_bytes(faces_, stats_.vertices) <= share(Shares::star_sort);
+    if (stars_in_memory_) {
+      star_faces_.resize(faces_);
+      star_pos_.resize(stats_.vertices);
+    } else {
+      stars_ = std::make_unique<ExternalSorter<StarRec>>(share(Shares::star_sort), tmp_, "stars");
+    }
     dups_ = std::make_unique<ExternalSorter<DupRec>>(share(Shares::dup_sort), tmp_, "dups");
     if (opt_.build_store) soup<T>() = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
     ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
@@ -355,13 +363,26 @@ private:
         if (!source.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
         FaceSums& local = sums.local();
-        for (std::size_t i = b.begin(); i < b.end(); ++i)
+        for (std::size_t i = b.begin(); i < b.end(); ++i) {
           face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr,
                           out[i], local);
+          if (!stars_in_memory_) continue;
+          StarFace& sf = star_faces_[f0 + i];
+          for (int k = 0; k < 3; ++k) sf.v[k] = corners[3 * i + static_cast<std::size_t>(k)].v;
+          if (out[i].stars)
+            std::memcpy(sf.n, out[i].star[0].n, sizeof sf.n);
+          else
+            sf.n[0] = sf.n[1] = sf.n[2] = 0;
+        }
       });
       for (std::size_t i = 0; i < m; ++i) {
-        if (out[i].stars)
+        if (stars_in_memory_) {
+          for (std::size_t k = 3 * i; k < 3 * i + 3; ++k)
+            star_pos_[corners[k].v] = {static_cast<double>(corners[k].p[0]), static_cast<double>(corners[k].p[1]),
+                                       static_cast<double>(corners[k].p[2])};
+        } else if (out[i].stars) {
           for (const StarRec& st : out[i].star) stars_->push(st);
+        }
         dups_->push(out[i].dup);
         if (soup) soup->push(out[i].soup);
       }
@@ -386,10 +407,25 @@ private:
   // pushed part after part: the order of one thread.
   static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
   void star_pass() {
-    stars_->finish(share(Shares::star_merge));
     pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
     StarSums total;
+    if (stars_in_memory_) {
+      ctl_.begin("edges", stats_.vertices, "vertices");
+      StarCensus census;
+      stars_in_memory(star_faces_, star_pos_, cos_crease, total, census, [&](const std::vector<PairRec>& pairs) {
+        for (const PairRec& p : pairs) pairs_->push(p);
+        ctl_.check();
+      });
+      ctl_.end();
+      std::vector<StarFace>().swap(star_faces_);
+      std::vector<Vec3>().swap(star_pos_);
+      stats_.max_vertex_faces = census.max_faces;
+      stats_.busiest_vertex = census.busiest;
+      star_totals(total);
+      return;
+    }
+    stars_->finish(share(Shares::star_merge));
     std::vector<StarRec> block;
     std::vector<std::size_t> starts;  // of the block's stars, and its end
     StarSums parts[kStarParts];
@@ -434,12 +470,15 @@ private:
     }
     ctl_.end();
     for (const StarSums& part : parts) total.add(part);
+    stars_.reset();
+    star_totals(total);
+  }
+  void star_totals(const StarSums& total) {
     stats_.edges += total.edges;
     stats_.misoriented_edges += total.misoriented;
     stats_.boundary_edges += total.boundary;
     stats_.non_manifold_edges += total.non_manifold_edges;
     stats_.non_manifold_vertices += total.non_manifold_vertices;
-    stars_.reset();
     stats_.feature_edge_length = total.feature.value();
   }
 
@@ -557,7 +596,10 @@ private:
   double volume_ = 0;
   std::unique_ptr<ExternalSorter<CornerRec>> corners_;
   std::unique_ptr<ExternalSorter<WeldRec>> weld_;
-  std::unique_ptr<ExternalSorter<StarRec>> stars_;
+  std::unique_ptr<ExternalSorter<StarRec>> stars_;  // or, when they fit, the stars in memory:
+  bool stars_in_memory_ = false;
+  std::vector<StarFace> star_faces_;
+  std::vector<Vec3> star_pos_;
   std::unique_ptr<ExternalSorter<DupRec>> dups_;
   std::unique_ptr<ExternalSorter<PairRec>> pairs_;
   // The store's sort, of the coordinates' type (float when every one is a float).

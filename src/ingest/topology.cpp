@@ -1,5 +1,8 @@
 #include "ingest/topology.h"
 
+#include <oneapi/tbb/enumerable_thread_specific.h>
+#include <oneapi/tbb/parallel_for.h>
+
 #include <cmath>
 
 namespace metro::detail {
@@ -87,6 +90,69 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector
     i = j;
   }
   if (!star_is_fan(star, n, link)) ++out.non_manifold_vertices;
+}
+
+void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
+                     StarSums& total, StarCensus& census,
+                     const std::function<void(const std::vector<PairRec>&)>& pairs) {
+  auto distinct = [](const StarFace& f) { return f.v[0] != f.v[1] && f.v[1] != f.v[2] && f.v[0] != f.v[2]; };
+  // Vertex v's faces, in face order: at[start[v], start[v + 1]).
+  const std::size_t nv = pos.size();
+  std::vector<std::uint64_t> start(nv + 1, 0);
+  for (const StarFace& f : faces)
+    if (distinct(f))
+      for (int k = 0; k < 3; ++k) ++start[f.v[k] + 1];
+  for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<std::uint32_t> at(start[nv]);
+  for (std::size_t f = 0; f < faces.size(); ++f)
+    if (distinct(faces[f]))
+      for (int k = 0; k < 3; ++k) at[start[faces[f].v[k]]++] = static_cast<std::uint32_t>(f);
+  for (std::size_t v = nv; v > 0; --v) start[v] = start[v - 1];
+  start[0] = 0;
+  for (std::size_t v = 0; v < nv; ++v)
+    if (start[v + 1] - start[v] > census.max_faces) {
+      census.max_faces = start[v + 1] - start[v];
+      census.busiest = static_cast<std::uint32_t>(v);
+    }
+  constexpr std::size_t kBlock = std::size_t(1) << 16, kParts = 16;  // vertices; parts of a block
+  struct Buffers {
+    std::vector<StarRec> star;
+    std::vector<StarUse> uses;
+    std::vector<std::uint32_t> link;
+  };
+  tbb::enumerable_thread_specific<Buffers> buffers;
+  StarSums parts[kParts];
+  for (std::size_t b0 = 0; b0 < nv; b0 += kBlock) {
+    const std::size_t b1 = std::min(nv, b0 + kBlock);
+    tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
+      Buffers& b = buffers.local();
+      for (std::size_t v = b0 + (b1 - b0) * part / kParts; v < b0 + (b1 - b0) * (part + 1) / kParts; ++v) {
+        if (start[v] == start[v + 1]) continue;
+        b.star.clear();
+        for (std::uint64_t q = start[v]; q < start[v + 1]; ++q) {
+          const std::uint32_t face = at[q];
+          const StarFace& f = faces[face];
+          const int k = f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2, kn = (k + 1) % 3, kp = (k + 2) % 3;
+          StarRec st;
+          st.v = f.v[k];
+          st.next = f.v[kn];
+          st.prev = f.v[kp];
+          st.face = face;
+          std::memcpy(st.n, f.n, sizeof f.n);
+          st.len_next = edge_length(f.v[k], pos[f.v[k]], f.v[kn], pos[f.v[kn]]);
+          st.len_prev = edge_length(f.v[kp], pos[f.v[kp]], f.v[k], pos[f.v[k]]);
+          b.star.push_back(st);
+        }
+        std::sort(b.star.begin(), b.star.end());
+        one_star(b.star.data(), b.star.size(), cos_crease, b.uses, b.link, parts[part]);
+      }
+    });
+    for (StarSums& part : parts) {
+      pairs(part.pairs);
+      part.pairs.clear();
+    }
+  }
+  for (const StarSums& part : parts) total.add(part);
 }
 
 }  // namespace metro::detail

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #include "metro/accumulate/exact_sum.h"
@@ -110,5 +111,29 @@ struct StarUse {
 // neighbours, their face pairs, and whether v is manifold (topology.cpp).
 void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
               std::vector<std::uint32_t>& link, StarSums& out);
+
+// A face as the stars in memory keep it: its vertices and the unit normal face_records
+// gives its star records.
+struct StarFace {
+  std::uint32_t v[3];
+  float n[3];
+};
+// Bytes the stars in memory take for `faces` faces and `vertices` vertices (with the
+// faces and the positions).
+inline std::uint64_t stars_in_memory_bytes(std::uint64_t faces, std::uint64_t vertices) {
+  return faces * (sizeof(StarFace) + 3 * sizeof(std::uint32_t)) + vertices * (sizeof(Vec3) + sizeof(std::uint64_t));
+}
+struct StarCensus {
+  std::uint64_t max_faces = 0;  // the most faces at one vertex
+  std::uint32_t busiest = 0;    // the first vertex with that many
+};
+// Every vertex's star from the faces and the positions in memory (pos[v]: the coordinates
+// the faces' corners carry): the records face_records gives the stars' sort, gathered by
+// vertex (a counting sort) and sorted within each star, so that one_star sees what it sees
+// after the sort. Blocks of vertices, each cut in parts run on all threads; `pairs` gets
+// each part's face pairs in vertex order (topology.cpp).
+void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
+                     StarSums& total, StarCensus& census,
+                     const std::function<void(const std::vector<PairRec>&)>& pairs);
 
 }  // namespace metro::detail

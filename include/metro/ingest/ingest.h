@@ -40,6 +40,7 @@ struct IngestOptions {
   std::size_t store_memory_max = std::size_t(128) << 20;
   // Keep the store on disk even when it would fit in memory (tests of the disk path).
   bool force_store_file = false;
+  bool force_sorted_stars = false;  // the stars through their external sort even when they fit in memory (tests)
 };
 
 // Seconds of each stage of an ingest (the JSON's timing.ingest): reading the file into the
