@@ -404,20 +404,29 @@ private:
   // higher-numbered neighbours (each undirected edge is seen once, at its lower end) and the
   // vertex's manifoldness. Blocks of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
   // (whatever the threads), the parts' stars settled on all threads, and their face pairs
-  // pushed part after part: the order of one thread.
+  // pushed part after part: the order of one thread. The stars in memory (stars_in_memory,
+  // topology.h) give one_star the same records in the same order.
   static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
   void star_pass() {
-    pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
     StarSums total;
     if (stars_in_memory_) {
+      // The face pairs straight into the union-finds (in memory: their results do not
+      // depend on the order of the unions), with no sort.
       ctl_.begin("edges", stats_.vertices, "vertices");
       StarCensus census;
+      UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
+      ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
       stars_in_memory(star_faces_, star_pos_, cos_crease, total, census, [&](const std::vector<PairRec>& pairs) {
-        for (const PairRec& p : pairs) pairs_->push(p);
+        for (const PairRec& p : pairs) {
+          comps.unite(p.f1, p.f2);
+          if (p.flags & 1) orient.unite(p.f1, p.f2, (p.flags & 2) != 0);
+        }
         ctl_.check();
       });
       ctl_.end();
+      stats_.components = comps.count_roots();
+      stats_.orientable = orient.consistent();
       std::vector<StarFace>().swap(star_faces_);
       std::vector<Vec3>().swap(star_pos_);
       stats_.max_vertex_faces = census.max_faces;
@@ -426,6 +435,7 @@ private:
       return;
     }
     stars_->finish(share(Shares::star_merge));
+    pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
     std::vector<StarRec> block;
     std::vector<std::size_t> starts;  // of the block's stars, and its end
     StarSums parts[kStarParts];
@@ -484,6 +494,7 @@ private:
 
   // Pass 5: components and orientability from the face pairs, in face order.
   void union_pass() {
+    if (!pairs_) return;  // (done in the star pass)
     pairs_->finish(share(Shares::pair_merge));
     UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
     ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
