@@ -411,8 +411,9 @@ private:
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
     StarSums total;
     if (stars_in_memory_) {
-      // The face pairs straight into the union-finds (in memory: their results do not
-      // depend on the order of the unions), with no sort.
+      // The face pairs straight into the union-finds (their results do not depend on the
+      // order of the unions), with no sort. Memory: the stars' at most 0.35 of the share at
+      // 36 bytes a face, so the union-finds' 8 bytes a face are at most 0.08 more.
       ctl_.begin("edges", stats_.vertices, "vertices");
       StarCensus census;
       UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
