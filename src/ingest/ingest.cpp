@@ -200,7 +200,13 @@ private:
     stats_.vertices = reader.vertices_read();
   }
 
-  std::size_t window_vertices() const { return std::max<std::size_t>(1, share(Shares::window) / sizeof(Vec3)); }
+  // The window's vertices: its ring (the window and a block read ahead, a power of two)
+  // within the window's share, and at least two blocks.
+  std::size_t window_vertices() const {
+    std::size_t ring = 2 * VertexWindow::kBlock;
+    while (2 * ring * sizeof(Vec3) <= share(Shares::window)) ring *= 2;
+    return ring - VertexWindow::kBlock;
+  }
 
   // A corner's vertex p (index v), the first time: referenced, in the box and the sphere's
   // extremes (all the same in any order).
