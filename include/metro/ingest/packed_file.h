@@ -52,6 +52,7 @@ public:
     fd_ = open_for_write(path, true);
     frame_.reserve(packing::frame_records(sizeof(R)));
     limit_ = std::max(buffer_bytes, packing::max_frame(frame_.capacity() * sizeof(R)));
+    out_.reserve(limit_ + packing::max_frame(frame_.capacity() * sizeof(R)));  // (never grown past)
   }
   ~PackedWriter() {
     if (fd_ >= 0) ::close(fd_);  // an abandoned writer: no flush
