@@ -369,26 +369,18 @@ private:
         if (!source.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
         FaceSums& local = sums.local();
-        for (std::size_t i = b.begin(); i < b.end(); ++i) {
+        for (std::size_t i = b.begin(); i < b.end(); ++i)
           face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr,
-                          out[i], local);
-          if (!stars_in_memory_) continue;
-          StarFace& sf = star_faces_[f0 + i];
-          for (int k = 0; k < 3; ++k) sf.v[k] = corners[3 * i + static_cast<std::size_t>(k)].v;
-          if (out[i].stars)
-            std::memcpy(sf.n, out[i].star[0].n, sizeof sf.n);
-          else
-            sf.n[0] = sf.n[1] = sf.n[2] = 0;
-        }
+                          out[i], local, stars_in_memory_ ? &star_faces_[f0 + i] : nullptr);
       });
       for (std::size_t i = 0; i < m; ++i) {
         if (stars_in_memory_) {
           for (std::size_t k = 3 * i; k < 3 * i + 3; ++k)
             star_pos_[corners[k].v] = {static_cast<double>(corners[k].p[0]), static_cast<double>(corners[k].p[1]),
                                        static_cast<double>(corners[k].p[2])};
-        } else if (out[i].stars) {
-          for (const StarRec& st : out[i].star) stars_->push(st);
         }
+        if (out[i].stars)
+          for (const StarRec& st : out[i].star) stars_->push(st);
         dups_->push(out[i].dup);
         if (soup) soup->push(out[i].soup);
       }

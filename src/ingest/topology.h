@@ -24,11 +24,19 @@ inline double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, co
   return ia < ib ? norm(pa - pb) : norm(pb - pa);
 }
 
-// A face's records and the sums of some faces (pass 3).
+// A face as the stars in memory keep it (stars_in_memory): its vertices and the unit
+// normal that its star records would carry (0 if degenerate or with a repeated vertex).
+struct StarFace {
+  std::uint32_t v[3];
+  float n[3];
+};
+
+// A face's records and the sums of some faces (pass 3). With `in_memory`, the face's
+// StarFace there instead of its three star records.
 template <class T>
 struct FaceRecords {
   StarRec star[3];
-  bool stars;  // a face with three distinct vertices
+  bool stars;  // star[] filled: three distinct vertices, and no in_memory
   DupRec dup;
   SoupRec<T> soup;
 };
@@ -38,7 +46,7 @@ struct FaceSums {
 };
 template <class T>
 inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& origin, const Box3& box, bool soup,
-                         FaceRecords<T>& out, FaceSums& sums) {
+                         FaceRecords<T>& out, FaceSums& sums, StarFace* in_memory = nullptr) {
   const std::uint32_t v[3] = {r[0].v, r[1].v, r[2].v};
   Vec3 p[3];
   for (int k = 0; k < 3; ++k)
@@ -48,25 +56,28 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
   sums.area2.add(c_len);
   if (c.x == 0 && c.y == 0 && c.z == 0) ++sums.degenerate;
   sums.volume6.add(dot(p[0] - origin, cross(p[1] - origin, p[2] - origin)));
-  out.stars = v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
-  if (out.stars) {
-    float n[3] = {0, 0, 0};
-    if (c_len > 0) {
-      n[0] = static_cast<float>(c.x / c_len);
-      n[1] = static_cast<float>(c.y / c_len);
-      n[2] = static_cast<float>(c.z / c_len);
-    }
-    for (int k = 0; k < 3; ++k) {
-      int kn = (k + 1) % 3, kp = (k + 2) % 3;
-      StarRec& st = out.star[k];
-      st.v = v[k];
-      st.next = v[kn];
-      st.prev = v[kp];
-      st.face = face;
-      std::memcpy(st.n, n, sizeof n);
-      st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
-      st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
-    }
+  const bool distinct = v[0] != v[1] && v[1] != v[2] && v[0] != v[2];
+  float n[3] = {0, 0, 0};
+  if (distinct && c_len > 0) {
+    n[0] = static_cast<float>(c.x / c_len);
+    n[1] = static_cast<float>(c.y / c_len);
+    n[2] = static_cast<float>(c.z / c_len);
+  }
+  out.stars = distinct && !in_memory;
+  if (in_memory) {
+    std::memcpy(in_memory->v, v, sizeof v);
+    std::memcpy(in_memory->n, n, sizeof n);
+  }
+  for (int k = 0; k < 3 && out.stars; ++k) {
+    int kn = (k + 1) % 3, kp = (k + 2) % 3;
+    StarRec& st = out.star[k];
+    st.v = v[k];
+    st.next = v[kn];
+    st.prev = v[kp];
+    st.face = face;
+    std::memcpy(st.n, n, sizeof n);
+    st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
+    st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
   }
   std::uint32_t sv[3] = {v[0], v[1], v[2]};
   std::sort(sv, sv + 3);
@@ -112,12 +123,6 @@ struct StarUse {
 void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
               std::vector<std::uint32_t>& link, StarSums& out);
 
-// A face as the stars in memory keep it: its vertices and the unit normal face_records
-// gives its star records.
-struct StarFace {
-  std::uint32_t v[3];
-  float n[3];
-};
 // Bytes the stars in memory take for `faces` faces and `vertices` vertices (with the
 // faces and the positions).
 inline std::uint64_t stars_in_memory_bytes(std::uint64_t faces, std::uint64_t vertices) {

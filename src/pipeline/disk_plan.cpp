@@ -38,12 +38,11 @@ double bytes_per_face(MeshFormat f) {
 }
 
 // What each stage keeps on disk, in bytes a face (the records of src/ingest and of the
-// sides, packed): the ingest at its peak, the faces' pass (stars 3 x 44, duplicates 12,
-// the faces' spool 13 and the vertex file, 24 a vertex, a vertex for two faces; the
-// store's sort 48 or 84); the store (48 or 84); the vertex pass's external sort (3
-// corners of 61); the bricks' sort and files (45 or 81, about 1.3 copies a face for
-// the halos, twice while the sort's runs are merged into the files).
-constexpr double kStarsAndDuplicates = 169, kVertexSort = 183;
+// sides, packed structs, counted as if their runs did not compress): the ingest at its peak, the faces' pass (stars 3 x
+// 44, duplicates 12, the faces' spool 13 and the vertex file, 24 a vertex, a vertex for two faces; the store's sort 48
+// or 84); the store (48 or 84); the vertex pass's external sort (3 corners of 61); the bricks' sort and files (45 or
+// 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged into the files).
+constexpr double kFacePass = 169, kVertexSort = 183;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
 constexpr double kMargin = 1.1;
@@ -57,7 +56,7 @@ double brick_bytes(const MeshEstimate& m) {
 // The ingest of m under the plan: everything on disk once its sorts exceed their share.
 double ingest_bytes(const MeshEstimate& m, const MemoryPlan& plan) {
   const double f = static_cast<double>(m.faces);
-  const double peak = (kStarsAndDuplicates + store_bytes(m)) * f;
+  const double peak = (kFacePass + store_bytes(m)) * f;
   return peak > static_cast<double>(plan.ingest) ? peak : 0.0;
 }
 double store_on_disk(const MeshEstimate& m, const MemoryPlan& plan) {
@@ -117,7 +116,7 @@ DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool sy
 }
 
 DiskPlan plan_stats_disk(const MeshEstimate& m, std::uint64_t ingest, std::uint64_t total) {
-  const double peak = kStarsAndDuplicates * static_cast<double>(m.faces);  // (no store)
+  const double peak = kFacePass * static_cast<double>(m.faces);  // (no store)
   DiskPlan d;
   d.bytes = peak > static_cast<double>(ingest) ? static_cast<std::uint64_t>(kMargin * peak) : 0;
   d.detail = "reading " + m.path + " (" + std::to_string(m.faces) + " faces" + (m.from_size ? ", estimated" : "") +

@@ -30,9 +30,12 @@ namespace metro {
 namespace packing {
 constexpr std::size_t kHeader = 8;
 // Records a frame holds: 64 KiB of them, at least one.
-inline std::size_t frame_records(std::size_t record_bytes) {
+constexpr std::size_t frame_records(std::size_t record_bytes) {
   return std::max<std::size_t>(1, (std::size_t(64) << 10) / record_bytes);
 }
+// The records a frame of R holds: the writer's frames, and the most a reader accepts.
+template <class R>
+constexpr std::size_t kFrame = frame_records(sizeof(R));
 // The largest packed form of `raw_bytes`, header included.
 std::size_t max_frame(std::size_t raw_bytes);
 // Appends the frame of raw[0, n records of `record_bytes`) to `out`.
@@ -50,9 +53,9 @@ public:
   // Writes through a buffer of about `buffer_bytes` of packed frames.
   PackedWriter(const std::string& path, std::size_t buffer_bytes) : path_(path) {
     fd_ = open_for_write(path, true);
-    frame_.reserve(packing::frame_records(sizeof(R)));
-    limit_ = std::max(buffer_bytes, packing::max_frame(frame_.capacity() * sizeof(R)));
-    out_.reserve(limit_ + packing::max_frame(frame_.capacity() * sizeof(R)));  // (never grown past)
+    frame_.reserve(kFrame);
+    limit_ = std::max(buffer_bytes, packing::max_frame(kFrame * sizeof(R)));
+    out_.reserve(limit_ + packing::max_frame(kFrame * sizeof(R)));  // (never grown past)
   }
   ~PackedWriter() {
     if (fd_ >= 0) ::close(fd_);  // an abandoned writer: no flush
@@ -62,7 +65,7 @@ public:
 
   void push(const R& r) {
     frame_.push_back(r);
-    if (frame_.size() == frame_.capacity()) pack_frame();
+    if (frame_.size() == kFrame) pack_frame();
   }
   void close() {
     pack_frame();
@@ -76,7 +79,7 @@ public:
 
   // A whole sorted buffer as one file, its frames packed on all threads.
   static void write_all_records(const std::string& path, const std::vector<R>& v) {
-    const std::size_t per = packing::frame_records(sizeof(R)), frames = (v.size() + per - 1) / per;
+    const std::size_t per = kFrame, frames = (v.size() + per - 1) / per;
     const std::size_t batch = 16;  // frames packed at once (1 MiB of records: the memory beyond the buffer)
     std::vector<std::vector<char>> out(std::min(frames, batch));
     int fd = open_for_write(path, true);
@@ -98,11 +101,13 @@ public:
   }
 
 private:
-  void pack_frame() {
-    if (frame_.empty()) return;
-    packing::pack(frame_.data(), frame_.size(), sizeof(R), out_);
-    frame_.clear();
-    if (out_.size() >= limit_) flush();
+ static constexpr std::size_t kFrame = packing::kFrame<R>;
+
+ void pack_frame() {
+   if (frame_.empty()) return;
+   packing::pack(frame_.data(), frame_.size(), sizeof(R), out_);
+   frame_.clear();
+   if (out_.size() >= limit_) flush();
   }
   void flush() {
     if (!out_.empty()) write_all(fd_, out_.data(), out_.size(), path_);
@@ -126,9 +131,9 @@ public:
   PackedReader(const std::string& path, std::size_t buffer_bytes) : path_(path) {
     fd_ = open_for_consuming(path);
     size_ = file_size(path);
-    const std::size_t frame = packing::max_frame(packing::frame_records(sizeof(R)) * sizeof(R));
+    const std::size_t frame = packing::max_frame(packing::kFrame<R> * sizeof(R));
     buf_.resize(std::max(buffer_bytes > frame ? buffer_bytes - frame : 0, 2 * frame));
-    frame_.reserve(packing::frame_records(sizeof(R)));
+    frame_.reserve(packing::kFrame<R>);
   }
   PackedReader(PackedReader&& o) noexcept { swap(o); }
   PackedReader& operator=(PackedReader&& o) noexcept {
@@ -181,7 +186,7 @@ private:
     std::uint32_t raw = 0, packed = 0;
     std::memcpy(&raw, buf_.data() + start_, 4);
     std::memcpy(&packed, buf_.data() + start_ + 4, 4);
-    if (raw == 0 || raw % sizeof(R) != 0 || raw > frame_.capacity() * sizeof(R) ||
+    if (raw == 0 || raw % sizeof(R) != 0 || raw > packing::kFrame<R> * sizeof(R) ||
         packing::kHeader + packed > packing::max_frame(raw))
       throw IoError(path_ + ": a packed run's frame header is corrupt at byte " + std::to_string(used_));
     if (!fill(packing::kHeader + packed)) throw IoError(path_ + ": a packed run ends inside a frame");
