@@ -38,10 +38,12 @@ double bytes_per_face(MeshFormat f) {
 }
 
 // What each stage keeps on disk, in bytes a face (the records of src/ingest and of the
-// sides, packed structs, counted as if their runs did not compress): the ingest at its peak, the faces' pass (stars 3 x
-// 44, duplicates 12, the faces' spool 13 and the vertex file, 24 a vertex, a vertex for two faces; the store's sort 48
-// or 84); the store (48 or 84); the vertex pass's external sort (3 corners of 61); the bricks' sort and files (45 or
-// 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged into the files).
+// sides, packed structs, counted as if their runs did not compress): the ingest at its
+// peak, the faces' pass (stars 3 x 44, duplicates 12, the faces' spool 13 and the vertex
+// file, 24 a vertex, a vertex for two faces; the store's sort 48 or 84); the store (48 or
+// 84); the vertex pass's external sort (3 corners of 61); the bricks' sort and files (45
+// or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
+// into the files).
 constexpr double kFacePass = 169, kVertexSort = 183;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).

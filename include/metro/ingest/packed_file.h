@@ -101,13 +101,13 @@ public:
   }
 
 private:
- static constexpr std::size_t kFrame = packing::kFrame<R>;
+  static constexpr std::size_t kFrame = packing::kFrame<R>;
 
- void pack_frame() {
-   if (frame_.empty()) return;
-   packing::pack(frame_.data(), frame_.size(), sizeof(R), out_);
-   frame_.clear();
-   if (out_.size() >= limit_) flush();
+  void pack_frame() {
+    if (frame_.empty()) return;
+    packing::pack(frame_.data(), frame_.size(), sizeof(R), out_);
+    frame_.clear();
+    if (out_.size() >= limit_) flush();
   }
   void flush() {
     if (!out_.empty()) write_all(fd_, out_.data(), out_.size(), path_);
