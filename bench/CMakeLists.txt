@@ -20,3 +20,8 @@ if(CGAL_FOUND)
   target_link_libraries(cgal_hausdorff PRIVATE CGAL::CGAL)
   set_target_properties(cgal_hausdorff PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endif()
+
+# What a fresh page costs, in huge pages and in small ones (docs/performance.md).
+add_executable(page_touch page_touch.cpp)
+target_compile_options(page_touch PRIVATE ${METRO_WARNINGS})
+set_target_properties(page_touch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
