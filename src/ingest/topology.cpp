@@ -2,6 +2,7 @@
 
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_invoke.h>
 
 #include <cmath>
 
@@ -10,28 +11,30 @@ namespace metro::detail {
 namespace {
 
 // A vertex is manifold when the link of its star (one edge prev-next per face) is a
-// single path or cycle: no neighbour in more than two faces, and connected.
-bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>& nodes) {
-  nodes.clear();
+// single path or cycle: no neighbour in more than two faces, and connected. `buf` holds
+// the sorted neighbours, then their union-find (no allocation once it has grown).
+bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>& buf) {
+  buf.clear();
   for (std::size_t q = 0; q < n; ++q) {
-    nodes.push_back(star[q].next);
-    nodes.push_back(star[q].prev);
+    buf.push_back(star[q].next);
+    buf.push_back(star[q].prev);
   }
-  std::sort(nodes.begin(), nodes.end());
-  for (std::size_t i = 0; i + 2 < nodes.size(); ++i)
-    if (nodes[i] == nodes[i + 2]) return false;  // in three faces or more
-  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-  // Connectivity of the link graph: a small union-find over the neighbours.
-  std::vector<std::uint32_t> up(nodes.size());
-  for (std::size_t i = 0; i < up.size(); ++i) up[i] = static_cast<std::uint32_t>(i);
+  std::sort(buf.begin(), buf.end());
+  for (std::size_t i = 0; i + 2 < buf.size(); ++i)
+    if (buf[i] == buf[i + 2]) return false;  // in three faces or more
+  const std::size_t m = static_cast<std::size_t>(std::unique(buf.begin(), buf.end()) - buf.begin());
+  // Connectivity of the link graph: a small union-find over the neighbours, at buf[m, 2m).
+  buf.resize(2 * m);
+  std::uint32_t* up = buf.data() + m;
+  for (std::size_t i = 0; i < m; ++i) up[i] = static_cast<std::uint32_t>(i);
   auto id = [&](std::uint32_t x) {
-    return static_cast<std::uint32_t>(std::lower_bound(nodes.begin(), nodes.end(), x) - nodes.begin());
+    return static_cast<std::uint32_t>(std::lower_bound(buf.data(), buf.data() + m, x) - buf.data());
   };
   auto find = [&](std::uint32_t x) {
     while (up[x] != x) x = up[x] = up[up[x]];
     return x;
   };
-  std::size_t sets = nodes.size();
+  std::size_t sets = m;
   for (std::size_t q = 0; q < n; ++q) {
     std::uint32_t a = find(id(star[q].next)), b = find(id(star[q].prev));
     if (a != b) {
@@ -121,8 +124,10 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
     std::vector<std::uint32_t> link;
   };
   tbb::enumerable_thread_specific<Buffers> buffers;
-  StarSums parts[kParts];
-  for (std::size_t b0 = 0; b0 < nv; b0 += kBlock) {
+  // Two sets of parts: a block's stars are made while the previous block's face pairs go
+  // to `pairs` (the union-finds, on one thread), in block order.
+  StarSums parts[2][kParts];
+  auto make = [&](std::size_t b0, StarSums* out) {
     const std::size_t b1 = std::min(nv, b0 + kBlock);
     tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
       Buffers& b = buffers.local();
@@ -143,16 +148,28 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
           st.len_prev = edge_length(f.v[kp], pos[f.v[kp]], f.v[k], pos[f.v[k]]);
           b.star.push_back(st);
         }
-        std::sort(b.star.begin(), b.star.end());
-        one_star(b.star.data(), b.star.size(), cos_crease, b.uses, b.link, parts[part]);
+        // (In face order, not sorted as the external sort gives them: one_star's figures
+        // and pairs do not depend on the order of a star's faces.)
+        one_star(b.star.data(), b.star.size(), cos_crease, b.uses, b.link, out[part]);
       }
     });
-    for (StarSums& part : parts) {
-      pairs(part.pairs);
-      part.pairs.clear();
+  };
+  auto hand_over = [&](StarSums* out) {
+    for (std::size_t part = 0; part < kParts; ++part) {
+      pairs(out[part].pairs);
+      out[part].pairs.clear();
     }
+  };
+  int cur = 0;
+  for (std::size_t b0 = 0; b0 < nv; b0 += kBlock, cur ^= 1) {
+    if (b0 == 0)
+      make(b0, parts[cur]);
+    else
+      tbb::parallel_invoke([&] { make(b0, parts[cur]); }, [&] { hand_over(parts[cur ^ 1]); });
   }
-  for (const StarSums& part : parts) total.add(part);
+  hand_over(parts[cur ^ 1]);
+  for (const StarSums* set : {parts[0], parts[1]})
+    for (std::size_t part = 0; part < kParts; ++part) total.add(set[part]);
 }
 
 }  // namespace metro::detail

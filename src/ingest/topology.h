@@ -118,8 +118,10 @@ struct StarUse {
   }
 };
 
-// The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
-// neighbours, their face pairs, and whether v is manifold (topology.cpp).
+// The star of vertex v (its faces' records, star[0, n), in any order): its edges to
+// higher-numbered neighbours, their face pairs, and whether v is manifold (topology.cpp).
+// The same figures and pairs for any order of the records: the edges' uses are sorted by
+// (neighbour, face), a total order, before anything is counted.
 void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
               std::vector<std::uint32_t>& link, StarSums& out);
 
@@ -134,9 +136,10 @@ struct StarCensus {
 };
 // Every vertex's star from the faces and the positions in memory (pos[v]: the coordinates
 // the faces' corners carry): the records face_records gives the stars' sort, gathered by
-// vertex (a counting sort) and sorted within each star, so that one_star sees what it sees
-// after the sort. Blocks of vertices, each cut in parts run on all threads; `pairs` gets
-// each part's face pairs in vertex order (topology.cpp).
+// vertex (a counting sort), each star in face order. one_star's figures are sums and
+// counts, its pairs sorted by its own keys, so that the order of a star's faces changes
+// nothing. Blocks of vertices, each cut in parts run on all threads, a block's stars made
+// while the previous block's pairs go to `pairs`, in vertex order (topology.cpp).
 void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
                      StarSums& total, StarCensus& census,
                      const std::function<void(const std::vector<PairRec>&)>& pairs);
