@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
+#include <numeric>
 #include <fstream>
 #include <random>
 #include <regex>
@@ -207,6 +209,93 @@ TEST(Ingest, SameStatisticsAndStoreForAnyThreads) {
       ASSERT_EQ(tris[0].size(), tris[1].size());
       EXPECT_EQ(std::memcmp(tris[0].data(), tris[1].data(), tris[0].size() * sizeof(StoredTriangle)), 0);
     }
+  }
+}
+
+// What each stage of the ingest gives, compared between two runs with a message naming
+// the stage: the reading (counts, box), the dereference (referenced vertices, diameter, the
+// window's corners), the faces' pass (area, volume, degenerate faces), the edges' (stars
+// and duplicates), the components' and the store's (every stored triangle's bytes).
+void expect_same_stages(const IngestResult& a, const IngestResult& b) {
+  const MeshStats &x = a.stats, &y = b.stats;
+  auto same = [](double p, double q) { return std::memcmp(&p, &q, sizeof p) == 0; };
+  EXPECT_TRUE(x.vertices == y.vertices && x.faces == y.faces && x.float_coordinates == y.float_coordinates &&
+              x.bbox.lo == y.bbox.lo && x.bbox.hi == y.bbox.hi && same(x.bbox_diagonal, y.bbox_diagonal))
+      << "decode";
+  EXPECT_TRUE(x.unreferenced_vertices == y.unreferenced_vertices && same(x.diameter, y.diameter) &&
+              a.timing.corners_in_window == b.timing.corners_in_window)
+      << "dereference";
+  EXPECT_TRUE(same(x.area, y.area) && x.volume.has_value() == y.volume.has_value() &&
+              (!x.volume || same(*x.volume, *y.volume)) && x.degenerate_faces == y.degenerate_faces)
+      << "faces";
+  EXPECT_TRUE(x.edges == y.edges && x.boundary_edges == y.boundary_edges &&
+              x.non_manifold_edges == y.non_manifold_edges && x.misoriented_edges == y.misoriented_edges &&
+              x.non_manifold_vertices == y.non_manifold_vertices &&
+              same(x.feature_edge_length, y.feature_edge_length) && x.duplicate_faces == y.duplicate_faces &&
+              x.max_vertex_faces == y.max_vertex_faces && x.busiest_vertex == y.busiest_vertex)
+      << "edges";
+  EXPECT_TRUE(x.components == y.components && x.orientable == y.orientable && x.manifold == y.manifold &&
+              x.edge_manifold == y.edge_manifold && x.vertex_manifold == y.vertex_manifold && x.closed == y.closed)
+      << "components";
+  ASSERT_TRUE(a.store && b.store);
+  std::vector<StoredTriangle> ta, tb;
+  a.store->read(0, a.store->size(), ta);
+  b.store->read(0, b.store->size(), tb);
+  EXPECT_TRUE(ta.size() == tb.size() && std::memcmp(ta.data(), tb.data(), ta.size() * sizeof(StoredTriangle)) == 0)
+      << "store";
+  EXPECT_EQ(x.to_json(), y.to_json());
+}
+
+// A grid whose vertices are stored in a pseudo-random order (faces renumbered): every
+// face refers to vertices all over the file, as metro_gen --shuffle writes them.
+PolyMesh with_vertices_shuffled(PolyMesh m, unsigned seed) {
+  std::vector<std::uint32_t> to(m.vertices.size());
+  std::iota(to.begin(), to.end(), 0u);
+  std::mt19937 rng(seed);
+  std::shuffle(to.begin(), to.end(), rng);
+  std::vector<Vec3> v(m.vertices.size());
+  for (std::size_t i = 0; i < to.size(); ++i) v[to[i]] = m.vertices[i];
+  m.vertices = v;
+  for (auto& f : m.faces)
+    for (auto& i : f) i = to[i];
+  return m;
+}
+
+// Every stage of the ingest runs on all threads (reading ahead, the sorts, the faces'
+// pipeline, the stars, the store): one thread and two give the same bits, stage by stage,
+// on generated scans in vertex order and shuffled (in memory and spilling to disk under
+// 2 MiB) and on every real scan of ../shared/datasets.
+TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
+  Scratch s;
+  const PolyMesh g = triangulated(grid(150, 110, 0, true));
+  std::vector<std::pair<std::string, std::size_t>> inputs;
+  for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20}) {
+    inputs.push_back({s.write("ordered.ply", ply_float(g)), memory});
+    inputs.push_back({s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 7))), memory});
+  }
+  std::size_t real = 0;
+  if (have_datasets()) {
+    for (const auto& e : std::filesystem::recursive_directory_iterator(datasets())) {
+      const std::string ext = e.path().extension().string();
+      if (e.is_regular_file() && (ext == ".ply" || ext == ".off" || ext == ".obj" || ext == ".stl")) {
+        inputs.push_back({e.path().string(), std::size_t(1) << 30});
+        ++real;
+      }
+    }
+    EXPECT_EQ(real, 40u);
+  }
+  for (const auto& [path, memory] : inputs) {
+    SCOPED_TRACE(path + " " + std::to_string(memory));
+    IngestResult r[2];
+    for (int t = 0; t < 2; ++t) {
+      tbb::global_control gc(tbb::global_control::max_allowed_parallelism, t + 1);
+      TempDir tmp("", "metro-stages");
+      IngestOptions o;
+      o.memory_bytes = memory;
+      o.build_store = true;
+      r[t] = ingest_mesh(path, o, tmp);
+    }
+    expect_same_stages(r[0], r[1]);
   }
 }
 

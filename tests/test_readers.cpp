@@ -4,6 +4,7 @@
 #include "metro/core/error.h"
 #include "metro/ingest/ingest.h"
 #include "metro/io/mesh_reader.h"
+#include "metro/io/read_ahead.h"
 
 using namespace metro;
 using namespace metro::test;
@@ -299,6 +300,89 @@ TEST(Readers, ByteOrderMarksTrailingBlanksAndLongComments) {
     EXPECT_EQ(e.position(), 2u);
     EXPECT_NE(std::string(e.what()).find("longer than 65536"), std::string::npos) << e.what();
   }
+}
+
+}  // namespace
+
+namespace {
+
+// What a reader gives, chunk by chunk, through ReadAhead (ahead or in line) with chunks
+// of at most `max` items: every chunk's contents and bytes_read(), then the error, if
+// any (its message, and how many chunks came before it).
+struct Chunks {
+  std::vector<std::vector<Vec3>> vertices;
+  std::vector<std::vector<Face>> faces;
+  std::vector<std::size_t> soup;
+  std::vector<std::uint64_t> bytes;
+  std::string error;
+  bool operator==(const Chunks& o) const {
+    return vertices == o.vertices && faces == o.faces && soup == o.soup && bytes == o.bytes && error == o.error;
+  }
+};
+Chunks chunks_of(const std::string& path, std::size_t max, bool ahead) {
+  Chunks out;
+  try {
+    auto r = open_mesh(path);
+    ReadAhead chunks(*r, max, ahead);
+    MeshChunk c;
+    while (chunks.next(c)) {
+      out.vertices.push_back(c.vertices);
+      out.faces.push_back(c.faces);
+      out.soup.push_back(c.soup.size());
+      out.bytes.push_back(chunks.bytes_read());
+    }
+    EXPECT_FALSE(chunks.next(c));  // and stays at the end
+    EXPECT_EQ(c.items(), 0u);
+  } catch (const Error& e) {
+    out.error = e.what();
+  }
+  return out;
+}
+
+// The chunks decoded ahead, on another thread, are the reader's chunks in its order, and a
+// bad file's error comes after the same chunks, with the same message.
+TEST(Readers, ReadingAheadGivesTheReadersChunksAndErrors) {
+  Scratch s;
+  const PolyMesh quads = grid(40, 30, 0.0, true);
+  std::vector<std::string> paths = {s.write("a.ply", ply_little_endian_camera_zyx(quads)), s.write("a.off", off(quads)),
+                                    s.write("a.obj", obj(quads)), s.write("a.stl", stl_binary(quads))};
+  for (const char* bad : {"truncated_ascii.ply", "truncated_binary.ply", "index_out_of_range.ply",
+                          "bad_index_binary.ply", "nan_binary.ply", "trailing_data.ply", "truncated.off",
+                          "truncated_binary.stl", "index_out_of_range.iv", "truncated.raw", "empty.ply"})
+    paths.push_back(fixture(std::string("bad/") + bad));
+  std::size_t errors = 0;
+  for (const std::string& path : paths) {
+    SCOPED_TRACE(path);
+    for (std::size_t max : {std::size_t(1), std::size_t(7), std::size_t(1) << 16}) {
+      const Chunks in_line = chunks_of(path, max, false);
+      EXPECT_EQ(chunks_of(path, max, true), in_line) << max;
+      if (max == 7) {
+        errors += !in_line.error.empty();
+        if (in_line.error.empty()) {
+          EXPECT_GT(in_line.vertices.size(), 10u);  // many chunks, so that reading ahead was exercised
+        }
+      }
+    }
+  }
+  EXPECT_EQ(errors, paths.size() - 4);
+}
+
+// A caller that stops early (an error of its own) leaves a decode running: ReadAhead
+// waits for it, and nothing else happens.
+TEST(Readers, ReadingAheadCanBeAbandoned) {
+  Scratch s;
+  const std::string path = s.write("a.ply", ply_little_endian_camera_zyx(grid(40, 30, 0.0, true)));
+  auto r = open_mesh(path);
+  {
+    ReadAhead chunks(*r, 5, true);
+    MeshChunk c;
+    ASSERT_TRUE(chunks.next(c));
+    ASSERT_TRUE(chunks.next(c));
+  }
+  MeshChunk c;
+  std::size_t more = 0;
+  while (r->next(c, 5)) ++more;  // the reader itself goes on where the decode left it
+  EXPECT_GT(more, 10u);
 }
 
 }  // namespace

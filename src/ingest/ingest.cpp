@@ -3,6 +3,7 @@
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_pipeline.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "metro/accumulate/exact_sum.h"
 #include "metro/ingest/external_sort.h"
 #include "metro/io/mesh_reader.h"
+#include "metro/io/read_ahead.h"
 #include "metro/core/morton.h"
 #include "metro/core/timer.h"
 #include "metro/ingest/record_file.h"
@@ -155,7 +157,10 @@ private:
     }
     MeshChunk chunk;
     ctl_.begin("reading " + path_, reader.bytes_total(), "bytes");
-    while (reader.next(chunk, kReadChunk)) {
+    // The next chunk decoded while this one is worked on, when a second chunk (at most
+    // kReadChunk soup triangles, 4.7 MB) is at most 1% of the budget.
+    ReadAhead chunks(reader, kReadChunk, opt_.memory_bytes >= 100 * kReadChunk * sizeof(Triangle));
+    while (chunks.next(chunk)) {
       for (const Vec3& v : chunk.vertices) {
         all_float_ = all_float_ && float_exact(v.x) && float_exact(v.y) && float_exact(v.z);
         all_box_.add(v);
@@ -192,7 +197,7 @@ private:
           weld_->push({{canonical(t[k].x), canonical(t[k].y), canonical(t[k].z)}, 3 * id + static_cast<std::uint64_t>(k)});
         }
       }
-      ctl_.update(reader.bytes_read());
+      ctl_.update(chunks.bytes_read());
       ctl_.check();
     }
     ctl_.end();
@@ -338,9 +343,10 @@ private:
 
   // Pass 3: faces in file order with their corners: area, volume, degenerate faces, and the
   // records of the topology sorts and of the store (face_records, topology.h). Blocks of
-  // kFaceBlock faces: their corners read in order, their records made on all threads (each
-  // face's into its own slot; the sums exact, so in any order), then pushed in face order.
-  static constexpr std::size_t kFaceBlock = 4096;
+  // kFaceBlock faces through a pipeline: their corners read in order, their records made on
+  // any thread (each face's into its own slot; the sums exact, so in any order), then pushed
+  // in face order.
+  static constexpr std::size_t kFaceBlock = 4096, kFaceTokens = 4;  // faces a block; blocks in flight (0.9-1.3 MB each)
 
   template <class T>
   void face_pass(ExternalSorter<DerefRec<T>>& deref) {
@@ -360,33 +366,60 @@ private:
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
     tbb::enumerable_thread_specific<FaceSums> sums;
     FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref);
-    std::vector<DerefRec<T>> corners(3 * kFaceBlock);
-    std::vector<FaceRecords<T>> out(kFaceBlock);
-    ctl_.begin("faces", faces_, "faces");
-    for (std::uint64_t f0 = 0; f0 < faces_; f0 += kFaceBlock) {
-      const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(kFaceBlock, faces_ - f0));
-      for (std::size_t k = 0; k < 3 * m; ++k)
-        if (!source.next(corners[k]) || corners[k].fc != 3 * f0 + k) throw InternalError("corner records out of order");
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, 256), [&](const tbb::blocked_range<std::size_t>& b) {
-        FaceSums& local = sums.local();
-        for (std::size_t i = b.begin(); i < b.end(); ++i)
-          face_records<T>(&corners[3 * i], static_cast<std::uint32_t>(f0 + i), origin, all_box_, soup != nullptr,
-                          out[i], local, stars_in_memory_ ? &star_faces_[f0 + i] : nullptr);
-      });
-      for (std::size_t i = 0; i < m; ++i) {
-        if (stars_in_memory_) {
-          for (std::size_t k = 3 * i; k < 3 * i + 3; ++k)
-            star_pos_[corners[k].v] = {static_cast<double>(corners[k].p[0]), static_cast<double>(corners[k].p[1]),
-                                       static_cast<double>(corners[k].p[2])};
-        }
-        if (out[i].stars)
-          for (const StarRec& st : out[i].star) stars_->push(st);
-        dups_->push(out[i].dup);
-        if (soup) soup->push(out[i].soup);
+    // A pipeline of blocks: one block's corners gathered while another's records are made
+    // and a third's pushed (the first and last stages in face order, one block at a time).
+    struct Block {
+      std::uint64_t f0 = 0;
+      std::size_t m = 0;
+      std::vector<DerefRec<T>> corners = std::vector<DerefRec<T>>(3 * kFaceBlock);
+      std::vector<FaceRecords<T>> out = std::vector<FaceRecords<T>>(kFaceBlock);
+    };
+    std::vector<Block> blocks(kFaceTokens);
+    std::uint64_t next_f0 = 0, admitted = 0;
+    // A block is taken again only after it has left the pipeline: the last stage lets the
+    // blocks out in order, so the kFaceTokens - 1 others in flight are the ones after it.
+    auto gather = [&](tbb::flow_control& fc) -> Block* {
+      if (next_f0 >= faces_) {
+        fc.stop();
+        return nullptr;
       }
-      ctl_.update(f0 + m);
+      Block* b = &blocks[admitted++ % kFaceTokens];
+      b->f0 = next_f0;
+      b->m = static_cast<std::size_t>(std::min<std::uint64_t>(kFaceBlock, faces_ - next_f0));
+      next_f0 += b->m;
+      for (std::size_t k = 0; k < 3 * b->m; ++k)
+        if (!source.next(b->corners[k]) || b->corners[k].fc != 3 * b->f0 + k)
+          throw InternalError("corner records out of order");
+      return b;
+    };
+    auto make = [&](Block* b) {
+      FaceSums& local = sums.local();
+      for (std::size_t i = 0; i < b->m; ++i)
+        face_records<T>(&b->corners[3 * i], static_cast<std::uint32_t>(b->f0 + i), origin, all_box_, soup != nullptr,
+                        b->out[i], local, stars_in_memory_ ? &star_faces_[b->f0 + i] : nullptr);
+      return b;
+    };
+    auto push = [&](Block* b) {
+      for (std::size_t i = 0; i < b->m; ++i) {
+        if (stars_in_memory_) {
+          for (std::size_t k = 3 * i; k < 3 * i + 3; ++k) {
+            const DerefRec<T>& c = b->corners[k];
+            star_pos_[c.v] = {static_cast<double>(c.p[0]), static_cast<double>(c.p[1]), static_cast<double>(c.p[2])};
+          }
+        }
+        const FaceRecords<T>& r = b->out[i];
+        if (r.stars)
+          for (const StarRec& st : r.star) stars_->push(st);
+        dups_->push(r.dup);
+        if (soup) soup->push(r.soup);
+      }
+      ctl_.update(b->f0 + b->m);
       ctl_.check();
-    }
+    };
+    ctl_.begin("faces", faces_, "faces");
+    tbb::parallel_pipeline(kFaceTokens, tbb::make_filter<void, Block*>(tbb::filter_mode::serial_in_order, gather) &
+                                            tbb::make_filter<Block*, Block*>(tbb::filter_mode::parallel, make) &
+                                            tbb::make_filter<Block*, void>(tbb::filter_mode::serial_in_order, push));
     ctl_.end();
     ExactSum area2, volume6;
     for (const FaceSums& t : sums) {
@@ -403,7 +436,7 @@ private:
   // vertex's manifoldness. Blocks of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
   // (whatever the threads), the parts' stars settled on all threads, and their face pairs
   // pushed part after part: the order of one thread. The stars in memory (stars_in_memory,
-  // topology.h) give one_star the same records in the same order.
+  // topology.h) give one_star the same records, in face order (which changes nothing).
   static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
   void star_pass() {
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
