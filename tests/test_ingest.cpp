@@ -241,7 +241,9 @@ void expect_same_stages(const IngestResult& a, const IngestResult& b) {
   std::vector<StoredTriangle> ta, tb;
   a.store->read(0, a.store->size(), ta);
   b.store->read(0, b.store->size(), tb);
-  EXPECT_TRUE(ta.size() == tb.size() && std::memcmp(ta.data(), tb.data(), ta.size() * sizeof(StoredTriangle)) == 0)
+  // (a range image has no faces: no bytes to compare, and memcmp must not see null)
+  EXPECT_TRUE(ta.size() == tb.size() &&
+              (ta.empty() || std::memcmp(ta.data(), tb.data(), ta.size() * sizeof(StoredTriangle)) == 0))
       << "store";
   EXPECT_EQ(x.to_json(), y.to_json());
 }
