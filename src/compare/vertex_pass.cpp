@@ -3,6 +3,7 @@
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +20,7 @@ namespace {
 // Packed: it is what the disk holds; read and written through memcpy only.
 #pragma pack(push, 1)
 struct CornerRec {
-  std::uint64_t key;  // Morton code of the position
+  std::uint64_t key;  // vertex_key of the position
   double p[3];
   double n[3];
   std::uint32_t place;  // the triangle's place in the store (faces are at most 2^32)
@@ -49,12 +50,21 @@ void corner_weights(const StoredTriangle& t, Vec3 w[3]) {
   }
 }
 
-void push_corners(const StoredTriangle& t, std::uint64_t place, const Box3& box, ExternalSorter<CornerRec>& corners) {
+// The sort key of a vertex at p: with bricks, its brick's place in the index's walk of
+// them (NearestIndex::locality), so that the vertices are located brick after brick and
+// each brick is read about once; else the Morton code of p. Equal positions have equal
+// keys either way, so the corners of a vertex stay together.
+std::uint64_t vertex_key(const Vec3& p, const Box3& box, const NearestIndex& index) {
+  return index.parts() > 1 ? index.locality(p) : morton_key(p, box);
+}
+
+void push_corners(const StoredTriangle& t, std::uint64_t place, const Box3& box, const NearestIndex& index,
+                  ExternalSorter<CornerRec>& corners) {
   Vec3 w[3];
   corner_weights(t, w);
   for (int k = 0; k < 3; ++k) {
     CornerRec r;
-    r.key = morton_key(t.v[k], box);
+    r.key = vertex_key(t.v[k], box, index);
     for (int c = 0; c < 3; ++c) r.p[c] = t.v[k][c], r.n[c] = w[k][c];
     r.place = static_cast<std::uint32_t>(place);
     r.corner = static_cast<std::uint8_t>(k);
@@ -78,8 +88,11 @@ public:
   // Bytes it may come to hold for `corners` corners (each its own vertex): the vertices'
   // vectors at twice their size while they grow, and slots at most four a vertex.
   static std::uint64_t bytes_at_most(std::uint64_t corners) {
-    return corners * (2 * 2 * sizeof(Vec3) + 4 * sizeof(std::uint32_t) + sizeof(Sample));
+    return corners * (2 * 2 * sizeof(Vec3) + 4 * sizeof(std::uint32_t) + sizeof(Sample) + kOrderBytes);
   }
+  // With bricks, each vertex's key and place while they are put in the bricks' order, and
+  // then its place (vertices_in_memory).
+  static constexpr std::size_t kOrderBytes = sizeof(std::pair<std::uint64_t, std::uint32_t>) + sizeof(std::uint32_t);
   // The corners p[0, n) with their contributions w[0, n), in order (their slots fetched
   // ahead: the table is far larger than the caches).
   void add(const Vec3* p, const Vec3* w, std::size_t n) {
@@ -243,22 +256,39 @@ VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& 
   std::size_t done = 0;
   const std::vector<Vec3>& p = table.points();
   const std::vector<Vec3>& n = table.normals();
+  // With bricks, the vertices taken in the order of their bricks in the index's walk
+  // (vertex_key; ties in the table's order): each brick read about once, where the
+  // table's order (the pivot's Morton curve) returns to a brick at every seam.
+  std::vector<std::uint32_t> order;
+  if (index.parts() > 1) {
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(p.size());
+    tbb::parallel_for(std::size_t(0), p.size(), [&](std::size_t v) {
+      keyed[v] = {index.locality(p[v]), static_cast<std::uint32_t>(v)};
+    });
+    tbb::parallel_sort(keyed.begin(), keyed.end());
+    order.resize(p.size());
+    for (std::size_t v = 0; v < p.size(); ++v) order[v] = keyed[v].second;
+  }
   return locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
     const std::size_t m = std::min(kVerticesPerBatch, p.size() - done);
-    for (std::size_t k = done; k < done + m; ++k) points.push_back({p[k], 0.0, -1, -1});
-    normals.assign(n.begin() + done, n.begin() + done + m);
+    for (std::size_t k = done; k < done + m; ++k) {
+      const std::size_t v = order.empty() ? k : order[k];
+      points.push_back({p[v], 0.0, -1, -1});
+      normals.push_back(n[v]);
+    }
     done += m;
     return done < p.size();
   });
 }
 
-// Beyond it: the corners sorted externally in the Morton order of their positions.
+// Beyond it: the corners sorted externally by vertex_key (the Morton order of their
+// positions, or with bricks their bricks' order).
 VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
                              double tile, std::size_t memory, TempDir& tmp, const Control& ctl) {
   ExternalSorter<CornerRec> corners(memory, tmp, "corners");
   std::vector<StoredTriangle> tris;
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
-    for (std::size_t i = 0; i < block.size(); ++i) push_corners(block[i], first + i, box, corners);
+    for (std::size_t i = 0; i < block.size(); ++i) push_corners(block[i], first + i, box, index, corners);
     ctl.update(first + block.size());
     ctl.check();
   });

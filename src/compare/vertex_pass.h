@@ -15,15 +15,18 @@
 namespace metro {
 
 // The pivot's vertices are its triangles' corners welded by exact coordinates (as the
-// pseudo-normals of face_grid.h match faces): in a hash table when 144 bytes a corner fit
-// in `memory`, else by an external sort of the corners in the Morton order of their
-// positions (within `memory` bytes, spilling to `tmp`). Each vertex's pseudo-normal is
-// the sum, over its corners in store order (the face's place, then the corner), of the
-// corner's angle times its face's unit normal: the same bits either way. The vertices are
-// then located in blocks of consecutive ones, through the index's engine, on all threads,
-// but for those that one face proves below the thread's maxima of both signs (only the
-// maxima are wanted: the same bits). `box` is the pivot's bounding box (the Morton keys'
-// frame). Deterministic: maxima and a count.
+// pseudo-normals of face_grid.h match faces): in a hash table when VertexTable's bytes a
+// corner (vertex_pass.cpp) fit in `memory`, else by an external sort of the corners in the
+// Morton order of their positions (within `memory` bytes, spilling to `tmp`). Each vertex's
+// pseudo-normal is the sum, over its corners in store order (the face's place, then the
+// corner), of the corner's angle times its face's unit normal: the same bits either way.
+// With bricks (an index of more than one part) the vertices are taken in the order of
+// their bricks in the index's walk (NearestIndex::locality), hashed or sorted, so that each
+// brick is read about once. The vertices are then located in blocks of consecutive ones,
+// through the index's engine, on all threads, but for those that one face proves below
+// the thread's maxima of both signs (only the maxima are wanted: the same bits, in any
+// order). `box` is the pivot's bounding box (the Morton keys' frame). Deterministic:
+// maxima and a count.
 // Whether the hash table of a pivot of `faces` triangles fits `memory` (else the external
 // sort, on disk): evaluate_vertices' choice, for the disk plan too.
 bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory);
