@@ -24,7 +24,6 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <queue>
 #include <string>
 #include <vector>
 
@@ -41,7 +40,7 @@ public:
   ExternalSorter(std::size_t memory_bytes, TempDir& tmp, std::string name, Less less = Less())
       : memory_(std::max<std::size_t>(memory_bytes, 4 * kMinReadBuffer)), tmp_(tmp), name_(std::move(name)),
         less_(less),
-        heap_(HeadGreater{less}) {
+        heads_(less) {
     buffer_.reserve(std::max<std::size_t>(16, memory_ / sizeof(R)));
   }
   ExternalSorter(const ExternalSorter&) = delete;
@@ -82,11 +81,9 @@ public:
       return true;
     }
     if (!merging_) open_merge();
-    if (heap_.empty()) return false;
-    Head h = heap_.top();
-    heap_.pop();
-    out = h.rec;
-    if (readers_[h.run].next(h.rec)) heap_.push(h);
+    if (heads_.empty()) return false;
+    out = heads_.top();
+    heads_.advance([this](std::size_t run, R& r) { return readers_[run].next(r); });
     return true;
   }
 
@@ -100,17 +97,57 @@ public:
   }
 
 private:
-  struct Head {
-    R rec;
-    std::size_t run;
-  };
-  struct HeadGreater {
-    Less less;
-    bool operator()(const Head& a, const Head& b) const {
-      if (less(b.rec, a.rec)) return true;
-      if (less(a.rec, b.rec)) return false;
-      return a.run > b.run;
+  // The runs' current records, and a binary min-heap of the runs by (record, run): a
+  // strict total order, so the merge's output is the same whatever the heap's layout. The
+  // heap holds run numbers, so a step moves 4-byte entries, not records, and takes one
+  // sift-down (the top's run advanced in place) rather than a pop and a push.
+  class Heads {
+  public:
+    explicit Heads(Less less) : less_(less) {}
+    // Runs [0, k): `next(run, rec)` reads a run's next record, false at its end.
+    template <class Next>
+    void start(std::size_t k, Next&& next) {
+      rec_.assign(k, R{});
+      heap_.clear();
+      for (std::size_t i = 0; i < k; ++i)
+        if (next(i, rec_[i])) heap_.push_back(static_cast<std::uint32_t>(i));
+      for (std::size_t i = heap_.size() / 2; i-- > 0;) sift_down(i);
     }
+    bool empty() const { return heap_.empty(); }
+    const R& top() const { return rec_[heap_[0]]; }
+    // The top's run moves on to its next record (or leaves the heap at its end).
+    template <class Next>
+    void advance(Next&& next) {
+      const std::uint32_t run = heap_[0];
+      if (!next(run, rec_[run])) {
+        heap_[0] = heap_.back();
+        heap_.pop_back();
+      }
+      if (!heap_.empty()) sift_down(0);
+    }
+
+  private:
+    bool before(std::uint32_t a, std::uint32_t b) const {
+      if (less_(rec_[a], rec_[b])) return true;
+      if (less_(rec_[b], rec_[a])) return false;
+      return a < b;
+    }
+    void sift_down(std::size_t i) {
+      const std::size_t n = heap_.size();
+      const std::uint32_t x = heap_[i];
+      for (;;) {
+        std::size_t c = 2 * i + 1;
+        if (c >= n) break;
+        if (c + 1 < n && before(heap_[c + 1], heap_[c])) ++c;
+        if (!before(heap_[c], x)) break;
+        heap_[i] = heap_[c];
+        i = c;
+      }
+      heap_[i] = x;
+    }
+    Less less_;
+    std::vector<R> rec_;
+    std::vector<std::uint32_t> heap_;
   };
 
   void spill() {
@@ -128,16 +165,12 @@ private:
     for (std::size_t i = 0; i < k; ++i) in.emplace_back(runs_[i], buf);
     std::string path = tmp_.unique(name_ + ".merge");
     PackedWriter<R> out(path, buf);
-    std::priority_queue<Head, std::vector<Head>, HeadGreater> heap(HeadGreater{less_});
-    for (std::size_t i = 0; i < k; ++i) {
-      Head h{R{}, i};
-      if (in[i].next(h.rec)) heap.push(h);
-    }
-    while (!heap.empty()) {
-      Head h = heap.top();
-      heap.pop();
-      out.push(h.rec);
-      if (in[h.run].next(h.rec)) heap.push(h);
+    Heads heads(less_);
+    auto next = [&in](std::size_t run, R& r) { return in[run].next(r); };
+    heads.start(k, next);
+    while (!heads.empty()) {
+      out.push(heads.top());
+      heads.advance(next);
     }
     out.close();
     in.clear();
@@ -152,18 +185,15 @@ private:
     while (runs_.size() > fan_in) merge_front(fan_in);
     std::size_t buf = merge_memory_ / runs_.size();
     readers_.clear();
-    for (std::size_t i = 0; i < runs_.size(); ++i) {
-      readers_.emplace_back(runs_[i], buf);
-      Head h{R{}, i};
-      if (readers_[i].next(h.rec)) heap_.push(h);
-    }
+    for (std::size_t i = 0; i < runs_.size(); ++i) readers_.emplace_back(runs_[i], buf);
+    heads_.start(runs_.size(), [this](std::size_t run, R& r) { return readers_[run].next(r); });
   }
 
   std::size_t memory_;
   TempDir& tmp_;
   std::string name_;
   Less less_;
-  std::priority_queue<Head, std::vector<Head>, HeadGreater> heap_;
+  Heads heads_;
   std::vector<R> buffer_;
   std::size_t pos_ = 0;
   std::uint64_t size_ = 0;
