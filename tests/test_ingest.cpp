@@ -177,41 +177,6 @@ TEST(Ingest, SameStatisticsForAnyBudget) {
   }
 }
 
-// The sorts run on all threads: one thread and two give the same statistics and the same
-// store, bit for bit, whether the sorts stay in memory or spill runs to disk (a shuffled
-// generated scan, whose corners come in no order, and the dragon's res2 as VRIP wrote it).
-TEST(Ingest, SameStatisticsAndStoreForAnyThreads) {
-  Scratch s;
-  std::vector<std::string> inputs = {s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true)))};
-  {
-    PolyMesh shuffled = triangulated(grid(100, 80, 0, true));
-    std::mt19937 rng(3);
-    std::shuffle(shuffled.faces.begin(), shuffled.faces.end(), rng);
-    inputs.push_back(s.write("shuffled.ply", ply_float(shuffled)));
-  }
-  if (have_datasets()) inputs.push_back(datasets() + "/stanford_dragon/dragon_vrip_res2.ply");
-  for (const std::string& path : inputs) {
-    for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20}) {
-      SCOPED_TRACE(path + " " + std::to_string(memory));
-      std::string json[2];
-      std::vector<StoredTriangle> tris[2];
-      for (int t = 0; t < 2; ++t) {
-        tbb::global_control gc(tbb::global_control::max_allowed_parallelism, t + 1);
-        TempDir tmp("", "metro-threads");
-        IngestOptions o;
-        o.memory_bytes = memory;
-        o.build_store = true;
-        IngestResult r = ingest_mesh(path, o, tmp);
-        json[t] = r.stats.to_json();
-        r.store->read(0, r.store->size(), tris[t]);
-      }
-      EXPECT_EQ(json[0], json[1]);
-      ASSERT_EQ(tris[0].size(), tris[1].size());
-      EXPECT_EQ(std::memcmp(tris[0].data(), tris[1].data(), tris[0].size() * sizeof(StoredTriangle)), 0);
-    }
-  }
-}
-
 // What each stage of the ingest gives, compared between two runs with a message naming
 // the stage: the reading (counts, box), the dereference (referenced vertices, diameter, the
 // window's corners), the faces' pass (area, volume, degenerate faces), the edges' (stars
@@ -265,16 +230,23 @@ PolyMesh with_vertices_shuffled(PolyMesh m, unsigned seed) {
 
 // Every stage of the ingest runs on all threads (reading ahead, the sorts, the faces'
 // pipeline, the stars, the store): one thread and two give the same bits, stage by stage,
-// on generated scans in vertex order and shuffled (in memory and spilling to disk under
-// 2 MiB) and on every real scan of ../shared/datasets.
+// whether the sorts stay in memory or spill runs to disk under 2 MiB, on generated scans
+// in vertex order, with their vertices shuffled and with their faces shuffled, on the
+// dragon's res2 as VRIP wrote it, and (in memory) on every real scan of ../shared/datasets.
 TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
   Scratch s;
   const PolyMesh g = triangulated(grid(150, 110, 0, true));
+  PolyMesh faces_shuffled = triangulated(grid(100, 80, 0, true));
+  std::mt19937 rng(3);
+  std::shuffle(faces_shuffled.faces.begin(), faces_shuffled.faces.end(), rng);
   std::vector<std::pair<std::string, std::size_t>> inputs;
   for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20}) {
     inputs.push_back({s.write("ordered.ply", ply_float(g)), memory});
     inputs.push_back({s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 7))), memory});
+    inputs.push_back({s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true))), memory});
+    inputs.push_back({s.write("faces_shuffled.ply", ply_float(faces_shuffled)), memory});
   }
+  if (have_datasets()) inputs.push_back({datasets() + "/stanford_dragon/dragon_vrip_res2.ply", std::size_t(2) << 20});
   std::size_t real = 0;
   if (have_datasets()) {
     for (const auto& e : std::filesystem::recursive_directory_iterator(datasets())) {
