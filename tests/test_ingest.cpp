@@ -239,13 +239,13 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
   PolyMesh faces_shuffled = triangulated(grid(100, 80, 0, true));
   std::mt19937 rng(3);
   std::shuffle(faces_shuffled.faces.begin(), faces_shuffled.faces.end(), rng);
+  const std::string generated[] = {s.write("ordered.ply", ply_float(g)),
+                                   s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 7))),
+                                   s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true))),
+                                   s.write("faces_shuffled.ply", ply_float(faces_shuffled))};
   std::vector<std::pair<std::string, std::size_t>> inputs;
-  for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20}) {
-    inputs.push_back({s.write("ordered.ply", ply_float(g)), memory});
-    inputs.push_back({s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 7))), memory});
-    inputs.push_back({s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true))), memory});
-    inputs.push_back({s.write("faces_shuffled.ply", ply_float(faces_shuffled)), memory});
-  }
+  for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20})
+    for (const std::string& path : generated) inputs.push_back({path, memory});
   if (have_datasets()) inputs.push_back({datasets() + "/stanford_dragon/dragon_vrip_res2.ply", std::size_t(2) << 20});
   std::size_t real = 0;
   if (have_datasets()) {

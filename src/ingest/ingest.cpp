@@ -375,7 +375,7 @@ private:
       std::vector<FaceRecords<T>> out = std::vector<FaceRecords<T>>(kFaceBlock);
     };
     std::vector<Block> blocks(kFaceTokens);
-    std::uint64_t next_f0 = 0, admitted = 0;
+    std::uint64_t next_f0 = 0;
     // A block is taken again only after it has left the pipeline: the last stage lets the
     // blocks out in order, so the kFaceTokens - 1 others in flight are the ones after it.
     auto gather = [&](tbb::flow_control& fc) -> Block* {
@@ -383,7 +383,7 @@ private:
         fc.stop();
         return nullptr;
       }
-      Block* b = &blocks[admitted++ % kFaceTokens];
+      Block* b = &blocks[next_f0 / kFaceBlock % kFaceTokens];
       b->f0 = next_f0;
       b->m = static_cast<std::size_t>(std::min<std::uint64_t>(kFaceBlock, faces_ - next_f0));
       next_f0 += b->m;

@@ -137,16 +137,8 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
         for (std::uint64_t q = start[v]; q < start[v + 1]; ++q) {
           const std::uint32_t face = at[q];
           const StarFace& f = faces[face];
-          const int k = f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2, kn = (k + 1) % 3, kp = (k + 2) % 3;
-          StarRec st;
-          st.v = f.v[k];
-          st.next = f.v[kn];
-          st.prev = f.v[kp];
-          st.face = face;
-          std::memcpy(st.n, f.n, sizeof f.n);
-          st.len_next = edge_length(f.v[k], pos[f.v[k]], f.v[kn], pos[f.v[kn]]);
-          st.len_prev = edge_length(f.v[kp], pos[f.v[kp]], f.v[k], pos[f.v[k]]);
-          b.star.push_back(st);
+          const Vec3* at_v[3] = {&pos[f.v[0]], &pos[f.v[1]], &pos[f.v[2]]};
+          b.star.push_back(star_record(f.v, at_v, f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2, face, f.n));
         }
         // (In face order, not sorted as the external sort gives them: one_star's figures
         // and pairs do not depend on the order of a star's faces.)

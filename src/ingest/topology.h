@@ -24,6 +24,21 @@ inline double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, co
   return ia < ib ? norm(pa - pb) : norm(pb - pa);
 }
 
+// Corner k's record of the face with vertices v[3] at p[3] and unit normal n (the star
+// of v[k]): the one record both the star sort and the stars in memory build.
+inline StarRec star_record(const std::uint32_t* v, const Vec3* const* p, int k, std::uint32_t face, const float* n) {
+  const int kn = (k + 1) % 3, kp = (k + 2) % 3;
+  StarRec st;
+  st.v = v[k];
+  st.next = v[kn];
+  st.prev = v[kp];
+  st.face = face;
+  std::memcpy(st.n, n, sizeof st.n);
+  st.len_next = edge_length(v[k], *p[k], v[kn], *p[kn]);
+  st.len_prev = edge_length(v[kp], *p[kp], v[k], *p[k]);
+  return st;
+}
+
 // A face as the stars in memory keep it (stars_in_memory): its vertices and the unit
 // normal that its star records would carry (0 if degenerate or with a repeated vertex).
 struct StarFace {
@@ -68,17 +83,8 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
     std::memcpy(in_memory->v, v, sizeof v);
     std::memcpy(in_memory->n, n, sizeof n);
   }
-  for (int k = 0; k < 3 && out.stars; ++k) {
-    int kn = (k + 1) % 3, kp = (k + 2) % 3;
-    StarRec& st = out.star[k];
-    st.v = v[k];
-    st.next = v[kn];
-    st.prev = v[kp];
-    st.face = face;
-    std::memcpy(st.n, n, sizeof n);
-    st.len_next = edge_length(v[k], p[k], v[kn], p[kn]);
-    st.len_prev = edge_length(v[kp], p[kp], v[k], p[k]);
-  }
+  const Vec3* at[3] = {&p[0], &p[1], &p[2]};
+  for (int k = 0; k < 3 && out.stars; ++k) out.star[k] = star_record(v, at, k, face, n);
   std::uint32_t sv[3] = {v[0], v[1], v[2]};
   std::sort(sv, sv + 3);
   out.dup = {sv[0], sv[1], sv[2]};

@@ -69,7 +69,6 @@ public:
   static constexpr std::size_t kBlock = std::size_t(1) << 12;  // vertices read ahead at once
 
 private:
-
   struct Free {
     void operator()(Vec3* p) const { std::free(p); }
   };

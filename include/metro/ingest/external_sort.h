@@ -83,7 +83,7 @@ public:
     if (!merging_) open_merge();
     if (heads_.empty()) return false;
     out = heads_.top();
-    heads_.advance([this](std::size_t run, R& r) { return readers_[run].next(r); });
+    heads_.advance(readers_);
     return true;
   }
 
@@ -104,22 +104,20 @@ private:
   class Heads {
   public:
     explicit Heads(Less less) : less_(less) {}
-    // Runs [0, k): `next(run, rec)` reads a run's next record, false at its end.
-    template <class Next>
-    void start(std::size_t k, Next&& next) {
-      rec_.assign(k, R{});
+    // The runs read by `in`, from their first records.
+    void start(std::vector<PackedReader<R>>& in) {
+      rec_.assign(in.size(), R{});
       heap_.clear();
-      for (std::size_t i = 0; i < k; ++i)
-        if (next(i, rec_[i])) heap_.push_back(static_cast<std::uint32_t>(i));
+      for (std::size_t i = 0; i < in.size(); ++i)
+        if (in[i].next(rec_[i])) heap_.push_back(static_cast<std::uint32_t>(i));
       for (std::size_t i = heap_.size() / 2; i-- > 0;) sift_down(i);
     }
     bool empty() const { return heap_.empty(); }
     const R& top() const { return rec_[heap_[0]]; }
     // The top's run moves on to its next record (or leaves the heap at its end).
-    template <class Next>
-    void advance(Next&& next) {
+    void advance(std::vector<PackedReader<R>>& in) {
       const std::uint32_t run = heap_[0];
-      if (!next(run, rec_[run])) {
+      if (!in[run].next(rec_[run])) {
         heap_[0] = heap_.back();
         heap_.pop_back();
       }
@@ -166,11 +164,10 @@ private:
     std::string path = tmp_.unique(name_ + ".merge");
     PackedWriter<R> out(path, buf);
     Heads heads(less_);
-    auto next = [&in](std::size_t run, R& r) { return in[run].next(r); };
-    heads.start(k, next);
+    heads.start(in);
     while (!heads.empty()) {
       out.push(heads.top());
-      heads.advance(next);
+      heads.advance(in);
     }
     out.close();
     in.clear();
@@ -186,7 +183,7 @@ private:
     std::size_t buf = merge_memory_ / runs_.size();
     readers_.clear();
     for (std::size_t i = 0; i < runs_.size(); ++i) readers_.emplace_back(runs_[i], buf);
-    heads_.start(runs_.size(), [this](std::size_t run, R& r) { return readers_[run].next(r); });
+    heads_.start(readers_);
   }
 
   std::size_t memory_;
