@@ -85,7 +85,19 @@ bool clear_hdf5_status_flags(const std::string& path) {
   ::fstat(fd, &st);
   std::uint64_t eoa;
   std::memcpy(&eoa, sb + 28, 8);
-  const auto size = static_cast<std::uint64_t>(st.st_size);
+  auto size = static_cast<std::uint64_t>(st.st_size);
+  // A writer stopped by a full disk (or a file size limit) may have written the superblock
+  // of a file whose last blocks it could not write: HDF5 refuses such a "truncated file",
+  // so its end is restored with zeros. Nothing committed lies there (the reader that
+  // checked the chunks' digests before this read only what the file holds).
+  if (eoa > size) {
+    if (::ftruncate(fd, static_cast<off_t>(eoa)) != 0) {
+      const int e = errno;
+      ::close(fd);
+      throw IoError(errno_message(path, e));
+    }
+    size = eoa;
+  }
   if (sb[11] == 0 && eoa >= size) {
     ::close(fd);
     return true;

@@ -189,7 +189,8 @@ private:
 
 // Clears the superblock's file-consistency flags that an HDF5 writer killed in SWMR mode
 // leaves set, and moves its end-of-allocation address to the end of the file, so that the
-// file opens for writing again (h5clear -s --increment). Returns false if the file is not
+// file opens for writing again (h5clear -s --increment); a file shorter than that address
+// (its writer stopped by a full disk) is extended with zeros to it. Returns false if the file is not
 // an HDF5 file with a version 2 or 3 superblock. Throws IoError on I/O failure.
 bool clear_hdf5_status_flags(const std::string& path);
 
