@@ -35,6 +35,7 @@ add_library(metro_core STATIC
   compare/side_runner.cpp
   compare/verify.cpp
   compare/vertex_pass.cpp
+  compare/vertex_stream.cpp
   compare/face_bounds.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp

@@ -14,6 +14,7 @@ add_executable(metro_tests
   test_face_grid.cpp
   test_brick_index.cpp
   test_side_runner.cpp
+  test_vertex_pass.cpp
   test_compare.cpp
   test_run_file.cpp
   test_query.cpp

@@ -163,6 +163,47 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
   EXPECT_FALSE(file_exists(s.path("k.h5.tmp")));  // the resume's temporary files are gone
 }
 
+// The string after `"key":` in timing's object of `side`.
+std::string timing_string(const std::string& json, const std::string& side, const std::string& key) {
+  const std::size_t t = json.find("\"timing\":");
+  const std::size_t at = json.find("\"" + side + "\":", t);
+  const std::size_t k = json.find("\"" + key + "\":", at);
+  if (t == std::string::npos || at == std::string::npos || k == std::string::npos) return "";
+  const std::size_t open = json.find('"', k + key.size() + 3);
+  return json.substr(open + 1, json.find('"', open + 1) - open - 1);
+}
+
+// Out of core, both stores on disk and the vertices beyond the table: the vertex pass
+// streams each store in its order. A run killed in its forward sampling and resumed reopens
+// the stores from its cache with their order frames (the manifest keeps them), so the
+// backward side streams again, and the report is that of the run never interrupted.
+TEST(RunFile, AResumeStreamsTheVerticesOfTheStoresItReopens) {
+  Scratch s;
+  Case c{s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true)))),
+         s.write("b.ply", ply_float(triangulated(grid(350, 350, 0.01, true)))), "1"};
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  const std::string ref = read_file(s.path("ref.json"));
+  EXPECT_EQ(timing_string(ref, "forward", "vertex_path"), "stream") << ref;
+  EXPECT_EQ(timing_string(ref, "backward", "vertex_path"), "stream") << ref;
+  EXPECT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"),
+                                  "KILL 2 forward: sampling")),
+            128 + SIGKILL);
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  const std::string k = read_file(s.path("k.json"));
+  EXPECT_EQ(timing_string(k, "forward", "vertex_path"), "run file") << k;
+  EXPECT_EQ(timing_string(k, "backward", "vertex_path"), "stream") << k;
+  // Both stores came from the cache: their ingest stages are all zero.
+  for (const char* mesh : {"\"a\":", "\"b\":"}) {
+    const std::size_t at = k.find(mesh, k.find("\"ingest\":")), d = k.find("\"decode\":", at);
+    ASSERT_NE(d, std::string::npos) << k;
+    EXPECT_EQ(std::strtod(k.c_str() + d + 9, nullptr), 0.0) << k;
+  }
+  EXPECT_EQ(without_timing(ref), without_timing(k));
+  expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
+}
+
 TEST(RunFile, SigintCommitsAndExits130) {
   if (!have_datasets()) GTEST_SKIP();
   Scratch s;

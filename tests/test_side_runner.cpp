@@ -212,8 +212,11 @@ TEST(SideRunner, VerticesWeldedInMemoryOrSortedAlike) {
   const auto index = make_memory_index(*b.store);
   const Box3 box = a.stats.bbox;
   const VertexMaxima hashed =
-      evaluate_vertices(*a.store, box, *index, SignFrom::pivot, 0.1, std::size_t(1) << 30, s.dir(), Control(), "t");
-  const VertexMaxima sorted = evaluate_vertices(*a.store, box, *index, SignFrom::pivot, 0.1, 0, s.dir(), Control(), "t");
+      evaluate_vertices(*a.store, box, *index, SignFrom::pivot, 0.1, std::size_t(1) << 30, s.dir(), Control(), "t")
+          .maxima;
+  const VertexMaxima sorted =
+      evaluate_vertices_by(VertexPath::sort, *a.store, box, *index, SignFrom::pivot, 0.1, 0, s.dir(), Control(), "t")
+          .maxima;
   EXPECT_EQ(hashed.evaluated, 13u * 13u);
   EXPECT_EQ(sorted.evaluated, hashed.evaluated);
   for (int k = 0; k < 3; ++k) EXPECT_EQ(hashed.max[k], sorted.max[k]) << k;
@@ -243,12 +246,14 @@ TEST(SideRunner, VerticesSkippedOnlyBelowTheMaxima) {
   const IngestResult a = ingest_mesh(s.write("sheet.ply", ply_float(triangulated(sheet))), io, s.dir());
   const IngestResult b = ingest_mesh(s.write("plane.ply", ply_float(triangulated(grid(1, 1)))), io, s.dir());
   const auto index = make_memory_index(*b.store);
-  for (std::size_t memory : {std::size_t(1) << 30, std::size_t(0)}) {
-    const VertexMaxima m =
-        evaluate_vertices(*a.store, a.stats.bbox, *index, SignFrom::pivot, 0.1, memory, s.dir(), Control(), "t");
+  for (VertexPath path : {VertexPath::table, VertexPath::stream, VertexPath::sort}) {
+    const VertexPassResult r = evaluate_vertices_by(path, *a.store, a.stats.bbox, *index, SignFrom::pivot, 0.1,
+                                                    std::size_t(1) << 30, s.dir(), Control(), "t");
+    EXPECT_EQ(r.path, path);
+    const VertexMaxima& m = r.maxima;
     EXPECT_EQ(m.evaluated, 81u * 81u);
-    EXPECT_EQ(m.max[SideAccumulator::negative], top) << memory;
-    EXPECT_EQ(m.max[SideAccumulator::positive], bottom) << memory;
+    EXPECT_EQ(m.max[SideAccumulator::negative], top) << int(path);
+    EXPECT_EQ(m.max[SideAccumulator::positive], bottom) << int(path);
   }
 }
 

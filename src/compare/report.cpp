@@ -202,6 +202,10 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("chunks", s.chunks);
     j.field("bricks", s.bricks);
     j.field("brick_loads", s.brick_loads);
+    j.field("vertices_seconds", s.vertices_seconds);
+    j.field("vertex_path", s.vertex_path);
+    j.field("vertex_window", s.vertex_window);
+    j.field("vertex_spilled", s.vertex_spilled);
     j.end_object();
   };
   side_timing("forward", r.forward);

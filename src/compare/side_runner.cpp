@@ -398,8 +398,18 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   // Every pivot vertex, into the maxima, first: their maximum is the bound's threshold. A
   // resume takes them from the run file.
   if (sink) res.vertices = sink->stored_vertices(spec.side);
-  if (!res.vertices) {
-    res.vertices = evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(), plan.chunk, scratch, ctl, what);
+  if (res.vertices) {
+    res.vertex_path = "run file";
+  } else {
+    const Stopwatch vertex_clock;
+    const VertexPassResult v =
+        evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(),
+                          vertex_pass_memory(plan, index->parts() > 1), scratch, ctl, what);
+    res.vertices = v.maxima;
+    res.vertices_seconds = vertex_clock.seconds();
+    res.vertex_path = v.path == VertexPath::table ? "table" : (v.path == VertexPath::stream ? "stream" : "sort");
+    res.vertex_window = v.window_peak;
+    res.vertex_spilled = v.spilled;
     if (sink) sink->store_vertices(spec.side, *res.vertices);
   }
   if (o.bounds) loop.enable_bounds(*res.vertices);

@@ -8,10 +8,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <future>
 #include <numeric>
+#include <optional>
+#include <string>
 
 #include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
+#include "compare/vertex_stream.h"
 
 namespace metro {
 namespace {
@@ -37,18 +41,6 @@ struct CornerRec {
 
 constexpr std::size_t kVerticesPerBatch = std::size_t(1) << 14;  // located at once, on all threads
 constexpr std::size_t kVerticesPerBlock = 64;                    // a block of the engine
-
-// The triangle's three corners' angles times its unit normal: what each adds to its
-// vertex's pseudo-normal.
-void corner_weights(const StoredTriangle& t, Vec3 w[3]) {
-  const Vec3 u = cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
-  const double len = norm(u);
-  const Vec3 n = len > 0 ? u / len : Vec3{};
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 a = t.v[(k + 1) % 3] - t.v[k], b = t.v[(k + 2) % 3] - t.v[k];
-    w[k] = n * std::atan2(norm(cross(a, b)), dot(a, b));
-  }
-}
 
 // The sort key of a vertex at p: with bricks, its brick's place in the index's walk of
 // them (NearestIndex::locality), so that the vertices are located brick after brick and
@@ -127,16 +119,7 @@ private:
     slots_[i] = static_cast<std::uint32_t>(points_.size());
     if (2 * points_.size() > slots_.size()) grow();
   }
-  static std::uint64_t hash(const Vec3& q) {
-    std::uint64_t b[3];
-    std::memcpy(b, &q.x, sizeof(double));
-    std::memcpy(b + 1, &q.y, sizeof(double));
-    std::memcpy(b + 2, &q.z, sizeof(double));
-    std::uint64_t h = b[0] * 0x9E3779B97F4A7C15ull ^ b[1] * 0xC2B2AE3D27D4EB4Full ^ b[2] * 0x165667B19E3779F9ull;
-    h ^= h >> 29;
-    h *= 0xBF58476D1CE4E5B9ull;
-    return h ^ (h >> 32);
-  }
+  static std::uint64_t hash(const Vec3& q) { return position_hash(q); }
   void grow() {
     slots_.assign(2 * slots_.size(), 0);
     for (std::size_t v = 0; v < points_.size(); ++v) {
@@ -210,7 +193,8 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
 }
 
 // Locates the vertices in batches of kVerticesPerBatch; `next(points, normals)` appends
-// the next ones (up to a batch) and says whether any remain.
+// the next ones (up to a batch) and says whether any remain. It runs on a thread of its own
+// (one call at a time), ahead of the location.
 template <class Next>
 VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, const Control& ctl, Next&& next) {
   tbb::enumerable_thread_specific<ThreadMaxima> tls([&] {
@@ -221,15 +205,24 @@ VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, c
     return t;
   });
   VertexMaxima out;
-  std::vector<Sample> points;
-  std::vector<Vec3> normals;
-  for (bool more = true; more;) {
-    more = next(points, normals);
-    locate_batch(index, sign, tile, points, normals, tls);
-    out.evaluated += points.size();
-    points.clear();
-    normals.clear();
+  // Two batches: the next one made (welded, merged) on a thread of its own while this one
+  // is located on the engine's.
+  std::vector<Sample> points[2];
+  std::vector<Vec3> normals[2];
+  bool more = next(points[0], normals[0]);
+  for (int at = 0;; at ^= 1) {
+    std::future<bool> ahead;
+    if (more)
+      ahead = std::async(std::launch::async, [&, b = at ^ 1] {
+        points[b].clear();
+        normals[b].clear();
+        return next(points[b], normals[b]);
+      });
+    locate_batch(index, sign, tile, points[at], normals[at], tls);
+    out.evaluated += points[at].size();
     ctl.check();
+    if (!ahead.valid()) break;
+    more = ahead.get();
   }
   for (const ThreadMaxima& t : tls)
     for (int k = 0; k < 3; ++k) out.max[k] = std::max(out.max[k], t.max[k]);
@@ -310,6 +303,66 @@ VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const 
   });
 }
 
+// Beyond it, from a store that knows its order: welded in one pass in store order
+// (vertex_stream.h), and located as they close; with bricks, sorted by vertex_key first
+// (one record a vertex, not a corner). Empty when the store's keys are out of order.
+struct VertexRec {  // a welded vertex, by vertex_key; packed, through memcpy only
+  std::uint64_t key;
+  double p[3];
+  double n[3];
+  bool operator<(const VertexRec& o) const {
+    if (key != o.key) return key < o.key;
+    for (int a = 0; a < 3; ++a)
+      if (p[a] != o.p[a]) return p[a] < o.p[a];
+    return false;
+  }
+};
+static_assert(sizeof(VertexRec) == 56);
+
+std::optional<VertexMaxima> vertices_streamed(const TriangleStore& pivot, const Box3& box, const NearestIndex& index,
+                                              SignFrom sign, double tile, std::size_t memory, TempDir& tmp,
+                                              const Control& ctl, VertexPassResult& result) {
+  const bool bricks = index.parts() > 1;
+  VertexStream stream(pivot, bricks ? memory / 2 : memory, tmp, ctl);
+  if (!stream.ordered()) return std::nullopt;
+  std::vector<Vec3> p, n;
+  std::optional<VertexMaxima> out;
+  if (!bricks) {
+    out = locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+      p.clear();
+      const bool more = stream.next(p, normals, kVerticesPerBatch);
+      for (const Vec3& q : p) points.push_back({q, 0.0, -1, -1});
+      return more;
+    });
+  } else {
+    ExternalSorter<VertexRec> sorted(memory / 2, tmp, "vertices");
+    for (bool more = true; more;) {
+      p.clear();
+      n.clear();
+      more = stream.next(p, n, kVerticesPerBatch);
+      for (std::size_t k = 0; k < p.size(); ++k) {
+        VertexRec r;
+        r.key = vertex_key(p[k], box, index);
+        for (int a = 0; a < 3; ++a) r.p[a] = p[k][a], r.n[a] = n[k][a];
+        sorted.push(r);
+      }
+    }
+    sorted.finish();
+    VertexRec r;
+    out = locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+      bool have = true;
+      while (points.size() < kVerticesPerBatch && (have = sorted.next(r))) {
+        points.push_back({{r.p[0], r.p[1], r.p[2]}, 0.0, -1, -1});
+        normals.push_back({r.n[0], r.n[1], r.n[2]});
+      }
+      return have;
+    });
+  }
+  result.window_peak = stream.window_peak();
+  result.spilled = stream.spilled();
+  return out;
+}
+
 }  // namespace
 
 bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory) {
@@ -317,14 +370,38 @@ bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory) {
   return corners < (std::uint64_t(1) << 31) && VertexTable::bytes_at_most(corners) <= memory;
 }
 
-VertexMaxima evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
-                               double tile, std::size_t memory, TempDir& tmp, const Control& ctl, const char* what) {
-  ctl.begin(std::string(what) + ": vertices", pivot.size(), "faces");
-  const VertexMaxima out = vertices_fit_in_memory(pivot.size(), memory)
-                               ? vertices_in_memory(pivot, index, sign, tile, ctl)
-                               : vertices_sorted(pivot, box, index, sign, tile, memory, tmp, ctl);
+VertexPassResult evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index,
+                                   SignFrom sign, double tile, std::size_t memory, TempDir& tmp, const Control& ctl,
+                                   const char* what) {
+  const VertexPath path = vertices_fit_in_memory(pivot.size(), memory) ? VertexPath::table
+                          : pivot.order_frame()                        ? VertexPath::stream
+                                                                       : VertexPath::sort;
+  return evaluate_vertices_by(path, pivot, box, index, sign, tile, memory, tmp, ctl, what);
+}
+
+VertexPassResult evaluate_vertices_by(VertexPath path, const TriangleStore& pivot, const Box3& box,
+                                      const NearestIndex& index, SignFrom sign, double tile, std::size_t memory,
+                                      TempDir& tmp, const Control& ctl, const char* what) {
+  VertexPassResult r;
+  const std::string phase = std::string(what) + ": vertices";
+  if (path == VertexPath::stream && !pivot.order_frame()) path = VertexPath::sort;
+  if (path == VertexPath::stream) {
+    ctl.begin(phase, 2 * pivot.size(), "faces");
+    const std::optional<VertexMaxima> m = vertices_streamed(pivot, box, index, sign, tile, memory, tmp, ctl, r);
+    ctl.end();
+    if (m) {
+      r.maxima = *m;
+      r.path = VertexPath::stream;
+      return r;
+    }
+    path = VertexPath::sort;
+  }
+  ctl.begin(phase, pivot.size(), "faces");
+  r.maxima = path == VertexPath::table ? vertices_in_memory(pivot, index, sign, tile, ctl)
+                                       : vertices_sorted(pivot, box, index, sign, tile, memory, tmp, ctl);
+  r.path = path;
   ctl.end();
-  return out;
+  return r;
 }
 
 }  // namespace metro

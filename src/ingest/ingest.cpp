@@ -270,7 +270,10 @@ private:
     union_pass();
     timing_.components = lap();
     IngestResult r;
-    if (opt_.build_store) r.store = store_pass<T>();
+    if (opt_.build_store) {
+      r.store = store_pass<T>();
+      r.store->set_order_frame(all_box_);
+    }
     soup_float_.reset();
     soup_double_.reset();
     finalize();

@@ -11,9 +11,13 @@ std::size_t TriangleStore::record_bytes(bool float_coords) {
   return float_coords ? sizeof(SoupRec<float>) : sizeof(SoupRec<double>);
 }
 
-std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords) {
-  if (float_coords) return std::make_unique<FileStore<float>>(path);
-  return std::make_unique<FileStore<double>>(path);
+std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords,
+                                          const std::optional<Box3>& frame) {
+  std::unique_ptr<TriangleStore> s;
+  if (float_coords) s = std::make_unique<FileStore<float>>(path);
+  else s = std::make_unique<FileStore<double>>(path);
+  if (frame) s->set_order_frame(*frame);
+  return s;
 }
 
 }  // namespace metro

@@ -53,6 +53,7 @@ public:
   std::uint64_t bytes_read() const override { return in_.offset(); }
   std::uint64_t bytes_total() const override { return in_.size(); }
   std::uint64_t declared_faces() const override { return nf_; }
+  std::uint64_t declared_vertices() const override { return nv_; }
 
   bool next(MeshChunk& chunk, std::size_t max_items) override {
     begin_chunk(chunk);

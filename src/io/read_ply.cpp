@@ -154,6 +154,9 @@ public:
   std::uint64_t bytes_read() const override { return in_.offset(); }
   std::uint64_t bytes_total() const override { return in_.size(); }
   std::uint64_t declared_faces() const override { return face_element_ >= 0 ? elements_[face_element_].count : 0; }
+  std::uint64_t declared_vertices() const override {
+    return vertex_element_ >= 0 ? elements_[vertex_element_].count : 0;
+  }
 
   bool next(MeshChunk& chunk, std::size_t max_items) override {
     begin_chunk(chunk);

@@ -43,8 +43,11 @@ double bytes_per_face(MeshFormat f) {
 // file, 24 a vertex, a vertex for two faces; the store's sort 48 or 84); the store (48 or
 // 84); the vertex pass's external sort (3 corners of 61); the bricks' sort and files (45
 // or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
-// into the files).
-constexpr double kFacePass = 169, kVertexSort = 183;
+// into the files). The vertex pass beyond its table streams the store: it spills the
+// vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
+// header's count, which typical meshes stay well below and a fan of long faces can pass:
+// compare/vertex_stream.h) and with bricks sorts its welded vertices (56 bytes each).
+constexpr double kFacePass = 169, kVertexSpill = 64, kVertexRecord = 56;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
 constexpr double kMargin = 1.1;
@@ -69,8 +72,10 @@ double store_on_disk(const MeshEstimate& m, const MemoryPlan& plan) {
 double side_bytes(const MeshEstimate& p, const MeshEstimate& r, const MemoryPlan& plan) {
   const double fp = static_cast<double>(p.faces), fr = static_cast<double>(r.faces);
   double b = 0;
-  if (!vertices_fit_in_memory(p.faces, plan.chunk)) b += kVertexSort * fp;
-  if (!index_fits_in_memory(r.faces, plan.index)) b += brick_bytes(r) * fr;
+  const bool bricks = !index_fits_in_memory(r.faces, plan.index);
+  const double vertices = std::min(static_cast<double>(p.vertices), 3 * fp);
+  if (!vertices_fit_in_memory(p.faces, vertex_pass_memory(plan, bricks))) b += (kVertexSpill + (bricks ? kVertexRecord : 0)) * vertices;
+  if (bricks) b += brick_bytes(r) * fr;
   return b;
 }
 
@@ -88,11 +93,13 @@ MeshEstimate estimate_mesh(const std::string& path) {
   const std::unique_ptr<MeshReader> r = open_mesh(path);
   m.float_coords = r->declared_float();
   m.faces = r->declared_faces();
+  m.vertices = r->declared_vertices();
   if (m.faces == 0 && r->format() != MeshFormat::ply_ascii && r->format() != MeshFormat::ply_binary_little_endian &&
       r->format() != MeshFormat::ply_binary_big_endian && r->format() != MeshFormat::off) {
     m.faces = static_cast<std::uint64_t>(static_cast<double>(r->bytes_total()) / bytes_per_face(r->format()));
     m.from_size = true;
   }
+  if (m.vertices == 0) m.vertices = 3 * m.faces;
   return m;
 }
 

@@ -15,6 +15,7 @@
 #include <exception>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -25,6 +26,7 @@
 #include "metro/pipeline/disk_plan.h"
 #include "metro/core/json.h"
 #include "metro/core/memory_budget.h"
+#include "metro/core/parse_number.h"
 #include "metro/run/run_file.h"
 #include "metro/core/temp_dir.h"
 #include "metro/compare/side_runner.h"
@@ -116,13 +118,36 @@ std::string command_line(const CompareOptions& o) {
 
 // An ingest whose store went to disk leaves a manifest beside it; a resume that finds one
 // for the same input file reuses the store instead of reading the mesh again.
-std::string manifest_text(const std::string& input, const MeshStats& stats, bool float_coords) {
+// The store's order frame is a line of its own ("store_frame", six shortest round-trip
+// numbers), after the head that a reuse compares.
+std::string manifest_text(const std::string& input, const MeshStats& stats, bool float_coords,
+                          const std::optional<Box3>& frame) {
   struct stat st {};
   ::stat(input.c_str(), &st);
   std::ostringstream o;
   o << "input_size " << st.st_size << "\ninput_mtime " << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec
     << "\nstore_float " << (float_coords ? 1 : 0) << "\n";
+  if (frame && !frame->empty()) {
+    o << "store_frame";
+    for (const Vec3* c : {&frame->lo, &frame->hi})
+      for (int a = 0; a < 3; ++a) o << " " << format_double((*c)[a]);
+    o << "\n";
+  }
   return o.str() + stats.serialize();
+}
+
+// The frame of a manifest's "store_frame" line, if it has a whole one.
+std::optional<Box3> manifest_frame(const std::string& text) {
+  const std::size_t at = text.find("\nstore_frame ");
+  if (at == std::string::npos) return std::nullopt;
+  std::istringstream line(text.substr(at + 13, text.find('\n', at + 1) - at - 13));
+  Box3 b;
+  for (Vec3* c : {&b.lo, &b.hi})
+    for (int a = 0; a < 3; ++a) {
+      std::string w;
+      if (!(line >> w) || !parse_double(w, (*c)[a])) return std::nullopt;
+    }
+  return b;
 }
 
 IngestResult ingest_cached(const std::string& input, const IngestOptions& base, const std::string& dir,
@@ -137,10 +162,11 @@ IngestResult ingest_cached(const std::string& input, const IngestOptions& base, 
       const std::string t = text.str();
       const std::string head = t.substr(0, t.find("store_float"));
       const MeshStats probe = MeshStats::deserialize(t);
-      if (manifest_text(input, probe, false).substr(0, head.size()) == head && probe.crease_angle == base.crease_angle) {
+      if (manifest_text(input, probe, false, std::nullopt).substr(0, head.size()) == head &&
+          probe.crease_angle == base.crease_angle) {
         IngestResult r;
         r.stats = probe;
-        r.store = open_store(store, t.find("store_float 1") != std::string::npos);
+        r.store = open_store(store, t.find("store_float 1") != std::string::npos, manifest_frame(t));
         if (r.store->size() == r.stats.faces) return r;
       }
     }
@@ -149,7 +175,7 @@ IngestResult ingest_cached(const std::string& input, const IngestOptions& base, 
   IngestResult r = ingest_mesh(input, io, scratch, ctl);
   if (!dir.empty() && !r.store->in_memory()) {
     const std::string manifest = dir + "/" + tag + ".manifest", part = manifest + ".part";
-    std::ofstream(part) << manifest_text(input, r.stats, r.store->float_coords());
+    std::ofstream(part) << manifest_text(input, r.stats, r.store->float_coords(), r.store->order_frame());
     rename_file(part, manifest);
   }
   return r;

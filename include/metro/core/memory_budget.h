@@ -37,6 +37,10 @@ struct MemoryPlan {
   std::size_t ingest = 0, store_in_memory = 0, index = 0, chunk = 0, verify = 0;  // bytes, as MemoryShares
 };
 MemoryPlan plan_memory(std::uint64_t total);
+// The pivot's vertex pass, before a side's chunks: with the other mesh's grid in memory,
+// what the four chunks in flight take after it (4 x the chunk share); with bricks, whose
+// cache fills as the vertices are located, one chunk's share.
+inline std::size_t vertex_pass_memory(const MemoryPlan& plan, bool bricks) { return plan.chunk * (bricks ? 1 : 4); }
 
 // What one triangle costs where the plan must guess it:
 // - an in-memory grid at the peak of its build: the prepared triangles (152 bytes) and

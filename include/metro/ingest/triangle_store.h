@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,10 +36,19 @@ public:
   virtual std::string path() const = 0;
   // Bytes per stored triangle.
   static std::size_t record_bytes(bool float_coords);
+  // The frame of the store's order: the box in which the triangles are sorted by the
+  // morton_key (ingest.h) of their centroids, (v[0] + v[1] + v[2]) / 3 in double, as the
+  // ingest sets it; unknown for a store reopened without it.
+  const std::optional<Box3>& order_frame() const { return frame_; }
+  void set_order_frame(const Box3& frame) { frame_ = frame; }
+
+private:
+  std::optional<Box3> frame_;
 };
 
 // Reopens a store file written by an earlier ingest (store_path), e.g. on --resume.
-std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords);
+std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords,
+                                          const std::optional<Box3>& frame = std::nullopt);
 
 // The store read in order, kStoreBlock triangles at a time into `buffer`:
 // visit(first, buffer) for each block, `first` its first triangle's place in the store.

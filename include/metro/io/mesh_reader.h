@@ -94,6 +94,8 @@ public:
   // The faces (polygons) the header declares, or 0 where the format declares none (for the
   // scratch estimate: pipeline/disk_plan.h).
   virtual std::uint64_t declared_faces() const { return 0; }
+  // The vertices the header declares, or 0 where the format declares none (likewise).
+  virtual std::uint64_t declared_vertices() const { return 0; }
 
   // Progress through the file, in bytes.
   virtual std::uint64_t bytes_read() const = 0;

@@ -15,6 +15,7 @@ namespace metro {
 struct MeshEstimate {
   std::string path;
   std::uint64_t faces = 0;   // triangles: the header's face count, else from the file's size
+  std::uint64_t vertices = 0;  // the header's vertex count, else 3 a face (a soup's)
   bool from_size = false;    // no count in the header: faces estimated from the bytes
   bool float_coords = true;  // the header declares float coordinates (else double is assumed)
 };

@@ -1,0 +1,319 @@
+// The pivot's vertices welded in store order (vertex_stream.h).
+
+#include "compare/vertex_stream.h"
+
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "metro/ingest/ingest.h"
+
+namespace metro {
+namespace {
+
+// The centroid as the ingest computes it for the store's key (topology.h).
+Vec3 centroid(const StoredTriangle& t) { return (t.v[0] + t.v[1] + t.v[2]) / 3.0; }
+
+Vec3 reach_of(const StoredTriangle& t, const Vec3& c) {
+  Vec3 r{0, 0, 0};
+  for (int k = 0; k < 3; ++k)
+    for (int a = 0; a < 3; ++a) r[a] = std::max(r[a], std::fabs(c[a] - t.v[k][a]));
+  return r;
+}
+
+// Each face of `b`: its store key in `frame` and, with `reach`, its reach; on all threads.
+void keys_of(const std::vector<StoredTriangle>& b, const Box3& frame, std::vector<std::uint64_t>& keys,
+             std::vector<Vec3>* reach, std::vector<Vec3>* weights) {
+  keys.resize(b.size());
+  if (reach) reach->resize(b.size());
+  if (weights) weights->resize(3 * b.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, b.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t f = r.begin(); f < r.end(); ++f) {
+      const Vec3 c = centroid(b[f]);
+      keys[f] = morton_key(c, frame);
+      if (reach) (*reach)[f] = reach_of(b[f], c);
+      if (weights) corner_weights(b[f], &(*weights)[3 * f]);
+    }
+  });
+}
+
+constexpr std::size_t kFirstSlots = 1024;
+constexpr std::size_t kLeastOpen = 256;  // the window's size in the least budget
+
+}  // namespace
+
+void corner_weights(const StoredTriangle& t, Vec3 w[3]) {
+  const Vec3 u = cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
+  const double len = norm(u);
+  const Vec3 n = len > 0 ? u / len : Vec3{};
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 a = t.v[(k + 1) % 3] - t.v[k], b = t.v[(k + 2) % 3] - t.v[k];
+    w[k] = n * std::atan2(norm(cross(a, b)), dot(a, b));
+  }
+}
+
+VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempDir& tmp, const Control& ctl)
+    : store_(pivot), ctl_(ctl), frame_(*pivot.order_frame()) {
+  // A quarter for the spill's sort, a sixteenth for the Bloom filter, the rest the window.
+  cap_ = std::max<std::size_t>(memory / 16 * 11 / kBytesAVertex, kLeastOpen);
+  std::size_t bloom_words = 1024;
+  while (bloom_words * 2 * sizeof(std::uint64_t) <= memory / 16) bloom_words *= 2;
+  bloom_.assign(bloom_words, 0);
+  spill_ = std::make_unique<ExternalSorter<SpillRec>>(memory / 4, tmp, "vertex-spill");
+  // The longest faces, least first (a heap), and the reach of all the others.
+  struct Long {
+    double m;
+    Vec3 r;
+    Vec3 v[3];
+  };
+  const auto longer = [](const Long& a, const Long& b) { return a.m > b.m; };
+  const std::size_t most =
+      std::min<std::size_t>(std::clamp<std::size_t>(memory / 16384, 256, kLongFaces), pivot.size() / 16 + 1);
+  std::vector<Long> longest;
+  Vec3 r0{0, 0, 0};
+  std::uint64_t prev = 0;
+  std::vector<StoredTriangle> tris;
+  std::vector<std::uint64_t> keys;
+  std::vector<Vec3> reach;
+  for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& b) {
+    keys_of(b, frame_, keys, &reach, nullptr);
+    for (std::size_t f = 0; f < b.size(); ++f) {
+      if (keys[f] < prev) ordered_ = false;
+      prev = keys[f];
+      const Vec3& r = reach[f];
+      const Long l{std::max({r.x, r.y, r.z}), r, {b[f].v[0], b[f].v[1], b[f].v[2]}};
+      if (longest.size() < most) {
+        longest.push_back(l);
+        std::push_heap(longest.begin(), longest.end(), longer);
+      } else if (l.m > longest.front().m) {
+        r0 = max(r0, longest.front().r);
+        std::pop_heap(longest.begin(), longest.end(), longer);
+        longest.back() = l;
+        std::push_heap(longest.begin(), longest.end(), longer);
+      } else {
+        r0 = max(r0, r);
+      }
+    }
+    ctl_.update(first + b.size());
+    ctl_.check();
+  });
+  reach0_ = r0;
+  std::size_t n = kFirstSlots;
+  while (n < 6 * longest.size()) n *= 2;
+  marked_slots_.assign(n, 0);
+  for (const Long& l : longest)
+    for (const Vec3& v : l.v) {
+      const Vec3 q = v + Vec3{0.0, 0.0, 0.0};
+      const std::uint64_t h = position_hash(q);
+      if (Vec3* r = marked(q, h)) {
+        *r = max(*r, l.r);
+        continue;
+      }
+      std::size_t i = h & (n - 1);
+      while (marked_slots_[i]) i = (i + 1) & (n - 1);
+      marked_points_.push_back(q);
+      marked_reach_.push_back(l.r);
+      marked_slots_[i] = static_cast<std::uint32_t>(marked_points_.size());
+    }
+  slots_.assign(kFirstSlots, 0);
+}
+
+VertexStream::~VertexStream() = default;
+
+Vec3* VertexStream::marked(const Vec3& q, std::uint64_t h) {
+  const std::size_t mask = marked_slots_.size() - 1;
+  for (std::size_t i = h & mask; marked_slots_[i]; i = (i + 1) & mask) {
+    const Vec3& p = marked_points_[marked_slots_[i] - 1];
+    if (p.x == q.x && p.y == q.y && p.z == q.z) return &marked_reach_[marked_slots_[i] - 1];
+  }
+  return nullptr;
+}
+
+// key(u) for u >= q + R on each axis in real arithmetic: R a reach as computed (its face's
+// |c - v| rounded to nearest, at most 2^-52 relative below the real one), raised by 2^-40
+// and the sum by two ulps.
+std::uint64_t VertexStream::done_key(const Vec3& q, std::uint64_t h) {
+  const Vec3* m = marked(q, h);
+  const Vec3 r = m ? max(reach0_, *m) : reach0_;
+  Vec3 u;
+  for (int a = 0; a < 3; ++a) {
+    const double s = q[a] + r[a] * (1.0 + 0x1p-40);
+    u[a] = std::nextafter(std::nextafter(s, INFINITY), INFINITY);
+  }
+  return morton_key(u, frame_);
+}
+
+void VertexStream::read_block() {
+  const std::uint64_t n = std::min<std::uint64_t>(kStoreBlock, store_.size() - next_first_);
+  store_.read(next_first_, static_cast<std::size_t>(n), block_);
+  keys_of(block_, frame_, keys_, nullptr, &weights_);
+  next_first_ += n;
+  at_ = 0;
+  ctl_.update(store_.size() + next_first_);
+  ctl_.check();
+}
+
+bool VertexStream::maybe_spilled(std::uint64_t h) const {
+  const std::size_t mask = bloom_.size() * 64 - 1, a = h & mask, b = (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & mask;
+  return (bloom_[a >> 6] >> (a & 63) & 1) && (bloom_[b >> 6] >> (b & 63) & 1);
+}
+
+void VertexStream::spill(const Vec3& q, const Vec3& n, std::uint64_t seq) {
+  SpillRec r;
+  r.key = morton_key(q, frame_);
+  for (int a = 0; a < 3; ++a) r.p[a] = q[a], r.n[a] = n[a];
+  r.seq = seq;
+  spill_->push(r);
+  ++spilled_;
+}
+
+void VertexStream::add(const Vec3& q, const Vec3& w, std::uint64_t seq) {
+  const std::uint64_t h = position_hash(q);
+  std::size_t mask = slots_.size() - 1, i = h & mask;
+  for (; slots_[i]; i = (i + 1) & mask) {
+    Entry& e = pool_[slots_[i] - 1];
+    if (e.p.x == q.x && e.p.y == q.y && e.p.z == q.z) {
+      e.n = e.n + w;
+      e.seq = seq;
+      return;
+    }
+  }
+  // Not open: the rest of a spilled position (or, rarely, a Bloom filter's false positive,
+  // all of whose corners then go to the sort, the first one included), else a new vertex.
+  if (maybe_spilled(h)) {
+    spill(q, w, seq);
+    return;
+  }
+  if (open_ >= cap_) {
+    evict();
+    mask = slots_.size() - 1;
+    for (i = h & mask; slots_[i];) i = (i + 1) & mask;
+  }
+  std::uint32_t idx;
+  if (!free_.empty()) {
+    idx = free_.back();
+    free_.pop_back();
+  } else {
+    idx = static_cast<std::uint32_t>(pool_.size());
+    pool_.emplace_back();
+  }
+  pool_[idx] = {q, w, done_key(q, h), h, seq};
+  slots_[i] = idx + 1;
+  heap_.emplace_back(pool_[idx].done, idx);
+  std::push_heap(heap_.begin(), heap_.end(), std::greater<>());
+  peak_ = std::max(peak_, ++open_);
+  if (2 * open_ > slots_.size()) grow();
+}
+
+// The quarter of the open vertices with the latest keys of closing, to the spill.
+void VertexStream::evict() {
+  const std::size_t n = heap_.size() / 4 + 1;
+  std::nth_element(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n - 1), heap_.end(), std::greater<>());
+  // (heap_[0, n) now holds the n latest, ties broken by index: deterministic.)
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t e = heap_[k].second;
+    const Entry& x = pool_[e];
+    spill(x.p, x.n, x.seq);
+    const std::size_t mask = bloom_.size() * 64 - 1, a = x.hash & mask,
+                      b = (x.hash >> 32 | x.hash << 32) * 0x9E3779B97F4A7C15ull & mask;
+    bloom_[a >> 6] |= std::uint64_t(1) << (a & 63);
+    bloom_[b >> 6] |= std::uint64_t(1) << (b & 63);
+    erase(e);
+  }
+  heap_.erase(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n));
+  std::make_heap(heap_.begin(), heap_.end(), std::greater<>());
+}
+
+void VertexStream::grow() {
+  std::vector<std::uint32_t> old(2 * slots_.size(), 0);
+  old.swap(slots_);
+  const std::size_t mask = slots_.size() - 1;
+  for (std::uint32_t s : old)
+    if (s) {
+      std::size_t i = pool_[s - 1].hash & mask;
+      while (slots_[i]) i = (i + 1) & mask;
+      slots_[i] = s;
+    }
+}
+
+// Takes vertex e out of the table (linear probing's backward shift: each later entry of
+// the cluster moves into the hole unless its home lies cyclically in (hole, entry]).
+void VertexStream::erase(std::uint32_t e) {
+  const std::size_t mask = slots_.size() - 1;
+  std::size_t i = pool_[e].hash & mask;
+  while (slots_[i] != e + 1) i = (i + 1) & mask;
+  for (std::size_t j = i;;) {
+    j = (j + 1) & mask;
+    if (!slots_[j]) break;
+    const std::size_t k = pool_[slots_[j] - 1].hash & mask;
+    const bool stays = i <= j ? (i < k && k <= j) : (i < k || k <= j);
+    if (!stays) {
+      slots_[i] = slots_[j];
+      i = j;
+    }
+  }
+  slots_[i] = 0;
+  free_.push_back(e);
+  --open_;
+}
+
+void VertexStream::give(std::uint32_t e, std::vector<Vec3>& points, std::vector<Vec3>& normals) {
+  points.push_back(pool_[e].p);
+  normals.push_back(pool_[e].n);
+  erase(e);
+}
+
+// The spilled positions, each folded in store order: its records are consecutive in the
+// sort, the window's sum so far (if any) first.
+bool VertexStream::drain(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t goal) {
+  while (have_ && points.size() < goal) {
+    const SpillRec first = head_;
+    Vec3 n{first.n[0], first.n[1], first.n[2]};
+    while ((have_ = spill_->next(head_)) && head_.key == first.key && head_.p[0] == first.p[0] &&
+           head_.p[1] == first.p[1] && head_.p[2] == first.p[2])
+      n = n + Vec3{head_.n[0], head_.n[1], head_.n[2]};
+    points.push_back({first.p[0], first.p[1], first.p[2]});
+    normals.push_back(n);
+  }
+  return have_;
+}
+
+bool VertexStream::next(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t want) {
+  const std::size_t goal = points.size() + want;
+  if (draining_) return drain(points, normals, goal);
+  const auto pop = [&] {
+    std::pop_heap(heap_.begin(), heap_.end(), std::greater<>());
+    const std::uint32_t e = heap_.back().second;
+    heap_.pop_back();
+    give(e, points, normals);
+  };
+  while (points.size() < goal) {
+    if (at_ == block_.size()) {
+      if (next_first_ == store_.size()) {
+        while (!heap_.empty()) pop();
+        std::vector<Entry>().swap(pool_);
+        std::vector<std::uint32_t>().swap(slots_);
+        std::vector<std::uint32_t>().swap(free_);
+        std::vector<std::pair<std::uint64_t, std::uint32_t>>().swap(heap_);
+        std::vector<std::uint64_t>().swap(bloom_);
+        spill_->finish();
+        draining_ = true;
+        have_ = spill_->next(head_);
+        return drain(points, normals, goal);
+      }
+      read_block();
+    }
+    for (; at_ < block_.size() && points.size() < goal; ++at_) {
+      // Every face from here on has a key of at least keys_[at_].
+      while (!heap_.empty() && heap_.front().first < keys_[at_]) pop();
+      const std::uint64_t seq = 3 * (next_first_ - block_.size() + at_);
+      for (std::size_t k = 0; k < 3; ++k) add(block_[at_].v[k] + Vec3{0.0, 0.0, 0.0}, weights_[3 * at_ + k], seq + k);
+    }
+  }
+  return true;
+}
+
+}  // namespace metro
