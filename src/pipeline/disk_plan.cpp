@@ -41,7 +41,7 @@ double bytes_per_face(MeshFormat f) {
 // sides, packed structs, counted as if their runs did not compress): the ingest at its
 // peak, the faces' pass (stars 3 x 44, duplicates 12, the faces' spool 13 and the vertex
 // file, 24 a vertex, a vertex for two faces; the store's sort 48 or 84); the store (48 or
-// 84); the vertex pass's external sort (3 corners of 61); the bricks' sort and files (45
+// 84); the bricks' sort and files (45
 // or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
 // into the files). The vertex pass beyond its table streams the store: it spills the
 // vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
@@ -74,7 +74,8 @@ double side_bytes(const MeshEstimate& p, const MeshEstimate& r, const MemoryPlan
   double b = 0;
   const bool bricks = !index_fits_in_memory(r.faces, plan.index);
   const double vertices = std::min(static_cast<double>(p.vertices), 3 * fp);
-  if (!vertices_fit_in_memory(p.faces, vertex_pass_memory(plan, bricks))) b += (kVertexSpill + (bricks ? kVertexRecord : 0)) * vertices;
+  if (!vertices_fit_in_memory(p.faces, vertex_pass_memory(plan, bricks)))
+    b += (kVertexSpill + (bricks ? kVertexRecord : 0)) * vertices;
   if (bricks) b += brick_bytes(r) * fr;
   return b;
 }

@@ -31,7 +31,7 @@ struct SideResult {
   std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
   double vertices_seconds = 0;     // the vertex pass (0 when taken from a run file)
   std::string vertex_path;         // its way: "table", "stream", "sort" or "run file"
-  std::uint64_t vertex_window = 0;  // the stream's most open vertices at once
+  std::uint64_t vertex_window = 0;   // the stream's most open vertices at once
   std::uint64_t vertex_spilled = 0;  // and its records spilled to a sort
   std::optional<VerifyResult> verify;
   std::optional<SmallFaces> small_faces;  // the pivot's faces smaller than h^2
