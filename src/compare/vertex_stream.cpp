@@ -6,6 +6,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 
@@ -156,9 +157,15 @@ void VertexStream::read_block() {
   ctl_.check();
 }
 
+std::array<std::size_t, 2> VertexStream::bloom_bits(std::uint64_t h) const {
+  const std::size_t mask = bloom_.size() * 64 - 1;
+  return {h & mask, (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & mask};
+}
+
 bool VertexStream::maybe_spilled(std::uint64_t h) const {
-  const std::size_t mask = bloom_.size() * 64 - 1, a = h & mask, b = (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & mask;
-  return (bloom_[a >> 6] >> (a & 63) & 1) && (bloom_[b >> 6] >> (b & 63) & 1);
+  for (const std::size_t bit : bloom_bits(h))
+    if (!(bloom_[bit >> 6] >> (bit & 63) & 1)) return false;
+  return true;
 }
 
 void VertexStream::spill(const Vec3& q, const Vec3& n, std::uint64_t seq) {
@@ -217,10 +224,7 @@ void VertexStream::evict() {
     const std::uint32_t e = heap_[k].second;
     const Entry& x = pool_[e];
     spill(x.p, x.n, x.seq);
-    const std::size_t mask = bloom_.size() * 64 - 1, a = x.hash & mask,
-                      b = (x.hash >> 32 | x.hash << 32) * 0x9E3779B97F4A7C15ull & mask;
-    bloom_[a >> 6] |= std::uint64_t(1) << (a & 63);
-    bloom_[b >> 6] |= std::uint64_t(1) << (b & 63);
+    for (const std::size_t bit : bloom_bits(x.hash)) bloom_[bit >> 6] |= std::uint64_t(1) << (bit & 63);
     erase(e);
   }
   heap_.erase(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n));

@@ -20,6 +20,7 @@
 // contributions in store order, however it was split, as the table and the corners' sort
 // sum it: the same bits.
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -106,6 +107,7 @@ private:
   std::uint64_t done_key(const Vec3& q, std::uint64_t h);
   Vec3* marked(const Vec3& q, std::uint64_t h);
   void grow();
+  std::array<std::size_t, 2> bloom_bits(std::uint64_t h) const;  // a position's two bits
   bool maybe_spilled(std::uint64_t h) const;
 
   const TriangleStore& store_;
