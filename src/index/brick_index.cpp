@@ -18,6 +18,8 @@
 #include <optional>
 #include <unordered_map>
 
+#include <oneapi/tbb/collaborative_call_once.h>
+
 #include "index/engine_state.h"
 #include "index/group_query.h"
 #include "metro/core/error.h"
@@ -389,18 +391,20 @@ private:
     }
     flush();
     w.close();
-    record_bytes_ = sizeof(BrickRec<T>);
-    load_ = [this](const BrickInfo& info, std::vector<StoredTriangle>& out) {
-      RecordFile<BrickRec<T>> f(path_);
-      std::vector<BrickRec<T>> buf(static_cast<std::size_t>(info.count));
-      f.read(info.offset, buf.size(), buf.data());
-      out.resize(buf.size());
-      for (std::size_t i = 0; i < buf.size(); ++i) {
-        out[i].face = buf[i].face;
-        for (int k = 0; k < 3; ++k)
-          out[i].v[k] = {static_cast<double>(buf[i].p[3 * k]), static_cast<double>(buf[i].p[3 * k + 1]),
-                         static_cast<double>(buf[i].p[3 * k + 2])};
-      }
+    // A brick's faces, a block at a time, read by the grid's build from the file.
+    auto file = std::make_shared<RecordFile<BrickRec<T>>>(path_);
+    source_ = [file](const BrickInfo& info) -> FaceGrid::TriangleSource {
+      return [file, offset = info.offset](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
+        UninitVector<BrickRec<T>> buf(count);
+        file->read(offset + first, count, buf.data());
+        out.resize(count);
+        for (std::size_t i = 0; i < count; ++i) {
+          out[i].face = buf[i].face;
+          for (int k = 0; k < 3; ++k)
+            out[i].v[k] = {static_cast<double>(buf[i].p[3 * k]), static_cast<double>(buf[i].p[3 * k + 1]),
+                           static_cast<double>(buf[i].p[3 * k + 2])};
+        }
+      };
     };
   }
 
@@ -487,6 +491,7 @@ private:
 
   // The LRU cache.
   std::shared_ptr<Brick> get(std::uint32_t id) const {
+    std::shared_ptr<Loading> loading;
     {
       std::lock_guard<std::mutex> l(m_);
       auto it = cache_.find(id);
@@ -494,25 +499,43 @@ private:
         lru_.splice(lru_.begin(), lru_, it->second.second);
         return it->second.first;
       }
+      auto& slot = loading_[id];
+      if (!slot) slot = std::make_shared<Loading>();
+      loading = slot;
     }
+    // One build of a brick however many threads want it at once: the others join its
+    // parallel work rather than build it again (the threads of a side walk the bricks in
+    // the same order, and with two of them a quarter of the loads were such twins).
+    tbb::collaborative_call_once(loading->once, [&] { loading->brick = load(id); });
     {
-      // Room first: the brick is built beside the cache, not on top of a full one (the
-      // vertex pass of a 40M-face scan's side under 128M peaked there, 161 MB).
+      std::lock_guard<std::mutex> l(m_);
+      auto it = loading_.find(id);
+      if (it != loading_.end() && it->second == loading) loading_.erase(it);
+    }
+    return loading->brick;
+  }
+
+  // Reads brick `id` and builds its grid into the cache.
+  std::shared_ptr<Brick> load(std::uint32_t id) const {
+    // Room first: the brick is built beside the cache, not on top of a full one (the
+    // vertex pass of a 40M-face scan's side under 128M peaked there, 161 MB). The first
+    // brick evicted that no query holds lends its arrays (room made either way).
+    FaceGrid::Storage reuse;
+    {
       std::lock_guard<std::mutex> l(m_);
       const double expect = static_cast<double>(bricks_[id].count) * kBrickBytesPerFace;
-      while (!lru_.empty() && static_cast<double>(used_) + expect > static_cast<double>(cache_bytes_)) evict_oldest();
+      while (!lru_.empty() &&
+             static_cast<double>(used_) + std::max(expect, static_cast<double>(reuse.bytes())) > static_cast<double>(cache_bytes_))
+        evict_oldest(&reuse, bricks_[id].count);
     }
-    std::vector<StoredTriangle> tris;
-    load_(bricks_[id], tris);
     auto b = std::make_shared<Brick>();
-    b->grid = std::make_unique<FaceGrid>(tris, origin_, cell_, bricks_[id].grown);
+    b->grid = std::make_unique<FaceGrid>(static_cast<std::size_t>(bricks_[id].count), source_(bricks_[id]), origin_, cell_,
+                                         bricks_[id].grown, std::move(reuse));
     b->bytes = b->grid->memory_bytes();
     b->serial = ++serial_;
     bool trim = false;
     {
       std::lock_guard<std::mutex> l(m_);
-      auto it = cache_.find(id);
-      if (it != cache_.end()) return it->second.first;  // another thread was faster
       lru_.push_front(id);
       cache_[id] = {b, lru_.begin()};
       used_ += b->bytes;
@@ -532,14 +555,27 @@ private:
   }
 
   // The least recently used brick out of the cache (m_ held; a query that pins it keeps
-  // it until the query lets it go).
-  void evict_oldest() const {
+  // it until the query lets it go). Its arrays go to `into` if that is empty, no query
+  // holds the brick (none can pin it again once it has left the cache) and they hold a
+  // brick of `faces` with at most half as much again to spare.
+  void evict_oldest(FaceGrid::Storage* into = nullptr, std::uint64_t faces = 0) const {
     const std::uint32_t old = lru_.back();
     lru_.pop_back();
-    used_ -= cache_[old].first->bytes;
-    evicted_ += cache_[old].first->bytes;
+    auto& b = cache_[old].first;
+    used_ -= b->bytes;
+    if (into && into->tris.capacity() == 0 && b.use_count() == 1 && b->grid->capacity() >= faces &&
+        static_cast<double>(b->grid->capacity()) <= 1.5 * static_cast<double>(faces))
+      *into = b->grid->take_storage();
+    else
+      evicted_ += b->bytes;
     cache_.erase(old);
   }
+
+  // A brick being loaded, and the threads that want it.
+  struct Loading {
+    tbb::collaborative_once_flag once;
+    std::shared_ptr<Brick> brick;
+  };
 
   std::size_t cache_bytes_;
   bool float_;
@@ -550,17 +586,17 @@ private:
   std::int64_t extent_[3] = {1, 1, 1};  // of the brick lattice
   int k_ = 8;
   std::string path_;
-  std::size_t record_bytes_ = 0;
   std::vector<BrickInfo> bricks_;
   std::unordered_map<std::uint64_t, std::uint32_t> index_;
-  std::function<void(const BrickInfo&, std::vector<StoredTriangle>&)> load_;
+  std::function<FaceGrid::TriangleSource(const BrickInfo&)> source_;
   mutable std::mutex m_;
   mutable std::list<std::uint32_t> lru_;
   mutable std::unordered_map<std::uint32_t, std::pair<std::shared_ptr<Brick>, std::list<std::uint32_t>::iterator>> cache_;
   mutable std::size_t used_ = 0;
   mutable std::atomic<std::uint64_t> serial_{0};
   mutable std::uint64_t loads_ = 0;
-  mutable std::size_t evicted_ = 0;  // bytes evicted since the last trim
+  mutable std::size_t evicted_ = 0;
+  mutable std::unordered_map<std::uint32_t, std::shared_ptr<Loading>> loading_;  // bytes evicted since the last trim
 };
 
 }  // namespace

@@ -8,7 +8,6 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/ValueAccessor.h>
 #include <oneapi/tbb/parallel_for.h>
-#include <oneapi/tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
@@ -136,8 +135,8 @@ struct CellRef {
 };
 
 // Stable LSD radix sort by key (the keys' `bits` low bits), 11 bits a pass.
-void radix_sort(std::vector<CellRef>& v, int bits) {
-  std::vector<CellRef> tmp(v.size());
+void radix_sort(UninitVector<CellRef>& v, UninitVector<CellRef>& tmp, int bits) {
+  tmp.resize(v.size());
   constexpr int kDigit = 11;
   for (int shift = 0; shift < bits; shift += kDigit) {
     std::vector<std::size_t> count((1u << kDigit) + 1, 0);
@@ -159,8 +158,29 @@ FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, do
           },
           origin, cell, region) {}
 
-FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region)
-    : origin_(origin), cell_(cell), inv_cell_(1.0 / cell), impl_(std::make_unique<Impl>()) {
+FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region,
+                   Storage reuse)
+    : tris_(std::move(reuse.tris)),
+      ids_(std::move(reuse.ids)),
+      refs_(std::move(reuse.refs)),
+      cell_begin_(std::move(reuse.cell_begin)),
+      origin_(origin),
+      cell_(cell),
+      inv_cell_(1.0 / cell),
+      impl_(std::make_unique<Impl>()) {
+  // Arrays recycled for another grid later are given room to spare (a brick's faces vary
+  // by a few per cent around its target), so that most loads fit the arrays they get.
+  tris_.clear();
+  ids_.clear();
+  refs_.clear();
+  cell_begin_.clear();
+  if (tris_.capacity() < n) {
+    const std::size_t room = region.empty() ? n : n + n / 8;
+    tris_ = UninitVector<GridTriangle>();
+    ids_ = UninitVector<std::uint32_t>();
+    tris_.reserve(room);
+    ids_.reserve(room);
+  }
   tris_.resize(n);
   ids_.resize(n);
   // Cell range of the region (cells whose box lies in the region's cell range).
@@ -175,8 +195,10 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
   const double eps = kCellSlack * cell_;  // closed cells, a little larger: a face on a cell's border is in both
   const Vec3 half{0.5 * cell_ + eps, 0.5 * cell_ + eps, 0.5 * cell_ + eps};
   // Blocks of triangles, each prepared and cut into cell references on its own (in
-  // parallel; the caller may hold no lock a stolen task would need, hence the isolation),
-  // then joined in block order: the same references in the same order for any threads.
+  // parallel), then joined in block order: the same references in the same order for any
+  // threads. Not isolated here: a caller that must not run other tasks meanwhile isolates
+  // the build itself (a brick's, in the collaborative call that the threads wanting the
+  // brick join: they take these blocks, which an isolation of its own would keep from them).
   constexpr std::size_t kBlock = 8192;
   const std::size_t nblocks = (n + kBlock - 1) / kBlock;
   struct BlockRefs {
@@ -186,42 +208,40 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
     int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
   };
   std::vector<BlockRefs> blocks(nblocks);
-  tbb::this_task_arena::isolate([&] {
-    tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
-      BlockRefs& out = blocks[bi];
-      const std::size_t i0 = bi * kBlock, i1 = std::min(n, i0 + kBlock);
-      std::vector<StoredTriangle> triangles;
-      source(i0, i1 - i0, triangles);
-      for (std::size_t i = i0; i < i1; ++i) {
-        const StoredTriangle& st = triangles[i - i0];
-        tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
-        ids_[i] = st.face;
-        const GridTriangle& t = tris_[i];
-        for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
-        int lo[3], hi[3];
-        for (int k = 0; k < 3; ++k) {
-          double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
-          lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
-          hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
-        }
-        if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
-        for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
-        auto add = [&](int x, int y, int z) {
-          out.cells.insert(out.cells.end(), {x, y, z});
-          out.local.push_back(static_cast<std::uint32_t>(i));
-        };
-        if (lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2]) {
-          add(lo[0], lo[1], lo[2]);
-          continue;
-        }
-        const CellOverlap overlaps(t.a, t.b, t.c, half);
-        for (int z = lo[2]; z <= hi[2]; ++z)
-          for (int y = lo[1]; y <= hi[1]; ++y)
-            for (int x = lo[0]; x <= hi[0]; ++x)
-              if (overlaps({origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_}))
-                add(x, y, z);
+  tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
+    BlockRefs& out = blocks[bi];
+    const std::size_t i0 = bi * kBlock, i1 = std::min(n, i0 + kBlock);
+    std::vector<StoredTriangle> triangles;
+    source(i0, i1 - i0, triangles);
+    for (std::size_t i = i0; i < i1; ++i) {
+      const StoredTriangle& st = triangles[i - i0];
+      tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
+      ids_[i] = st.face;
+      const GridTriangle& t = tris_[i];
+      for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+      int lo[3], hi[3];
+      for (int k = 0; k < 3; ++k) {
+        double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
+        lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
+        hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
       }
-    });
+      if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+      for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
+      auto add = [&](int x, int y, int z) {
+        out.cells.insert(out.cells.end(), {x, y, z});
+        out.local.push_back(static_cast<std::uint32_t>(i));
+      };
+      if (lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2]) {
+        add(lo[0], lo[1], lo[2]);
+        continue;
+      }
+      const CellOverlap overlaps(t.a, t.b, t.c, half);
+      for (int z = lo[2]; z <= hi[2]; ++z)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+          for (int x = lo[0]; x <= hi[0]; ++x)
+            if (overlaps({origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_}))
+              add(x, y, z);
+    }
   });
   scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
   int glo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
@@ -232,7 +252,7 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
     total += b.local.size();
   }
   // Sorted by cell (Morton order), faces in increasing local index within a cell.
-  std::vector<CellRef> refs;
+  UninitVector<CellRef> refs, sort_tmp;
   refs.reserve(total);
   std::int64_t span = 1;
   for (const BlockRefs& b : blocks)
@@ -249,8 +269,11 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
   while ((std::int64_t(1) << bits) < span) ++bits;
   // cell_size_for() keeps a mesh within 2^20 cells an axis.
   if (bits > 21) throw InternalError("FaceGrid: more than 2^21 cells along an axis");
-  radix_sort(refs, 3 * bits);
-  refs_.reserve(refs.size());
+  radix_sort(refs, sort_tmp, 3 * bits);
+  if (refs_.capacity() < refs.size()) {
+    refs_ = UninitVector<std::uint32_t>();
+    refs_.reserve(region.empty() ? refs.size() : refs.size() + refs.size() / 8);
+  }
   openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
   for (std::size_t i = 0; i < refs.size();) {
     const std::uint64_t key = refs[i].key;
@@ -264,6 +287,20 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
 }
 
 FaceGrid::~FaceGrid() = default;
+
+FaceGrid::Storage FaceGrid::take_storage() {
+  Storage s;
+  s.tris = std::move(tris_);
+  s.ids = std::move(ids_);
+  s.refs = std::move(refs_);
+  s.cell_begin = std::move(cell_begin_);
+  tris_.clear();
+  ids_.clear();
+  refs_.clear();
+  cell_begin_.clear();
+  impl_->tree.clear();
+  return s;
+}
 
 FaceGrid::ScratchPtr FaceGrid::make_scratch() const { return ScratchPtr(new Scratch(*this)); }
 void FaceGrid::ScratchDeleter::operator()(Scratch* s) const { delete s; }

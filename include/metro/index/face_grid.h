@@ -26,6 +26,8 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "metro/ingest/ingest.h"
@@ -35,6 +37,30 @@
 namespace metro {
 
 using GridTriangle = PreparedTriangle;
+
+// An allocator whose default construction leaves the memory as it is: arrays of
+// trivially copyable elements that a build writes in full anyway are not first zeroed
+// (a brick's 150 bytes a face, rebuilt at every load of the brick).
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() noexcept = default;
+  template <class U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U*) noexcept {
+    static_assert(std::is_trivially_copyable<U>::value, "left uninitialised");
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+template <class T>
+using UninitVector = std::vector<T, UninitAllocator<T>>;
 
 struct NearestHit {
   std::uint32_t part = 0;  // which grid of an index (a brick), 0 in memory
@@ -56,7 +82,20 @@ public:
   // The same from `n` triangles that `source` gives a block at a time (from several
   // threads at once): a store is indexed without a copy of the whole of it.
   using TriangleSource = std::function<void(std::size_t first, std::size_t count, std::vector<StoredTriangle>& out)>;
-  FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region = Box3());
+  // A grid's arrays, kept to build the next grid in: memory a process touched before is
+  // not zeroed again by the kernel (a brick index loads bricks again and again; on a
+  // virtual machine the first touch of a page costs more than the build's own work).
+  struct Storage {
+    UninitVector<GridTriangle> tris;
+    UninitVector<std::uint32_t> ids, refs, cell_begin;
+    std::size_t bytes() const {
+      return tris.capacity() * sizeof(GridTriangle) + (ids.capacity() + refs.capacity() + cell_begin.capacity()) * 4;
+    }
+  };
+  FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region = Box3(),
+           Storage reuse = Storage());
+  // The arrays, for another grid (this one is then empty).
+  Storage take_storage();
   ~FaceGrid();
   FaceGrid(const FaceGrid&) = delete;
   FaceGrid& operator=(const FaceGrid&) = delete;
@@ -97,6 +136,7 @@ public:
   Vec3 pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& scratch) const;
 
   std::size_t triangles() const { return tris_.size(); }
+  std::size_t capacity() const { return tris_.capacity(); }  // the triangles its arrays hold
   const GridTriangle& triangle(std::uint32_t local) const { return tris_[local]; }
   std::uint32_t face_id(std::uint32_t local) const { return ids_[local]; }
   std::size_t cells() const { return cell_begin_.empty() ? 0 : cell_begin_.size() - 1; }
@@ -124,10 +164,10 @@ private:
   // Calls f(t) for each triangle t of `cell` not yet seen by the scratch's current query.
   template <class F>
   void for_new_faces(std::uint32_t cell, Scratch& s, F&& f) const;
-  std::vector<GridTriangle> tris_;
-  std::vector<std::uint32_t> ids_;
-  std::vector<std::uint32_t> refs_;        // local triangle indices, cell by cell
-  std::vector<std::uint32_t> cell_begin_;  // cell k's faces: refs_[begin[k], begin[k+1])
+  UninitVector<GridTriangle> tris_;
+  UninitVector<std::uint32_t> ids_;
+  UninitVector<std::uint32_t> refs_;        // local triangle indices, cell by cell
+  UninitVector<std::uint32_t> cell_begin_;  // cell k's faces: refs_[begin[k], begin[k+1])
   Vec3 origin_;
   double scale_ = 0;  // largest coordinate magnitude: the scale of rounding errors
   double cell_;
