@@ -25,3 +25,7 @@ endif()
 add_executable(page_touch page_touch.cpp)
 target_compile_options(page_touch PRIVATE ${METRO_WARNINGS})
 set_target_properties(page_touch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+add_executable(grid_build grid_build.cpp)
+target_link_libraries(grid_build PRIVATE metro_core TBB::tbb)
+set_target_properties(grid_build PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -220,10 +220,13 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
       const GridTriangle& t = tris_[i];
       for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
       int lo[3], hi[3];
+      bool clamped = false;
       for (int k = 0; k < 3; ++k) {
         double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
-        lo[k] = std::max(cell_of(mn, origin_[k], inv_cell_), rlo[k]);
-        hi[k] = std::min(cell_of(mx, origin_[k], inv_cell_), rhi[k]);
+        const int l = cell_of(mn, origin_[k], inv_cell_), h = cell_of(mx, origin_[k], inv_cell_);
+        lo[k] = std::max(l, rlo[k]);
+        hi[k] = std::min(h, rhi[k]);
+        clamped = clamped || lo[k] != l || hi[k] != h;
       }
       if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
       for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
@@ -231,8 +234,18 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
         out.cells.insert(out.cells.end(), {x, y, z});
         out.local.push_back(static_cast<std::uint32_t>(i));
       };
-      if (lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2]) {
+      const int spans = (hi[0] - lo[0]) + (hi[1] - lo[1]) + (hi[2] - lo[2]);
+      if (spans == 0) {
         add(lo[0], lo[1], lo[2]);
+        continue;
+      }
+      // Two cells along one axis and one along the others (about half the faces of a
+      // scan): the corner with the least coordinate on that axis lies in the first cell
+      // (grown by eps), the one with the greatest in the second, so the triangle meets
+      // both and needs no overlap test. Not when the region cut the range.
+      if (spans == 1 && !clamped) {
+        add(lo[0], lo[1], lo[2]);
+        add(hi[0], hi[1], hi[2]);
         continue;
       }
       const CellOverlap overlaps(t.a, t.b, t.c, half);
