@@ -3,6 +3,7 @@
 // and count, bit for bit, whichever way, with one grid or with bricks.
 
 #include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
 
 #include <filesystem>
 #include <random>
@@ -28,9 +29,15 @@ VertexPassResult expect_three_ways_alike(const IngestResult& pivot, const Neares
   const VertexPassResult table = by(VertexPath::table, std::size_t(1) << 30);
   const VertexPassResult stream = by(VertexPath::stream, stream_memory);
   const VertexPassResult sort = by(VertexPath::sort, 0);
+  // The stream in one part and in three (its parts follow the threads metro may use).
+  const auto in_parts = [&](std::size_t threads) {
+    tbb::global_control g(tbb::global_control::max_allowed_parallelism, threads);
+    return by(VertexPath::stream, stream_memory);
+  };
+  const VertexPassResult one = in_parts(1), three = in_parts(3);
   EXPECT_EQ(table.path, VertexPath::table);
   EXPECT_EQ(sort.path, VertexPath::sort);
-  for (const VertexPassResult* r : {&stream, &sort}) {
+  for (const VertexPassResult* r : {&stream, &sort, &one, &three}) {
     EXPECT_EQ(r->maxima.evaluated, table.maxima.evaluated);
     for (int k = 0; k < 3; ++k) EXPECT_EQ(r->maxima.max[k], table.maxima.max[k]) << k;
   }

@@ -3,6 +3,7 @@
 #include "compare/vertex_stream.h"
 
 #include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
@@ -56,14 +57,84 @@ void corner_weights(const StoredTriangle& t, Vec3 w[3]) {
   }
 }
 
-VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempDir& tmp, const Control& ctl)
+// One part's window, Bloom filter and spill: the positions whose hash falls to it.
+class VertexStream::Part {
+public:
+  Part(const VertexStream& vs, std::size_t cap, std::size_t bloom_bytes, std::size_t spill_memory, TempDir& tmp)
+      : vs_(vs), cap_(cap) {
+    std::size_t words = 128;
+    while (words * 2 * sizeof(std::uint64_t) <= bloom_bytes) words *= 2;
+    bloom_.assign(words, 0);
+    spill_ = std::make_unique<ExternalSorter<SpillRec>>(spill_memory, tmp, "vertex-spill");
+    slots_.assign(kFirstSlots, 0);
+  }
+  // Its corners of the block's `n` faces, the first of which is face `first` of the store.
+  void weld(std::size_t n, std::uint64_t first, std::size_t self, std::size_t parts);
+  // Every face welded: the open vertices given out, the spill's drain begun.
+  void end();
+  // Gives out up to `want` spilled positions; false once all are.
+  bool drain(std::size_t want);
+  std::vector<Vec3> out_p, out_n;  // vertices given out, not yet taken
+  std::size_t peak = 0;
+  std::uint64_t spilled = 0;
+
+private:
+  struct Entry {
+    Vec3 p, n;
+    std::uint64_t done;  // the key beyond which no face holds p
+    std::uint64_t hash;
+    std::uint64_t seq;  // its last corner: 3 x the face's place + the corner
+  };
+  // A spilled record (packed; through memcpy only): an evicted vertex's sum so far, or
+  // one corner of a spilled position; by position, then store order.
+#pragma pack(push, 1)
+  struct SpillRec {
+    std::uint64_t key;  // morton_key of p in the frame
+    double p[3];
+    double n[3];
+    std::uint64_t seq;
+    bool operator<(const SpillRec& o) const {
+      if (key != o.key) return key < o.key;
+      for (int a = 0; a < 3; ++a)
+        if (p[a] != o.p[a]) return p[a] < o.p[a];
+      return seq < o.seq;
+    }
+  };
+#pragma pack(pop)
+  void add(const Vec3& q, const Vec3& w, std::uint64_t seq, std::uint64_t h);
+  void spill(const Vec3& q, const Vec3& n, std::uint64_t seq);
+  void evict();
+  void erase(std::uint32_t e);
+  void give(std::uint32_t e);
+  void pop();
+  void grow();
+  std::array<std::size_t, 2> bloom_bits(std::uint64_t h) const;  // a position's two bits
+  bool maybe_spilled(std::uint64_t h) const;
+
+  const VertexStream& vs_;
+  std::size_t cap_;  // the most open vertices
+  std::vector<Entry> pool_;
+  std::vector<std::uint32_t> free_;
+  std::vector<std::uint32_t> slots_;  // open vertices by position: pool index + 1, 0 empty
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> heap_;  // (done, pool index), least first
+  std::size_t open_ = 0;
+  std::vector<std::uint64_t> bloom_;
+  std::unique_ptr<ExternalSorter<SpillRec>> spill_;
+  bool have_ = false;
+  SpillRec head_;  // the sort's next record while draining
+};
+
+VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempDir& tmp, const Control& ctl,
+                           std::size_t parts)
     : store_(pivot), ctl_(ctl), frame_(*pivot.order_frame()) {
-  // A quarter for the spill's sort, a sixteenth for the Bloom filter, the rest the window.
-  cap_ = std::max<std::size_t>(memory / 16 * 11 / kBytesAVertex, kLeastOpen);
-  std::size_t bloom_words = 1024;
-  while (bloom_words * 2 * sizeof(std::uint64_t) <= memory / 16) bloom_words *= 2;
-  bloom_.assign(bloom_words, 0);
-  spill_ = std::make_unique<ExternalSorter<SpillRec>>(memory / 4, tmp, "vertex-spill");
+  if (parts == 0)
+    parts = std::clamp<std::size_t>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism), 1, 8);
+  // A quarter for the spill's sort, a sixteenth for the Bloom filter, the rest the window;
+  // each shared among the parts.
+  const std::size_t cap = std::max<std::size_t>(memory / 16 * 11 / kBytesAVertex, kLeastOpen);
+  for (std::size_t k = 0; k < parts; ++k)
+    parts_.push_back(std::make_unique<Part>(*this, std::max<std::size_t>(cap / parts, 1), memory / 16 / parts,
+                                            memory / 4 / parts, tmp));
   // The longest faces, least first (a heap), and the reach of all the others.
   struct Long {
     double m;
@@ -109,8 +180,8 @@ VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempD
     for (const Vec3& v : l.v) {
       const Vec3 q = v + Vec3{0.0, 0.0, 0.0};
       const std::uint64_t h = position_hash(q);
-      if (Vec3* r = marked(q, h)) {
-        *r = max(*r, l.r);
+      if (const Vec3* r = marked(q, h)) {
+        marked_reach_[static_cast<std::size_t>(r - marked_reach_.data())] = max(*r, l.r);
         continue;
       }
       std::size_t i = h & (n - 1);
@@ -119,12 +190,11 @@ VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempD
       marked_reach_.push_back(l.r);
       marked_slots_[i] = static_cast<std::uint32_t>(marked_points_.size());
     }
-  slots_.assign(kFirstSlots, 0);
 }
 
 VertexStream::~VertexStream() = default;
 
-Vec3* VertexStream::marked(const Vec3& q, std::uint64_t h) {
+const Vec3* VertexStream::marked(const Vec3& q, std::uint64_t h) const {
   const std::size_t mask = marked_slots_.size() - 1;
   for (std::size_t i = h & mask; marked_slots_[i]; i = (i + 1) & mask) {
     const Vec3& p = marked_points_[marked_slots_[i] - 1];
@@ -136,7 +206,7 @@ Vec3* VertexStream::marked(const Vec3& q, std::uint64_t h) {
 // key(u) for u >= q + R on each axis in real arithmetic: R a reach as computed (its face's
 // |c - v| rounded to nearest, at most 2^-52 relative below the real one), raised by 2^-40
 // and the sum by two ulps.
-std::uint64_t VertexStream::done_key(const Vec3& q, std::uint64_t h) {
+std::uint64_t VertexStream::done_key(const Vec3& q, std::uint64_t h) const {
   const Vec3* m = marked(q, h);
   const Vec3 r = m ? max(reach0_, *m) : reach0_;
   Vec3 u;
@@ -151,34 +221,42 @@ void VertexStream::read_block() {
   const std::uint64_t n = std::min<std::uint64_t>(kStoreBlock, store_.size() - next_first_);
   store_.read(next_first_, static_cast<std::size_t>(n), block_);
   keys_of(block_, frame_, keys_, nullptr, &weights_);
+  corners_.resize(3 * block_.size());
+  hashes_.resize(3 * block_.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block_.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t f = r.begin(); f < r.end(); ++f)
+      for (std::size_t k = 0; k < 3; ++k) {
+        const Vec3 q = block_[f].v[k] + Vec3{0.0, 0.0, 0.0};
+        corners_[3 * f + k] = q;
+        hashes_[3 * f + k] = position_hash(q);
+      }
+  });
   next_first_ += n;
-  at_ = 0;
   ctl_.update(store_.size() + next_first_);
   ctl_.check();
 }
 
-std::array<std::size_t, 2> VertexStream::bloom_bits(std::uint64_t h) const {
+std::array<std::size_t, 2> VertexStream::Part::bloom_bits(std::uint64_t h) const {
   const std::size_t mask = bloom_.size() * 64 - 1;
   return {h & mask, (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & mask};
 }
 
-bool VertexStream::maybe_spilled(std::uint64_t h) const {
+bool VertexStream::Part::maybe_spilled(std::uint64_t h) const {
   for (const std::size_t bit : bloom_bits(h))
     if (!(bloom_[bit >> 6] >> (bit & 63) & 1)) return false;
   return true;
 }
 
-void VertexStream::spill(const Vec3& q, const Vec3& n, std::uint64_t seq) {
+void VertexStream::Part::spill(const Vec3& q, const Vec3& n, std::uint64_t seq) {
   SpillRec r;
-  r.key = morton_key(q, frame_);
+  r.key = morton_key(q, vs_.frame_);
   for (int a = 0; a < 3; ++a) r.p[a] = q[a], r.n[a] = n[a];
   r.seq = seq;
   spill_->push(r);
-  ++spilled_;
+  ++spilled;
 }
 
-void VertexStream::add(const Vec3& q, const Vec3& w, std::uint64_t seq) {
-  const std::uint64_t h = position_hash(q);
+void VertexStream::Part::add(const Vec3& q, const Vec3& w, std::uint64_t seq, std::uint64_t h) {
   std::size_t mask = slots_.size() - 1, i = h & mask;
   for (; slots_[i]; i = (i + 1) & mask) {
     Entry& e = pool_[slots_[i] - 1];
@@ -207,16 +285,16 @@ void VertexStream::add(const Vec3& q, const Vec3& w, std::uint64_t seq) {
     idx = static_cast<std::uint32_t>(pool_.size());
     pool_.emplace_back();
   }
-  pool_[idx] = {q, w, done_key(q, h), h, seq};
+  pool_[idx] = {q, w, vs_.done_key(q, h), h, seq};
   slots_[i] = idx + 1;
   heap_.emplace_back(pool_[idx].done, idx);
   std::push_heap(heap_.begin(), heap_.end(), std::greater<>());
-  peak_ = std::max(peak_, ++open_);
+  peak = std::max(peak, ++open_);
   if (2 * open_ > slots_.size()) grow();
 }
 
 // The quarter of the open vertices with the latest keys of closing, to the spill.
-void VertexStream::evict() {
+void VertexStream::Part::evict() {
   const std::size_t n = heap_.size() / 4 + 1;
   std::nth_element(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n - 1), heap_.end(), std::greater<>());
   // (heap_[0, n) now holds the n latest, ties broken by index: deterministic.)
@@ -231,7 +309,7 @@ void VertexStream::evict() {
   std::make_heap(heap_.begin(), heap_.end(), std::greater<>());
 }
 
-void VertexStream::grow() {
+void VertexStream::Part::grow() {
   std::vector<std::uint32_t> old(2 * slots_.size(), 0);
   old.swap(slots_);
   const std::size_t mask = slots_.size() - 1;
@@ -245,7 +323,7 @@ void VertexStream::grow() {
 
 // Takes vertex e out of the table (linear probing's backward shift: each later entry of
 // the cluster moves into the hole unless its home lies cyclically in (hole, entry]).
-void VertexStream::erase(std::uint32_t e) {
+void VertexStream::Part::erase(std::uint32_t e) {
   const std::size_t mask = slots_.size() - 1;
   std::size_t i = pool_[e].hash & mask;
   while (slots_[i] != e + 1) i = (i + 1) & mask;
@@ -264,60 +342,104 @@ void VertexStream::erase(std::uint32_t e) {
   --open_;
 }
 
-void VertexStream::give(std::uint32_t e, std::vector<Vec3>& points, std::vector<Vec3>& normals) {
-  points.push_back(pool_[e].p);
-  normals.push_back(pool_[e].n);
+void VertexStream::Part::give(std::uint32_t e) {
+  out_p.push_back(pool_[e].p);
+  out_n.push_back(pool_[e].n);
   erase(e);
+}
+
+void VertexStream::Part::pop() {
+  std::pop_heap(heap_.begin(), heap_.end(), std::greater<>());
+  const std::uint32_t e = heap_.back().second;
+  heap_.pop_back();
+  give(e);
+}
+
+void VertexStream::Part::weld(std::size_t n, std::uint64_t first, std::size_t self, std::size_t parts) {
+  for (std::size_t f = 0; f < n; ++f) {
+    // Every face from here on has a key of at least this one's.
+    while (!heap_.empty() && heap_.front().first < vs_.keys_[f]) pop();
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::size_t c = 3 * f + k;
+      const std::uint64_t h = vs_.hashes_[c];
+      if (parts > 1 && ((h >> 32) * parts >> 32) != self) continue;
+      add(vs_.corners_[c], vs_.weights_[c], 3 * (first + f) + k, h);
+    }
+  }
+}
+
+void VertexStream::Part::end() {
+  while (!heap_.empty()) pop();
+  std::vector<Entry>().swap(pool_);
+  std::vector<std::uint32_t>().swap(slots_);
+  std::vector<std::uint32_t>().swap(free_);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>>().swap(heap_);
+  std::vector<std::uint64_t>().swap(bloom_);
+  spill_->finish();
+  have_ = spill_->next(head_);
 }
 
 // The spilled positions, each folded in store order: its records are consecutive in the
 // sort, the window's sum so far (if any) first.
-bool VertexStream::drain(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t goal) {
-  while (have_ && points.size() < goal) {
+bool VertexStream::Part::drain(std::size_t want) {
+  for (std::size_t given = 0; have_ && given < want; ++given) {
     const SpillRec first = head_;
     Vec3 n{first.n[0], first.n[1], first.n[2]};
     while ((have_ = spill_->next(head_)) && head_.key == first.key && head_.p[0] == first.p[0] &&
            head_.p[1] == first.p[1] && head_.p[2] == first.p[2])
       n = n + Vec3{head_.n[0], head_.n[1], head_.n[2]};
-    points.push_back({first.p[0], first.p[1], first.p[2]});
-    normals.push_back(n);
+    out_p.push_back({first.p[0], first.p[1], first.p[2]});
+    out_n.push_back(n);
   }
   return have_;
 }
 
+std::size_t VertexStream::window_peak() const {
+  std::size_t n = 0;
+  for (const auto& p : parts_) n += p->peak;
+  return n;
+}
+
+std::uint64_t VertexStream::spilled() const {
+  std::uint64_t n = 0;
+  for (const auto& p : parts_) n += p->spilled;
+  return n;
+}
+
 bool VertexStream::next(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t want) {
   const std::size_t goal = points.size() + want;
-  if (draining_) return drain(points, normals, goal);
-  const auto pop = [&] {
-    std::pop_heap(heap_.begin(), heap_.end(), std::greater<>());
-    const std::uint32_t e = heap_.back().second;
-    heap_.pop_back();
-    give(e, points, normals);
+  const std::size_t np = parts_.size();
+  const auto collect = [&] {
+    for (const auto& p : parts_) {
+      points.insert(points.end(), p->out_p.begin(), p->out_p.end());
+      normals.insert(normals.end(), p->out_n.begin(), p->out_n.end());
+      p->out_p.clear();
+      p->out_n.clear();
+    }
   };
-  while (points.size() < goal) {
-    if (at_ == block_.size()) {
-      if (next_first_ == store_.size()) {
-        while (!heap_.empty()) pop();
-        std::vector<Entry>().swap(pool_);
-        std::vector<std::uint32_t>().swap(slots_);
-        std::vector<std::uint32_t>().swap(free_);
-        std::vector<std::pair<std::uint64_t, std::uint32_t>>().swap(heap_);
-        std::vector<std::uint64_t>().swap(bloom_);
-        spill_->finish();
-        draining_ = true;
-        have_ = spill_->next(head_);
-        return drain(points, normals, goal);
-      }
+  const auto each_part = [&](auto&& f) {
+    if (np == 1) f(std::size_t(0));
+    else tbb::parallel_for(std::size_t(0), np, f);
+  };
+  while (!ended_) {
+    if (points.size() >= goal) return true;
+    if (next_first_ == store_.size()) {
+      each_part([&](std::size_t k) { parts_[k]->end(); });
+      ended_ = true;
+    } else {
       read_block();
+      const std::uint64_t first = next_first_ - block_.size();
+      each_part([&](std::size_t k) { parts_[k]->weld(block_.size(), first, k, np); });
     }
-    for (; at_ < block_.size() && points.size() < goal; ++at_) {
-      // Every face from here on has a key of at least keys_[at_].
-      while (!heap_.empty() && heap_.front().first < keys_[at_]) pop();
-      const std::uint64_t seq = 3 * (next_first_ - block_.size() + at_);
-      for (std::size_t k = 0; k < 3; ++k) add(block_[at_].v[k] + Vec3{0.0, 0.0, 0.0}, weights_[3 * at_ + k], seq + k);
-    }
+    collect();
   }
-  return true;
+  for (; draining_ < np; ++draining_) {
+    if (points.size() >= goal) return true;
+    const bool more = parts_[draining_]->drain(goal - points.size());
+    collect();
+    if (more) return true;
+  }
+  return false;
 }
 
 }  // namespace metro

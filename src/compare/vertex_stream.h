@@ -19,6 +19,12 @@
 // rest onto the prefix in store order. A pseudo-normal is the left fold of its corners'
 // contributions in store order, however it was split, as the table and the corners' sort
 // sum it: the same bits.
+//
+// The positions are shared among parts by their hash, one part a thread: each part has its
+// window, Bloom filter and spill, and welds its own positions from every block of faces,
+// in store order, while the other parts weld theirs. A position's corners are all in one
+// part, so its fold is the same; only the order in which vertices are given out depends
+// on the parts, and nothing downstream does.
 
 #include <array>
 #include <cstddef>
@@ -55,60 +61,32 @@ class VertexStream {
 public:
   // The first pass: the faces' reach (the store must know its order frame). Progress on
   // `ctl` from 0 to the store's size; the second pass (next) from there to twice it. The
-  // spill's sort takes a quarter of `memory` and `tmp`, the window the rest.
-  VertexStream(const TriangleStore& pivot, std::size_t memory, TempDir& tmp, const Control& ctl);
+  // spill's sort takes a quarter of `memory` and `tmp`, the window the rest; `parts` the
+  // parts (0: as many as the threads metro may use, at most 8).
+  VertexStream(const TriangleStore& pivot, std::size_t memory, TempDir& tmp, const Control& ctl, std::size_t parts = 0);
   ~VertexStream();
   VertexStream(const VertexStream&) = delete;
   VertexStream& operator=(const VertexStream&) = delete;
   // Whether the store's keys were in order in the first pass (else the caller sorts).
   bool ordered() const { return ordered_; }
-  // Appends closed vertices (welded positions, -0.0 made 0.0, and their pseudo-normals)
-  // until `want` more or the end; false once every vertex has been given.
+  // Appends closed vertices (welded positions, -0.0 made 0.0, and their pseudo-normals),
+  // a block of faces at a time, until `want` more or the end; false once every vertex has
+  // been given.
   bool next(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t want);
-  // The most vertices open at once.
-  std::size_t window_peak() const { return peak_; }
+  // The most vertices open at once (the parts' most, summed).
+  std::size_t window_peak() const;
   // Records spilled: open vertices evicted and corners of spilled positions.
-  std::uint64_t spilled() const { return spilled_; }
+  std::uint64_t spilled() const;
   // Bytes a vertex open in the window may take (the budget's unit).
   static constexpr std::size_t kBytesAVertex = 160;
   // Faces whose reach does not count in R_0 (at most; fewer in a small budget).
   static constexpr std::size_t kLongFaces = std::size_t(1) << 16;
 
 private:
-  struct Entry {
-    Vec3 p, n;
-    std::uint64_t done;  // the key beyond which no face holds p
-    std::uint64_t hash;
-    std::uint64_t seq;  // its last corner: 3 x the face's place + the corner
-  };
-  // A spilled record (packed; through memcpy only): an evicted vertex's sum so far, or
-  // one corner of a spilled position; by position, then store order.
-#pragma pack(push, 1)
-  struct SpillRec {
-    std::uint64_t key;  // morton_key of p in the frame
-    double p[3];
-    double n[3];
-    std::uint64_t seq;
-    bool operator<(const SpillRec& o) const {
-      if (key != o.key) return key < o.key;
-      for (int a = 0; a < 3; ++a)
-        if (p[a] != o.p[a]) return p[a] < o.p[a];
-      return seq < o.seq;
-    }
-  };
-#pragma pack(pop)
+  class Part;
   void read_block();
-  void add(const Vec3& q, const Vec3& w, std::uint64_t seq);
-  void spill(const Vec3& q, const Vec3& n, std::uint64_t seq);
-  void evict();
-  void erase(std::uint32_t e);
-  void give(std::uint32_t e, std::vector<Vec3>& points, std::vector<Vec3>& normals);
-  bool drain(std::vector<Vec3>& points, std::vector<Vec3>& normals, std::size_t goal);
-  std::uint64_t done_key(const Vec3& q, std::uint64_t h);
-  Vec3* marked(const Vec3& q, std::uint64_t h);
-  void grow();
-  std::array<std::size_t, 2> bloom_bits(std::uint64_t h) const;  // a position's two bits
-  bool maybe_spilled(std::uint64_t h) const;
+  std::uint64_t done_key(const Vec3& q, std::uint64_t h) const;
+  const Vec3* marked(const Vec3& q, std::uint64_t h) const;
 
   const TriangleStore& store_;
   const Control& ctl_;
@@ -118,23 +96,15 @@ private:
   std::vector<Vec3> marked_points_;          // the long faces' corners
   std::vector<Vec3> marked_reach_;           // each one's largest reach of a long face
   std::vector<std::uint32_t> marked_slots_;  // their hash table (index + 1, 0 empty)
-  std::size_t cap_ = 0;                      // the window's most open vertices
   std::uint64_t next_first_ = 0;             // the store's next block
   std::vector<StoredTriangle> block_;
-  std::vector<Vec3> weights_;
-  std::vector<std::uint64_t> keys_;
-  std::size_t at_ = 0;  // the next face of block_
-  std::vector<Entry> pool_;
-  std::vector<std::uint32_t> free_;
-  std::vector<std::uint32_t> slots_;  // open vertices by position: pool index + 1, 0 empty
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> heap_;  // (done, pool index), least first
-  std::size_t open_ = 0, peak_ = 0;
-  // The spilled positions: a Bloom filter (two bits a position) and their records' sort.
-  std::vector<std::uint64_t> bloom_;
-  std::unique_ptr<ExternalSorter<SpillRec>> spill_;
-  std::uint64_t spilled_ = 0;
-  bool draining_ = false, have_ = false;
-  SpillRec head_;  // the sort's next record while draining
+  std::vector<Vec3> weights_;     // a block's corners' contributions
+  std::vector<Vec3> corners_;     // and positions (-0.0 made 0.0)
+  std::vector<std::uint64_t> hashes_;  // and their hashes
+  std::vector<std::uint64_t> keys_;    // a block's faces' keys
+  std::vector<std::unique_ptr<Part>> parts_;
+  bool ended_ = false;        // every face welded, the spills being drained
+  std::size_t draining_ = 0;  // the part being drained
 };
 
 }  // namespace metro

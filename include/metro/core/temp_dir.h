@@ -2,6 +2,7 @@
 // Directories for the temporary files of out-of-core work (sort runs, triangle stores,
 // bricks), and the low-level file I/O that every spilled structure shares.
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -22,7 +23,8 @@ public:
 
   const std::string& path() const { return path_; }
   std::string file(const std::string& name) const { return path_ + "/" + name; }
-  // A new file name in the directory, unique within this process: "<stem>.<n>".
+  // A new file name in the directory, unique within this process: "<stem>.<n>" (from
+  // any thread).
   std::string unique(const std::string& stem);
   // Whether the destructor removes the directory.
   void set_remove(bool remove) { remove_ = remove; }
@@ -30,7 +32,7 @@ public:
 private:
   std::string path_;
   bool remove_ = true;
-  std::uint64_t counter_ = 0;
+  std::atomic<std::uint64_t> counter_{0};
 };
 
 // $TMPDIR, or /tmp.
