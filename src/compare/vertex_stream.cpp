@@ -221,15 +221,10 @@ void VertexStream::read_block() {
   const std::uint64_t n = std::min<std::uint64_t>(kStoreBlock, store_.size() - next_first_);
   store_.read(next_first_, static_cast<std::size_t>(n), block_);
   keys_of(block_, frame_, keys_, nullptr, &weights_);
-  corners_.resize(3 * block_.size());
   hashes_.resize(3 * block_.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block_.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t f = r.begin(); f < r.end(); ++f)
-      for (std::size_t k = 0; k < 3; ++k) {
-        const Vec3 q = block_[f].v[k] + Vec3{0.0, 0.0, 0.0};
-        corners_[3 * f + k] = q;
-        hashes_[3 * f + k] = position_hash(q);
-      }
+      for (std::size_t k = 0; k < 3; ++k) hashes_[3 * f + k] = position_hash(block_[f].v[k] + Vec3{0.0, 0.0, 0.0});
   });
   next_first_ += n;
   ctl_.update(store_.size() + next_first_);
@@ -363,7 +358,7 @@ void VertexStream::Part::weld(std::size_t n, std::uint64_t first, std::size_t se
       const std::size_t c = 3 * f + k;
       const std::uint64_t h = vs_.hashes_[c];
       if (parts > 1 && ((h >> 32) * parts >> 32) != self) continue;
-      add(vs_.corners_[c], vs_.weights_[c], 3 * (first + f) + k, h);
+      add(vs_.block_[f].v[k] + Vec3{0.0, 0.0, 0.0}, vs_.weights_[c], 3 * (first + f) + k, h);
     }
   }
 }

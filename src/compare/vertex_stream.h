@@ -98,9 +98,8 @@ private:
   std::vector<std::uint32_t> marked_slots_;  // their hash table (index + 1, 0 empty)
   std::uint64_t next_first_ = 0;             // the store's next block
   std::vector<StoredTriangle> block_;
-  std::vector<Vec3> weights_;     // a block's corners' contributions
-  std::vector<Vec3> corners_;     // and positions (-0.0 made 0.0)
-  std::vector<std::uint64_t> hashes_;  // and their hashes
+  std::vector<Vec3> weights_;          // a block's corners' contributions
+  std::vector<std::uint64_t> hashes_;  // and their positions' hashes (-0.0 made 0.0)
   std::vector<std::uint64_t> keys_;    // a block's faces' keys
   std::vector<std::unique_ptr<Part>> parts_;
   bool ended_ = false;        // every face welded, the spills being drained

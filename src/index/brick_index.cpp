@@ -595,8 +595,8 @@ private:
   mutable std::size_t used_ = 0;
   mutable std::atomic<std::uint64_t> serial_{0};
   mutable std::uint64_t loads_ = 0;
-  mutable std::size_t evicted_ = 0;
-  mutable std::unordered_map<std::uint32_t, std::shared_ptr<Loading>> loading_;  // bytes evicted since the last trim
+  mutable std::size_t evicted_ = 0;  // bytes evicted since the last trim
+  mutable std::unordered_map<std::uint32_t, std::shared_ptr<Loading>> loading_;  // bricks being built
 };
 
 }  // namespace
