@@ -158,113 +158,90 @@ FaceGrid::FaceGrid(const std::vector<StoredTriangle>& triangles, Vec3 origin, do
           },
           origin, cell, region) {}
 
-FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region,
-                   Storage reuse)
-    : tris_(std::move(reuse.tris)),
-      ids_(std::move(reuse.ids)),
-      refs_(std::move(reuse.refs)),
-      cell_begin_(std::move(reuse.cell_begin)),
-      origin_(origin),
-      cell_(cell),
-      inv_cell_(1.0 / cell),
-      impl_(std::make_unique<Impl>()) {
-  // Arrays recycled for another grid later are given room to spare (a brick's faces vary
-  // by a few per cent around its target), so that most loads fit the arrays they get.
-  tris_.clear();
-  ids_.clear();
-  refs_.clear();
-  cell_begin_.clear();
-  if (tris_.capacity() < n) {
-    const std::size_t room = region.empty() ? n : n + n / 8;
-    tris_ = UninitVector<GridTriangle>();
-    ids_ = UninitVector<std::uint32_t>();
-    tris_.reserve(room);
-    ids_.reserve(room);
-  }
-  tris_.resize(n);
-  ids_.resize(n);
-  // Cell range of the region (cells whose box lies in the region's cell range).
-  int rlo[3] = {std::numeric_limits<int>::min(), std::numeric_limits<int>::min(), std::numeric_limits<int>::min()};
-  int rhi[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
-  if (!region.empty()) {
+namespace {
+
+// The arrays of a build, with room for `n`: recycled ones kept if they hold it, else new
+// ones, for a brick (`spare`) with an eighth to spare (a brick's faces vary by a few per
+// cent around its target), so that most loads fit the arrays they get.
+template <class T>
+void make_room(UninitVector<T>& v, std::size_t n, bool spare) {
+  v.clear();
+  if (v.capacity() >= n) return;
+  v = UninitVector<T>();
+  v.reserve(spare ? n + n / 8 : n);
+}
+
+// The lattice a build cuts its triangles by: cells of `cell` from `origin`, kept within
+// [lo, hi] on each axis (the region's cells), each grown by eps.
+struct CellFrame {
+  Vec3 origin;
+  double cell, inv_cell, eps;
+  Vec3 half;  // a grown cell's half side
+  int lo[3], hi[3];
+};
+
+// One block's cell references: (x, y, z) and the triangle's local index per reference.
+struct BlockRefs {
+  std::vector<int> cells;
+  std::vector<std::uint32_t> local;
+  double scale = 0;  // the largest coordinate magnitude
+  int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+};
+
+// Prepares the block's triangles (local indices from i0) into tris and ids, and cuts each
+// into the cells it overlaps.
+void cut_block(const std::vector<StoredTriangle>& triangles, std::size_t i0, const CellFrame& f, GridTriangle* tris,
+               std::uint32_t* ids, BlockRefs& out) {
+  for (std::size_t j = 0; j < triangles.size(); ++j) {
+    const std::size_t i = i0 + j;
+    const StoredTriangle& st = triangles[j];
+    tris[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
+    ids[i] = st.face;
+    const GridTriangle& t = tris[i];
+    for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+    int lo[3], hi[3];
+    bool clamped = false;
     for (int k = 0; k < 3; ++k) {
-      rlo[k] = static_cast<int>(std::llround((region.lo[k] - origin_[k]) * inv_cell_));
-      rhi[k] = static_cast<int>(std::llround((region.hi[k] - origin_[k]) * inv_cell_)) - 1;
+      double mn = std::min({t.a[k], t.b[k], t.c[k]}) - f.eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + f.eps;
+      const int l = cell_of(mn, f.origin[k], f.inv_cell), h = cell_of(mx, f.origin[k], f.inv_cell);
+      lo[k] = std::max(l, f.lo[k]);
+      hi[k] = std::min(h, f.hi[k]);
+      clamped = clamped || lo[k] != l || hi[k] != h;
     }
+    if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+    for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
+    auto add = [&](int x, int y, int z) {
+      out.cells.insert(out.cells.end(), {x, y, z});
+      out.local.push_back(static_cast<std::uint32_t>(i));
+    };
+    const int spans = (hi[0] - lo[0]) + (hi[1] - lo[1]) + (hi[2] - lo[2]);
+    if (spans == 0) {
+      add(lo[0], lo[1], lo[2]);
+      continue;
+    }
+    // Two cells along one axis and one along the others (about half the faces of a
+    // scan): the corner with the least coordinate on that axis lies in the first cell
+    // (grown by eps), the one with the greatest in the second, so the triangle meets
+    // both and needs no overlap test. Not when the region cut the range.
+    if (spans == 1 && !clamped) {
+      add(lo[0], lo[1], lo[2]);
+      add(hi[0], hi[1], hi[2]);
+      continue;
+    }
+    const CellOverlap overlaps(t.a, t.b, t.c, f.half);
+    for (int z = lo[2]; z <= hi[2]; ++z)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int x = lo[0]; x <= hi[0]; ++x)
+          if (overlaps({f.origin.x + (x + 0.5) * f.cell, f.origin.y + (y + 0.5) * f.cell, f.origin.z + (z + 0.5) * f.cell}))
+            add(x, y, z);
   }
-  const double eps = kCellSlack * cell_;  // closed cells, a little larger: a face on a cell's border is in both
-  const Vec3 half{0.5 * cell_ + eps, 0.5 * cell_ + eps, 0.5 * cell_ + eps};
-  // Blocks of triangles, each prepared and cut into cell references on its own (in
-  // parallel), then joined in block order: the same references in the same order for any
-  // threads. Not isolated here: a caller that must not run other tasks meanwhile isolates
-  // the build itself (a brick's, in the collaborative call that the threads wanting the
-  // brick join: they take these blocks, which an isolation of its own would keep from them).
-  constexpr std::size_t kBlock = 8192;
-  const std::size_t nblocks = (n + kBlock - 1) / kBlock;
-  struct BlockRefs {
-    std::vector<int> cells;  // x, y, z per reference
-    std::vector<std::uint32_t> local;
-    double scale = 0;
-    int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
-  };
-  std::vector<BlockRefs> blocks(nblocks);
-  tbb::parallel_for(std::size_t(0), nblocks, [&](std::size_t bi) {
-    BlockRefs& out = blocks[bi];
-    const std::size_t i0 = bi * kBlock, i1 = std::min(n, i0 + kBlock);
-    std::vector<StoredTriangle> triangles;
-    source(i0, i1 - i0, triangles);
-    for (std::size_t i = i0; i < i1; ++i) {
-      const StoredTriangle& st = triangles[i - i0];
-      tris_[i] = prepare_triangle(st.v[0], st.v[1], st.v[2]);
-      ids_[i] = st.face;
-      const GridTriangle& t = tris_[i];
-      for (const auto& v : st.v) out.scale = std::max({out.scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
-      int lo[3], hi[3];
-      bool clamped = false;
-      for (int k = 0; k < 3; ++k) {
-        double mn = std::min({t.a[k], t.b[k], t.c[k]}) - eps, mx = std::max({t.a[k], t.b[k], t.c[k]}) + eps;
-        const int l = cell_of(mn, origin_[k], inv_cell_), h = cell_of(mx, origin_[k], inv_cell_);
-        lo[k] = std::max(l, rlo[k]);
-        hi[k] = std::min(h, rhi[k]);
-        clamped = clamped || lo[k] != l || hi[k] != h;
-      }
-      if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
-      for (int k = 0; k < 3; ++k) out.lo[k] = std::min(out.lo[k], lo[k]);
-      auto add = [&](int x, int y, int z) {
-        out.cells.insert(out.cells.end(), {x, y, z});
-        out.local.push_back(static_cast<std::uint32_t>(i));
-      };
-      const int spans = (hi[0] - lo[0]) + (hi[1] - lo[1]) + (hi[2] - lo[2]);
-      if (spans == 0) {
-        add(lo[0], lo[1], lo[2]);
-        continue;
-      }
-      // Two cells along one axis and one along the others (about half the faces of a
-      // scan): the corner with the least coordinate on that axis lies in the first cell
-      // (grown by eps), the one with the greatest in the second, so the triangle meets
-      // both and needs no overlap test. Not when the region cut the range.
-      if (spans == 1 && !clamped) {
-        add(lo[0], lo[1], lo[2]);
-        add(hi[0], hi[1], hi[2]);
-        continue;
-      }
-      const CellOverlap overlaps(t.a, t.b, t.c, half);
-      for (int z = lo[2]; z <= hi[2]; ++z)
-        for (int y = lo[1]; y <= hi[1]; ++y)
-          for (int x = lo[0]; x <= hi[0]; ++x)
-            if (overlaps({origin_.x + (x + 0.5) * cell_, origin_.y + (y + 0.5) * cell_, origin_.z + (z + 0.5) * cell_}))
-              add(x, y, z);
-    }
-  });
-  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
-  int glo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+}
+
+// The blocks' references joined in block order and sorted by cell (Morton order of the
+// cell from `glo`, the lowest cell), faces in increasing local index within a cell.
+UninitVector<CellRef> sorted_refs(const std::vector<BlockRefs>& blocks, const int glo[3]) {
   std::size_t total = 0;
-  for (const BlockRefs& b : blocks) {
-    scale_ = std::max(scale_, b.scale);
-    for (int k = 0; k < 3; ++k) glo[k] = std::min(glo[k], b.lo[k]);
-    total += b.local.size();
-  }
-  // Sorted by cell (Morton order), faces in increasing local index within a cell.
+  for (const BlockRefs& b : blocks) total += b.local.size();
   UninitVector<CellRef> refs, sort_tmp;
   refs.reserve(total);
   std::int64_t span = 1;
@@ -276,17 +253,67 @@ FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, dou
       refs.push_back({morton3(static_cast<std::uint64_t>(x), static_cast<std::uint64_t>(y), static_cast<std::uint64_t>(z)),
                       b.local[r]});
     }
-  blocks.clear();
-  blocks.shrink_to_fit();
   int bits = 0;
   while ((std::int64_t(1) << bits) < span) ++bits;
   // cell_size_for() keeps a mesh within 2^20 cells an axis.
   if (bits > 21) throw InternalError("FaceGrid: more than 2^21 cells along an axis");
   radix_sort(refs, sort_tmp, 3 * bits);
-  if (refs_.capacity() < refs.size()) {
-    refs_ = UninitVector<std::uint32_t>();
-    refs_.reserve(region.empty() ? refs.size() : refs.size() + refs.size() / 8);
+  return refs;
+}
+
+}  // namespace
+
+FaceGrid::FaceGrid(std::size_t n, const TriangleSource& source, Vec3 origin, double cell, const Box3& region,
+                   Storage reuse)
+    : tris_(std::move(reuse.tris)),
+      ids_(std::move(reuse.ids)),
+      refs_(std::move(reuse.refs)),
+      cell_begin_(std::move(reuse.cell_begin)),
+      origin_(origin),
+      cell_(cell),
+      inv_cell_(1.0 / cell),
+      impl_(std::make_unique<Impl>()) {
+  const bool brick = !region.empty();
+  make_room(tris_, n, brick);
+  make_room(ids_, n, brick);
+  cell_begin_.clear();
+  tris_.resize(n);
+  ids_.resize(n);
+  CellFrame f;
+  f.origin = origin_;
+  f.cell = cell_;
+  f.inv_cell = inv_cell_;
+  f.eps = kCellSlack * cell_;  // closed cells, a little larger: a face on a cell's border is in both
+  f.half = Vec3{0.5 * cell_ + f.eps, 0.5 * cell_ + f.eps, 0.5 * cell_ + f.eps};
+  // The region's cell range (cells whose box lies in the region's cell range).
+  const auto lattice = [&](double x, int k) { return static_cast<int>(std::llround((x - origin_[k]) * inv_cell_)); };
+  for (int k = 0; k < 3; ++k) {
+    f.lo[k] = brick ? lattice(region.lo[k], k) : std::numeric_limits<int>::min();
+    f.hi[k] = brick ? lattice(region.hi[k], k) - 1 : std::numeric_limits<int>::max();
   }
+  // Blocks of triangles, each prepared and cut into cell references on its own (in
+  // parallel), then joined in block order: the same references in the same order for any
+  // threads. Not isolated here: a caller that must not run other tasks meanwhile isolates
+  // the build itself (a brick's, in the collaborative call that the threads wanting the
+  // brick join: they take these blocks, which an isolation of its own would keep from them).
+  constexpr std::size_t kBlock = 8192;
+  std::vector<BlockRefs> blocks((n + kBlock - 1) / kBlock);
+  tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t bi) {
+    const std::size_t i0 = bi * kBlock;
+    std::vector<StoredTriangle> triangles;
+    source(i0, std::min(n, i0 + kBlock) - i0, triangles);
+    cut_block(triangles, i0, f, tris_.data(), ids_.data(), blocks[bi]);
+  });
+  scale_ = std::max({std::fabs(origin.x), std::fabs(origin.y), std::fabs(origin.z)}) + cell;
+  int glo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  for (const BlockRefs& b : blocks) {
+    scale_ = std::max(scale_, b.scale);
+    for (int k = 0; k < 3; ++k) glo[k] = std::min(glo[k], b.lo[k]);
+  }
+  const UninitVector<CellRef> refs = sorted_refs(blocks, glo);
+  std::vector<BlockRefs>().swap(blocks);
+  make_room(refs_, refs.size(), brick);
+  // One voxel a cell, its value the cell's index; the cell's faces in refs_.
   openvdb::tree::ValueAccessor<CellTree, false> acc(impl_->tree);
   for (std::size_t i = 0; i < refs.size();) {
     const std::uint64_t key = refs[i].key;
