@@ -26,18 +26,22 @@ Vec3 reach_of(const StoredTriangle& t, const Vec3& c) {
   return r;
 }
 
-// Each face of `b`: its store key in `frame` and, with `reach`, its reach; on all threads.
+// Each face of `b`: its store key in `frame`; with `reach`, its reach; with `weights`, its
+// corners' contributions and their positions' hashes (-0.0 made 0.0). On all threads.
 void keys_of(const std::vector<StoredTriangle>& b, const Box3& frame, std::vector<std::uint64_t>& keys,
-             std::vector<Vec3>* reach, std::vector<Vec3>* weights) {
+             std::vector<Vec3>* reach, std::vector<Vec3>* weights, std::vector<std::uint64_t>* hashes) {
   keys.resize(b.size());
   if (reach) reach->resize(b.size());
   if (weights) weights->resize(3 * b.size());
+  if (hashes) hashes->resize(3 * b.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, b.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t f = r.begin(); f < r.end(); ++f) {
       const Vec3 c = centroid(b[f]);
       keys[f] = morton_key(c, frame);
       if (reach) (*reach)[f] = reach_of(b[f], c);
       if (weights) corner_weights(b[f], &(*weights)[3 * f]);
+      if (hashes)
+        for (std::size_t k = 0; k < 3; ++k) (*hashes)[3 * f + k] = position_hash(b[f].v[k] + Vec3{0.0, 0.0, 0.0});
     }
   });
 }
@@ -151,7 +155,7 @@ VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempD
   std::vector<std::uint64_t> keys;
   std::vector<Vec3> reach;
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& b) {
-    keys_of(b, frame_, keys, &reach, nullptr);
+    keys_of(b, frame_, keys, &reach, nullptr, nullptr);
     for (std::size_t f = 0; f < b.size(); ++f) {
       if (keys[f] < prev) ordered_ = false;
       prev = keys[f];
@@ -220,12 +224,7 @@ std::uint64_t VertexStream::done_key(const Vec3& q, std::uint64_t h) const {
 void VertexStream::read_block() {
   const std::uint64_t n = std::min<std::uint64_t>(kStoreBlock, store_.size() - next_first_);
   store_.read(next_first_, static_cast<std::size_t>(n), block_);
-  keys_of(block_, frame_, keys_, nullptr, &weights_);
-  hashes_.resize(3 * block_.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block_.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t f = r.begin(); f < r.end(); ++f)
-      for (std::size_t k = 0; k < 3; ++k) hashes_[3 * f + k] = position_hash(block_[f].v[k] + Vec3{0.0, 0.0, 0.0});
-  });
+  keys_of(block_, frame_, keys_, nullptr, &weights_, &hashes_);
   next_first_ += n;
   ctl_.update(store_.size() + next_first_);
   ctl_.check();
