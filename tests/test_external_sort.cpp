@@ -7,7 +7,10 @@
 #include <random>
 
 #include "helpers.h"
+#include <oneapi/tbb/global_control.h>
+
 #include "metro/ingest/external_sort.h"
+#include "metro/ingest/radix_sort.h"
 
 using namespace metro;
 
@@ -20,14 +23,25 @@ struct Rec {
   bool operator<(const Rec& o) const { return key != o.key ? key < o.key : id < o.id; }
 };
 
-std::vector<Rec> sorted_with(std::size_t memory, const std::vector<Rec>& in, TempDir& tmp, bool& spilled,
-                             std::size_t merge = 0) {
-  ExternalSorter<Rec> s(memory, tmp, "t");
-  for (const Rec& r : in) s.push(r);
+// The same, sorted by radix (radix_sort.h): its key's upper bits, a prefix of the order.
+struct RadixRec {
+  std::uint64_t key;
+  std::uint32_t id;
+  float payload;
+  bool operator<(const RadixRec& o) const { return key != o.key ? key < o.key : id < o.id; }
+};
+std::uint64_t radix_key(const RadixRec& r) { return r.key >> 3; }
+static_assert(HasRadixKey<RadixRec>::value && !HasRadixKey<Rec>::value);
+
+template <class R>
+std::vector<R> sorted_with(std::size_t memory, const std::vector<R>& in, TempDir& tmp, bool& spilled,
+                           std::size_t merge = 0) {
+  ExternalSorter<R> s(memory, tmp, "t");
+  for (const R& r : in) s.push(r);
   s.finish(merge);
   spilled = s.spilled();
-  std::vector<Rec> out;
-  Rec r;
+  std::vector<R> out;
+  R r;
   while (s.next(r)) out.push_back(r);
   return out;
 }
@@ -55,6 +69,63 @@ TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
     ASSERT_EQ(small[i].id, ref[i].id);
     ASSERT_EQ(multipass[i].id, ref[i].id);
   }
+}
+
+// The radix sort gives std::sort's order on keys spread over all 64 bits, on keys that
+// share their upper bits, on few keys (the rest of the order deciding), on one key, and
+// at every size around its small-range and parallel thresholds.
+TEST(ExternalSort, RadixSortIsStdSort) {
+  std::mt19937_64 rng(7);
+  const std::vector<std::size_t> sizes = {0, 1, 2, 63, 64, 65, 300, 5000, 40000, 300000};
+  for (int kind = 0; kind < 5; ++kind) {
+    for (std::size_t n : sizes) {
+      std::vector<RadixRec> in(n);
+      for (std::uint32_t i = 0; i < n; ++i) {
+        std::uint64_t k = rng();
+        if (kind == 1) k = 0xABCD000000000000ull | (k & 0xFFFFFFull);  // shared upper bits
+        if (kind == 2) k %= 7;                                         // few keys
+        if (kind == 3) k = 42;                                         // one key
+        if (kind == 4) k = (k & 0xF) << 40 | (k >> 60);                // two far groups of bits
+        in[i] = {k, static_cast<std::uint32_t>(rng()), float(i)};
+      }
+      std::vector<RadixRec> ref = in, got = in;
+      std::sort(ref.begin(), ref.end());
+      radix_sort(got.data(), got.data() + got.size(), std::less<RadixRec>());
+      ASSERT_EQ(got.size(), ref.size());
+      for (std::size_t i = 0; i < n; ++i) {
+        ASSERT_EQ(got[i].key, ref[i].key) << "kind " << kind << " n " << n << " at " << i;
+        ASSERT_EQ(got[i].id, ref[i].id) << "kind " << kind << " n " << n << " at " << i;
+      }
+    }
+  }
+}
+
+// Sorted by radix, spilled whole, by halves on a thread of their own (the default), and
+// whole only (one thread), merged in one pass and in several: one order.
+TEST(ExternalSort, SpillingByHalvesAndByRadixAgree) {
+  test::Scratch scratch;
+  std::mt19937_64 rng(3);
+  std::vector<RadixRec> in(400000);
+  for (std::uint32_t i = 0; i < in.size(); ++i) in[i] = {rng() % 100000, i, float(i)};
+  std::vector<RadixRec> ref = in;
+  std::sort(ref.begin(), ref.end());
+  std::vector<std::vector<RadixRec>> outs;
+  bool spilled = false;
+  outs.push_back(sorted_with(std::size_t(64) << 20, in, scratch.dir(), spilled));
+  EXPECT_FALSE(spilled);
+  outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled));
+  EXPECT_TRUE(spilled);
+  outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 2 * ExternalSorter<RadixRec>::kMinReadBuffer));
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled));
+    EXPECT_TRUE(spilled);
+  }
+  for (const auto& out : outs) {
+    ASSERT_EQ(out.size(), ref.size());
+    for (std::size_t i = 0; i < ref.size(); ++i) ASSERT_EQ(out[i].id, ref[i].id) << i;
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(scratch.dir().path()));
 }
 
 TEST(ExternalSort, RunFilesAreRemoved) {

@@ -72,4 +72,15 @@ struct PairRec {  // two faces sharing an edge
 
 #pragma pack(pop)
 
+// Radix keys (radix_sort.h): each a prefix of its record's order. A corner's face corner
+// is below 2^33 (kMaxFaces), so its upper 32 bits follow the vertex.
+inline std::uint64_t radix_key(const CornerRec& r) { return std::uint64_t(r.v) << 32 | r.fc >> 1; }
+template <class T>
+std::uint64_t radix_key(const DerefRec<T>& r) {
+  return r.fc;
+}
+inline std::uint64_t radix_key(const StarRec& r) { return std::uint64_t(r.v) << 32 | r.next; }
+inline std::uint64_t radix_key(const DupRec& r) { return std::uint64_t(r.a) << 32 | r.b; }
+inline std::uint64_t radix_key(const PairRec& r) { return std::uint64_t(r.f1) << 32 | r.f2; }
+
 }  // namespace metro::detail

@@ -23,6 +23,11 @@ struct SoupRec {  // a stored triangle, by Morton key
 #pragma pack(pop)
 
 template <class T>
+std::uint64_t radix_key(const SoupRec<T>& r) {  // (radix_sort.h)
+  return r.key;
+}
+
+template <class T>
 void to_stored(const SoupRec<T>& r, StoredTriangle& t) {
   t.face = r.face;
   for (int k = 0; k < 3; ++k) t.v[k] = {static_cast<double>(r.p[3 * k]), static_cast<double>(r.p[3 * k + 1]), static_cast<double>(r.p[3 * k + 2])};

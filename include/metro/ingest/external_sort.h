@@ -12,22 +12,29 @@
 //
 // Cost: O(n log n) comparisons, a buffer's sort on all threads (tbb::parallel_sort, in
 // place: no memory beyond the buffer; ties are ordered by nothing in particular either
-// way); I/O of 2 n sizeof(R) bytes per merge pass, less what the packing saves: the runs
+// way), or, for records with a radix key ordered by their operator< (radix_sort.h), a
+// radix sort in place; I/O of 2 n sizeof(R) bytes per merge pass, less what the packing saves: the runs
 // are packed (packed_file.h), read once, and a merge gives back each block it has read:
 // the disk holds about the records not yet merged, packed, not all of them until the
 // merge ends.
 
+#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <memory>
 #include <string>
+#include <thread>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "metro/ingest/packed_file.h"
+#include "metro/ingest/radix_sort.h"
 #include "metro/core/temp_dir.h"
 
 namespace metro {
@@ -46,14 +53,26 @@ public:
   ExternalSorter(const ExternalSorter&) = delete;
   ExternalSorter& operator=(const ExternalSorter&) = delete;
   ~ExternalSorter() {
+    if (background_.joinable()) {
+      background_.join();
+      runs_.push_back(pending_);
+    }
     readers_.clear();
     for (const auto& r : runs_) remove_tree(r);
   }
 
   void push(const R& r) {
-    buffer_.push_back(r);
     ++size_;
-    if (buffer_.size() == buffer_.capacity()) spill();
+    if (half_) {
+      buffer_[cur_ * half_ + fill_++] = r;
+      if (fill_ == half_) spill_half();
+      return;
+    }
+    buffer_.push_back(r);
+    if (buffer_.size() == buffer_.capacity()) {
+      spill();
+      start_halves();
+    }
   }
   std::uint64_t size() const { return size_; }
   bool spilled() const { return !runs_.empty(); }
@@ -67,10 +86,16 @@ public:
     finished_ = true;
     merge_memory_ = merge_bytes ? std::max(merge_bytes, 2 * kMinReadBuffer) : memory_;
     if (runs_.empty()) {
-      tbb::parallel_sort(buffer_.begin(), buffer_.end(), less_);
+      sort_buffer();
       return;
     }
-    if (!buffer_.empty()) spill();
+    if (half_) {
+      join_background();
+      if (fill_) write_run(buffer_.data() + cur_ * half_, fill_, tmp_.unique(name_ + ".run"));
+      half_ = fill_ = 0;
+    } else if (!buffer_.empty()) {
+      spill();
+    }
     std::vector<R>().swap(buffer_);
   }
 
@@ -148,12 +173,63 @@ private:
     std::vector<std::uint32_t> heap_;
   };
 
+  // Records sorted: by radix where the records' key prefixes their order.
+  void sort_records(R* first, std::size_t n) const {
+    if constexpr (HasRadixKey<R>::value && std::is_same_v<Less, std::less<R>>)
+      radix_sort(first, first + n, less_);
+    else
+      tbb::parallel_sort(first, first + n, less_);
+  }
+  void sort_buffer() { sort_records(buffer_.data(), buffer_.size()); }
+
+  void write_run(R* first, std::size_t n, const std::string& path) {
+    sort_records(first, n);
+    runs_.push_back(path);  // (removed with the others if the writing fails)
+    PackedWriter<R>::write_all_records(path, first, n);
+  }
+
+  // The whole buffer as a run.
   void spill() {
-    tbb::parallel_sort(buffer_.begin(), buffer_.end(), less_);
-    std::string path = tmp_.unique(name_ + ".run");
-    PackedWriter<R>::write_all_records(path, buffer_);
-    runs_.push_back(path);
+    write_run(buffer_.data(), buffer_.size(), tmp_.unique(name_ + ".run"));
     buffer_.clear();
+  }
+
+  // Once the buffer has spilled whole, the rest of the input goes to its halves in turn:
+  // one filled while the other is sorted and written on a thread of its own, so that the
+  // pushes do not wait for the disk. The same memory, twice the runs. Not when metro may
+  // use one thread only.
+  void start_halves() {
+    const std::size_t cap = buffer_.capacity();
+    if (cap < 2 * kMinHalf ||
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) < 2)
+      return;
+    buffer_.resize(cap);
+    half_ = cap / 2;
+    cur_ = fill_ = 0;
+  }
+  void spill_half() {
+    join_background();
+    R* first = buffer_.data() + cur_ * half_;
+    const std::size_t n = fill_;
+    pending_ = tmp_.unique(name_ + ".run");
+    background_ = std::thread([this, first, n] {
+      try {
+        sort_records(first, n);
+        PackedWriter<R>::write_all_records(pending_, first, n);
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+    });
+    cur_ ^= 1;
+    fill_ = 0;
+  }
+  // The half being written, finished: its run listed (in the order of the input), its
+  // error thrown here.
+  void join_background() {
+    if (!background_.joinable()) return;
+    background_.join();
+    runs_.push_back(pending_);
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
   }
 
   // Merges the first `k` runs into one new run at the end of the list.
@@ -192,6 +268,11 @@ private:
   Less less_;
   Heads heads_;
   std::vector<R> buffer_;
+  static constexpr std::size_t kMinHalf = 4096;  // records
+  std::size_t half_ = 0, cur_ = 0, fill_ = 0;    // spilling by halves: records a half, the one filled, its fill
+  std::thread background_;                       // writing the other half to pending_
+  std::string pending_;
+  std::exception_ptr error_;
   std::size_t pos_ = 0;
   std::uint64_t size_ = 0;
   bool finished_ = false;

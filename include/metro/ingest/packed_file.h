@@ -79,7 +79,10 @@ public:
 
   // A whole sorted buffer as one file, its frames packed on all threads.
   static void write_all_records(const std::string& path, const std::vector<R>& v) {
-    const std::size_t per = kFrame, frames = (v.size() + per - 1) / per;
+    write_all_records(path, v.data(), v.size());
+  }
+  static void write_all_records(const std::string& path, const R* data, std::size_t size) {
+    const std::size_t per = kFrame, frames = (size + per - 1) / per;
     const std::size_t batch = 16;  // frames packed at once (1 MiB of records: the memory beyond the buffer)
     std::vector<std::vector<char>> out(std::min(frames, batch));
     int fd = open_for_write(path, true);
@@ -87,9 +90,9 @@ public:
       for (std::size_t b0 = 0; b0 < frames; b0 += batch) {
         const std::size_t nb = std::min(batch, frames - b0);
         tbb::parallel_for(std::size_t(0), nb, [&](std::size_t i) {
-          const std::size_t first = (b0 + i) * per, n = std::min(per, v.size() - first);
+          const std::size_t first = (b0 + i) * per, n = std::min(per, size - first);
           out[i].clear();
-          packing::pack(v.data() + first, n, sizeof(R), out[i]);
+          packing::pack(data + first, n, sizeof(R), out[i]);
         });
         for (std::size_t i = 0; i < nb; ++i) write_all(fd, out[i].data(), out[i].size(), path);
       }
