@@ -2,10 +2,12 @@
 #include <oneapi/tbb/global_control.h>
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <numeric>
 #include <fstream>
+#include <map>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -162,6 +164,35 @@ TEST(Ingest, DegenerateAndDuplicateFaces) {
   EXPECT_EQ(r.duplicate_faces, 1u);
   EXPECT_EQ(r.unreferenced_vertices, 1u);
   EXPECT_EQ(r.bbox.hi.x, 1.0);  // over referenced vertices only
+}
+
+// Duplicates counted in the stars (faces of three distinct vertices, at their lowest) and
+// in the sort (faces with a repeated vertex) against a count of sorted triples: copies in
+// every winding, threefold copies, repeated-index copies, in a mesh whose faces' lowest
+// vertices vary, with the stars in memory and sorted, in one sort and spilled.
+TEST(Ingest, DuplicatesCountedInTheStarsAsInTheTriples) {
+  Scratch s;
+  std::mt19937 rng(11);
+  PolyMesh m = triangulated(grid(12, 9));
+  const std::size_t base = m.faces.size();
+  for (int i = 0; i < 400; ++i) {
+    std::vector<std::uint32_t> f = m.faces[rng() % base];
+    std::shuffle(f.begin(), f.end(), rng);  // any winding, any corner first
+    if (rng() % 5 == 0) f[2] = f[rng() % 2];  // a repeated vertex
+    m.faces.push_back(f);
+  }
+  std::shuffle(m.faces.begin(), m.faces.end(), rng);
+  std::map<std::array<std::uint32_t, 3>, int> seen;
+  std::uint64_t expected = 0;
+  for (const auto& f : m.faces) {
+    std::array<std::uint32_t, 3> t = {f[0], f[1], f[2]};
+    std::sort(t.begin(), t.end());
+    expected += seen[t]++ > 0;
+  }
+  ASSERT_GT(expected, 300u);
+  const std::string path = s.write("dups.ply", ply_ascii(m));
+  for (std::size_t memory : {std::size_t(256) << 20, std::size_t(1) << 16})
+    EXPECT_EQ(stats_of(path, memory).duplicate_faces, expected) << memory;
 }
 
 // The statistics do not depend on the memory budget: a budget that makes every sort spill

@@ -413,7 +413,7 @@ private:
         const FaceRecords<T>& r = b->out[i];
         if (r.stars)
           for (const StarRec& st : r.star) stars_->push(st);
-        dups_->push(r.dup);
+        if (!r.distinct) dups_->push(r.dup);
         if (soup) soup->push(r.soup);
       }
       ctl_.update(b->f0 + b->m);
@@ -474,11 +474,7 @@ private:
     std::vector<StarRec> block;
     std::vector<std::size_t> starts;  // of the block's stars, and its end
     StarSums parts[kStarParts];
-    struct Buffers {
-      std::vector<StarUse> uses;
-      std::vector<std::uint32_t> link;
-    };
-    tbb::enumerable_thread_specific<Buffers> buffers;
+    tbb::enumerable_thread_specific<StarBuffers> buffers;
     ctl_.begin("edges", stars_->size(), "corners");
     std::uint64_t done = 0;
     StarRec s;
@@ -500,10 +496,10 @@ private:
           stats_.busiest_vertex = block[starts[q]].v;
         }
       tbb::parallel_for(std::size_t(0), kStarParts, [&](std::size_t part) {
-        Buffers& b = buffers.local();
+        StarBuffers& b = buffers.local();
         StarSums& out = parts[part];
         for (std::size_t q = stars * part / kStarParts; q < stars * (part + 1) / kStarParts; ++q)
-          one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b.uses, b.link, out);
+          one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b, out);
       });
       for (StarSums& part : parts) {
         for (const PairRec& p : part.pairs) pairs_->push(p);
@@ -524,6 +520,7 @@ private:
     stats_.boundary_edges += total.boundary;
     stats_.non_manifold_edges += total.non_manifold_edges;
     stats_.non_manifold_vertices += total.non_manifold_vertices;
+    stats_.duplicate_faces += total.duplicates;
     stats_.feature_edge_length = total.feature.value();
   }
 
@@ -550,6 +547,8 @@ private:
     stats_.orientable = orient.consistent();
   }
 
+  // The duplicates among faces whose vertices are not distinct (the others' are counted
+  // in their stars).
   void duplicate_pass() {
     dups_->finish();
     DupRec d, last{};

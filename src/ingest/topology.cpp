@@ -49,9 +49,9 @@ bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>&
 
 // The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
 // neighbours, their face pairs, and whether v is manifold.
-void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
-              std::vector<std::uint32_t>& link, StarSums& out) {
+void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out) {
   const std::uint32_t v = star[0].v;
+  std::vector<StarUse>& uses = buf.uses;
   uses.clear();
   for (std::size_t q = 0; q < n; ++q) {
     const StarRec& r = star[q];
@@ -92,7 +92,16 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector
     }
     i = j;
   }
-  if (!star_is_fan(star, n, link)) ++out.non_manifold_vertices;
+  if (!star_is_fan(star, n, buf.link)) ++out.non_manifold_vertices;
+  // Two faces are duplicates when they have the same three vertices: both are in the star
+  // of the lowest, v, with the same other two, whatever their order.
+  std::vector<std::uint64_t>& tops = buf.tops;
+  tops.clear();
+  for (std::size_t q = 0; q < n; ++q)
+    if (star[q].next > v && star[q].prev > v)
+      tops.push_back(std::uint64_t(std::min(star[q].next, star[q].prev)) << 32 | std::max(star[q].next, star[q].prev));
+  std::sort(tops.begin(), tops.end());
+  for (std::size_t i = 1; i < tops.size(); ++i) out.duplicates += tops[i] == tops[i - 1];
 }
 
 void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
@@ -120,8 +129,7 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
   constexpr std::size_t kBlock = std::size_t(1) << 16, kParts = 16;  // vertices; parts of a block
   struct Buffers {
     std::vector<StarRec> star;
-    std::vector<StarUse> uses;
-    std::vector<std::uint32_t> link;
+    StarBuffers one;
   };
   tbb::enumerable_thread_specific<Buffers> buffers;
   // Two sets of parts: a block's stars are made while the previous block's face pairs go
@@ -142,7 +150,7 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
         }
         // (In face order, not sorted as the external sort gives them: one_star's figures
         // and pairs do not depend on the order of a star's faces.)
-        one_star(b.star.data(), b.star.size(), cos_crease, b.uses, b.link, out[part]);
+        one_star(b.star.data(), b.star.size(), cos_crease, b.one, out[part]);
       }
     });
   };

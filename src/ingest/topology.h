@@ -48,10 +48,13 @@ struct StarFace {
 
 // A face's records and the sums of some faces (pass 3). With `in_memory`, the face's
 // StarFace there instead of its three star records.
+// A face's duplicate key goes to the duplicates' sort only when its vertices are not
+// distinct: the others' duplicates are counted in the stars (one_star).
 template <class T>
 struct FaceRecords {
   StarRec star[3];
-  bool stars;  // star[] filled: three distinct vertices, and no in_memory
+  bool stars;     // star[] filled: three distinct vertices, and no in_memory
+  bool distinct;  // three distinct vertices (else `dup` is for the sort)
   DupRec dup;
   SoupRec<T> soup;
 };
@@ -79,6 +82,7 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
     n[2] = static_cast<float>(c.z / c_len);
   }
   out.stars = distinct && !in_memory;
+  out.distinct = distinct;
   if (in_memory) {
     std::memcpy(in_memory->v, v, sizeof v);
     std::memcpy(in_memory->n, n, sizeof n);
@@ -101,6 +105,7 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
 struct StarSums {
   ExactSum feature;
   std::uint64_t edges = 0, misoriented = 0, boundary = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
+  std::uint64_t duplicates = 0;  // faces of three distinct vertices that an earlier one repeats
   std::vector<PairRec> pairs;  // in the stars' order
   void add(const StarSums& o) {
     feature.add(o.feature);
@@ -109,6 +114,7 @@ struct StarSums {
     boundary += o.boundary;
     non_manifold_edges += o.non_manifold_edges;
     non_manifold_vertices += o.non_manifold_vertices;
+    duplicates += o.duplicates;
   }
 };
 struct StarUse {
@@ -124,12 +130,19 @@ struct StarUse {
   }
 };
 
+// Buffers one_star reuses (no allocation once they have grown).
+struct StarBuffers {
+  std::vector<StarUse> uses;
+  std::vector<std::uint32_t> link;
+  std::vector<std::uint64_t> tops;
+};
+
 // The star of vertex v (its faces' records, star[0, n), in any order): its edges to
-// higher-numbered neighbours, their face pairs, and whether v is manifold (topology.cpp).
-// The same figures and pairs for any order of the records: the edges' uses are sorted by
-// (neighbour, face), a total order, before anything is counted.
-void one_star(const StarRec* star, std::size_t n, double cos_crease, std::vector<StarUse>& uses,
-              std::vector<std::uint32_t>& link, StarSums& out);
+// higher-numbered neighbours, their face pairs, whether v is manifold, and the duplicates
+// of the faces whose lowest vertex it is (topology.cpp). The same figures and pairs for
+// any order of the records: the edges' uses are sorted by (neighbour, face), a total
+// order, before anything is counted.
+void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out);
 
 // Bytes the stars in memory take for `faces` faces and `vertices` vertices (with the
 // faces and the positions).

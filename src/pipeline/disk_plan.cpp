@@ -39,7 +39,8 @@ double bytes_per_face(MeshFormat f) {
 
 // What each stage keeps on disk, in bytes a face (the records of src/ingest and of the
 // sides, packed structs, counted as if their runs did not compress): the ingest at its
-// peak, the faces' pass (stars 3 x 44, duplicates 12, the faces' spool 13 and the vertex
+// peak, the faces' pass (a face's stars 3 x 44, or, when its vertices are not distinct,
+// its duplicate key 12; the faces' spool 13 and the vertex
 // file, 24 a vertex, a vertex for two faces; the store's sort 48 or 84); the store (48 or
 // 84); the bricks' sort and files (45
 // or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
@@ -47,7 +48,7 @@ double bytes_per_face(MeshFormat f) {
 // vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
 // header's count, which typical meshes stay well below and a fan of long faces can pass:
 // compare/vertex_stream.h) and with bricks sorts its welded vertices (56 bytes each).
-constexpr double kFacePass = 169, kVertexSpill = 64, kVertexRecord = 56;
+constexpr double kFacePass = 157, kVertexSpill = 64, kVertexRecord = 56;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
 constexpr double kMargin = 1.1;
