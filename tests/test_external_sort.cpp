@@ -35,8 +35,9 @@ static_assert(HasRadixKey<RadixRec>::value && !HasRadixKey<Rec>::value);
 
 template <class R>
 std::vector<R> sorted_with(std::size_t memory, const std::vector<R>& in, TempDir& tmp, bool& spilled,
-                           std::size_t merge = 0) {
+                           std::size_t merge = 0, bool halves = false) {
   ExternalSorter<R> s(memory, tmp, "t");
+  s.spill_by_halves(halves);
   for (const R& r : in) s.push(r);
   s.finish(merge);
   spilled = s.spilled();
@@ -100,8 +101,8 @@ TEST(ExternalSort, RadixSortIsStdSort) {
   }
 }
 
-// Sorted by radix, spilled whole, by halves on a thread of their own (the default), and
-// whole only (one thread), merged in one pass and in several: one order.
+// Sorted by radix, in memory, spilled whole, by halves on a thread of their own (merged in
+// one pass and in several), and asked for halves on one thread (spilled whole): one order.
 TEST(ExternalSort, SpillingByHalvesAndByRadixAgree) {
   test::Scratch scratch;
   std::mt19937_64 rng(3);
@@ -115,10 +116,11 @@ TEST(ExternalSort, SpillingByHalvesAndByRadixAgree) {
   EXPECT_FALSE(spilled);
   outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled));
   EXPECT_TRUE(spilled);
-  outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 2 * ExternalSorter<RadixRec>::kMinReadBuffer));
+  for (std::size_t merge : {std::size_t(0), 2 * ExternalSorter<RadixRec>::kMinReadBuffer})
+    outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, merge, true));
   {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-    outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled));
+    outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 0, true));
     EXPECT_TRUE(spilled);
   }
   for (const auto& out : outs) {

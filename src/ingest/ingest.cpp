@@ -138,6 +138,14 @@ public:
 
 private:
   std::size_t share(double f) const { return static_cast<std::size_t>(M_ * f); }
+  // An external sort of the ingest, in the share f: spilling by halves once it has
+  // spilled whole (external_sort.h).
+  template <class R>
+  std::unique_ptr<ExternalSorter<R>> sorter(double f, const char* name) {
+    auto s = std::make_unique<ExternalSorter<R>>(share(f), tmp_, name);
+    s->spill_by_halves(true);
+    return s;
+  }
 
   // Pass 1: the file, once. Vertices to a file; an indexed mesh's faces to the spool, with
   // their corners in the vertex window marked referenced, and the others to a sort; a
@@ -148,9 +156,9 @@ private:
     std::uint64_t written = 0, flushed = 0;
     std::unique_ptr<VertexWindow> window;
     if (soup_input_) {
-      weld_ = std::make_unique<ExternalSorter<WeldRec>>(share(Shares::read_sort), tmp_, "weld");
+      weld_ = sorter<WeldRec>(Shares::read_sort, "weld");
     } else {
-      corners_ = std::make_unique<ExternalSorter<CornerRec>>(share(Shares::read_sort), tmp_, "corners");
+      corners_ = sorter<CornerRec>(Shares::read_sort, "corners");
       faces_spool_ = std::make_unique<Spool<FaceRec>>(share(Shares::spool), tmp_, "faces");
       faces_spool_->reserve(reader.declared_faces());
       window = std::make_unique<VertexWindow>(vertex_path_, window_vertices());
@@ -233,10 +241,10 @@ private:
   template <class T>
   void stream_faces_as(const FaceVisitor& visit) {
     stats_.faces = faces_;
-    ExternalSorter<DerefRec<T>> deref(share(Shares::deref_sort), tmp_, "deref");
-    join_pass<T>(deref);
-    deref.finish(share(Shares::deref_merge));
-    FaceCorners<T> corners(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref);
+    auto deref = sorter<DerefRec<T>>(Shares::deref_sort, "deref");
+    join_pass<T>(*deref);
+    deref->finish(share(Shares::deref_merge));
+    FaceCorners<T> corners(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, *deref);
     DerefRec<T> r[3];
     for (std::uint64_t f = 0; f < faces_; ++f) {
       Face v;
@@ -255,7 +263,7 @@ private:
   template <class T>
   IngestResult finish() {
     stats_.faces = faces_;
-    auto deref = std::make_unique<ExternalSorter<DerefRec<T>>>(share(Shares::deref_sort), tmp_, "deref");
+    auto deref = sorter<DerefRec<T>>(Shares::deref_sort, "deref");
     join_pass<T>(*deref);
     sphere_pass();
     timing_.dereference = lap();
@@ -361,10 +369,10 @@ private:
       star_faces_.resize(faces_);
       star_pos_.resize(stats_.vertices);
     } else {
-      stars_ = std::make_unique<ExternalSorter<StarRec>>(share(Shares::star_sort), tmp_, "stars");
+      stars_ = sorter<StarRec>(Shares::star_sort, "stars");
     }
-    dups_ = std::make_unique<ExternalSorter<DupRec>>(share(Shares::dup_sort), tmp_, "dups");
-    if (opt_.build_store) soup<T>() = std::make_unique<ExternalSorter<SoupRec<T>>>(share(Shares::soup_sort), tmp_, "store");
+    dups_ = sorter<DupRec>(Shares::dup_sort, "dups");
+    if (opt_.build_store) soup<T>() = sorter<SoupRec<T>>(Shares::soup_sort, "store");
     ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
     tbb::enumerable_thread_specific<FaceSums> sums;
@@ -470,7 +478,7 @@ private:
       return;
     }
     stars_->finish(share(Shares::star_merge));
-    pairs_ = std::make_unique<ExternalSorter<PairRec>>(share(Shares::pair_sort), tmp_, "pairs");
+    pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");
     std::vector<StarRec> block;
     std::vector<std::size_t> starts;  // of the block's stars, and its end
     StarSums parts[kStarParts];

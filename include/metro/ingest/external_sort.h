@@ -76,6 +76,9 @@ public:
   }
   std::uint64_t size() const { return size_; }
   bool spilled() const { return !runs_.empty(); }
+  // Lets the sorter spill by halves on a thread of its own once it has spilled whole (see
+  // start_halves); off by default. The ingest's sorts use it.
+  void spill_by_halves(bool on) { by_halves_ = on; }
 
   // Ends the input. Afterwards next() yields the records in order. A sorter that spilled
   // frees its buffer here and opens its merge lazily, on the first next(), with read
@@ -200,7 +203,7 @@ private:
   // use one thread only.
   void start_halves() {
     const std::size_t cap = buffer_.capacity();
-    if (cap < 2 * kMinHalf ||
+    if (!by_halves_ || cap < 2 * kMinHalf ||
         tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) < 2)
       return;
     buffer_.resize(cap);
@@ -269,6 +272,7 @@ private:
   Heads heads_;
   std::vector<R> buffer_;
   static constexpr std::size_t kMinHalf = 4096;  // records
+  bool by_halves_ = false;
   std::size_t half_ = 0, cur_ = 0, fill_ = 0;    // spilling by halves: records a half, the one filled, its fill
   std::thread background_;                       // writing the other half to pending_
   std::string pending_;
