@@ -23,6 +23,7 @@ add_library(metro_core STATIC
   core/version.cpp
   sampling/sample_faces.cpp
   index/face_grid.cpp
+  index/face_grid_cells.cpp
   index/embree_index.cpp
   accumulate/side_stats.cpp
   accumulate/bound_stats.cpp
