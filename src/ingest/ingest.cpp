@@ -419,7 +419,7 @@ private:
           }
         }
         const FaceRecords<T>& r = b->out[i];
-        if (r.stars)
+        if (r.distinct && !stars_in_memory_)
           for (const StarRec& st : r.star) stars_->push(st);
         if (!r.distinct) dups_->push(r.dup);
         if (soup) soup->push(r.soup);

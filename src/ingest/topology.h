@@ -52,9 +52,8 @@ struct StarFace {
 // distinct: the others' duplicates are counted in the stars (one_star).
 template <class T>
 struct FaceRecords {
-  StarRec star[3];
-  bool stars;     // star[] filled: three distinct vertices, and no in_memory
-  bool distinct;  // three distinct vertices (else `dup` is for the sort)
+  StarRec star[3];  // filled when the vertices are distinct and there is no in_memory
+  bool distinct;    // three distinct vertices (else `dup` is for the sort)
   DupRec dup;
   SoupRec<T> soup;
 };
@@ -81,14 +80,13 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
     n[1] = static_cast<float>(c.y / c_len);
     n[2] = static_cast<float>(c.z / c_len);
   }
-  out.stars = distinct && !in_memory;
   out.distinct = distinct;
   if (in_memory) {
     std::memcpy(in_memory->v, v, sizeof v);
     std::memcpy(in_memory->n, n, sizeof n);
   }
   const Vec3* at[3] = {&p[0], &p[1], &p[2]};
-  for (int k = 0; k < 3 && out.stars; ++k) out.star[k] = star_record(v, at, k, face, n);
+  for (int k = 0; k < 3 && distinct && !in_memory; ++k) out.star[k] = star_record(v, at, k, face, n);
   std::uint32_t sv[3] = {v[0], v[1], v[2]};
   std::sort(sv, sv + 3);
   out.dup = {sv[0], sv[1], sv[2]};
