@@ -47,6 +47,15 @@ std::vector<R> sorted_with(std::size_t memory, const std::vector<R>& in, TempDir
   return out;
 }
 
+// Every output the records of `ref` in its order.
+template <class R>
+void expect_order(const std::vector<std::vector<R>>& outs, const std::vector<R>& ref) {
+  for (std::size_t o = 0; o < outs.size(); ++o) {
+    ASSERT_EQ(outs[o].size(), ref.size()) << "output " << o;
+    for (std::size_t i = 0; i < ref.size(); ++i) ASSERT_EQ(outs[o][i].id, ref[i].id) << "output " << o << " at " << i;
+  }
+}
+
 TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
   test::Scratch scratch;
   std::mt19937_64 rng(1);
@@ -62,14 +71,7 @@ TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
   EXPECT_TRUE(spilled);
   // A merge budget for only two read buffers at a time forces multi-pass merging.
   auto multipass = sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 2 * ExternalSorter<Rec>::kMinReadBuffer);
-  ASSERT_EQ(big.size(), ref.size());
-  ASSERT_EQ(small.size(), ref.size());
-  ASSERT_EQ(multipass.size(), ref.size());
-  for (std::size_t i = 0; i < ref.size(); ++i) {
-    ASSERT_EQ(big[i].id, ref[i].id);
-    ASSERT_EQ(small[i].id, ref[i].id);
-    ASSERT_EQ(multipass[i].id, ref[i].id);
-  }
+  expect_order({big, small, multipass}, ref);
 }
 
 // The radix sort gives std::sort's order on keys spread over all 64 bits, on keys that
@@ -123,10 +125,7 @@ TEST(ExternalSort, SpillingByHalvesAndByRadixAgree) {
     outs.push_back(sorted_with(std::size_t(1) << 20, in, scratch.dir(), spilled, 0, true));
     EXPECT_TRUE(spilled);
   }
-  for (const auto& out : outs) {
-    ASSERT_EQ(out.size(), ref.size());
-    for (std::size_t i = 0; i < ref.size(); ++i) ASSERT_EQ(out[i].id, ref[i].id) << i;
-  }
+  expect_order(outs, ref);
   EXPECT_TRUE(std::filesystem::is_empty(scratch.dir().path()));
 }
 
