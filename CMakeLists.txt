@@ -54,6 +54,12 @@ find_package(PNG REQUIRED)
 # Blosc packs the external sorts' runs (src/ingest/packed_file.cpp); OpenVDB needs it too.
 find_path(BLOSC_INCLUDE_DIR blosc.h REQUIRED)
 find_library(BLOSC_LIBRARY blosc REQUIRED)
+# Open MPI (docs/distributed.md): one binary that runs alone and under mpirun. Optional: a
+# build without it runs alone only.
+option(METRO_MPI "Build with MPI when it is found (mpirun -np N metro ...)" ON)
+if(METRO_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 set(METRO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
                    -Wold-style-cast -Wcast-align -Woverloaded-virtual -Wconversion

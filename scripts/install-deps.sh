@@ -18,6 +18,9 @@ packages=(
   libjs-three
   # what OpenVDB's CMake module asks for
   libboost-iostreams-dev libblosc-dev
+  # mpirun -np N metro (docs/distributed.md): Open MPI, and parallel HDF5 for the run
+  # file written by every rank (the serial libhdf5-dev stays the one CMake finds)
+  openmpi-bin libopenmpi-dev libhdf5-openmpi-dev
   # tests: GoogleTest, the HDF5 command-line tools, h5py and Open3D for the
   # end-to-end checks of run files and textured outputs
   libgtest-dev hdf5-tools python3 python3-numpy python3-h5py python3-open3d

@@ -1,6 +1,7 @@
 # metro_core does all the work; the metro executable is a thin command-line front.
 add_library(metro_core STATIC
   core/error.cpp
+  core/cluster.cpp
   core/parse_number.cpp
   io/input_file.cpp
   io/detect_format.cpp
@@ -78,6 +79,10 @@ target_compile_definitions(metro_core PRIVATE METRO_VERSION="${PROJECT_VERSION}"
 target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb
   PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers ${BLOSC_LIBRARY})
+if(MPI_CXX_FOUND)
+  target_compile_definitions(metro_core PRIVATE METRO_HAVE_MPI)
+  target_link_libraries(metro_core PRIVATE MPI::MPI_CXX)
+endif()
 if(METRO_NATIVE)
   # No fused multiply-adds: GCC would contract a * b + c wherever the CPU has FMA, and the
   # results would then differ in the last bits from those of a portable build.
