@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <condition_variable>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include "metro/accumulate/exact_sum.h"
 #include "metro/accumulate/percentiles.h"
@@ -107,6 +110,82 @@ TEST(Percentiles, TargetsOnABinEdgeAndWeightsOfEveryMagnitude) {
       const std::vector<double> got = exact_percentiles(pass_of(v, 97), ps, limit);
       for (std::size_t q = 0; q < ps.size(); ++q)
         EXPECT_EQ(got[q], brute(v, ps[q])) << "trial " << trial << " limit " << limit << " p " << ps[q].label;
+    }
+  }
+}
+
+// Processes that each pass over a part of the samples (under mpirun, docs/distributed.md),
+// simulated by threads: an exchange gives every part every part's bytes, in part order.
+class ThreadExchange {
+public:
+  explicit ThreadExchange(std::size_t parts) : parts_(parts), bytes_(parts) {}
+  std::vector<std::string> exchange(std::size_t part, const std::string& mine) {
+    std::unique_lock<std::mutex> l(m_);
+    const std::uint64_t round = round_;
+    bytes_[part] = mine;
+    if (++arrived_ == parts_) {
+      done_ = bytes_;
+      arrived_ = 0;
+      ++round_;
+      cv_.notify_all();
+    } else {
+      cv_.wait(l, [&] { return round_ != round; });
+    }
+    return done_;
+  }
+
+private:
+  std::size_t parts_, arrived_ = 0;
+  std::uint64_t round_ = 0;
+  std::vector<std::string> bytes_, done_;
+  std::mutex m_;
+  std::condition_variable cv_;
+};
+
+// Split into 1 to 5 parts of any sizes (one of them empty), every part gets the values of
+// one pass over all the samples, with every gather limit (so every level of narrowing,
+// the exact histograms and the gathered ranges across the parts).
+TEST(Percentiles, PartsThatExchangeTheirPassesGiveTheValuesOfTheWhole) {
+  std::mt19937_64 rng(23);
+  std::vector<PercentileSpec> ps = default_percentiles();
+  for (const char* t : {"0", "25", "100", "99.99"}) ps.push_back(parse_percentile(t));
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<std::pair<double, double>> v;
+    const std::size_t n = 1 + rng() % 20000;
+    std::lognormal_distribution<double> err(-8, 2);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = trial % 2 == 0 ? std::round(err(rng) * 1e4) / 1e4 : err(rng);
+      const double w =
+          trial % 3 == 0 ? 1.0 : std::ldexp(1.0 + (rng() % 1000) / 1000.0, static_cast<int>(rng() % 60) - 30);
+      v.push_back({(i % 5 == 0) ? -e : e, w});
+    }
+    std::vector<double> expect;
+    for (const PercentileSpec& p : ps) expect.push_back(brute(v, p));
+    for (std::size_t parts = 1; parts <= 5; ++parts) {
+      // Part k: the samples between cuts k and k + 1 (the last cut repeated: an empty part).
+      std::vector<std::size_t> cut = {0};
+      for (std::size_t k = 1; k < parts; ++k) cut.push_back(rng() % (n + 1));
+      std::sort(cut.begin(), cut.end());
+      if (parts > 2) cut[1] = cut[2];
+      cut.push_back(n);
+      for (std::size_t limit : {std::size_t(0), std::size_t(40), std::size_t(1) << 30}) {
+        ThreadExchange ex(parts);
+        std::vector<std::vector<double>> got(parts);
+        std::vector<std::vector<std::pair<double, double>>> mine(parts);
+        for (std::size_t k = 0; k < parts; ++k) mine[k].assign(v.begin() + cut[k], v.begin() + cut[k + 1]);
+        std::vector<std::thread> threads;
+        for (std::size_t k = 0; k < parts; ++k)
+          threads.emplace_back([&, k] {
+            got[k] = exact_percentiles(pass_of(mine[k], 1 + k * 37), ps, limit,
+                                       [&](const std::string& b) { return ex.exchange(k, b); });
+          });
+        for (auto& t : threads) t.join();
+        for (std::size_t k = 0; k < parts; ++k)
+          for (std::size_t q = 0; q < ps.size(); ++q)
+            EXPECT_EQ(got[k][q], expect[q])
+                << "trial " << trial << ", " << parts << " parts, part " << k << ", limit " << limit << ", p "
+                << ps[q].label;
+      }
     }
   }
 }

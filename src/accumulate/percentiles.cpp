@@ -186,9 +186,10 @@ Range exact_bin(const Range& r, const PercentileSpec& p, double target, const Ex
 // reach the target and the first whose prefix surely does bound the quantile's; when they
 // differ (a target within rounding of a bin's edge, as with equal weights), the next pass
 // sums them exactly.
-Range double_bins(const Range& r, double target) {
+Range double_bins(const Range& r, double target, std::size_t parts) {
   constexpr double u = 0x1p-53;
-  const double m = static_cast<double>(r.count + r.counts.size() + 2) * u;
+  // (Each process's bin sums are added once more to the others': parts - 1 roundings.)
+  const double m = static_cast<double>(r.count + r.counts.size() + 2 + (parts - 1)) * u;
   const double g = 2 * m / (1 - m), t_lo = target * (1 - 3 * u) * (1 - u), t_hi = target * (1 + 3 * u) * (1 + u);
   double prefix = r.below.value();
   std::size_t b_min = r.counts.size(), b_max = r.counts.size();
@@ -207,10 +208,105 @@ Range double_bins(const Range& r, double target) {
   return nr;
 }
 
+// A pass's findings as bytes, for the other processes (PassExchange), and their sum.
+class PassBytes {
+public:
+  void put(const void* p, std::size_t n) { s_.append(static_cast<const char*>(p), n); }
+  template <class T>
+  void put(const T& v) {
+    put(&v, sizeof v);
+  }
+  void put_sum(const ExactSum& e) { put(e.state()); }
+  const std::string& str() const { return s_; }
+
+  explicit PassBytes(const std::string* in = nullptr) : in_(in) {}
+  template <class T>
+  T get() {
+    T v;
+    if (at_ + sizeof v > in_->size()) throw InternalError("a process's percentile pass is short");
+    std::memcpy(&v, in_->data() + at_, sizeof v);
+    at_ += sizeof v;
+    return v;
+  }
+  ExactSum get_sum() { return ExactSum::from_state(get<std::array<std::int64_t, ExactSum::kStateWords>>()); }
+
+private:
+  std::string s_;
+  const std::string* in_;
+  std::size_t at_ = 0;
+};
+
+void put_pass(PassBytes& b, bool first, const ExactSum& total, std::uint64_t n, const std::vector<ExactSum>& segments,
+              const std::vector<Range>& ranges) {
+  if (first) {
+    b.put_sum(total);
+    b.put(n);
+  }
+  for (const ExactSum& e : segments) b.put_sum(e);
+  for (const Range& r : ranges) {
+    b.put(r.count);
+    if (r.gather) {
+      b.put(static_cast<std::uint64_t>(r.samples.size()));
+      for (const auto& [k, w] : r.samples) {
+        b.put(k);
+        b.put(w);
+      }
+      continue;
+    }
+    b.put(r.counts.data(), r.counts.size() * sizeof r.counts[0]);
+    if (r.exact)
+      for (const ExactSum& e : r.exact_sums) b.put_sum(e);
+    else
+      b.put(r.sums.data(), r.sums.size() * sizeof r.sums[0]);
+  }
+}
+
+// The pass's findings over every process: each one's added in rank order to zero, so that
+// every process gets the same bits.
+void sum_passes(const std::vector<std::string>& all, bool first, ExactSum& total, std::uint64_t& n,
+                std::vector<ExactSum>& segments, std::vector<Range>& ranges) {
+  if (first) {
+    total = ExactSum();
+    n = 0;
+  }
+  for (ExactSum& e : segments) e = ExactSum();
+  for (Range& r : ranges) {
+    r.count = 0;
+    r.samples.clear();
+    std::fill(r.counts.begin(), r.counts.end(), 0);
+    std::fill(r.sums.begin(), r.sums.end(), 0.0);
+    std::fill(r.exact_sums.begin(), r.exact_sums.end(), ExactSum());
+  }
+  for (const std::string& bytes : all) {
+    PassBytes b(&bytes);
+    if (first) {
+      total += b.get_sum();
+      n += b.get<std::uint64_t>();
+    }
+    for (ExactSum& e : segments) e += b.get_sum();
+    for (Range& r : ranges) {
+      r.count += b.get<std::uint64_t>();
+      if (r.gather) {
+        const auto m = b.get<std::uint64_t>();
+        for (std::uint64_t i = 0; i < m; ++i) {
+          const auto k = b.get<std::uint64_t>();
+          r.samples.push_back({k, b.get<double>()});
+        }
+        continue;
+      }
+      for (std::uint64_t& c : r.counts) c += b.get<std::uint64_t>();
+      if (r.exact)
+        for (ExactSum& e : r.exact_sums) e += b.get_sum();
+      else
+        for (double& d : r.sums) d += b.get<double>();
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<PercentileSpec>& ps,
-                                      std::size_t gather_limit) {
+                                      std::size_t gather_limit, const PassExchange& exchange) {
   std::vector<double> out(ps.size(), std::numeric_limits<double>::quiet_NaN());
   if (ps.empty()) return out;
   ExactSum total;
@@ -266,6 +362,14 @@ std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<
         }
       }
     });
+    std::size_t parts = 1;
+    if (exchange) {
+      PassBytes mine;
+      put_pass(mine, first, total, n, segments, ranges);
+      const std::vector<std::string> all = exchange(mine.str());
+      parts = all.size();
+      sum_passes(all, first, total, n, segments, ranges);
+    }
     for (std::size_t j = 1; j < segments.size(); ++j) segments[j] += segments[j - 1];
     for (Range& r : ranges) r.below = segments[std::lower_bound(los.begin(), los.end(), r.lo) - los.begin()];
     first = false;
@@ -282,7 +386,7 @@ std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<
         out[q] = gathered_value(r, ps[q], target, total);
         continue;
       }
-      Range nr = r.exact ? exact_bin(r, ps[q], target, total) : double_bins(r, target);
+      Range nr = r.exact ? exact_bin(r, ps[q], target, total) : double_bins(r, target, parts);
       if (nr.lo == nr.hi) {  // one value
         out[q] = value_of(nr.lo);
         continue;

@@ -37,9 +37,16 @@ using SamplePass = std::function<void(const std::function<void(const double* e, 
 using LabelledPercentiles = std::vector<std::pair<std::string, double>>;
 LabelledPercentiles labelled(const std::vector<PercentileSpec>& ps, const std::vector<double>& values);
 
+// The samples of one set seen by several processes, each passing over its own part
+// (docs/distributed.md): exchange(mine) returns every process's bytes, in rank order, the
+// same on every process. Empty: the pass sees every sample.
+using PassExchange = std::function<std::vector<std::string>(const std::string&)>;
+
 // The quantiles, in the order of `ps` (NaN when there are no samples). `gather_limit`:
-// the samples a pass may hold at once (16 bytes each).
+// the samples a pass may hold at once (16 bytes each), over all processes with `exchange`.
+// With `exchange`, every process gets the same values, those of one pass over all the
+// parts' samples.
 std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<PercentileSpec>& ps,
-                                      std::size_t gather_limit);
+                                      std::size_t gather_limit, const PassExchange& exchange = {});
 
 }  // namespace metro
