@@ -10,8 +10,10 @@ if [ "${1:-}" = --sanitize ]; then
   cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMETRO_SANITIZE=ON -DMETRO_BUILD_BENCH=OFF -DMETRO_BUILD_TESTS=ON
   cmake --build build-san -j2
   # Any sanitizer report aborts its process (-fno-sanitize-recover), which fails its test.
+  # (Distributed, metro under mpirun, is left to the Release build: the ranks run the
+  # single process's code, which the rest of this suite covers under the sanitizers.)
   ctest --test-dir build-san -j2 --output-on-failure --timeout 900 \
-    -E 'GroupAnswersEqualSingleQueries|VerifyAgreesWithEmbree|KilledRunsResume|Layering|Dragon'
+    -E 'GroupAnswersEqualSingleQueries|VerifyAgreesWithEmbree|KilledRunsResume|Layering|Dragon|Distributed'
   exit 0
 fi
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DMETRO_BUILD_TESTS=ON

@@ -25,6 +25,10 @@ add_executable(metro_tests
   test_bounds.cpp
   test_percentiles.cpp
 )
+# metro under mpirun: with MPI only (CI installs it: scripts/install-deps.sh).
+if(MPI_CXX_FOUND)
+  target_sources(metro_tests PRIVATE test_distributed.cpp)
+endif()
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)
 target_compile_definitions(metro_tests PRIVATE
   METRO_EXE="$<TARGET_FILE:metro>"

@@ -210,6 +210,20 @@ std::string report_json(const CompareResult& r, bool with_timing) {
   };
   side_timing("forward", r.forward);
   if (r.backward) side_timing("backward", *r.backward);
+  // Every process's own figures (one alone): what mpirun's scaling is made of.
+  j.key("ranks").begin_array();
+  for (const RankFigures& f : r.ranks) {
+    j.begin_object();
+    j.field("seconds", f.seconds);
+    j.field("read_seconds", f.read_seconds);
+    j.field("forward_seconds", f.forward_seconds);
+    j.field("backward_seconds", f.backward_seconds);
+    j.field("chunks", f.chunks);
+    j.field("bytes_sent", f.bytes_sent);
+    j.field("bytes_received", f.bytes_received);
+    j.end_object();
+  }
+  j.end_array();
   j.end_object();
   j.end_object();
   out += "\n";

@@ -8,14 +8,17 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <future>
 
 #include "compare/face_bounds.h"
 #include "compare/value_spill.h"
 #include "compare/verify.h"
 #include "compare/vertex_pass.h"
+#include "metro/core/cluster.h"
 #include "metro/core/error.h"
 #include "metro/core/timer.h"
 #include "metro/index/nearest_index.h"
@@ -213,7 +216,12 @@ public:
   void plan_chunks_and_resume(std::size_t chunk_bytes, const Control& ctl) {
     // (Without a sink the samples' errors and weights are still kept a chunk at a time,
     // for the spill: the plan counts rows for them either way.)
-    ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, true, ctl);
+    // Under mpirun, chunks small enough for every rank to have several (whatever the
+    // chunks, the figures are the same: sampling is keyed by face, the sums exact).
+    const std::uint64_t ranks = static_cast<std::uint64_t>(Cluster::size());
+    const std::uint64_t max_faces =
+        ranks > 1 ? std::clamp<std::uint64_t>(pivot_.size() / (8 * ranks), 1024, kChunkMaxFaces) : kChunkMaxFaces;
+    ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, max_faces, true, ctl);
     chunks_ = std::move(plan.ranges);
     small_ = plan.small;
     box_ = plan.box;
@@ -304,6 +312,38 @@ public:
     sink_->write(std::move(chunk));
   }
 
+  // Under mpirun (docs/distributed.md): every rank's chunks' figures, added in rank order
+  // to zero on every rank, so that all of them hold what one process would have summed
+  // (exact sums, maxima and counts: the order of the terms does not matter), and the
+  // faces tested and bricks loaded over all of them.
+  void merge_ranks(std::uint64_t& faces_tested, std::uint64_t& brick_loads) {
+    if (!Cluster::many()) return;
+    std::string mine;
+    const auto acc = total_.state();
+    double bounds[BoundStats::kStateWords];
+    bound_total_.to_state(bounds);
+    const std::uint64_t counts[2] = {faces_tested, brick_loads};
+    mine.append(reinterpret_cast<const char*>(acc.data()), sizeof acc);
+    mine.append(reinterpret_cast<const char*>(bounds), sizeof bounds);
+    mine.append(reinterpret_cast<const char*>(counts), sizeof counts);
+    total_ = SideAccumulator();
+    total_.set_uniform_weight(uniform_);
+    bound_total_ = BoundStats();
+    faces_tested = brick_loads = 0;
+    for (const std::string& r : Cluster::allgather(mine)) {
+      if (r.size() != mine.size()) throw InternalError("a rank's side figures have the wrong size");
+      std::array<std::int64_t, SideAccumulator::kStateWords> a;
+      std::uint64_t c[2];
+      std::memcpy(a.data(), r.data(), sizeof a);
+      std::memcpy(bounds, r.data() + sizeof a, sizeof bounds);
+      std::memcpy(c, r.data() + sizeof a + sizeof bounds, sizeof c);
+      total_.merge(SideAccumulator::from_state(a));
+      bound_total_.merge(BoundStats::from_state(bounds));
+      faces_tested += c[0];
+      brick_loads += c[1];
+    }
+  }
+
   const SideAccumulator& total() const { return total_; }
   // After the last chunk: the threads' states (their index scratch, with the bricks they
   // pin) and the chunk buffers go, before the vertex pass takes its share.
@@ -346,6 +386,20 @@ private:
   std::vector<BlockOut> blocks_;
 };
 
+// Under mpirun each rank located its share of the vertices (evaluate_vertices): the
+// maxima of them all, on every rank. (Every rank counted every vertex.)
+VertexMaxima merge_rank_maxima(VertexMaxima v) {
+  if (!Cluster::many()) return v;
+  const std::string mine(reinterpret_cast<const char*>(v.max), sizeof v.max);
+  for (const std::string& r : Cluster::allgather(mine)) {
+    double m[3];
+    if (r.size() != sizeof m) throw InternalError("a rank's vertex maxima have the wrong size");
+    std::memcpy(m, r.data(), sizeof m);
+    for (int k = 0; k < 3; ++k) v.max[k] = std::max(v.max[k], m[k]);
+  }
+  return v;
+}
+
 // The other mesh's index within its share of the budget.
 std::unique_ptr<NearestIndex> build_index(const TriangleStore& other, const CompareOptions& o, const MemoryPlan& plan,
                                           TempDir& scratch, const Control& ctl, const char* what) {
@@ -364,11 +418,17 @@ namespace {
 // run without a run file kept, as labelled values; `memory` bounds what a pass gathers.
 // Samples kept in memory: another histogram pass is cheaper than sorting a large bin, so
 // only small bins (2^15 samples) are gathered and sorted.
+// Under mpirun each rank's spill holds its chunks' samples, and the passes' findings are
+// exchanged (the gather limit is then over all ranks, as one process's would be).
 LabelledPercentiles side_percentiles(ValueSpill& spill, std::size_t memory, const Control& ctl, const char* what) {
   ctl.begin(std::string(what) + ": percentiles", 0, "");
   const std::vector<PercentileSpec> ps = default_percentiles();
-  const std::size_t gather = spill.in_memory() ? std::size_t(1) << 15 : std::max<std::size_t>(memory / 16, std::size_t(1) << 16);
-  const std::vector<double> v = exact_percentiles(spill.pass(), ps, gather);
+  const bool in_memory = !Cluster::any(!spill.in_memory());
+  const std::size_t gather =
+      in_memory ? std::size_t(1) << 15 : std::max<std::size_t>(memory / 16, std::size_t(1) << 16);
+  PassExchange exchange;
+  if (Cluster::many()) exchange = [](const std::string& mine) { return Cluster::allgather(mine); };
+  const std::vector<double> v = exact_percentiles(spill.pass(), ps, gather, exchange);
   ctl.end();
   return labelled(ps, v);
 }
@@ -405,7 +465,7 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
     const VertexPassResult v =
         evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(),
                           vertex_pass_memory(plan, index->parts() > 1), scratch, ctl, what);
-    res.vertices = v.maxima;
+    res.vertices = merge_rank_maxima(v.maxima);
     res.vertices_seconds = vertex_clock.seconds();
     res.vertex_path = v.path == VertexPath::table ? "table" : (v.path == VertexPath::stream ? "stream" : "sort");
     res.vertex_window = v.window_peak;
@@ -413,20 +473,28 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
     if (sink) sink->store_vertices(spec.side, *res.vertices);
   }
   if (o.bounds) loop.enable_bounds(*res.vertices);
+  // The chunks this process settles: all of them alone; under mpirun rank r's share of
+  // them, [r C / N, (r + 1) C / N) of the C chunks, consecutive along the pivot's Morton
+  // curve so that each rank works in its own part of space (and with bricks reads mostly
+  // its own part of the other mesh). The same samples either way: sampling is keyed by face.
+  const auto ranks = static_cast<std::uint64_t>(Cluster::size()), me = static_cast<std::uint64_t>(Cluster::rank());
+  const std::uint64_t first = chunks.size() * me / ranks, last = chunks.size() * (me + 1) / ranks;
   std::uint64_t expected_faces = 0, faces_done = 0;
-  for (const auto& c : chunks) expected_faces += c.count;
-  for (std::uint64_t k = 0; k < loop.start(); ++k) faces_done += chunks[k].count;
+  for (std::uint64_t k = first; k < last; ++k) expected_faces += chunks[k].count;
+  for (std::uint64_t k = first; k < std::max(first, loop.start()); ++k) faces_done += chunks[k].count;
   ctl.begin(std::string(what) + ": sampling " + (spec.side == Side::forward ? o.mesh_a : o.mesh_b), expected_faces,
             "faces");
   // Read ahead (not when the threads read their blocks themselves).
   const bool ahead = !loop.direct();
   std::future<void> next;
-  if (ahead && loop.start() < chunks.size()) next = std::async(std::launch::async, [&loop, k = loop.start()] { loop.read_chunk(k); });
-  for (std::uint64_t k = loop.start(); k < chunks.size(); ++k) {
+  const std::uint64_t start = std::max(first, loop.start());
+  if (ahead && start < last) next = std::async(std::launch::async, [&loop, start] { loop.read_chunk(start); });
+  for (std::uint64_t k = start; k < last; ++k) {
     if (next.valid()) next.get();
-    if (ahead && k + 1 < chunks.size()) next = std::async(std::launch::async, [&loop, k] { loop.read_chunk(k + 1); });
+    if (ahead && k + 1 < last) next = std::async(std::launch::async, [&loop, k] { loop.read_chunk(k + 1); });
     loop.settle_chunk(k);
     loop.gather_and_commit(k, res.faces_tested);
+    ++res.chunks_settled;
     faces_done += chunks[k].count;
     ctl.update(faces_done);
     if (ctl.cancelled()) {
@@ -439,10 +507,11 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   if (sink) sink->flush();
   loop.release();
   malloc_trim(0);
+  res.brick_loads = index->loads();
+  loop.merge_ranks(res.faces_tested, res.brick_loads);
   loop.add_vertices(*res.vertices);
   if (o.bounds) res.bounds = loop.finish_bounds();
   res.seconds = clock.seconds();
-  res.brick_loads = index->loads();
   res.accumulator = loop.total();
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;

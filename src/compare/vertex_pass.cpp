@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 
+#include "metro/core/cluster.h"
 #include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
 #include "compare/vertex_stream.h"
@@ -210,6 +211,10 @@ VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, c
   std::vector<Sample> points[2];
   std::vector<Vec3> normals[2];
   bool more = next(points[0], normals[0]);
+  // Under mpirun every rank welds every vertex, and locates every N-th batch of them
+  // (docs/distributed.md); the ranks' maxima are then merged (run_side).
+  const auto ranks = static_cast<std::uint64_t>(Cluster::size()), me = static_cast<std::uint64_t>(Cluster::rank());
+  std::uint64_t batch = 0;
   for (int at = 0;; at ^= 1) {
     std::future<bool> ahead;
     if (more)
@@ -218,7 +223,7 @@ VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, c
         normals[b].clear();
         return next(points[b], normals[b]);
       });
-    locate_batch(index, sign, tile, points[at], normals[at], tls);
+    if (batch++ % ranks == me) locate_batch(index, sign, tile, points[at], normals[at], tls);
     out.evaluated += points[at].size();
     ctl.check();
     if (!ahead.valid()) break;

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -18,9 +19,11 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "metro/answers/colorize.h"
 #include "metro/answers/html_report.h"
+#include "metro/core/cluster.h"
 #include "metro/core/error.h"
 #include "metro/ingest/ingest.h"
 #include "metro/pipeline/disk_plan.h"
@@ -282,6 +285,18 @@ void check_output(const std::string& path, const char* what) {
 namespace {
 
 void check_outputs(const CompareOptions& o) {
+  if (Cluster::many()) {
+    // (Not yet: docs/distributed.md.)
+    const char* what = !o.output.empty()                       ? "-o (a run file)"
+                       : o.text_only                           ? nullptr
+                       : !o.html.empty()                       ? "--html"
+                       : !o.color.empty()                      ? "--color"
+                       : o.color_mode != ColorMode::vertex     ? "-b or -bs (the coloured meshes)"
+                                                               : nullptr;
+    if (what)
+      throw UsageError(std::string(what) + " is not available under mpirun yet: the run file is written by one "
+                       "process (run without mpirun for it)");
+  }
   check_output(o.output, "-o");
   check_output(o.json, "--json");
   check_output(o.color, "--color");
@@ -304,7 +319,10 @@ class CompareJob {
 public:
   CompareJob(const CompareOptions& o, const Control& ctl)
       : o_(o), ctl_(ctl), memory_limit_(o.memory_limit ? o.memory_limit : default_memory_limit()),
-        threads_(o.threads ? o.threads : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency()))),
+        // Under mpirun, the machine's cores shared among its ranks.
+        threads_(o.threads ? o.threads
+                           : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency() /
+                                                                Cluster::local_size()))),
         parallelism_(tbb::global_control::max_allowed_parallelism, threads_), plan_(plan_memory(memory_limit_)),
         id_(identity_of(o)) {
     r_.memory_limit = memory_limit_;
@@ -368,7 +386,27 @@ private:
     if (persistent_) persistent_->set_remove(true);  // complete: nothing left to resume
     r_.seconds = t0_.seconds();
     r_.scratch_peak_bytes = scratch_peak_bytes();
+    r_.ranks = rank_figures();
     return r_;
+  }
+
+  // Every process's figures, in rank order (collective under mpirun).
+  std::vector<RankFigures> rank_figures() const {
+    RankFigures f;
+    f.seconds = r_.seconds;
+    f.read_seconds = r_.read_seconds;
+    f.forward_seconds = r_.forward.seconds;
+    f.backward_seconds = r_.backward ? r_.backward->seconds : 0.0;
+    f.chunks = r_.forward.chunks_settled + (r_.backward ? r_.backward->chunks_settled : 0);
+    f.bytes_sent = Cluster::bytes_sent();
+    f.bytes_received = Cluster::bytes_received();
+    static_assert(std::is_trivially_copyable_v<RankFigures>);
+    std::vector<RankFigures> out;
+    for (const std::string& b : Cluster::allgather(std::string(reinterpret_cast<const char*>(&f), sizeof f))) {
+      if (b.size() != sizeof f) throw InternalError("a rank's figures have the wrong size");
+      std::memcpy(&out.emplace_back(), b.data(), sizeof f);
+    }
+    return out;
   }
 
   // A resumed run that was already complete: its report, and the visual outputs asked for.
@@ -379,6 +417,7 @@ private:
     r_.seconds = t0_.seconds();
     visual_outputs(run);
     r_.scratch_peak_bytes = scratch_peak_bytes();
+    r_.ranks = rank_figures();
     persistent_->set_remove(true);  // nothing to resume
     return r_;
   }

@@ -4,7 +4,8 @@
 
 namespace metro {
 
-ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes, bool keep_samples,
+ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
+                      std::uint64_t max_faces, bool keep_samples,
                       const Control& ctl) {
   ChunkPlan result;
   std::vector<ChunkRange>& plan = result.ranges;
@@ -14,7 +15,6 @@ ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std:
   std::vector<StoredTriangle> tris;
   ChunkRange cur;
   std::uint64_t bytes = 0;
-  const std::uint64_t max_faces = std::uint64_t(1) << 22;
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
     for (std::size_t i = 0; i < block.size(); ++i) {
       for (const Vec3& v : block[i].v) result.box.add(v);

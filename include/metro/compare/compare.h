@@ -27,6 +27,7 @@ struct SideResult {
   double index_seconds = 0;
   double cell_size = 0;
   std::uint64_t chunks = 0;
+  std::uint64_t chunks_settled = 0;  // by this process (all of them, alone)
   std::uint64_t bricks = 0;        // 1: the index was in memory
   std::uint64_t brick_loads = 0;   // bricks read from disk (0 in memory)
   double vertices_seconds = 0;     // the vertex pass (0 when taken from a run file)
@@ -38,6 +39,14 @@ struct SideResult {
   std::optional<VertexMaxima> vertices;   // the pivot's vertices (in stats' maxima too)
   std::optional<BoundStats> bounds;       // the certified bound (its points in stats' maxima too)
   double bound_tolerance = 0;             // its tolerance, model units
+};
+
+// One process's figures under mpirun (docs/distributed.md; alone, the one process's):
+// its seconds, and the bytes it exchanged with the others.
+struct RankFigures {
+  double seconds = 0, read_seconds = 0, forward_seconds = 0, backward_seconds = 0;
+  std::uint64_t chunks = 0;  // the sides' chunks it settled
+  std::uint64_t bytes_sent = 0, bytes_received = 0;
 };
 
 struct CompareResult {
@@ -54,6 +63,7 @@ struct CompareResult {
   std::uint64_t scratch_estimate_bytes = 0;  // what the disk plan expected of it (0: in memory, or a resume)
   std::uint64_t memory_limit = 0;
   unsigned threads = 1;
+  std::vector<RankFigures> ranks;  // every process's, in rank order
 
   std::uint64_t samples() const { return forward.stats.samples + (backward ? backward->stats.samples : 0); }
   std::optional<VerifyResult> verify() const;

@@ -36,9 +36,11 @@ struct ChunkPlan {
 };
 
 // The store cut into chunks of at most `chunk_bytes` (the triangles, and with
-// `keep_samples` their samples' and faces' rows) and at most 2^22 faces; on the way, the
-// small faces' figures and the store's bounding box.
-ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes, bool keep_samples,
+// `keep_samples` their samples' and faces' rows) and at most `max_faces` faces; on the
+// way, the small faces' figures and the store's bounding box.
+constexpr std::uint64_t kChunkMaxFaces = std::uint64_t(1) << 22;
+ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
+                      std::uint64_t max_faces, bool keep_samples,
                       const Control& ctl);
 
 // Every sample of a chunk, in store order (faces) and lattice order (within a face), and

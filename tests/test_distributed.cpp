@@ -1,0 +1,142 @@
+// metro under mpirun (docs/distributed.md): the same report as one process, whatever the
+// number of ranks, and failures that end every rank with one message. Built when CMake
+// finds MPI; the processes are started by Open MPI's mpirun, oversubscribed (more ranks
+// than cores), as root too (CI runs as root).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <regex>
+#include <string>
+
+#include "helpers.h"
+
+using namespace metro::test;
+
+namespace {
+
+std::string mpirun(int ranks) {
+  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
+         "mpirun -q -np " + std::to_string(ranks);
+}
+
+// `metro args` under mpirun: exit code and output, as run_metro gives them.
+RunResult run_ranks(int ranks, const std::string& args, const std::string& mpi_options = "") {
+  return run_metro(args, mpirun(ranks) + " " + mpi_options);
+}
+
+// The backward side's bricks in a report's timing.
+double backward_bricks(const std::string& json) {
+  const std::size_t t = json.find("\"timing\""), b = json.find("\"backward\"", t), k = json.find("\"bricks\":", b);
+  return k == std::string::npos ? -1 : std::stod(json.substr(k + 9));
+}
+
+// A shuffled generated scan and its coarse version, in `s`.
+void generate(const Scratch& s, int faces, int coarse) {
+  const std::string cmd = std::string(METRO_GEN_EXE) + " heightfield --faces " + std::to_string(faces) +
+                          " --shuffle --coarse-faces " + std::to_string(coarse) + " --coarse " + s.path("coarse.ply") +
+                          " -o " + s.path("scan.ply") + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+}
+
+// Every figure of the report (all but its timing) is the same with 1 to 4 ranks as
+// alone, for scan conversion and -r, in memory and with the other mesh in bricks (the
+// ranks settle every N-th chunk of each side; their sums are exact, their percentiles
+// found from passes over all of their samples).
+TEST(Distributed, TheSameReportWithOneToFourRanks) {
+  Scratch s;
+  generate(s, 60000, 3000);
+  const std::string meshes = s.path("scan.ply") + " " + s.path("coarse.ply");
+  for (const char* options : {"-s", "-s -r --memory-limit 32M", "-s --memory-limit 32M --verify 200"}) {
+    const RunResult alone = run_metro(meshes + " " + options + " --json -");
+    ASSERT_EQ(alone.code, 0) << options << ": " << alone.err;
+    if (std::strstr(options, "32M")) {
+      EXPECT_GT(backward_bricks(alone.out), 1.0) << options << ": the scan in bricks";
+    }
+    for (int ranks = 1; ranks <= 4; ++ranks) {
+      const RunResult r = run_ranks(ranks, meshes + " " + options + " --json -");
+      ASSERT_EQ(r.code, 0) << options << ", " << ranks << " ranks: " << r.err;
+      EXPECT_EQ(without_timing(r.out), without_timing(alone.out)) << options << ", " << ranks << " ranks";
+      // One entry a rank, and the chunks shared among them.
+      const std::size_t entries = static_cast<std::size_t>(std::count(r.out.begin(), r.out.end(), '{')) -
+                                  static_cast<std::size_t>(std::count(alone.out.begin(), alone.out.end(), '{'));
+      EXPECT_EQ(entries, static_cast<std::size_t>(ranks - 1)) << options << ", " << ranks << " ranks";
+    }
+  }
+}
+
+// A face index out of range near the end of the file: every rank reads it, rank 0 alone
+// says so, in one line naming the file and the byte, and mpirun exits 2 as one process would.
+TEST(Distributed, BadInputEndsEveryRankWithOneLine) {
+  Scratch s;
+  generate(s, 20000, 1000);
+  std::string scan = read_file(s.path("scan.ply"));
+  const std::int32_t bad = 0x7fffffff;
+  std::memcpy(&scan[scan.size() - 4], &bad, 4);  // the last corner of the last face
+  const std::string path = s.write("bad.ply", scan);
+  const RunResult alone = run_metro(path + " " + s.path("coarse.ply") + " -s");
+  ASSERT_EQ(alone.code, 2) << alone.err;
+  for (int ranks : {2, 3}) {
+    const RunResult r = run_ranks(ranks, path + " " + s.path("coarse.ply") + " -s");
+    EXPECT_EQ(r.code, 2) << ranks << " ranks: " << r.err;
+    EXPECT_EQ(r.err, alone.err) << ranks << " ranks";
+    EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]*bad\\.ply: byte [0-9]+[^\n]*\n"))) << r.err;
+  }
+}
+
+// An error of one rank's own (here rank 1's scratch disk, too small for the disk plan,
+// checked before any work): that rank says it, naming itself, and ends the job with the
+// code one process would give; rank 0, which had no error, says nothing.
+TEST(Distributed, AnErrorOfOneRanksOwnEndsTheJobWithItsLine) {
+  Scratch s;
+  generate(s, 200000, 2000);
+  const std::string args = s.path("scan.ply") + " " + s.path("coarse.ply") + " -s -q --memory-limit 32M";
+  ASSERT_EQ(run_metro(args, "METRO_TEST_FREE_BYTES=1000").code, 3);
+  // (mpirun's two programs: rank 0 as usual, rank 1 with a disk of 1000 bytes.)
+  const RunResult r =
+      run_metro(args, mpirun(1) + " " + METRO_EXE + " " + args + " : -np 1 -x METRO_TEST_FREE_BYTES=1000");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: rank 1 of 2: [^\n]+GB free[^\n]+\n"))) << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
+// What the ranks cannot do yet is refused before any work, in one line, exit 1: a run
+// file (and the visual outputs made from one), and a mesh on standard input.
+TEST(Distributed, WhatNeedsOneProcessIsRefusedWithOneLine) {
+  Scratch s;
+  generate(s, 4000, 500);
+  const std::string meshes = s.path("scan.ply") + " " + s.path("coarse.ply");
+  for (const std::string& options :
+       {"-o " + s.path("run.h5"), "--html " + s.path("r.html"), "--color " + s.path("c.ply")}) {
+    const RunResult r = run_ranks(2, meshes + " " + options);
+    EXPECT_EQ(r.code, 1) << options << ": " << r.err;
+    EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+ under mpirun [^\n]+\n")))
+        << options << ": " << r.err;
+  }
+  EXPECT_FALSE(metro::file_exists(s.path("run.h5")));
+  const RunResult in = run_ranks(2, "- " + s.path("coarse.ply") + " < " + s.path("scan.ply"));
+  EXPECT_EQ(in.code, 1) << in.err;
+  EXPECT_TRUE(std::regex_match(in.err, std::regex("metro: error: [^\n]+standard input[^\n]+\n"))) << in.err;
+  // stats runs on rank 0 alone: one report.
+  const RunResult stats = run_ranks(3, "stats " + s.path("coarse.ply") + " --json -");
+  EXPECT_EQ(stats.code, 0) << stats.err;
+  EXPECT_EQ(stats.out, run_metro("stats " + s.path("coarse.ply") + " --json -").out);
+}
+
+// Interrupted in the forward sampling (the test hook signals on the third progress update,
+// not on the clock): every rank stops, one line says so, exit 130.
+TEST(Distributed, AnInterruptedRunStopsEveryRank) {
+  Scratch s;
+  generate(s, 60000, 3000);
+  const RunResult r =
+      run_ranks(2, s.path("scan.ply") + " " + s.path("coarse.ply") + " -s --memory-limit 32M --progress lines",
+                "-x METRO_TEST_SIGNAL='INT 3 forward: sampling'");
+  EXPECT_EQ(r.code, 130) << r.err;
+  // Rank 0's line (or, were rank 0 stalled for 10 s, rank 1's own), once.
+  EXPECT_TRUE(std::regex_search(r.err, std::regex("(^|\n)metro: interrupted( \\(rank 1 of 2\\))?\n"))) << r.err;
+  EXPECT_EQ(r.err.find("interrupted"), r.err.rfind("interrupted")) << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
+}  // namespace
