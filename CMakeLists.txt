@@ -58,7 +58,7 @@ find_library(BLOSC_LIBRARY blosc REQUIRED)
 # build without it runs alone only.
 option(METRO_MPI "Build with MPI when it is found (mpirun -np N metro ...)" ON)
 if(METRO_MPI)
-  find_package(MPI COMPONENTS CXX)
+  find_package(MPI COMPONENTS C)
 endif()
 
 set(METRO_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor

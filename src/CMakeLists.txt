@@ -79,9 +79,9 @@ target_compile_definitions(metro_core PRIVATE METRO_VERSION="${PROJECT_VERSION}"
 target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb
   PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers ${BLOSC_LIBRARY})
-if(MPI_CXX_FOUND)
+if(MPI_C_FOUND)
   target_compile_definitions(metro_core PRIVATE METRO_HAVE_MPI)
-  target_link_libraries(metro_core PRIVATE MPI::MPI_CXX)
+  target_link_libraries(metro_core PRIVATE MPI::MPI_C)
 endif()
 if(METRO_NATIVE)
   # No fused multiply-adds: GCC would contract a * b + c wherever the CPU has FMA, and the

@@ -26,7 +26,7 @@ add_executable(metro_tests
   test_percentiles.cpp
 )
 # metro under mpirun: with MPI only (CI installs it: scripts/install-deps.sh).
-if(MPI_CXX_FOUND)
+if(MPI_C_FOUND)
   target_sources(metro_tests PRIVATE test_distributed.cpp)
 endif()
 target_compile_options(metro_tests PRIVATE ${METRO_WARNINGS} -Wno-conversion -Wno-old-style-cast)

@@ -11,6 +11,9 @@
 #include "metro/core/error.h"
 
 #ifdef METRO_HAVE_MPI
+// MPI's C API only: no C++ bindings to link (libmpi_cxx).
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 #endif
 
