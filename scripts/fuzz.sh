@@ -15,8 +15,9 @@ each=0
 if [ "${1:-}" = --each ]; then each=1; shift; fi
 total=${1:?usage: scripts/fuzz.sh [--each] SECONDS}
 scripts/install-deps.sh > /dev/null
+# (Without MPI: the readers need none, and CI thereby builds metro's cluster-of-one path.)
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMETRO_FUZZ=ON \
-  -DMETRO_BUILD_TESTS=OFF -DMETRO_BUILD_BENCH=OFF > /dev/null
+  -DMETRO_BUILD_TESTS=OFF -DMETRO_BUILD_BENCH=OFF -DMETRO_MPI=OFF > /dev/null
 cmake --build build-fuzz -j2 > /dev/null
 F=build-fuzz/fuzz
 harnesses=(ply off obj stl iv raw detect run_file)
