@@ -11,6 +11,8 @@ add_library(metro_core STATIC
   io/read_stl.cpp
   io/read_inventor.cpp
   io/read_raw.cpp
+  io/transform.cpp
+  io/alignment.cpp
   core/temp_dir.cpp
   ingest/union_find.cpp
   accumulate/exact_sum.cpp

@@ -300,6 +300,43 @@ TEST(Cli, APolygonOfManyCornersIsRefusedAsTheMeshMeasuredAgainst) {
 // reports the estimate beside the peak it had, and the estimate is not below it nor far
 // above (it counts the sorts' runs unpacked: packed, this smooth grid's take 0.6-0.7 of
 // that). In memory there is nothing to check.
+// --align and --transform-a/-b: the matrices in the JSON (meshes[*].transform) and the
+// text report; a mirror keeps a closed mesh's volume positive; an input the registration
+// file does not name is taken as in its frame, with a warning; one naming neither input,
+// or a mesh placed twice, is a usage error (exit 1, one line).
+TEST(Cli, MeshesPlacedByMatricesAndRegistrationFiles) {
+  Scratch s;
+  const std::string a = s.write("a.ply", ply_ascii(cube())), b = s.write("b.ply", ply_ascii(cube(1.1)));
+  const std::string conf = s.write("reg.conf", "bmesh a.ply 0.5 0 0 0 0 0 1\n");
+  RunResult r = run_metro(a + " " + b + " --align " + conf + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("metro: warning: " + b + " is not named in " + conf + ": taken as already in its frame"),
+            std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("\"bbox_min\":[0.5,0,0]"), std::string::npos) << r.out;  // moved by 0.5 along x
+  EXPECT_NE(r.out.find("\"transform\":[1,0,0,0.5,0,1,0,0,0,0,1,0,0,0,0,1]}"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"transform\":null}"), std::string::npos) << r.out;
+  const RunResult text = run_metro(a + " " + b + " --align " + conf);
+  EXPECT_NE(text.out.find("Mesh1 read through the matrix (row-major) 1 0 0 0.5 0 1 0 0 0 0 1 0 0 0 0 1"),
+            std::string::npos) << text.out;
+  // A mirror: the faces reversed with it, the volume stays that of the cube.
+  r = run_metro(a + " " + b + " --transform-a '-1 0 0 0, 0 1 0 0, 0 0 1 0, 0 0 0 1' --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"volume\":1,"), std::string::npos) << r.out;
+  // @FILE holds the numbers.
+  const std::string m = s.write("m.txt", "2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n");
+  r = run_metro(a + " " + b + " --transform-b @" + m + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"volume\":10.64"), std::string::npos) << r.out;  // (2 x 1.1)^3
+  for (const std::string& bad : {a + " " + b + " --align " + s.write("none.conf", "bmesh c.ply 0 0 0 0 0 0 1\n"),
+                                 a + " " + b + " --align " + conf + " --transform-a '1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1'",
+                                 a + " " + b + " --transform-a '1 0 0 0 0 1 0 0 0 0 1 0 0 0 0'",
+                                 a + " " + b + " --transform-b @" + s.path("missing.txt")}) {
+    const RunResult e = run_metro(bad);
+    EXPECT_EQ(e.code, 1) << bad << ": " << e.err;
+    EXPECT_TRUE(std::regex_match(e.err, std::regex("metro: error: [^\n]+\n"))) << bad << ": " << e.err;
+  }
+}
+
 TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   Scratch s;
   const std::string a = s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true))));

@@ -446,6 +446,13 @@ TEST(Ingest, RealScansMatchTheirReadme) {
     SCOPED_TRACE(file);
     MeshStats st = stats_of(datasets() + "/" + file);
     EXPECT_EQ(st.vertices, std::stoull(v));
+    // A raw range image has no faces in the file (the README's F), and is read as its
+    // grid's triangles (Readers.TheBunnysRangeImagesAreStanfordsTriangulations).
+    if (line.find("range_grid") != std::string::npos) {
+      EXPECT_GT(st.faces, 0u);
+      ++checked;
+      continue;
+    }
     EXPECT_EQ(st.faces, std::stoull(f));
     std::smatch x;
     const std::string notes = cells.back();  // "unref V 25; dup F 87; ..."

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
+#include "metro/core/temp_dir.h"
+#include "metro/io/alignment.h"
 #include "metro/core/error.h"
 #include "metro/ingest/ingest.h"
 #include "metro/io/mesh_reader.h"
@@ -140,12 +142,210 @@ TEST(Readers, RealScansWithTheirQuirks) {
   IndexedMesh sd = read_mesh(datasets() + "/meshlab_samples/screwdriver.ply");
   EXPECT_EQ(sd.vertices.size(), 6789u);
   EXPECT_EQ(sd.faces.size(), 13574u);
-  // bun000: CRLF header, a range_grid element instead of faces.
+  // bun000: CRLF header, a range_grid element instead of faces: read as its triangles.
   IndexedMesh raw = read_mesh(datasets() + "/stanford_bunny/data/bun000.ply");
   EXPECT_EQ(raw.vertices.size(), 40256u);
-  EXPECT_EQ(raw.faces.size(), 0u);
+  EXPECT_EQ(raw.faces.size(), 78336u);  // (--grid-max-edge 4 drops 976 of 79312)
   // lato000: a camera element first, extra vertex and face properties.
   EXPECT_EQ(read_mesh(datasets() + "/meshlab_samples/rangemaps/lato000.ply").faces.size(), 86766u);
+}
+
+// A range image (PLY range_grid, docs/formats.md): a 4 x 3 grid of points at z = 0 but
+// one far behind (a depth jump), cells of four, three and fewer valid points.
+std::string range_grid_ply(bool binary) {
+  // Row-major cells (4 columns, 3 rows); -1: no point.
+  const int cells[12] = {0, 1, 2, -1,  //
+                         3, 4, 5, 6,   //
+                         7, -1, 8, 9};
+  const double pts[10][3] = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0},     {0, 1, 0},   {1, 1, 0},
+                             {2, 1.1, 0}, {3, 1, 0}, {0, 2, 0}, {2, 2, -50}, {3, 2, 0}};
+  std::string h = std::string("ply\nformat ") + (binary ? "binary_little_endian" : "ascii") +
+                  " 1.0\nobj_info is_cyberware_data 1\nobj_info num_cols 4\nobj_info num_rows 3\n"
+                  "element vertex 10\nproperty float x\nproperty float y\nproperty float z\n"
+                  "element range_grid 12\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& p : pts) {
+    if (binary) {
+      for (double c : p) {
+        const float f = static_cast<float>(c);
+        h.append(reinterpret_cast<const char*>(&f), 4);
+      }
+    } else {
+      h += std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + "\n";
+    }
+  }
+  for (int c : cells) {
+    if (binary) {
+      const unsigned char n = c >= 0;
+      h.append(reinterpret_cast<const char*>(&n), 1);
+      if (c >= 0) h.append(reinterpret_cast<const char*>(&c), 4);
+    } else {
+      h += c >= 0 ? "1 " + std::to_string(c) + "\n" : "0\n";
+    }
+  }
+  return h;
+}
+
+// Its cells' triangles: four valid points give two split along the shorter diagonal, three
+// give one, wound as Stanford's triangulations of its range images; with the default
+// --grid-max-edge the triangles that reach the far point are dropped, with 0 none is.
+TEST(Readers, RangeGridsAreTheirCellsTriangles) {
+  Scratch s;
+  for (bool binary : {false, true}) {
+    const std::string path = s.write(binary ? "g.ply" : "ga.ply", range_grid_ply(binary));
+    ReadOptions all;
+    all.grid_max_edge = 0;
+    set_read_options(all);
+    IndexedMesh m = read_mesh(path);
+    EXPECT_EQ(m.vertices.size(), 10u);
+    // Cell (0,0): 0 1 3 4, diagonals 0-4 and 1-3 equal: 0-4 (a-e) taken. Cell (0,1): 1 2 4 5,
+    // 1-5 (sqrt 2.21) longer than 2-4 (sqrt 2): split 2-4. Cell (0,2): 2 - 5 6: three valid.
+    // Cell (1,0): 3 4 7 -: three. Cell (1,1): 4 5 - 8: three. Cell (1,2): 5 6 8 9: the
+    // shorter diagonal is 6-8? |5-9| = sqrt(1 + 0.81), |6-8| = sqrt(1 + 1 + 2500): 5-9.
+    const std::vector<Face> expect = {{0, 4, 3}, {0, 1, 4}, {1, 2, 4}, {2, 5, 4}, {2, 6, 5}, {3, 4, 7},
+                                      {4, 5, 8}, {5, 9, 8}, {5, 6, 9}};
+    EXPECT_EQ(m.faces, expect) << (binary ? "binary" : "ascii");
+    EXPECT_EQ(open_mesh(path)->declared_faces(), 12u);  // at most two a cell
+    set_read_options(ReadOptions());  // the default, 4 x the median grid edge (1)
+    m = read_mesh(path);
+    const std::vector<Face> near = {{0, 4, 3}, {0, 1, 4}, {1, 2, 4}, {2, 5, 4}, {2, 6, 5}, {3, 4, 7}, {5, 6, 9}};
+    EXPECT_EQ(m.faces, near) << (binary ? "binary" : "ascii");
+    // Any chunk size: the same triangles.
+    auto r = open_mesh(path);
+    MeshChunk c;
+    std::vector<Face> f;
+    while (r->next(c, 2)) f.insert(f.end(), c.faces.begin(), c.faces.end());
+    EXPECT_EQ(f, near);
+  }
+}
+
+// A bad range image names the file and the line: a cell of two points, an index out of
+// range, no grid size, a cell count that is not the grid's, a grid before the vertices.
+TEST(Readers, BadRangeGridsNameTheLine) {
+  Scratch s;
+  const std::string good = range_grid_ply(false);
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return t.replace(at, from.size(), to);
+  };
+  const std::pair<std::string, std::string> cases[] = {
+      {replaced("1 7\n", "2 7 8\n"), "line 31: range_grid cell 8 has 2 points (a cell holds 0 or 1)"},
+      {replaced("1 9\n", "1 10\n"), "line 34: range_grid cell 11: vertex index 10 out of range (10 vertices)"},
+      {replaced("obj_info num_rows 3\n", ""), "needs the grid's size"},
+      {replaced("obj_info num_rows 3\n", "obj_info num_rows 2\n"), "12 cells, not num_cols x num_rows = 4 x 2"},
+      {replaced("element vertex 10\nproperty float x\nproperty float y\nproperty float z\n"
+                "element range_grid 12\nproperty list uchar int vertex_indices\n",
+                "element range_grid 12\nproperty list uchar int vertex_indices\n"
+                "element vertex 10\nproperty float x\nproperty float y\nproperty float z\n"),
+       "comes before the vertex element"}};
+  for (const auto& [text, message] : cases) {
+    const std::string path = s.write("bad.ply", text);
+    try {
+      read_mesh(path);
+      ADD_FAILURE() << "no error for: " << message;
+    } catch (const ParseError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << message << " in: " << e.what();
+    }
+  }
+}
+
+// The raw bunny images, read with --grid-max-edge 0, are the triangles of their registered
+// copies (triangulated by the same rule: same vertex order, same windings).
+TEST(Readers, TheBunnysRangeImagesAreStanfordsTriangulations) {
+  if (!have_datasets()) GTEST_SKIP() << "../shared/datasets not present";
+  ReadOptions all;
+  all.grid_max_edge = 0;
+  set_read_options(all);
+  for (const char* name : {"bun000", "bun090", "chin", "top3"}) {
+    const IndexedMesh raw = read_mesh(datasets() + "/stanford_bunny/data/" + name + ".ply");
+    const IndexedMesh tri = read_mesh(datasets() + "/stanford_bunny/scans_triangulated_aligned/" + name + ".ply");
+    auto canon = [](std::vector<Face> fs) {  // each face from its lowest corner, then sorted
+      for (Face& f : fs) {
+        while (f[0] > f[1] || f[0] > f[2]) f = {f[1], f[2], f[0]};
+      }
+      std::sort(fs.begin(), fs.end());
+      return fs;
+    };
+    EXPECT_EQ(raw.vertices.size(), tri.vertices.size()) << name;
+    EXPECT_EQ(canon(raw.faces), canon(tri.faces)) << name;
+  }
+  set_read_options(ReadOptions());
+}
+
+// A mesh read through a matrix: every vertex p' = M [p; 1] in double (so a float file's
+// coordinates are no longer declared float), the faces as they are, and reversed by a
+// mirror (negative determinant), so that the outside stays the outside.
+TEST(Readers, TransformsAreAppliedInDoubleAndMirrorsReverseTheFaces) {
+  Scratch s;
+  const std::string path = s.write("c.ply", ply_float(triangulated(cube())));
+  const IndexedMesh plain = read_mesh(path);
+  const Transform t = Transform::parse("0 -2 0 0.1, 2 0 0 -0.3, 0 0 2 1e-3, 0 0 0 1", "test");
+  EXPECT_GT(t.determinant(), 0);
+  ReadOptions o;
+  o.transforms.push_back({absolute_path(path), t});
+  set_read_options(o);
+  IndexedMesh moved = read_mesh(path);
+  ASSERT_EQ(moved.vertices.size(), plain.vertices.size());
+  for (std::size_t i = 0; i < plain.vertices.size(); ++i) {
+    const Vec3& p = plain.vertices[i];
+    EXPECT_EQ(moved.vertices[i], (Vec3{-2 * p.y + 0.1, 2 * p.x - 0.3, 2 * p.z + 1e-3})) << i;
+  }
+  EXPECT_EQ(moved.faces, plain.faces);
+  EXPECT_FALSE(open_mesh(path)->declared_float());
+  o.transforms[0].second = Transform::parse("-1 0 0 0  0 1 0 0  0 0 1 0  0 0 0 1", "test");
+  set_read_options(o);
+  IndexedMesh mirrored = read_mesh(path);
+  for (std::size_t f = 0; f < plain.faces.size(); ++f)
+    EXPECT_EQ(mirrored.faces[f], (Face{plain.faces[f][0], plain.faces[f][2], plain.faces[f][1]})) << f;
+  set_read_options(ReadOptions());
+  // 15 numbers, 17, a word, a projective last row, a singular matrix, an infinity.
+  for (const char* bad : {"1 0 0 0 0 1 0 0 0 0 1 0 0 0 0", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 0",
+                          "1 0 0 x 0 1 0 0 0 0 1 0 0 0 0 1", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1",
+                          "1 0 0 0 0 1 0 0 0 0 0 0 0 0 0 1", "1 0 0 inf 0 1 0 0 0 0 1 0 0 0 0 1"})
+    EXPECT_THROW(Transform::parse(bad, "--transform-a"), UsageError) << bad;
+}
+
+// The registration files: a Stanford .conf (p' = R(q)^T p + t, which takes the raw bunny
+// images onto their registered copies) and a MeshLab .mlp (its MLMatrix44 as it is).
+TEST(Readers, RegistrationFilesPlaceEachScanByItsName) {
+  if (!have_datasets()) GTEST_SKIP() << "../shared/datasets not present";
+  const std::string bunny = datasets() + "/stanford_bunny/";
+  const std::vector<Placement> conf = read_alignment(bunny + "data/bun.conf");
+  EXPECT_EQ(conf.size(), 10u);
+  for (const char* name : {"bun045", "top2", "ear_back"}) {
+    const Placement* p = placement_of(conf, std::string("/any/dir/") + name + ".ply");
+    ASSERT_NE(p, nullptr) << name;
+    ReadOptions none;
+    none.grid_max_edge = 0;
+    set_read_options(none);
+    const IndexedMesh raw = read_mesh(bunny + "data/" + name + ".ply");
+    const IndexedMesh reg = read_mesh(bunny + "scans_triangulated_aligned/" + name + ".ply");
+    double worst = 0;
+    for (std::size_t i = 0; i < raw.vertices.size(); i += 97)
+      worst = std::max(worst, norm(p->transform.apply(raw.vertices[i]) - reg.vertices[i]));
+    EXPECT_LT(worst, 1e-6) << name;  // (the registered copy is in float)
+  }
+  set_read_options(ReadOptions());
+  EXPECT_EQ(placement_of(conf, "bun_zipper.ply"), nullptr);
+  const std::vector<Placement> mlp = read_alignment(datasets() + "/meshlab_samples/rangemaps/partial.mlp");
+  const Placement* lato = placement_of(mlp, "lato000.ply");
+  ASSERT_NE(lato, nullptr);
+  EXPECT_EQ(lato->transform.m[0], 0.757015);
+  EXPECT_EQ(lato->transform.m[7], 775.352);
+  EXPECT_EQ(lato->transform.m[11], -822.734);
+  // Malformed ones name the file and the line.
+  Scratch s;
+  const std::string bad = s.write("bad.conf", "camera 0 0 0 0 0 0 1\nbmesh a.ply 0 0 0 0 0 1\n");
+  try {
+    read_alignment(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.conf: line 2:"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(read_alignment(s.write("empty.conf", "camera 0 0 0 0 0 0 1\n")), UsageError);
+  EXPECT_THROW(read_alignment(s.path("missing.conf")), UsageError);
 }
 
 // Library-level checks of the bad-input fixtures: the error names the file and where.

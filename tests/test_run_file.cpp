@@ -246,6 +246,12 @@ TEST(RunFile, ResumeRefusesAnotherRunsFile) {
   RunResult r = run_metro(a + " " + b + " -q -o " + s.path("r.h5") + " --resume --seed 7");
   EXPECT_EQ(r.code, 4);
   EXPECT_NE(r.err.find("the seed"), std::string::npos) << r.err;
+  r = run_metro(a + " " + b + " -q -o " + s.path("r.h5") + " --resume --grid-max-edge 0");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("--grid-max-edge"), std::string::npos) << r.err;
+  r = run_metro(a + " " + b + " -q -o " + s.path("r.h5") + " --resume --transform-b '1 0 0 1 0 1 0 0 0 0 1 0 0 0 0 1'");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_NE(r.err.find("the second mesh's transform"), std::string::npos) << r.err;
   r = run_metro(b + " " + a + " -q -o " + s.path("r.h5") + " --resume");
   EXPECT_EQ(r.code, 4);
   r = run_metro(a + " " + b + " -q -s -o " + s.path("r.h5") + " --resume");

@@ -23,6 +23,7 @@ struct StatsArgs {
   std::string file;
   std::string json;  // "" none, "-" stdout
   double crease_angle = 30;
+  double grid_max_edge = 4;  // ReadOptions (range images)
   std::uint64_t memory_limit = 0;
   std::string tmp_dir;
   bool progress = true;

@@ -1,6 +1,7 @@
 // metro query RUN.h5 WHAT: answers from a run file.
 
 #include <cstdio>
+#include <tuple>
 
 #include "cli.h"
 #include "commands.h"
@@ -8,6 +9,8 @@
 #include "metro/answers/html_report.h"
 #include "metro/pipeline/run_compare.h"
 #include "metro/core/error.h"
+#include "metro/core/temp_dir.h"
+#include "metro/io/mesh_reader.h"
 #include "metro/core/json.h"
 #include "metro/core/memory_budget.h"
 #include "metro/answers/query.h"
@@ -252,6 +255,22 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   ProgressBar bar(q.progress, q.progress_lines);
   Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
           RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
+  // The meshes read again (colours, textures, regions) the way the run read them: its
+  // range images' rule, its matrices (the pivot's also where --mesh finds it now).
+  {
+    const RunIdentity id = x.run->summary().identity;
+    ReadOptions ro;
+    ro.grid_max_edge = id.grid_max_edge;
+    using Placed = std::tuple<std::string, std::string, Side>;
+    for (const auto& [path, text, side] :
+         {Placed{id.mesh_a, id.transform_a, Side::forward}, Placed{id.mesh_b, id.transform_b, Side::backward}}) {
+      if (text.empty()) continue;
+      const Transform t = Transform::parse(text, q.run_file + ": its transform");
+      ro.transforms.push_back({path, t});
+      if (!q.mesh.empty() && side == x.side) ro.transforms.push_back({absolute_path(q.mesh), t});
+    }
+    set_read_options(ro);
+  }
   x.sum = query_summary(*x.run, x.side, q.partial);
   x.note = partial_note(x.sum, x.side);
   if (!x.note.empty()) std::fprintf(stderr, "metro: %s\n", x.note.c_str());

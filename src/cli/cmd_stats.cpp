@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "metro/ingest/ingest.h"
+#include "metro/io/mesh_reader.h"
 #include "metro/core/memory_budget.h"
 #include "metro/pipeline/disk_plan.h"
 #include "progress_bar.h"
@@ -14,6 +15,9 @@ namespace metro::cli {
 
 int run_stats(const std::vector<std::string>& args, Context& ctx) {
   StatsArgs a = parse_stats(args);
+  ReadOptions ro;
+  ro.grid_max_edge = a.grid_max_edge;
+  set_read_options(ro);
   StdinInput in;
   in.take(a.file, a.tmp_dir, ctx.cancel);
   ctx.stdin_copy = in.copy();

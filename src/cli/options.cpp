@@ -1,11 +1,14 @@
 #include <boost/program_options.hpp>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "cli.h"
 #include "metro/accumulate/percentiles.h"
 #include "metro/core/error.h"
+#include "metro/io/alignment.h"
 #include "metro/io/input_file.h"
 #include "metro/core/memory_budget.h"
 #include "metro/core/version.h"
@@ -84,6 +87,12 @@ std::string compare_help() {
        "                            sign by A's normal (Metro) or B's pseudo-normal [pivot]\n"
        "Report:\n"
        "  -a#, --crease-angle DEG   feature-edge angle of the edge-length statistic [30]\n"
+       "       --grid-max-edge F    a range image's triangles longer than F x its median grid\n"
+       "                            edge are dropped (depth jumps); 0 keeps them all [4]\n"
+       "       --transform-a M      read A through the 4x4 matrix M: 16 numbers, row-major,\n"
+       "                            or @FILE holding them (--transform-b: B's)\n"
+       "       --align FILE         place A and B as FILE registers them: a Stanford .conf or\n"
+       "                            a MeshLab .mlp, each input found by its file name\n"
        "  -q,  --quiet              terse report\n"
        "  -v,  --verbose            adds seconds, samples/s and faces tested per sample\n"
        "       --json PATH          machine-readable report (- = stdout)\n"
@@ -149,6 +158,10 @@ po::options_description compare_options() {
     ("montecarlo,r", "")
     ("symmetric,s", "")
     ("crease-angle,a", po::value<double>(), "")
+    ("grid-max-edge", po::value<double>(), "")
+    ("transform-a", po::value<std::string>(), "")
+    ("transform-b", po::value<std::string>(), "")
+    ("align", po::value<std::string>(), "")
     ("max-error,e", po::value<double>(), "")
     ("texture,b", "")
     ("signed-texture", "")
@@ -207,6 +220,46 @@ void check_visual_outputs(const CompareOptions& o) {
 
 }  // namespace
 
+// --transform-a/-b (16 numbers, or @FILE holding them) and --align FILE: each mesh's
+// matrix. An input --align's file does not name is taken as in its frame, with a warning
+// (a scan against the reconstruction the file registers it to); one that names neither
+// input, or an input given a matrix twice, is a usage error.
+void placements(const po::variables_map& vm, CompareOptions& o) {
+  auto matrix = [&](const char* opt) {
+    std::string v = vm[opt].as<std::string>();
+    const std::string what = std::string("--") + opt;
+    if (!v.empty() && v[0] == '@') {
+      std::ifstream in(v.substr(1), std::ios::binary);
+      if (!in) throw UsageError(what + ": cannot open " + v.substr(1));
+      std::stringstream text;
+      text << in.rdbuf();
+      return Transform::parse(text.str(), what + " " + v.substr(1));
+    }
+    return Transform::parse(v, what);
+  };
+  if (vm.count("transform-a")) o.transform_a = matrix("transform-a");
+  if (vm.count("transform-b")) o.transform_b = matrix("transform-b");
+  if (!vm.count("align")) return;
+  const std::string file = vm["align"].as<std::string>();
+  const std::vector<Placement> all = read_alignment(file);
+  int named = 0;
+  for (auto [mesh, t, opt] : {std::tuple<const std::string&, std::optional<Transform>&, const char*>{
+                                  o.mesh_a, o.transform_a, "--transform-a"},
+                              {o.mesh_b, o.transform_b, "--transform-b"}}) {
+    const Placement* p = placement_of(all, mesh);
+    if (!p) {
+      o.align_notes.push_back(mesh + " is not named in " + file + ": taken as already in its frame");
+      continue;
+    }
+    ++named;
+    if (t) throw UsageError(std::string(opt) + " and --align both place " + mesh + ": give one");
+    t = p->transform;
+  }
+  if (named == 0)
+    throw UsageError(file + ": --align names neither " + o.mesh_a + " nor " + o.mesh_b +
+                     " (each input finds its placement by its file name)");
+}
+
 CompareOptions parse_compare(const std::vector<std::string>& raw) {
   // -bs is one option (the signed texture), not -b -s.
   std::vector<std::string> args;
@@ -235,6 +288,9 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   o.montecarlo = vm.count("montecarlo");
   o.symmetric = vm.count("symmetric");
   if (vm.count("crease-angle")) o.crease_angle = checked(vm["crease-angle"].as<double>(), "-a/--crease-angle", 0, 180, false);
+  if (vm.count("grid-max-edge"))
+    o.grid_max_edge = checked(vm["grid-max-edge"].as<double>(), "--grid-max-edge", 0, 1e6, false);
+  placements(vm, o);
   if (vm.count("max-error"))
     o.max_error = checked(vm["max-error"].as<double>(), "-e/--max-error", 0, INFINITY, true);
   if (vm.count("texture") && vm.count("signed-texture")) throw UsageError("give either -b or -bs, not both");
@@ -312,6 +368,8 @@ std::string stats_help() {
          "\n"
          "  --json PATH               the MESH object of SPEC.md (- = stdout, then no table)\n"
          "  -a#, --crease-angle DEG   feature-edge angle [30]\n"
+         "  --grid-max-edge F         a range image's triangles longer than F x its median grid\n"
+         "                            edge are dropped; 0 keeps them all [4]\n"
          "  --memory-limit SIZE       working-set budget [half of RAM]\n"
          "  --tmp-dir DIR             temporary files [$TMPDIR or /tmp]\n"
          "  --progress bar|lines|none a bar on a terminal, a line per phase and per 10%, or none\n"
@@ -328,6 +386,7 @@ StatsArgs parse_stats(const std::vector<std::string>& args) {
     ("help,h", "")
     ("json", po::value<std::string>(), "")
     ("crease-angle,a", po::value<double>(), "")
+    ("grid-max-edge", po::value<double>(), "")
     ("memory-limit", po::value<std::string>(), "")
     ("tmp-dir", po::value<std::string>(), "")
     ("no-progress", "")
@@ -347,6 +406,8 @@ StatsArgs parse_stats(const std::vector<std::string>& args) {
     if (s.json.empty()) throw UsageError("--json needs a path (or - for stdout)");
   }
   if (vm.count("crease-angle")) s.crease_angle = checked(vm["crease-angle"].as<double>(), "-a/--crease-angle", 0, 180, false);
+  if (vm.count("grid-max-edge"))
+    s.grid_max_edge = checked(vm["grid-max-edge"].as<double>(), "--grid-max-edge", 0, 1e6, false);
   if (vm.count("memory-limit")) {
     s.memory_limit = parse_size(vm["memory-limit"].as<std::string>(), "--memory-limit");
     if (s.memory_limit < kMinMemoryLimit)

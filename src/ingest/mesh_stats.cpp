@@ -46,6 +46,14 @@ std::string MeshStats::to_json(int indent) const {
   j.field("unreferenced_vertices", unreferenced_vertices);
   j.field("degenerate_faces", degenerate_faces);
   j.field("duplicate_faces", duplicate_faces);
+  j.key("transform");
+  if (transform.empty()) {
+    j.null();
+  } else {
+    j.begin_array();
+    for (double v : transform) j.value(v);
+    j.end_array();
+  }
   j.end_object();
   return out;
 }
@@ -212,6 +220,12 @@ std::string stats_table(const MeshStats* a, const MeshStats* b) {
   const MeshStats& m = a ? *a : *b;
   out += "Edge Length = total length of the FEATURE edges only: dihedral angle over " + g6(m.crease_angle) +
          " degrees (-a), boundary and non-manifold edges\n";
+  for (const auto& [name, s] : {std::pair<const char*, const MeshStats*>{"Mesh1", a}, {"Mesh2", b}}) {
+    if (!s || s->transform.empty()) continue;
+    out += std::string(name) + " read through the matrix (row-major)";
+    for (double v : s->transform) out += " " + g6(v);
+    out += "\n";
+  }
   return out;
 }
 

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <unordered_map>
 
+#include "metro/core/temp_dir.h"
 #include "metro/io/input_file.h"
 #include "metro/io/mesh_reader.h"
 
@@ -151,11 +152,18 @@ MeshFormat detect_format(const std::string& path) {
   throw parse_error(path, "unrecognised format (not PLY, OFF, OBJ, STL, OpenInventor 2.x or raw)");
 }
 
-std::unique_ptr<MeshReader> open_mesh(const std::string& path) {
+namespace {
+ReadOptions g_read_options;
+}  // namespace
+
+void set_read_options(const ReadOptions& o) { g_read_options = o; }
+const ReadOptions& read_options() { return g_read_options; }
+
+std::unique_ptr<MeshReader> open_format(const std::string& path) {
   switch (detect_format(path)) {
     case MeshFormat::ply_ascii:
     case MeshFormat::ply_binary_little_endian:
-    case MeshFormat::ply_binary_big_endian: return detail::open_ply(path);
+    case MeshFormat::ply_binary_big_endian: return detail::open_ply(path, g_read_options);
     case MeshFormat::off: return detail::open_off(path);
     case MeshFormat::obj: return detail::open_obj(path);
     case MeshFormat::stl_ascii: return detail::open_stl(path, false);
@@ -165,6 +173,13 @@ std::unique_ptr<MeshReader> open_mesh(const std::string& path) {
     case MeshFormat::raw_binary: return detail::open_raw(path, true);
   }
   throw parse_error(path, "unrecognised format");
+}
+
+std::unique_ptr<MeshReader> open_mesh(const std::string& path) {
+  std::unique_ptr<MeshReader> r = open_format(path);
+  if (const Transform* t = g_read_options.transform_of(absolute_path(path)))
+    return detail::transformed(std::move(r), *t);
+  return r;
 }
 
 namespace {

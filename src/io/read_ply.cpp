@@ -5,6 +5,7 @@
 // CRLF header lines; `comment` and `obj_info` lines. The binary body starts right after
 // the "end_header\n" (or "\r\n"): no whitespace after the header is skipped.
 
+#include <algorithm>
 #include <cstdio>
 #include <cmath>
 #include <cstring>
@@ -146,14 +147,19 @@ std::vector<std::string> split_words(const std::string& line) {
 
 class PlyReader final : public MeshReader {
 public:
-  explicit PlyReader(const std::string& path) : MeshReader(path, MeshFormat::ply_ascii), in_(path) {
+  PlyReader(const std::string& path, const ReadOptions& options)
+      : MeshReader(path, MeshFormat::ply_ascii), in_(path), grid_max_edge_(options.grid_max_edge) {
     in_.skip_utf8_bom();
     parse_header();
   }
 
   std::uint64_t bytes_read() const override { return in_.offset(); }
   std::uint64_t bytes_total() const override { return in_.size(); }
-  std::uint64_t declared_faces() const override { return face_element_ >= 0 ? elements_[face_element_].count : 0; }
+  // (A range image: at most two triangles a cell.)
+  std::uint64_t declared_faces() const override {
+    if (face_element_ >= 0) return elements_[face_element_].count;
+    return grid_element_ >= 0 ? 2 * (grid_rows_ - 1) * (grid_cols_ - 1) : 0;
+  }
   std::uint64_t declared_vertices() const override {
     return vertex_element_ >= 0 ? elements_[vertex_element_].count : 0;
   }
@@ -173,6 +179,8 @@ public:
         read_faces(e, chunk, max_items, false);
       } else if (static_cast<int>(element_) == strip_element_) {
         read_faces(e, chunk, max_items, true);
+      } else if (static_cast<int>(element_) == grid_element_) {
+        read_grid(e, chunk, max_items);
       } else {
         skip_element(e);
       }
@@ -202,6 +210,13 @@ private:
       auto w = split_words(line);
       if (w.empty()) continue;
       const std::string& k = w[0];
+      if (k == "obj_info" && w.size() == 3 && (w[1] == "num_cols" || w[1] == "num_rows")) {
+        std::uint64_t n = 0;
+        if (!parse_uint64(w[2], n) || n == 0 || n > (std::uint64_t(1) << 20))
+          header_error("obj_info " + w[1] + " \"" + w[2] + "\" is not a grid size from 1 to 1048576");
+        (w[1] == "num_cols" ? grid_cols_ : grid_rows_) = n;
+        continue;
+      }
       if (k == "comment" || k == "obj_info") continue;  // any length (up to InputFile's 64 MiB a line)
       if (line.size() > 65536) header_error("header line longer than 65536 bytes (binary data before end_header?)");
       if (k == "format") {
@@ -247,7 +262,12 @@ private:
               : encoding_ == Encoding::little ? MeshFormat::ply_binary_little_endian
                                               : MeshFormat::ply_binary_big_endian;
     body_start_ = in_.offset();
+    resolve_elements();
+  }
 
+  // The header's elements: which are the vertices, the faces, the strips, the range grid;
+  // their declared counts against the body's size.
+  void resolve_elements() {
     for (std::size_t i = 0; i < elements_.size(); ++i) {
       const Element& e = elements_[i];
       if (e.name == "vertex") {
@@ -281,8 +301,12 @@ private:
           throw parse_error_at_line(path_, e.header_line, "vertex indices of a floating-point type");
         (strip ? strip_element_ : face_element_) = static_cast<int>(i);
         (strip ? strip_index_prop_ : face_index_prop_) = idx;
+      } else if (e.name == "range_grid") {
+        check_range_grid(e, static_cast<int>(i));
       }
     }
+    // A range image is read as its grid's triangles, unless the file has faces of its own.
+    if (face_element_ >= 0 || strip_element_ >= 0) grid_element_ = -1;
 
     // Declared counts against the size of the body, before anything is read or allocated.
     long double need = 0;
@@ -402,6 +426,7 @@ private:
         in_.fail_at_byte(at, what);
       }
       chunk.vertices.push_back(v);
+      if (grid_element_ >= 0) grid_points_.push_back(v);
       ++item_;
     }
   }
@@ -478,6 +503,134 @@ private:
     }
   }
 
+  // ---- range grids (docs/formats.md, "Range grids") ----
+  void check_range_grid(const Element& e, int i) {
+    const int idx = e.find("vertex_indices");
+    if (idx < 0 || !e.props[idx].list || !is_integer(e.props[idx].type))
+      throw parse_error_at_line(path_, e.header_line, "the range_grid element has no integer vertex_indices list");
+    if (vertex_element_ < 0)
+      throw parse_error_at_line(path_, e.header_line, "the range_grid element comes before the vertex element");
+    if (grid_cols_ == 0 || grid_rows_ == 0)
+      throw parse_error_at_line(path_, e.header_line,
+                                "a range_grid element needs the grid's size: obj_info num_cols and num_rows lines");
+    if (grid_cols_ * grid_rows_ != e.count)
+      throw parse_error_at_line(path_, e.header_line,
+                                "the range_grid has " + std::to_string(e.count) + " cells, not num_cols x num_rows = " +
+                                    std::to_string(grid_cols_) + " x " + std::to_string(grid_rows_));
+    grid_element_ = i;
+    grid_index_prop_ = idx;
+  }
+
+  // The whole grid read at the first call (a cell's vertex, or -1: 8 bytes a cell, beside
+  // the 24 of each vertex kept by read_vertices), then its triangles given out in chunks.
+  void read_grid(const Element& e, MeshChunk& chunk, std::size_t max_items) {
+    if (!grid_read_) {
+      read_grid_cells(e);
+      grid_read_ = true;
+      grid_limit2_ = grid_edge_limit2();
+    }
+    const std::uint64_t cols = grid_cols_, rows = grid_rows_;
+    while (grid_cell_ < (rows - 1) * cols && chunk.items() < max_items) {
+      const std::uint64_t r = grid_cell_ / cols, c = grid_cell_ % cols;
+      ++grid_cell_;
+      if (c + 1 == cols) continue;
+      const std::int64_t* g = grid_.data();
+      emit_grid_cell(chunk, g[r * cols + c], g[r * cols + c + 1], g[(r + 1) * cols + c], g[(r + 1) * cols + c + 1]);
+    }
+    if (grid_cell_ >= (rows - 1) * cols) {
+      item_ = e.count;  // done
+      std::vector<std::int64_t>().swap(grid_);
+      std::vector<Vec3>().swap(grid_points_);
+    }
+  }
+
+  void read_grid_cells(const Element& e) {
+    const bool ascii = encoding_ == Encoding::ascii;
+    grid_.assign(e.count, -1);
+    for (item_ = 0; item_ < e.count; ++item_) {
+      for (std::size_t i = 0; i < e.props.size(); ++i) {
+        const Property& p = e.props[i];
+        if (static_cast<int>(i) != grid_index_prop_) {
+          skip_property(e, p);
+          continue;
+        }
+        const std::uint64_t at = in_.offset();
+        const std::int64_t n = ascii ? ascii_integer(e, "point count")
+                                     : load_as_int(bytes(type_size(p.count_type), e), p.count_type, swap_);
+        if (n != 0 && n != 1) {
+          const std::string what = "range_grid cell " + std::to_string(item_) + " has " + std::to_string(n) +
+                                   " points (a cell holds 0 or 1)";
+          if (ascii) in_.fail_at_line(what);
+          in_.fail_at_byte(at, what);
+        }
+        if (n == 0) continue;
+        const std::uint64_t iat = in_.offset();
+        const std::int64_t idx = ascii ? ascii_integer(e, "vertex index")
+                                       : load_as_int(bytes(type_size(p.type), e), p.type, swap_);
+        if (idx < 0 || static_cast<std::uint64_t>(idx) >= vertex_count_) {
+          const std::string what =
+              "range_grid cell " + std::to_string(item_) + ": vertex index " + std::to_string(idx) +
+              (idx < 0 ? " is negative" : " out of range (" + std::to_string(vertex_count_) + " vertices)");
+          if (ascii) in_.fail_at_line(what);
+          in_.fail_at_byte(iat, what);
+        }
+        grid_[item_] = idx;
+      }
+    }
+    item_ = 0;
+  }
+
+  // The squared longest edge a grid triangle may have: (F x the median grid edge)^2, the
+  // median over the edges between valid neighbours along the rows and the columns; +inf
+  // with F = 0 (every triangle kept).
+  double grid_edge_limit2() {
+    if (!(grid_max_edge_ > 0)) return std::numeric_limits<double>::infinity();
+    std::vector<double> len2;
+    const std::uint64_t cols = grid_cols_, rows = grid_rows_;
+    for (std::uint64_t r = 0; r < rows; ++r)
+      for (std::uint64_t c = 0; c < cols; ++c) {
+        const std::int64_t a = grid_[r * cols + c];
+        if (a < 0) continue;
+        if (c + 1 < cols && grid_[r * cols + c + 1] >= 0) len2.push_back(dist2(a, grid_[r * cols + c + 1]));
+        if (r + 1 < rows && grid_[(r + 1) * cols + c] >= 0) len2.push_back(dist2(a, grid_[(r + 1) * cols + c]));
+      }
+    if (len2.empty()) return std::numeric_limits<double>::infinity();
+    auto mid = len2.begin() + static_cast<std::ptrdiff_t>(len2.size() / 2);
+    std::nth_element(len2.begin(), mid, len2.end());
+    return grid_max_edge_ * grid_max_edge_ * *mid;
+  }
+  double dist2(std::int64_t a, std::int64_t b) const {
+    const Vec3 d = grid_points_[static_cast<std::size_t>(a)] - grid_points_[static_cast<std::size_t>(b)];
+    return dot(d, d);
+  }
+
+  // A cell of corners a (row r, column c), b (r, c + 1), d (r + 1, c), e (r + 1, c + 1),
+  // -1 where the scanner saw nothing: four valid give two triangles split along the
+  // shorter diagonal (a-e on a tie), three give one; wound as Stanford's triangulations of
+  // these images are; a triangle with an edge beyond the limit (a depth jump) is dropped.
+  void emit_grid_cell(MeshChunk& chunk, std::int64_t a, std::int64_t b, std::int64_t d, std::int64_t e) {
+    auto tri = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
+      if (dist2(x, y) > grid_limit2_ || dist2(y, z) > grid_limit2_ || dist2(z, x) > grid_limit2_) return;
+      chunk.faces.push_back(
+          {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y), static_cast<std::uint32_t>(z)});
+    };
+    const int valid = (a >= 0) + (b >= 0) + (d >= 0) + (e >= 0);
+    if (valid == 4) {
+      if (dist2(a, e) <= dist2(b, d)) {
+        tri(a, e, d);
+        tri(a, b, e);
+      } else {
+        tri(a, b, d);
+        tri(b, e, d);
+      }
+    } else if (valid == 3) {
+      if (a < 0) tri(b, e, d);
+      else if (b < 0) tri(a, e, d);
+      else if (d < 0) tri(a, b, e);
+      else tri(a, b, d);
+    }
+  }
+
   void skip_element(const Element& e) {
     if (e.props.empty()) {  // no data, whatever its count: nothing to loop over
       item_ = e.count;
@@ -528,12 +681,24 @@ private:
   std::uint64_t item_ = 0;
   std::vector<std::int64_t> poly_;
   bool trailing_checked_ = false;
+  // A range image: its grid, its points (kept while the vertices are read), the cell to
+  // triangulate next and the squared edge limit.
+  std::uint64_t grid_cols_ = 0, grid_rows_ = 0;
+  int grid_element_ = -1, grid_index_prop_ = -1;
+  double grid_max_edge_ = 0;
+  bool grid_read_ = false;
+  std::vector<std::int64_t> grid_;
+  std::vector<Vec3> grid_points_;
+  std::uint64_t grid_cell_ = 0;
+  double grid_limit2_ = 0;
 };
 
 }  // namespace
 
 namespace detail {
-std::unique_ptr<MeshReader> open_ply(const std::string& path) { return std::make_unique<PlyReader>(path); }
+std::unique_ptr<MeshReader> open_ply(const std::string& path, const ReadOptions& options) {
+  return std::make_unique<PlyReader>(path, options);
+}
 }  // namespace detail
 
 }  // namespace metro

@@ -25,6 +25,7 @@
 #include "metro/answers/html_report.h"
 #include "metro/core/cluster.h"
 #include "metro/core/error.h"
+#include "metro/io/mesh_reader.h"
 #include "metro/ingest/ingest.h"
 #include "metro/pipeline/disk_plan.h"
 #include "metro/core/json.h"
@@ -207,6 +208,9 @@ RunIdentity identity_of(const CompareOptions& o) {
   id.seed = o.seed;
   id.sign_from = o.sign_from == SignFrom::pivot ? "pivot" : "reference";
   id.crease_angle = o.crease_angle;
+  id.grid_max_edge = o.grid_max_edge;
+  id.transform_a = o.transform_a ? o.transform_a->to_string() : "";
+  id.transform_b = o.transform_b ? o.transform_b->to_string() : "";
   id.verify = o.verify;
   id.bound_tolerance = o.bounds ? o.bound_tolerance : -1.0;
   return id;
@@ -236,10 +240,19 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
 
 }  // namespace
 
+// The 16 numbers of a run file's transform ("" for none).
+std::vector<double> transform_numbers(const std::string& text) {
+  if (text.empty()) return {};
+  const Transform t = Transform::parse(text, "the run file's transform");
+  return std::vector<double>(t.m.begin(), t.m.end());
+}
+
 CompareResult result_of(const RunSummary& run) {
   CompareResult r;
   r.a = run.a;
   r.b = run.b;
+  r.a.transform = transform_numbers(run.identity.transform_a);
+  r.b.transform = transform_numbers(run.identity.transform_b);
   r.forward = side_result_of(run, 0);
   if (run.identity.symmetric) r.backward = side_result_of(run, 1);
   set_hausdorff(r);
@@ -377,6 +390,7 @@ private:
     }
     set_hausdorff(r_);
     r_.warnings = compare_warnings(r_);
+    r_.warnings.insert(r_.warnings.begin(), o_.align_notes.begin(), o_.align_notes.end());
     if (run) {
       run->finish(report_json(r_, false));
       visual_outputs(*run);
@@ -412,6 +426,7 @@ private:
   // A resumed run that was already complete: its report, and the visual outputs asked for.
   CompareResult finished(RunFile& run) {
     r_ = result_of(run.summary());
+    r_.warnings.insert(r_.warnings.begin(), o_.align_notes.begin(), o_.align_notes.end());
     r_.memory_limit = memory_limit_;
     r_.threads = o_.threads ? o_.threads : r_.threads;
     r_.seconds = t0_.seconds();
@@ -450,6 +465,8 @@ private:
     malloc_trim(0);
     r_.a = a.stats;
     r_.b = b.stats;
+    if (o_.transform_a) r_.a.transform.assign(o_.transform_a->m.begin(), o_.transform_a->m.end());
+    if (o_.transform_b) r_.b.transform.assign(o_.transform_b->m.begin(), o_.transform_b->m.end());
     r_.ingest_a = a.timing;
     r_.ingest_b = b.timing;
     r_.read_seconds = t0_.seconds();
@@ -539,6 +556,16 @@ private:
 
 CompareResult run_compare(const CompareOptions& o, const Control& ctl) {
   check_outputs(o);  // before any work
+  ReadOptions ro;
+  ro.grid_max_edge = o.grid_max_edge;
+  // (The same file as both meshes, placed twice, would need two readers of one path.)
+  if (absolute_path(o.mesh_a) == absolute_path(o.mesh_b) && o.transform_a.has_value() != o.transform_b.has_value())
+    throw UsageError(o.mesh_a + " is both meshes, but only one of them is transformed: copy the file for the other");
+  if (absolute_path(o.mesh_a) == absolute_path(o.mesh_b) && o.transform_a && o.transform_a->m != o.transform_b->m)
+    throw UsageError(o.mesh_a + " is both meshes, with two transforms: copy the file for one of them");
+  if (o.transform_a) ro.transforms.push_back({absolute_path(o.mesh_a), *o.transform_a});
+  if (o.transform_b) ro.transforms.push_back({absolute_path(o.mesh_b), *o.transform_b});
+  set_read_options(ro);  // every reader of the run, the disk plan's and the outputs' too
   return CompareJob(o, ctl).run();
 }
 

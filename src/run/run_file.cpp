@@ -69,6 +69,11 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
         d("-s", symmetric ? "on" : "off", o.symmetric ? "on" : "off"),
         d("the seed", std::to_string(seed), std::to_string(o.seed)), d("--sign-from", sign_from, o.sign_from),
         d("the crease angle", num(crease_angle), num(o.crease_angle)),
+        d("--grid-max-edge", num(grid_max_edge), num(o.grid_max_edge)),
+        d("the first mesh's transform", transform_a.empty() ? "none" : transform_a,
+          o.transform_a.empty() ? "none" : o.transform_a),
+        d("the second mesh's transform", transform_b.empty() ? "none" : transform_b,
+          o.transform_b.empty() ? "none" : o.transform_b),
         d("--verify", std::to_string(verify), std::to_string(o.verify)),
         d("the bound tolerance", bounds() ? num(bound_tolerance) : "none (--no-bounds)",
           o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)")}) {

@@ -338,6 +338,9 @@ inline void write_identity(hid_t root, const RunIdentity& id, const std::string&
   write_num_attr(root, "seed", id.seed, path);
   write_string_attr(root, "sign_from", id.sign_from, path);
   write_num_attr(root, "crease_angle", id.crease_angle, path);
+  write_num_attr(root, "grid_max_edge", id.grid_max_edge, path);
+  write_string_attr(root, "transform_a", id.transform_a, path);
+  write_string_attr(root, "transform_b", id.transform_b, path);
   write_num_attr(root, "verify", id.verify, path);
   write_num_attr(root, "bound_tolerance", id.bound_tolerance, path);
 }
@@ -357,6 +360,10 @@ inline RunIdentity read_identity(hid_t root, const std::string& path) {
   id.seed = read_num_attr<std::uint64_t>(root, "seed", path);
   id.sign_from = read_string_attr(root, "sign_from", path);
   id.crease_angle = read_num_attr<double>(root, "crease_angle", path);
+  // (Run files before 0.6 read no range image: the default stands for them.)
+  if (H5Aexists(root, "grid_max_edge") > 0) id.grid_max_edge = read_num_attr<double>(root, "grid_max_edge", path);
+  if (H5Aexists(root, "transform_a") > 0) id.transform_a = read_string_attr(root, "transform_a", path);
+  if (H5Aexists(root, "transform_b") > 0) id.transform_b = read_string_attr(root, "transform_b", path);
   id.verify = read_num_attr<std::uint64_t>(root, "verify", path);
   // Run files of metro before 0.3 have no bounds.
   id.bound_tolerance = H5Aexists(root, "bound_tolerance") > 0 ? read_num_attr<double>(root, "bound_tolerance", path) : -1.0;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "metro/core/side.h"
+#include "metro/io/mesh_reader.h"
 
 namespace metro {
 
@@ -25,6 +26,10 @@ struct CompareOptions {
   bool montecarlo = false;               // -r
   bool symmetric = false;                // -s
   double crease_angle = 30;              // -a, degrees
+  double grid_max_edge = 4;              // --grid-max-edge: how range images are read (ReadOptions)
+  // Each mesh read through a matrix (--transform-a/-b, or its placement in --align's file).
+  std::optional<Transform> transform_a, transform_b;
+  std::vector<std::string> align_notes;  // inputs --align's file does not name (warnings)
   std::optional<double> max_error;       // -e
   ColorMode color_mode = ColorMode::vertex;  // -b, -bs
   bool color_mode_given = false;

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "metro/core/vec.h"
 
@@ -60,6 +61,9 @@ struct MeshStats {
   // first corner, which no spatial index can separate (not in the JSON; --max-valence).
   std::uint64_t max_vertex_faces = 0;
   std::uint64_t busiest_vertex = 0;
+  // The 16 numbers (row-major) of the matrix the mesh was read through (--transform-a/-b,
+  // --align), empty when none: set by the comparison, not by the ingest (nor serialized).
+  std::vector<double> transform;
 
   // The MESH object of SPEC.md (plus the extra keys above).
   std::string to_json(int indent = 2) const;

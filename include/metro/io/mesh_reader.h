@@ -10,6 +10,7 @@
 // every coordinate is checked to be finite, every count against the file size: a bad file
 // throws ParseError with the line (text) or byte (binary) of the problem.
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -133,6 +134,36 @@ private:
 // unrecognised file.
 MeshFormat detect_format(const std::string& path);
 
+// How a range image (a PLY `range_grid`, docs/formats.md "Range grids") becomes
+// triangles: a triangle with an edge longer than grid_max_edge x the median grid edge (a
+// depth jump) is dropped; 0 keeps every triangle.
+constexpr double kDefaultGridMaxEdge = 4.0;
+// A rigid or affine placement of a mesh (--transform-a/-b, --align): p' = M [p; 1], M
+// row-major 4 x 4 with a last row of 0 0 0 1, applied in double as the file is read. One
+// of negative determinant (a mirror) also reverses every face, so that the outside stays
+// the outside.
+struct Transform {
+  std::array<double, 16> m{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  bool identity() const;
+  double determinant() const;  // of the linear part
+  Vec3 apply(const Vec3& p) const;
+  // 16 numbers (spaces or commas between them); UsageError naming `what` unless they are
+  // 16 finite numbers with a last row of 0 0 0 1 and a linear part that is not singular.
+  static Transform parse(const std::string& text, const std::string& what);
+  std::string to_string() const;  // the 16 numbers, shortest round trip, spaces between
+};
+struct ReadOptions {
+  double grid_max_edge = kDefaultGridMaxEdge;
+  // Files read transformed, by absolute path.
+  std::vector<std::pair<std::string, Transform>> transforms;
+  const Transform* transform_of(const std::string& path) const;
+};
+// The options every reader of this process takes: one run reads each file the same way
+// wherever it opens it (the ingest, the disk plan, the coloured outputs). Set once by the
+// command line (and by a query, from the run file) before any reading.
+void set_read_options(const ReadOptions& o);
+const ReadOptions& read_options();
+
 // Opens a reader for `path` (format detected as above). The header, if any, is parsed and
 // checked here.
 std::unique_ptr<MeshReader> open_mesh(const std::string& path);
@@ -146,12 +177,14 @@ struct IndexedMesh {
 IndexedMesh read_mesh(const std::string& path);
 
 namespace detail {
-std::unique_ptr<MeshReader> open_ply(const std::string& path);
+std::unique_ptr<MeshReader> open_ply(const std::string& path, const ReadOptions& options);
 std::unique_ptr<MeshReader> open_off(const std::string& path);
 std::unique_ptr<MeshReader> open_obj(const std::string& path);
 std::unique_ptr<MeshReader> open_stl(const std::string& path, bool binary);
 std::unique_ptr<MeshReader> open_inventor(const std::string& path);
 std::unique_ptr<MeshReader> open_raw(const std::string& path, bool binary);
+// `inner`'s mesh placed by `t` (ReadOptions::transforms).
+std::unique_ptr<MeshReader> transformed(std::unique_ptr<MeshReader> inner, const Transform& t);
 
 }  // namespace detail
 

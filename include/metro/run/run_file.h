@@ -57,6 +57,8 @@ struct RunIdentity {
   std::uint64_t seed = 0;
   std::string sign_from = "pivot";
   double crease_angle = 30;
+  double grid_max_edge = 4;  // how range images were read (ReadOptions)
+  std::string transform_a, transform_b;  // the meshes' matrices (Transform::to_string), "" for none
   std::uint64_t verify = 0;
   double bound_tolerance = 0.01;  // --bound-tolerance; -1: --no-bounds
 
