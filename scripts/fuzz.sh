@@ -39,6 +39,9 @@ printf '#Inventor V2.1 ascii\nSeparator { Coordinate3 { point [ 0 0 0, 1 0 0, 1 
 printf '0 0 0 1 0 0 1 1 0\n0 0 0 1 1 0 0 1 0\n' > "$seeds/mesh/square.raw"
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n' \
   > "$seeds/mesh/tri.ply"
+# A range image (a range_grid element, triangulated by the reader).
+printf 'ply\nformat ascii 1.0\nobj_info num_cols 3\nobj_info num_rows 2\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\nelement range_grid 6\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n2 0 0\n0 1 0\n1 1 0\n1 0\n1 1\n1 2\n1 3\n1 4\n0\n' \
+  > "$seeds/mesh/grid.ply"
 build-fuzz/metro_gen plane --faces 32 -o "$seeds/mesh/plane.ply" > /dev/null
 build-fuzz/metro_gen sphere --faces 64 --ascii -o "$seeds/mesh/sphere_ascii.ply" > /dev/null
 build-fuzz/metro_gen heightfield --faces 50 --shuffle -o "$seeds/mesh/hf.ply" > /dev/null
