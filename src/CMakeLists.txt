@@ -6,6 +6,7 @@ add_library(metro_core STATIC
   io/input_file.cpp
   io/detect_format.cpp
   io/read_ply.cpp
+  io/range_grid.cpp
   io/read_off.cpp
   io/read_obj.cpp
   io/read_stl.cpp

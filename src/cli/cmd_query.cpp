@@ -255,10 +255,11 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   ProgressBar bar(q.progress, q.progress_lines);
   Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
           RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
+  x.sum = query_summary(*x.run, x.side, q.partial);
   // The meshes read again (colours, textures, regions) the way the run read them: its
   // range images' rule, its matrices (the pivot's also where --mesh finds it now).
   {
-    const RunIdentity id = x.run->summary().identity;
+    const RunIdentity& id = x.sum.identity;
     ReadOptions ro;
     ro.grid_max_edge = id.grid_max_edge;
     using Placed = std::tuple<std::string, std::string, Side>;
@@ -271,7 +272,6 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
     }
     set_read_options(ro);
   }
-  x.sum = query_summary(*x.run, x.side, q.partial);
   x.note = partial_note(x.sum, x.side);
   if (!x.note.empty()) std::fprintf(stderr, "metro: %s\n", x.note.c_str());
   if (q.what == "summary") return ask_summary(x);

@@ -21,18 +21,16 @@
 namespace {
 
 std::atomic<bool> g_cancel{false};
-bool g_lead = true;  // the process that reports: rank 0 under mpirun
-
-bool g_many = false;  // under mpirun with other ranks
 
 extern "C" void on_signal(int sig) {
   // Under mpirun a SIGTERM is mpirun ending the job: a rank's abort (which said why) or
   // mpirun's own SIGINT. With no run file there, nothing is to be saved: quietly gone.
-  if (sig == SIGTERM && g_many) ::_exit(143);
+  // (The handlers are installed after Cluster::init: its rank and size are set.)
+  if (sig == SIGTERM && metro::Cluster::many()) ::_exit(143);
   if (g_cancel.exchange(true)) {
     // A second signal: the user means it (or mpirun ends the job).
     const char msg[] = "\nmetro: interrupted again, exiting without saving\n";
-    if (g_lead) {
+    if (metro::Cluster::rank() == 0) {
       ssize_t r = ::write(STDERR_FILENO, msg, sizeof msg - 1);
       (void)r;
     }
@@ -144,9 +142,7 @@ int main(int argc, char** argv) {
   metro::Cluster::init(&argc, &argv);
   install_handlers();
   metro::cli::Context ctx{&g_cancel, "", ""};
-  g_lead = metro::Cluster::rank() == 0;
-  g_many = metro::Cluster::many();
-  if (!g_lead) std::freopen("/dev/null", "w", stdout);  // one report, rank 0's
+  if (metro::Cluster::rank() != 0) std::freopen("/dev/null", "w", stdout);  // one report, rank 0's
   const int code = run(argc, argv, ctx);
   if (metro::Cluster::many() && code != 0) {
     // The other ranks may be waiting for this one in a collective. Rank 0 ends them all

@@ -9,6 +9,7 @@
 
 #include "metro/core/error.h"
 #include "metro/core/parse_number.h"
+#include "metro/core/paths.h"
 
 namespace metro {
 
@@ -82,11 +83,6 @@ std::vector<Placement> read_mlp(const std::string& path, const std::string& text
   return out;
 }
 
-std::string base_name_of(const std::string& p) {
-  const std::size_t s = p.find_last_of('/');
-  return s == std::string::npos ? p : p.substr(s + 1);
-}
-
 }  // namespace
 
 std::vector<Placement> read_alignment(const std::string& path) {
@@ -109,9 +105,9 @@ std::vector<Placement> read_alignment(const std::string& path) {
 }
 
 const Placement* placement_of(const std::vector<Placement>& all, const std::string& mesh) {
-  const std::string name = base_name_of(mesh);
+  const std::string name = base_name(mesh);
   for (const Placement& p : all)
-    if (base_name_of(p.file) == name) return &p;
+    if (base_name(p.file) == name) return &p;
   return nullptr;
 }
 

@@ -157,7 +157,6 @@ ReadOptions g_read_options;
 }  // namespace
 
 void set_read_options(const ReadOptions& o) { g_read_options = o; }
-const ReadOptions& read_options() { return g_read_options; }
 
 std::unique_ptr<MeshReader> open_format(const std::string& path) {
   switch (detect_format(path)) {

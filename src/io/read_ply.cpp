@@ -10,9 +10,11 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include "metro/io/input_file.h"
 #include "metro/io/mesh_reader.h"
+#include "io/range_grid.h"
 
 namespace metro {
 namespace {
@@ -306,7 +308,10 @@ private:
       }
     }
     // A range image is read as its grid's triangles, unless the file has faces of its own.
-    if (face_element_ >= 0 || strip_element_ >= 0) grid_element_ = -1;
+    if (face_element_ >= 0 || strip_element_ >= 0) {
+      grid_element_ = -1;
+      grid_.reset();
+    }
 
     // Declared counts against the size of the body, before anything is read or allocated.
     long double need = 0;
@@ -426,7 +431,7 @@ private:
         in_.fail_at_byte(at, what);
       }
       chunk.vertices.push_back(v);
-      if (grid_element_ >= 0) grid_points_.push_back(v);
+      if (grid_) grid_->points().push_back(v);
       ++item_;
     }
   }
@@ -519,34 +524,27 @@ private:
                                     std::to_string(grid_cols_) + " x " + std::to_string(grid_rows_));
     grid_element_ = i;
     grid_index_prop_ = idx;
+    grid_.emplace(grid_cols_, grid_rows_, grid_max_edge_);
   }
 
-  // The whole grid read at the first call (a cell's vertex, or -1: 8 bytes a cell, beside
-  // the 24 of each vertex kept by read_vertices), then its triangles given out in chunks.
+  // The whole grid read at the first call, then its triangles given out in chunks.
   void read_grid(const Element& e, MeshChunk& chunk, std::size_t max_items) {
     if (!grid_read_) {
       read_grid_cells(e);
       grid_read_ = true;
-      grid_limit2_ = grid_edge_limit2();
+      grid_->start();
     }
-    const std::uint64_t cols = grid_cols_, rows = grid_rows_;
-    while (grid_cell_ < (rows - 1) * cols && chunk.items() < max_items) {
-      const std::uint64_t r = grid_cell_ / cols, c = grid_cell_ % cols;
-      ++grid_cell_;
-      if (c + 1 == cols) continue;
-      const std::int64_t* g = grid_.data();
-      emit_grid_cell(chunk, g[r * cols + c], g[r * cols + c + 1], g[(r + 1) * cols + c], g[(r + 1) * cols + c + 1]);
-    }
-    if (grid_cell_ >= (rows - 1) * cols) {
+    const std::size_t others = chunk.vertices.size() + chunk.soup.size();
+    if (grid_->emit(chunk.faces, max_items > others ? max_items - others : 0)) {
       item_ = e.count;  // done
-      std::vector<std::int64_t>().swap(grid_);
-      std::vector<Vec3>().swap(grid_points_);
+      grid_.reset();
     }
   }
 
   void read_grid_cells(const Element& e) {
     const bool ascii = encoding_ == Encoding::ascii;
-    grid_.assign(e.count, -1);
+    std::vector<std::int64_t>& cells = grid_->cells();
+    cells.assign(e.count, -1);
     for (item_ = 0; item_ < e.count; ++item_) {
       for (std::size_t i = 0; i < e.props.size(); ++i) {
         const Property& p = e.props[i];
@@ -574,61 +572,10 @@ private:
           if (ascii) in_.fail_at_line(what);
           in_.fail_at_byte(iat, what);
         }
-        grid_[item_] = idx;
+        cells[item_] = idx;
       }
     }
     item_ = 0;
-  }
-
-  // The squared longest edge a grid triangle may have: (F x the median grid edge)^2, the
-  // median over the edges between valid neighbours along the rows and the columns; +inf
-  // with F = 0 (every triangle kept).
-  double grid_edge_limit2() {
-    if (!(grid_max_edge_ > 0)) return std::numeric_limits<double>::infinity();
-    std::vector<double> len2;
-    const std::uint64_t cols = grid_cols_, rows = grid_rows_;
-    for (std::uint64_t r = 0; r < rows; ++r)
-      for (std::uint64_t c = 0; c < cols; ++c) {
-        const std::int64_t a = grid_[r * cols + c];
-        if (a < 0) continue;
-        if (c + 1 < cols && grid_[r * cols + c + 1] >= 0) len2.push_back(dist2(a, grid_[r * cols + c + 1]));
-        if (r + 1 < rows && grid_[(r + 1) * cols + c] >= 0) len2.push_back(dist2(a, grid_[(r + 1) * cols + c]));
-      }
-    if (len2.empty()) return std::numeric_limits<double>::infinity();
-    auto mid = len2.begin() + static_cast<std::ptrdiff_t>(len2.size() / 2);
-    std::nth_element(len2.begin(), mid, len2.end());
-    return grid_max_edge_ * grid_max_edge_ * *mid;
-  }
-  double dist2(std::int64_t a, std::int64_t b) const {
-    const Vec3 d = grid_points_[static_cast<std::size_t>(a)] - grid_points_[static_cast<std::size_t>(b)];
-    return dot(d, d);
-  }
-
-  // A cell of corners a (row r, column c), b (r, c + 1), d (r + 1, c), e (r + 1, c + 1),
-  // -1 where the scanner saw nothing: four valid give two triangles split along the
-  // shorter diagonal (a-e on a tie), three give one; wound as Stanford's triangulations of
-  // these images are; a triangle with an edge beyond the limit (a depth jump) is dropped.
-  void emit_grid_cell(MeshChunk& chunk, std::int64_t a, std::int64_t b, std::int64_t d, std::int64_t e) {
-    auto tri = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
-      if (dist2(x, y) > grid_limit2_ || dist2(y, z) > grid_limit2_ || dist2(z, x) > grid_limit2_) return;
-      chunk.faces.push_back(
-          {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y), static_cast<std::uint32_t>(z)});
-    };
-    const int valid = (a >= 0) + (b >= 0) + (d >= 0) + (e >= 0);
-    if (valid == 4) {
-      if (dist2(a, e) <= dist2(b, d)) {
-        tri(a, e, d);
-        tri(a, b, e);
-      } else {
-        tri(a, b, d);
-        tri(b, e, d);
-      }
-    } else if (valid == 3) {
-      if (a < 0) tri(b, e, d);
-      else if (b < 0) tri(a, e, d);
-      else if (d < 0) tri(a, b, e);
-      else tri(a, b, d);
-    }
   }
 
   void skip_element(const Element& e) {
@@ -681,16 +628,13 @@ private:
   std::uint64_t item_ = 0;
   std::vector<std::int64_t> poly_;
   bool trailing_checked_ = false;
-  // A range image: its grid, its points (kept while the vertices are read), the cell to
-  // triangulate next and the squared edge limit.
+  // A range image: its size from the header, its element, and its cells and points
+  // (gathered while the file is read, gone once triangulated).
   std::uint64_t grid_cols_ = 0, grid_rows_ = 0;
   int grid_element_ = -1, grid_index_prop_ = -1;
   double grid_max_edge_ = 0;
   bool grid_read_ = false;
-  std::vector<std::int64_t> grid_;
-  std::vector<Vec3> grid_points_;
-  std::uint64_t grid_cell_ = 0;
-  double grid_limit2_ = 0;
+  std::optional<detail::RangeGrid> grid_;
 };
 
 }  // namespace

@@ -162,7 +162,6 @@ struct ReadOptions {
 // wherever it opens it (the ingest, the disk plan, the coloured outputs). Set once by the
 // command line (and by a query, from the run file) before any reading.
 void set_read_options(const ReadOptions& o);
-const ReadOptions& read_options();
 
 // Opens a reader for `path` (format detected as above). The header, if any, is parsed and
 // checked here.
