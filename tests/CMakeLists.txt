@@ -24,6 +24,7 @@ add_executable(metro_tests
   test_report.cpp
   test_bounds.cpp
   test_percentiles.cpp
+  test_partial_overlap.cpp
 )
 # metro under mpirun: with MPI only (CI installs it: scripts/install-deps.sh).
 if(MPI_C_FOUND)

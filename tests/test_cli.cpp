@@ -29,7 +29,7 @@ TEST(Cli, HelpListsEveryOptionWithAnExample) {
                           "--resume",   "--memory-limit", "--threads",   "--seed",
                           "--verify",   "--json",         "--color",     "-h",
                           "--help",     "--version",      "--sign-from", "--tmp-dir",
-                          "--progress", "--max-valence",  "Example"})
+                          "--progress", "--max-valence",  "--max-distance", "--ignore-boundary", "Example"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   EXPECT_EQ(run_metro("stats --help").code, 0);
   EXPECT_NE(run_metro("query --help").out.find("histogram"), std::string::npos);

@@ -43,12 +43,14 @@ void generate(const Scratch& s, int faces, int coarse) {
 // Every figure of the report (all but its timing) is the same with 1 to 4 ranks as
 // alone, for scan conversion and -r, in memory and with the other mesh in bricks (the
 // ranks settle every N-th chunk of each side; their sums are exact, their percentiles
-// found from passes over all of their samples).
+// found from passes over all of their samples; the samples counted apart by
+// --max-distance and --ignore-boundary, counted likewise).
 TEST(Distributed, TheSameReportWithOneToFourRanks) {
   Scratch s;
   generate(s, 60000, 3000);
   const std::string meshes = s.path("scan.ply") + " " + s.path("coarse.ply");
-  for (const char* options : {"-s", "-s -r --memory-limit 32M", "-s --memory-limit 32M --verify 200"}) {
+  for (const char* options : {"-s", "-s -r --memory-limit 32M", "-s --memory-limit 32M --verify 200",
+                              "-s --memory-limit 32M --max-distance 0.05% --ignore-boundary"}) {
     const RunResult alone = run_metro(meshes + " " + options + " --json -");
     ASSERT_EQ(alone.code, 0) << options << ": " << alone.err;
     if (std::strstr(options, "32M")) {

@@ -104,8 +104,13 @@ void expect_same_datasets(const std::string& a, const std::string& b) {
 struct Case {
   std::string a, b;
   std::string step = "0.1";
+  std::vector<std::string> extra;  // more options
+  std::string memory = "32M";
   std::vector<std::string> args(const std::string& run, const std::string& json) const {
-    return {a, b, "-s", "-l" + step, "-o", run, "--resume", "--memory-limit", "32M", "--json", json, "-q", "--no-progress"};
+    std::vector<std::string> v = {a, b, "-s", "-l" + step, "-o", run, "--resume", "--memory-limit", memory,
+                                  "--json", json, "-q", "--no-progress"};
+    v.insert(v.end(), extra.begin(), extra.end());
+    return v;
   }
 };
 
@@ -161,6 +166,36 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
   expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
   EXPECT_EQ(without_timing(read_file(s.path("ref.json"))), without_timing(read_file(s.path("k.json"))));
   EXPECT_FALSE(file_exists(s.path("k.h5.tmp")));  // the resume's temporary files are gone
+}
+
+// A raw range image against the reconstruction, registered, with the samples past its
+// border and past 0.5% counted apart: killed in each side's sampling and resumed, the
+// same datasets (the flags and the chunks' counts apart among them) and report.
+TEST(RunFile, AKilledRunThatCountsSamplesApartResumesToTheSameBits) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  const std::string d = datasets() + "/stanford_bunny/";
+  Case c{d + "data/bun045.ply", d + "reconstruction/bun_zipper.ply", "0.05",
+         {"--align", d + "data/bun.conf", "--ignore-boundary", "--max-distance", "0.5%"}};
+  // Chunks of a few thousand faces, each index in memory (in bricks, most of the whole
+  // bunny's samples are far from the scan and slow to locate: docs/performance.md).
+  c.memory = "64M";
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  const std::string ref = read_file(s.path("ref.json"));
+  ASSERT_NE(ref.find("\"samples_on_boundary\":"), std::string::npos) << ref;
+  // The whole bunny's side has samples of both kinds apart.
+  const std::size_t back = ref.find("\"backward\":");
+  EXPECT_EQ(ref.find("\"samples_beyond\":0,", back), std::string::npos) << ref;
+  EXPECT_EQ(ref.find("\"samples_on_boundary\":0,", back), std::string::npos) << ref;
+  for (const std::string point : {"KILL 2 forward: sampling", "KILL 2 backward: sampling"}) {
+    const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"), point));
+    EXPECT_EQ(code, 128 + SIGKILL) << point << ": " << read_file(s.path("e"));
+  }
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
+  EXPECT_EQ(without_timing(ref), without_timing(read_file(s.path("k.json"))));
 }
 
 // The string after `"key":` in timing's object of `side`.

@@ -56,6 +56,10 @@ SideStats SideAccumulator::stats() const {
   ExactSum vt = ew_[positive];
   vt += ew_[negative];
   s.volume_total = vt.value();
+  s.samples_beyond = apart_.count(ApartSums::beyond);
+  s.area_beyond = apart_.area(ApartSums::beyond);
+  s.samples_on_boundary = apart_.count(ApartSums::boundary);
+  s.area_on_boundary = apart_.area(ApartSums::boundary);
   return s;
 }
 
@@ -92,6 +96,27 @@ SideAccumulator SideAccumulator::from_state(const std::array<std::int64_t, kStat
   return a;
 }
 
+std::array<std::int64_t, ApartSums::kStateWords> ApartSums::state() const {
+  std::array<std::int64_t, kStateWords> s{};
+  int at = 0;
+  for (int k = 0; k < 2; ++k) s[at++] = static_cast<std::int64_t>(count_[k]);
+  for (int k = 0; k < 2; ++k)
+    for (auto v : area_[k].state()) s[at++] = v;
+  return s;
+}
+
+ApartSums ApartSums::from_state(const std::array<std::int64_t, kStateWords>& s) {
+  ApartSums a;
+  int at = 0;
+  for (int k = 0; k < 2; ++k) a.count_[k] = static_cast<std::uint64_t>(s[at++]);
+  for (int k = 0; k < 2; ++k) {
+    std::array<std::int64_t, ExactSum::kStateWords> e;
+    for (auto& v : e) v = s[at++];
+    a.area_[k] = ExactSum::from_state(e);
+  }
+  return a;
+}
+
 std::string SideStats::to_json(int indent) const {
   std::string out;
   JsonWriter j(out, indent);
@@ -122,6 +147,16 @@ void SideStats::write_fields(JsonWriter& j) const {
   if (upper) j.value(*upper);
   else j.null();
   j.field("vertices_evaluated", vertices_evaluated);
+  auto counted = [&](bool on, const char* n, std::uint64_t c, const char* a, double area) {
+    j.key(n);
+    if (on) j.value(c);
+    else j.null();
+    j.key(a);
+    if (on) j.value(area);
+    else j.null();
+  };
+  counted(beyond_counted, "samples_beyond", samples_beyond, "area_beyond", area_beyond);
+  counted(boundary_counted, "samples_on_boundary", samples_on_boundary, "area_on_boundary", area_on_boundary);
   j.key("percentiles");
   if (percentiles.empty()) {
     j.null();

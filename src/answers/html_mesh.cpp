@@ -22,13 +22,14 @@ namespace {
 
 constexpr float kNone = std::numeric_limits<float>::quiet_NaN();
 
-// Every sample of the side, block by block: visit(columns, n).
+// Every sample of the figures (none counted apart) of the side, block by block:
+// visit(columns, n).
 template <class Visit>
 void for_each_sample_block(const RunFile& run, Side side, ColumnSet what, Visit&& visit) {
   SampleColumns cols;
   for_each_row_block(run.samples(side), [&](std::uint64_t first, std::size_t n) {
-    run.read_samples(side, first, n, cols, what);
-    visit(cols, n);
+    run.read_samples(side, first, n, cols, what | Column::flag);
+    visit(cols, keep_included(cols, n, 0));
   });
 }
 

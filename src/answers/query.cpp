@@ -38,24 +38,34 @@ RunSummary query_summary(const RunFile& run, Side side, bool partial) {
 // ---- histogram ----
 
 HistogramResult query_histogram(const RunFile& run, Side side, unsigned nbins, std::optional<double> max_error,
-                                bool signed_errors, const Control& ctl) {
+                                bool signed_errors, const Control& ctl, std::uint8_t include) {
   HistogramResult h;
   h.side = side;
   h.signed_errors = signed_errors;
   const SideAccumulator acc = run.committed_accumulator(side);
   h.top = max_error ? *max_error : acc.stats().max;
+  const std::uint64_t n = run.samples(side);
+  SampleColumns b;
+  if (!max_error && include) {
+    // Samples counted apart taken back: the top is the largest |e| of those asked for.
+    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
+      run.read_samples(side, first, k, b, Column::distance | Column::flag);
+      const std::size_t kept = keep_included(b, k, include);
+      for (std::size_t i = 0; i < kept; ++i) h.top = std::max(h.top, std::fabs(b.distance[i]));
+      ctl.check();
+    });
+  }
   const double lo = signed_errors ? -h.top : 0.0;
   const HistogramBinning binning(lo, h.top, nbins);
   std::vector<std::uint64_t> counts(nbins, 0);
   std::vector<ExactSum> area(nbins);
   ExactSum total;
-  const std::uint64_t n = run.samples(side);
-  SampleColumns b;
   ctl.begin("histogram", n, "samples");
   for (std::uint64_t first = 0; first < n; first += kBlock) {
     const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
-    run.read_samples(side, first, k, b, Column::distance | Column::weight);
-    for (std::size_t i = 0; i < k; ++i) {
+    run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::flag);
+    const std::size_t kept = keep_included(b, k, include);
+    for (std::size_t i = 0; i < kept; ++i) {
       const double e = signed_errors ? b.distance[i] : std::fabs(b.distance[i]);
       const std::size_t bin = binning.bin(e);
       ++counts[bin];
@@ -196,7 +206,7 @@ void plot_histogram(const HistogramResult& h, const std::string& title, const st
 // ---- region ----
 
 SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
-                             const Control& ctl) {
+                             const Control& ctl, std::uint8_t include) {
   // The box rounded outwards to float: a sample whose exact position is inside the box is
   // inside for its float32 position too.
   auto down = [](double x) {
@@ -221,8 +231,9 @@ SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, cons
     ++read;
     for (std::uint64_t first = c.first_sample; first < c.first_sample + c.samples; first += kBlock) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, c.first_sample + c.samples - first));
-      run.read_samples(side, first, n, b, Column::position | Column::distance | Column::weight);
-      for (std::size_t i = 0; i < n; ++i) {
+      run.read_samples(side, first, n, b, Column::position | Column::distance | Column::weight | Column::flag);
+      const std::size_t kept = keep_included(b, n, include);
+      for (std::size_t i = 0; i < kept; ++i) {
         const float* p = &b.position[3 * i];
         if (p[0] < flo[0] || p[1] < flo[1] || p[2] < flo[2] || p[0] > fhi[0] || p[1] > fhi[1] || p[2] > fhi[2]) continue;
         acc.add(b.distance[i], b.weight[i]);
@@ -244,7 +255,8 @@ namespace {
 // it instead (the committed chunks' rows for a partial run), a list that misses none.
 template <class Visit>
 void for_faces_above(const RunFile& run, Side side, double threshold, bool possible, std::size_t memory,
-                     const std::string& tmp_dir, const Control& ctl, ExactSum* area, std::uint64_t* samples, Visit&& visit) {
+                     const std::string& tmp_dir, const Control& ctl, std::uint8_t include, ExactSum* area,
+                     std::uint64_t* samples, Visit&& visit) {
   TempDir tmp(tmp_dir, "metro-above");
   ExternalSorter<std::uint64_t> faces(memory, tmp, "faces");
   const std::uint64_t n = run.samples(side);
@@ -253,8 +265,9 @@ void for_faces_above(const RunFile& run, Side side, double threshold, bool possi
     ctl.begin("above", n, "samples");
     for (std::uint64_t first = 0; first < n; first += kBlock) {
       const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, n - first));
-      run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::face);
-      for (std::size_t i = 0; i < k; ++i) {
+      run.read_samples(side, first, k, b, Column::distance | Column::weight | Column::face | Column::flag);
+      const std::size_t kept = keep_included(b, k, include);
+      for (std::size_t i = 0; i < kept; ++i) {
         if (!(std::fabs(b.distance[i]) > threshold)) continue;
         if (area) area->add(b.weight[i]);
         if (samples) ++*samples;
@@ -402,10 +415,10 @@ std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, const std:
 }
 
 AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
-                        std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+                        std::size_t memory, const std::string& tmp_dir, const Control& ctl, std::uint8_t include) {
   AboveResult r;
   ExactSum area;
-  for_faces_above(run, side, threshold, possible, memory, tmp_dir, ctl, &area, &r.samples, [&](std::uint64_t f) {
+  for_faces_above(run, side, threshold, possible, memory, tmp_dir, ctl, include, &area, &r.samples, [&](std::uint64_t f) {
     ++r.faces;
     if (r.face_ids.size() < max_ids) r.face_ids.push_back(f);
   });
@@ -414,12 +427,13 @@ AboveResult query_above(const RunFile& run, Side side, double threshold, bool po
 }
 
 void write_faces_above(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
-                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl) {
+                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl,
+                       std::uint8_t include) {
   const RunSummary sum = run.summary();
   const MeshStats& stats = side == Side::forward ? sum.a : sum.b;
   TempDir tmp(tmp_dir, "metro-above-out");
   RecordWriter<std::uint64_t> ids(tmp.file("ids"), std::size_t(1) << 20);
-  for_faces_above(run, side, threshold, possible, memory / 2, tmp_dir, ctl, nullptr, nullptr,
+  for_faces_above(run, side, threshold, possible, memory / 2, tmp_dir, ctl, include, nullptr, nullptr,
                   [&](std::uint64_t f) { ids.push(f); });
   const std::uint64_t selected = ids.count();
   ids.close();

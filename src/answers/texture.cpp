@@ -263,14 +263,16 @@ std::string fmt(double v) {
   return b;
 }
 
-// Every sample of the side into `texels`, sorted face by face in raster order.
+// Every sample of the figures (none counted apart: their texels stay the background) of
+// the side into `texels`, sorted face by face in raster order.
 void sort_texels(const RunFile& run, Side side, ExternalSorter<TexelRec>& texels, const Control& ctl) {
   const std::uint64_t n = run.samples(side);
   SampleColumns b;
   ctl.begin("texture: reading samples", n, "samples");
   for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
-    run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster);
-    for (std::size_t i = 0; i < k; ++i)
+    run.read_samples(side, first, k, b, Column::distance | Column::face | Column::raster | Column::flag);
+    const std::size_t kept = keep_included(b, k, 0);
+    for (std::size_t i = 0; i < kept; ++i)
       texels.push({static_cast<std::uint32_t>(b.face[i]), b.raster[2 * i + 1], b.raster[2 * i], static_cast<float>(b.distance[i])});
     ctl.update(first + k);
     ctl.check();

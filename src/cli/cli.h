@@ -37,6 +37,7 @@ struct QueryArgs {
   std::string side = "forward";
   std::string json;
   bool partial = false;
+  std::uint8_t include = 0;  // --include beyond,boundary: SampleFlag bits taken back
   // histogram
   unsigned bins = 256;
   std::optional<double> max_error;

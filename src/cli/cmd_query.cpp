@@ -78,7 +78,7 @@ int ask_summary(Query& x) {
 
 int ask_histogram(Query& x) {
   const QueryArgs& q = x.q;
-  HistogramResult h = query_histogram(*x.run, x.side, q.bins, q.max_error, q.signed_histogram, x.control);
+  HistogramResult h = query_histogram(*x.run, x.side, q.bins, q.max_error, q.signed_histogram, x.control, q.include);
   x.bar.end();
   if (!q.csv.empty()) write_text_output(q.csv, h.to_csv());
   if (!q.json.empty()) write_text_output(q.json, h.to_json());
@@ -123,7 +123,7 @@ int ask_region(Query& x) {
   const QueryArgs& q = x.q;
   std::uint64_t read = 0;
   SideAccumulator acc =
-      query_region(*x.run, x.side, {q.box[0], q.box[1], q.box[2]}, {q.box[3], q.box[4], q.box[5]}, &read, x.control);
+      query_region(*x.run, x.side, {q.box[0], q.box[1], q.box[2]}, {q.box[3], q.box[4], q.box[5]}, &read, x.control, q.include);
   x.bar.end();
   const SideStats st = acc.stats();
   const auto chunks = static_cast<std::uint64_t>(x.sum.chunks_committed[side_index(x.side)]);
@@ -164,14 +164,14 @@ int ask_above(Query& x) {
   constexpr std::size_t kShown = 20;  // face ids in the text
   const std::uint64_t max_ids = q.json.empty() && !q.regions ? kShown : ~std::uint64_t(0);
   const auto memory = static_cast<std::size_t>(x.memory / 4);
-  AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control);
+  AboveResult a = query_above(*x.run, x.side, q.threshold, q.possible, max_ids, memory, q.tmp_dir, x.control, q.include);
   const std::string pivot =
       !q.mesh.empty() ? q.mesh : (x.side == Side::forward ? x.sum.identity.mesh_a : x.sum.identity.mesh_b);
   std::vector<ErrorRegion> regions;
   if (q.regions) regions = query_regions(*x.run, x.side, a.face_ids, pivot, memory, q.tmp_dir, x.control);
   x.bar.end();
   if (!q.out.empty())
-    write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control);
+    write_faces_above(*x.run, x.side, q.threshold, q.possible, pivot, q.out, memory, q.tmp_dir, x.control, q.include);
   if (!q.json.empty()) {
     std::string json;
     JsonWriter j(json, 0);

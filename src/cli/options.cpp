@@ -12,6 +12,7 @@
 #include "metro/io/input_file.h"
 #include "metro/core/memory_budget.h"
 #include "metro/core/version.h"
+#include "metro/sampling/sample_columns.h"
 
 namespace po = boost::program_options;
 
@@ -101,6 +102,11 @@ std::string compare_help() {
        "                            largest gap between max and its certified upper bound,\n"
        "                            % of the pivot's bbox diagonal [0.01]\n"
        "       --no-bounds          no certified upper bound (\"upper\": null)\n"
+       "Partial overlap (a scan against a whole; the certified bound is then off):\n"
+       "       --max-distance D     samples farther than D (model units, or D% of the\n"
+       "                            pivot's bbox diagonal) are counted apart, out of the figures\n"
+       "       --ignore-boundary    so are samples whose nearest point is on a boundary edge\n"
+       "                            of the other mesh\n"
        "Visual outputs:\n"
        "       --color PATH         A coloured by the error: PLY per vertex, or with -b/-bs\n"
        "                            a textured OBJ (+MTL+PNG) or PLY\n"
@@ -176,6 +182,8 @@ po::options_description compare_options() {
     ("verify", po::value<std::string>(), "")
     ("bound-tolerance", po::value<double>(), "")
     ("no-bounds", "")
+    ("max-distance", po::value<std::string>(), "")
+    ("ignore-boundary", "")
     ("json", po::value<std::string>(), "")
     ("color", po::value<std::string>(), "")
     ("html", po::value<std::string>(), "")
@@ -189,6 +197,26 @@ po::options_description compare_options() {
     ("meshes", po::value<std::vector<std::string>>(), "");
   // clang-format on
   return desc;
+}
+
+// --max-distance D|D% and --ignore-boundary. The certified bound covers the whole surface,
+// not the part left in the figures: it is off with them (docs/cli.md).
+void partial_overlap(const po::variables_map& vm, CompareOptions& o) {
+  o.ignore_boundary = vm.count("ignore-boundary");
+  if (vm.count("max-distance")) {
+    std::string d = vm["max-distance"].as<std::string>();
+    o.max_distance_percent = !d.empty() && d.back() == '%';
+    if (o.max_distance_percent) d.pop_back();
+    double v = 0;
+    if (!parse_double(d, v))
+      throw UsageError("invalid value '" + vm["max-distance"].as<std::string>() +
+                       "' for --max-distance (expected a distance, or a percentage such as 1%)");
+    o.max_distance = checked(v, "--max-distance", 0, o.max_distance_percent ? 100 : INFINITY, false);
+  }
+  if (!o.filtered()) return;
+  if (vm.count("bound-tolerance"))
+    throw UsageError("--bound-tolerance has no use with --max-distance or --ignore-boundary (no certified bound)");
+  o.bounds = false;
 }
 
 // --progress bar|lines|none.
@@ -325,6 +353,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
     o.bound_tolerance = checked(vm["bound-tolerance"].as<double>(), "--bound-tolerance", 1e-6, 100, false);
   o.bounds = !vm.count("no-bounds");
   if (!o.bounds && vm.count("bound-tolerance")) throw UsageError("give either --bound-tolerance or --no-bounds, not both");
+  partial_overlap(vm, o);
   if (vm.count("json")) {
     o.json = vm["json"].as<std::string>();
     if (o.json.empty()) throw UsageError("--json needs a path (or - for stdout)");
@@ -446,6 +475,8 @@ std::string query_help() {
          "  --side forward|backward           which side [forward]; backward needs a -s run\n"
          "  --json PATH                       numbers as JSON (- = stdout)\n"
          "  --partial                         answer for the committed part of an unfinished run\n"
+         "  --include beyond,boundary         histogram, region, above: take back the samples that\n"
+         "                                    --max-distance / --ignore-boundary counted apart\n"
          "  --mesh PATH                       the pivot, if it moved since the run\n"
          "  --memory-limit SIZE, --tmp-dir DIR, --progress bar|lines|none, --no-progress\n"
          "\n"
@@ -485,6 +516,17 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       q.json = need(i, a);
     } else if (a == "--partial") {
       q.partial = true;
+    } else if (a == "--include") {
+      const std::string list = need(i, a);
+      std::size_t from = 0;
+      while (from <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', from), list.size());
+        const std::string w = list.substr(from, comma - from);
+        if (w == "beyond") q.include |= kFlagBeyond;
+        else if (w == "boundary") q.include |= kFlagOnBoundary;
+        else throw UsageError("--include takes beyond, boundary or both (beyond,boundary); got '" + w + "'");
+        from = comma + 1;
+      }
     } else if (a == "--bins") {
       q.bins = static_cast<unsigned>(parse_count(need(i, a), "--bins", 1));
       if (q.bins > 1000000) throw UsageError("--bins must be at most 1000000");
@@ -564,6 +606,10 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
   }
   if (q.regions && q.what != "above")
     throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
+  if (q.include && q.what != "histogram" && q.what != "region" && q.what != "above")
+    throw UsageError("--include goes with histogram, region and above (the run's figures leave those samples out)");
+  if (q.include && q.possible) throw UsageError("--include has no use with --possible (no run with --max-distance or "
+                                                "--ignore-boundary has certified bounds)");
   if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
   if (q.what == "report" && q.html.empty()) throw UsageError("report needs --html P.html");
   if (!q.html.empty() && q.what != "report") throw UsageError("--html goes with report: metro query RUN.h5 report --html P.html");

@@ -19,6 +19,7 @@ std::string side_object(const SideResult& s) {
   s.stats.write_fields(j);
   j.field("step", s.step);
   j.field("lattice_spacing", s.h);
+  if (s.stats.beyond_counted) j.field("max_distance", s.max_distance);
   if (s.bounds) {
     j.key("bound").begin_object();
     j.field("tolerance", s.bound_tolerance);
@@ -57,6 +58,8 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
                   g(st.rms).c_str(), g(st.max_positive).c_str(), g(st.max_negative).c_str());
     out += line;
     if (st.upper) out += "  upper " + g(*st.upper);
+    if (st.beyond_counted) out += "  beyond " + std::to_string(st.samples_beyond);
+    if (st.boundary_counted) out += "  on boundary " + std::to_string(st.samples_on_boundary);
     out += "\n";
     return;
   }
@@ -76,6 +79,14 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   out += line;
   std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Area sampled", g(st.area_sampled).c_str());
   out += line;
+  // Counted apart (--max-distance, --ignore-boundary): in no figure below.
+  auto apart = [&](const char* label, std::uint64_t n, double area) {
+    std::snprintf(line, sizeof line, "| %-18s %25s |\n", label,
+                  (std::to_string(n) + " (area " + g(area, "%.4g") + ")").c_str());
+    out += line;
+  };
+  if (st.beyond_counted) apart("Beyond max dist.", st.samples_beyond, st.area_beyond);
+  if (st.boundary_counted) apart("On other's border", st.samples_on_boundary, st.area_on_boundary);
   std::snprintf(line, sizeof line, "| %-18s %25s |\n", "Step (% of diag)", (g(s.step, "%.4g") + "% = " + g(s.h)).c_str());
   out += line;
   std::snprintf(line, sizeof line, "| %-18s %12s %12s |\n", "", "% of Mesh1", "% of Mesh2");

@@ -15,6 +15,7 @@
 #include <future>
 
 #include "compare/face_bounds.h"
+#include "compare/sample_filter.h"
 #include "compare/value_spill.h"
 #include "compare/verify.h"
 #include "compare/vertex_pass.h"
@@ -45,6 +46,9 @@ struct ThreadState {
   // Without a run file: every sample's (e, w), for the percentiles.
   bool keep_values = false;
   std::vector<ErrorWeight> values;
+  // With a filter (sample_filter.h): each sample's flags, and a face's errors kept.
+  std::vector<std::uint8_t> flag;
+  std::vector<double> kept;
 };
 
 // What one block gives to its chunk's run-file rows.
@@ -109,21 +113,43 @@ void locate_centroids(const NearestIndex& index, ThreadState& ts, const StoredTr
   ts.centroids.locate(index, sign, tile, *ts.scratch, ts.tested);
 }
 
+// The samples [s0, s1) of one face, of weight w, flagged by the filter into ts.flag: the
+// flagged ones counted apart (beyond first), the others' errors into ts.kept.
+void filter_face(const NearestIndex& index, ThreadState& ts, const SampleFilter& filter, std::uint32_t s0,
+                 std::uint32_t s1, double w) {
+  ts.kept.clear();
+  std::uint64_t beyond = 0, boundary = 0;
+  for (std::uint32_t m = s0; m < s1; ++m) {
+    const std::uint8_t f = filter.flags(ts.error[m], ts.hits[m], index, *ts.scratch);
+    ts.flag[m] = f;
+    if (f & kFlagBeyond) ++beyond;
+    else if (f) ++boundary;
+    else ts.kept.push_back(ts.error[m]);
+  }
+  ts.acc.add_apart(ApartSums::beyond, beyond, w);
+  ts.acc.add_apart(ApartSums::boundary, boundary, w);
+}
+
 // Samples the faces [0, n) of `faces`, locates every sample, accumulates its signed error
 // into the thread's accumulator (a face at a time: its samples share one weight) and, with
 // `out`, its row and its face's aggregates.
 // With bounds (ts.bounder), the faces without samples get their centroid evaluated (an
 // evaluated point of the bound, not a sample), and every face its certified bound
 // (face_bounds.h), which gives it a row even without samples.
+// With an active filter (no bounds then), the samples it flags are counted apart: their
+// rows are written, flagged, and they enter neither the figures nor their face's row.
 void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredTriangle* faces, std::size_t n,
-                       const SamplingParams& sp, SignFrom sign, double tile, BlockOut* out) {
+                       const SamplingParams& sp, SignFrom sign, double tile, const SampleFilter& filter,
+                       BlockOut* out) {
   sample_block(faces, n, sp, ts.block);
   const SampleBlock& b = ts.block;
   ts.error.resize(b.samples.size());
-  const bool bounds = ts.bounder != nullptr;
-  if (bounds) ts.hits.resize(b.samples.size());
+  const bool bounds = ts.bounder != nullptr, filtering = filter.active();
+  if (bounds || filtering) ts.hits.resize(b.samples.size());
+  if (filtering) ts.flag.assign(b.samples.size(), 0);
   const SampleBlockView view{faces, n, b.samples.data(), b.face_begin.data(), b.normals.data(), !sp.montecarlo, sp.h};
-  index.signed_errors(view, sign, tile, *ts.scratch, ts.error.data(), ts.tested, bounds ? ts.hits.data() : nullptr);
+  index.signed_errors(view, sign, tile, *ts.scratch, ts.error.data(), ts.tested,
+                      bounds || filtering ? ts.hits.data() : nullptr);
   if (bounds) locate_centroids(index, ts, faces, n, sign, tile);
   std::size_t next_centroid = 0;
   for (std::size_t f = 0; f < n; ++f) {
@@ -144,19 +170,32 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
       if (bounds && out) out->faces.add(t.face, 0, 0, fb.lower, 0, fb.upper);
       continue;
     }
-    ts.acc.add_face(ts.error.data() + s0, s1 - s0, b.samples[s0].weight);  // one weight a face
-    if (ts.keep_values)
-      for (std::uint32_t m = s0; m < s1; ++m) ts.values.push_back({ts.error[m], b.samples[m].weight});
+    const double w = b.samples[s0].weight;  // one weight a face
+    if (filtering) {
+      filter_face(index, ts, filter, s0, s1, w);
+      if (!ts.kept.empty()) ts.acc.add_face(ts.kept.data(), ts.kept.size(), w);
+      if (ts.keep_values)
+        for (double e : ts.kept) ts.values.push_back({e, w});
+    } else {
+      ts.acc.add_face(ts.error.data() + s0, s1 - s0, w);
+      if (ts.keep_values)
+        for (std::uint32_t m = s0; m < s1; ++m) ts.values.push_back({ts.error[m], b.samples[m].weight});
+    }
     if (!out) continue;
     double sum = 0, wsum = 0, emax = 0;
+    std::uint32_t counted = 0;
     SampleColumns& c = out->samples;
     for (std::uint32_t m = s0; m < s1; ++m) {
       const Sample& s = b.samples[m];
       const double se = ts.error[m];
       const double e = std::fabs(se);
-      sum += e * s.weight;
-      wsum += s.weight;
-      emax = std::max(emax, e);
+      if (filtering) c.flag.push_back(ts.flag[m]);
+      if (!filtering || ts.flag[m] == 0) {
+        sum += e * s.weight;
+        wsum += s.weight;
+        emax = std::max(emax, e);
+        ++counted;
+      }
       c.position.insert(c.position.end(), {static_cast<float>(s.p.x), static_cast<float>(s.p.y), static_cast<float>(s.p.z)});
       c.distance.push_back(se);
       c.face.push_back(t.face);
@@ -164,7 +203,7 @@ void settle_block_into(const NearestIndex& index, ThreadState& ts, const StoredT
       c.raster.insert(c.raster.end(), {s.i, s.j});
       out->bounds.add(s.p);
     }
-    out->faces.add(t.face, sum, wsum, bounds ? fb.lower : emax, s1 - s0, bounds ? fb.upper : 0.0);
+    if (counted || bounds) out->faces.add(t.face, sum, wsum, bounds ? fb.lower : emax, counted, bounds ? fb.upper : 0.0);
   }
 }
 
@@ -176,7 +215,7 @@ public:
   SideLoop(const TriangleStore& pivot, const SideSpec& spec, const CompareOptions& o, ChunkSink* sink,
            const NearestIndex& index, ValueSpill* spill)
       : pivot_(pivot), spec_(spec), o_(o), sink_(sink), spill_(spill), index_(index), sp_(sampling_params(spec, o)),
-        uniform_(o.montecarlo ? 0.0 : spec.h * spec.h),
+        uniform_(o.montecarlo ? 0.0 : spec.h * spec.h), filter_(sample_filter(o, spec.diagonal)),
         // Sample groups are tiles of about the other mesh's mean edge length
         // (docs/algorithms.md).
         tile_(index.cell_size() / o.cell_factor),
@@ -263,7 +302,7 @@ public:
         } else {
           faces = tris.data() + f0;
         }
-        settle_block_into(index_, ts, faces, f1 - f0, sp_, o_.sign_from, tile_, sink_ ? &blocks_[b] : nullptr);
+        settle_block_into(index_, ts, faces, f1 - f0, sp_, o_.sign_from, tile_, filter_, sink_ ? &blocks_[b] : nullptr);
       }
     };
     if (index_.parts() > 1) {
@@ -320,10 +359,12 @@ public:
     if (!Cluster::many()) return;
     std::string mine;
     const auto acc = total_.state();
+    const auto apart = total_.apart().state();
     double bounds[BoundStats::kStateWords];
     bound_total_.to_state(bounds);
     const std::uint64_t counts[2] = {faces_tested, brick_loads};
     mine.append(reinterpret_cast<const char*>(acc.data()), sizeof acc);
+    mine.append(reinterpret_cast<const char*>(apart.data()), sizeof apart);
     mine.append(reinterpret_cast<const char*>(bounds), sizeof bounds);
     mine.append(reinterpret_cast<const char*>(counts), sizeof counts);
     total_ = SideAccumulator();
@@ -333,11 +374,16 @@ public:
     for (const std::string& r : Cluster::allgather(mine)) {
       if (r.size() != mine.size()) throw InternalError("a rank's side figures have the wrong size");
       std::array<std::int64_t, SideAccumulator::kStateWords> a;
+      std::array<std::int64_t, ApartSums::kStateWords> ap;
       std::uint64_t c[2];
-      std::memcpy(a.data(), r.data(), sizeof a);
-      std::memcpy(bounds, r.data() + sizeof a, sizeof bounds);
-      std::memcpy(c, r.data() + sizeof a + sizeof bounds, sizeof c);
-      total_.merge(SideAccumulator::from_state(a));
+      const char* at = r.data();
+      std::memcpy(a.data(), at, sizeof a);
+      std::memcpy(ap.data(), at += sizeof a, sizeof ap);
+      std::memcpy(bounds, at += sizeof ap, sizeof bounds);
+      std::memcpy(c, at += sizeof bounds, sizeof c);
+      SideAccumulator part = SideAccumulator::from_state(a);
+      part.set_apart(ApartSums::from_state(ap));
+      total_.merge(part);
       bound_total_.merge(BoundStats::from_state(bounds));
       faces_tested += c[0];
       brick_loads += c[1];
@@ -369,6 +415,7 @@ private:
   const NearestIndex& index_;
   const SamplingParams sp_;
   const double uniform_;
+  const SampleFilter filter_;
   const double tile_;
   const bool direct_;
   tbb::enumerable_thread_specific<ThreadState> tls_;
@@ -464,7 +511,8 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
     const Stopwatch vertex_clock;
     const VertexPassResult v =
         evaluate_vertices(pivot, loop.box(), *index, o.sign_from, loop.tile(),
-                          vertex_pass_memory(plan, index->parts() > 1), scratch, ctl, what);
+                          vertex_pass_memory(plan, index->parts() > 1), scratch, ctl, what,
+                          sample_filter(o, spec.diagonal));
     res.vertices = merge_rank_maxima(v.maxima);
     res.vertices_seconds = vertex_clock.seconds();
     res.vertex_path = v.path == VertexPath::table ? "table" : (v.path == VertexPath::stream ? "stream" : "sort");
@@ -515,6 +563,9 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   res.accumulator = loop.total();
   res.stats = loop.total().stats();
   res.stats.vertices_evaluated = res.vertices->evaluated;
+  res.stats.beyond_counted = o.max_distance.has_value();
+  if (o.max_distance) res.max_distance = sample_filter(o, spec.diagonal).max_distance;
+  res.stats.boundary_counted = o.ignore_boundary;
   // The percentiles: here from the spill; with a run file, from its samples (finish_side).
   if (spill) res.stats.percentiles = side_percentiles(*spill, plan.chunk, ctl, what);
   if (res.bounds) {

@@ -152,7 +152,8 @@ struct ThreadMaxima {
 // the thread's maxima of both signs cannot raise either, and is not located. The bits
 // are those of locating it: its distance is the least over the faces of the same
 // closest_point computation, so at most its distance to g.
-void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const std::vector<Sample>& points,
+void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const SampleFilter& filter,
+                  const std::vector<Sample>& points,
                   const std::vector<Vec3>& normals, tbb::enumerable_thread_specific<ThreadMaxima>& tls) {
   const std::size_t n = points.size();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kVerticesPerBlock), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -185,7 +186,9 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
       const SampleBlockView view{nullptr, left, t.points.data(), t.begin.data(), t.normals.data(), false, 0.0};
       index.signed_errors(view, sign, tile, *t.scratch, t.error.data(), t.tested, t.hits.data());
       t.last = t.hits[left - 1];
-      for (double e : t.error) {
+      for (std::size_t i = 0; i < left; ++i) {
+        const double e = t.error[i];
+        if (filter.active() && filter.flags(e, t.hits[i], index, *t.scratch)) continue;  // counted apart
         const int k = e > 0 ? SideAccumulator::positive : (e < 0 ? SideAccumulator::negative : SideAccumulator::zero);
         t.max[k] = std::max(t.max[k], std::fabs(e));
       }
@@ -197,7 +200,8 @@ void locate_batch(const NearestIndex& index, SignFrom sign, double tile, const s
 // the next ones (up to a batch) and says whether any remain. It runs on a thread of its own
 // (one call at a time), ahead of the location.
 template <class Next>
-VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, const Control& ctl, Next&& next) {
+VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, const SampleFilter& filter,
+                        const Control& ctl, Next&& next) {
   tbb::enumerable_thread_specific<ThreadMaxima> tls([&] {
     ThreadMaxima t;
     t.scratch = index.make_scratch();
@@ -223,7 +227,7 @@ VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, c
         normals[b].clear();
         return next(points[b], normals[b]);
       });
-    if (batch++ % ranks == me) locate_batch(index, sign, tile, points[at], normals[at], tls);
+    if (batch++ % ranks == me) locate_batch(index, sign, tile, filter, points[at], normals[at], tls);
     out.evaluated += points[at].size();
     ctl.check();
     if (!ahead.valid()) break;
@@ -236,7 +240,7 @@ VertexMaxima locate_all(const NearestIndex& index, SignFrom sign, double tile, c
 
 // Within the budget: the corners welded in a hash table.
 VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& index, SignFrom sign, double tile,
-                                const Control& ctl) {
+                                const SampleFilter& filter, const Control& ctl) {
   VertexTable table(3 * pivot.size());
   std::vector<StoredTriangle> tris;
   std::vector<Vec3> corners, weights;
@@ -267,7 +271,7 @@ VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& 
     order.resize(p.size());
     for (std::size_t v = 0; v < p.size(); ++v) order[v] = keyed[v].second;
   }
-  return locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+  return locate_all(index, sign, tile, filter, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
     const std::size_t m = std::min(kVerticesPerBatch, p.size() - done);
     for (std::size_t k = done; k < done + m; ++k) {
       const std::size_t v = order.empty() ? k : order[k];
@@ -282,7 +286,8 @@ VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& 
 // Beyond it: the corners sorted externally by vertex_key (the Morton order of their
 // positions, or with bricks their bricks' order).
 VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const NearestIndex& index, SignFrom sign,
-                             double tile, std::size_t memory, TempDir& tmp, const Control& ctl) {
+                             double tile, const SampleFilter& filter, std::size_t memory, TempDir& tmp,
+                             const Control& ctl) {
   ExternalSorter<CornerRec> corners(memory, tmp, "corners");
   std::vector<StoredTriangle> tris;
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
@@ -293,7 +298,7 @@ VertexMaxima vertices_sorted(const TriangleStore& pivot, const Box3& box, const 
   corners.finish();
   CornerRec r, prev;
   bool have = corners.next(r);
-  return locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+  return locate_all(index, sign, tile, filter, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
     while (have && points.size() < kVerticesPerBatch) {
       // One vertex: the corners at one position, their contributions summed in order.
       prev = r;
@@ -325,15 +330,16 @@ struct VertexRec {  // a welded vertex, by vertex_key; packed, through memcpy on
 static_assert(sizeof(VertexRec) == 56);
 
 std::optional<VertexMaxima> vertices_streamed(const TriangleStore& pivot, const Box3& box, const NearestIndex& index,
-                                              SignFrom sign, double tile, std::size_t memory, TempDir& tmp,
-                                              const Control& ctl, VertexPassResult& result) {
+                                              SignFrom sign, double tile, const SampleFilter& filter,
+                                              std::size_t memory, TempDir& tmp, const Control& ctl,
+                                              VertexPassResult& result) {
   const bool bricks = index.parts() > 1;
   VertexStream stream(pivot, bricks ? memory / 2 : memory, tmp, ctl);
   if (!stream.ordered()) return std::nullopt;
   std::vector<Vec3> p, n;
   std::optional<VertexMaxima> out;
   if (!bricks) {
-    out = locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+    out = locate_all(index, sign, tile, filter, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
       p.clear();
       const bool more = stream.next(p, normals, kVerticesPerBatch);
       for (const Vec3& q : p) points.push_back({q, 0.0, -1, -1});
@@ -354,7 +360,7 @@ std::optional<VertexMaxima> vertices_streamed(const TriangleStore& pivot, const 
     }
     sorted.finish();
     VertexRec r;
-    out = locate_all(index, sign, tile, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
+    out = locate_all(index, sign, tile, filter, ctl, [&](std::vector<Sample>& points, std::vector<Vec3>& normals) {
       bool have = true;
       while (points.size() < kVerticesPerBatch && (have = sorted.next(r))) {
         points.push_back({{r.p[0], r.p[1], r.p[2]}, 0.0, -1, -1});
@@ -377,22 +383,22 @@ bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory) {
 
 VertexPassResult evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index,
                                    SignFrom sign, double tile, std::size_t memory, TempDir& tmp, const Control& ctl,
-                                   const char* what) {
+                                   const char* what, const SampleFilter& filter) {
   const VertexPath path = vertices_fit_in_memory(pivot.size(), memory) ? VertexPath::table
                           : pivot.order_frame()                        ? VertexPath::stream
                                                                        : VertexPath::sort;
-  return evaluate_vertices_by(path, pivot, box, index, sign, tile, memory, tmp, ctl, what);
+  return evaluate_vertices_by(path, pivot, box, index, sign, tile, memory, tmp, ctl, what, filter);
 }
 
 VertexPassResult evaluate_vertices_by(VertexPath path, const TriangleStore& pivot, const Box3& box,
                                       const NearestIndex& index, SignFrom sign, double tile, std::size_t memory,
-                                      TempDir& tmp, const Control& ctl, const char* what) {
+                                      TempDir& tmp, const Control& ctl, const char* what, const SampleFilter& filter) {
   VertexPassResult r;
   const std::string phase = std::string(what) + ": vertices";
   if (path == VertexPath::stream && !pivot.order_frame()) path = VertexPath::sort;
   if (path == VertexPath::stream) {
     ctl.begin(phase, 2 * pivot.size(), "faces");
-    const std::optional<VertexMaxima> m = vertices_streamed(pivot, box, index, sign, tile, memory, tmp, ctl, r);
+    const std::optional<VertexMaxima> m = vertices_streamed(pivot, box, index, sign, tile, filter, memory, tmp, ctl, r);
     ctl.end();
     if (m) {
       r.maxima = *m;
@@ -402,8 +408,8 @@ VertexPassResult evaluate_vertices_by(VertexPath path, const TriangleStore& pivo
     path = VertexPath::sort;
   }
   ctl.begin(phase, pivot.size(), "faces");
-  r.maxima = path == VertexPath::table ? vertices_in_memory(pivot, index, sign, tile, ctl)
-                                       : vertices_sorted(pivot, box, index, sign, tile, memory, tmp, ctl);
+  r.maxima = path == VertexPath::table ? vertices_in_memory(pivot, index, sign, tile, filter, ctl)
+                                       : vertices_sorted(pivot, box, index, sign, tile, filter, memory, tmp, ctl);
   r.path = path;
   ctl.end();
   return r;

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "compare/sample_filter.h"
 #include "metro/compare/compare.h"
 #include "metro/core/control.h"
 #include "metro/core/temp_dir.h"
@@ -33,7 +34,8 @@ namespace metro {
 // brick is read about once. The vertices are then located in blocks of consecutive ones,
 // through the index's engine, on all threads, but for those that one face proves below
 // the thread's maxima of both signs (only the maxima are wanted: the same bits, in any
-// order). `box` is the pivot's bounding box (the Morton keys' frame of the sort).
+// order). `box` is the pivot's bounding box (the Morton keys' frame of the sort). A vertex
+// that `filter` flags enters no maximum (it is still counted as evaluated).
 // Deterministic: maxima and a count.
 enum class VertexPath { table, stream, sort };
 struct VertexPassResult {
@@ -47,10 +49,11 @@ struct VertexPassResult {
 bool vertices_fit_in_memory(std::uint64_t faces, std::size_t memory);
 VertexPassResult evaluate_vertices(const TriangleStore& pivot, const Box3& box, const NearestIndex& index,
                                    SignFrom sign, double tile, std::size_t memory, TempDir& tmp, const Control& ctl,
-                                   const char* what);
+                                   const char* what, const SampleFilter& filter = SampleFilter());
 // One way asked for (tests); the stream still gives way to the sort as above.
 VertexPassResult evaluate_vertices_by(VertexPath path, const TriangleStore& pivot, const Box3& box,
                                       const NearestIndex& index, SignFrom sign, double tile, std::size_t memory,
-                                      TempDir& tmp, const Control& ctl, const char* what);
+                                      TempDir& tmp, const Control& ctl, const char* what,
+                                      const SampleFilter& filter = SampleFilter());
 
 }  // namespace metro

@@ -281,6 +281,16 @@ public:
     return b.grid->pseudo_normal(t, hit.feature, hit.point, *scratch_of(s, id, b));
   }
 
+  bool on_boundary(const NearestHit& hit, Scratch& sc) const override {
+    if (hit.feature == Feature::face) return false;
+    auto& s = static_cast<BrickScratch&>(sc);
+    const GridTriangle t = pin(s, hit.part).grid->triangle(hit.local);
+    std::uint32_t id = brick_of(hit.point);  // as pseudo_normal: the point's cell's brick
+    if (id >= bricks_.size()) id = hit.part;
+    Brick& b = pin(s, id);
+    return b.grid->on_boundary(t, hit.feature, hit.point, *scratch_of(s, id, b));
+  }
+
   double cell_size() const override { return cell_; }
   std::uint64_t parts() const override { return bricks_.size(); }
   // Strips of kStrip x kStrip bricks across y and z, each walked along x, one way then

@@ -43,6 +43,7 @@ public:
   std::vector<Entry> heap;
   std::vector<std::pair<double, std::uint32_t>> cells;
   std::vector<std::pair<double, const void*>> leaves;
+  std::vector<Vec3> ends;  // on_boundary's edge ends
 
   // Starts a query: a fresh stamp value (stamps are reset when the counter wraps).
   void begin() {
@@ -456,29 +457,38 @@ Vec3 FaceGrid::pseudo_normal(const NearestHit& hit, Scratch& s) const {
   return pseudo_normal(tris_[hit.local], hit.feature, hit.point, s);
 }
 
-Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
-  auto unit_normal = [](const GridTriangle& g) {
-    Vec3 n = cross(g.b - g.a, g.c - g.a);
-    double l = norm(n);
-    return l > 0 ? n / l : Vec3{};
-  };
-  if (feature == Feature::face) return unit_normal(t);
-  const Vec3 corner[3] = {t.a, t.b, t.c};
-  int va = -1, vb = -1;  // the feature's corners
+namespace {
+
+// A hit's feature as corners of its triangle: (va, -1) for a vertex, (va, vb) for an edge.
+std::pair<int, int> feature_corners(Feature feature) {
   switch (feature) {
-    case Feature::vertex0: va = 0; break;
-    case Feature::vertex1: va = 1; break;
-    case Feature::vertex2: va = 2; break;
-    case Feature::edge01: va = 0, vb = 1; break;
-    case Feature::edge12: va = 1, vb = 2; break;
-    case Feature::edge20: va = 2, vb = 0; break;
-    default: break;
+    case Feature::vertex0: return {0, -1};
+    case Feature::vertex1: return {1, -1};
+    case Feature::vertex2: return {2, -1};
+    case Feature::edge01: return {0, 1};
+    case Feature::edge12: return {1, 2};
+    case Feature::edge20: return {2, 0};
+    default: return {-1, -1};
   }
+}
+
+Vec3 unit_normal(const GridTriangle& g) {
+  Vec3 n = cross(g.b - g.a, g.c - g.a);
+  double l = norm(n);
+  return l > 0 ? n / l : Vec3{};
+}
+
+bool lexicographic_less(const Vec3& a, const Vec3& b) {
+  return a.x < b.x || (a.x == b.x && (a.y < b.y || (a.y == b.y && a.z < b.z)));
+}
+
+}  // namespace
+
+template <class F>
+void FaceGrid::for_faces_at(const Vec3& point, Scratch& s, F&& f) const {
   std::uint32_t cell;
   openvdb::Coord ijk(cell_of(point.x, origin_.x, inv_cell_), cell_of(point.y, origin_.y, inv_cell_),
                      cell_of(point.z, origin_.z, inv_cell_));
-  Vec3 sum;
-  bool any = false;
   // The point may sit on a cell border: look in the neighbours it touches too.
   s.begin();
   for (int dz = -1; dz <= 1; ++dz)
@@ -491,27 +501,66 @@ Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3&
           if (point[k] < lo - kCellSlack * cell_ || point[k] > hi + kCellSlack * cell_) touches = false;
         }
         if (!touches || !s.acc.probeValue(c, cell)) continue;
-        for_new_faces(cell, s, [&](std::uint32_t f) {
-          const GridTriangle& g = tris_[f];
-          const Vec3 gc[3] = {g.a, g.b, g.c};
-          int ia = -1, ib = -1;
-          for (int m = 0; m < 3; ++m) {
-            if (gc[m] == corner[va]) ia = m;
-            if (vb >= 0 && gc[m] == corner[vb]) ib = m;
-          }
-          if (ia < 0 || (vb >= 0 && ib < 0)) return;
-          const Vec3 n = unit_normal(g);
-          if (vb >= 0) {
-            sum += n;
-          } else {
-            const Vec3 e1 = gc[(ia + 1) % 3] - gc[ia], e2 = gc[(ia + 2) % 3] - gc[ia];
-            const double l1 = norm(e1), l2 = norm(e2);
-            if (l1 > 0 && l2 > 0) sum += n * std::acos(std::clamp(dot(e1, e2) / (l1 * l2), -1.0, 1.0));
-          }
-          any = true;
-        });
+        for_new_faces(cell, s, [&](std::uint32_t t) { f(tris_[t]); });
       }
+}
+
+Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
+  if (feature == Feature::face) return unit_normal(t);
+  const Vec3 corner[3] = {t.a, t.b, t.c};
+  const auto [va, vb] = feature_corners(feature);
+  Vec3 sum;
+  bool any = false;
+  for_faces_at(point, s, [&](const GridTriangle& g) {
+    const Vec3 gc[3] = {g.a, g.b, g.c};
+    int ia = -1, ib = -1;
+    for (int m = 0; m < 3; ++m) {
+      if (gc[m] == corner[va]) ia = m;
+      if (vb >= 0 && gc[m] == corner[vb]) ib = m;
+    }
+    if (ia < 0 || (vb >= 0 && ib < 0)) return;
+    const Vec3 n = unit_normal(g);
+    if (vb >= 0) {
+      sum += n;
+    } else {
+      const Vec3 e1 = gc[(ia + 1) % 3] - gc[ia], e2 = gc[(ia + 2) % 3] - gc[ia];
+      const double l1 = norm(e1), l2 = norm(e2);
+      if (l1 > 0 && l2 > 0) sum += n * std::acos(std::clamp(dot(e1, e2) / (l1 * l2), -1.0, 1.0));
+    }
+    any = true;
+  });
   return any ? sum : unit_normal(t);
+}
+
+bool FaceGrid::on_boundary(const NearestHit& hit, Scratch& s) const {
+  return on_boundary(tris_[hit.local], hit.feature, hit.point, s);
+}
+
+bool FaceGrid::on_boundary(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
+  if (feature == Feature::face) return false;
+  const Vec3 corner[3] = {t.a, t.b, t.c};
+  const auto [va, vb] = feature_corners(feature);
+  // The far ends of the edges at corner va, once per face that holds the edge: an edge
+  // that only one face holds is a boundary edge.
+  std::vector<Vec3>& ends = s.ends;
+  ends.clear();
+  for_faces_at(point, s, [&](const GridTriangle& g) {
+    const Vec3 gc[3] = {g.a, g.b, g.c};
+    for (int m = 0; m < 3; ++m) {
+      if (!(gc[m] == corner[va])) continue;
+      for (int q : {(m + 1) % 3, (m + 2) % 3})
+        if (vb < 0 || gc[q] == corner[vb]) ends.push_back(gc[q]);
+      return;
+    }
+  });
+  std::sort(ends.begin(), ends.end(), lexicographic_less);
+  for (std::size_t i = 0; i < ends.size();) {
+    std::size_t j = i + 1;
+    while (j < ends.size() && ends[j] == ends[i]) ++j;
+    if (j - i == 1) return true;
+    i = j;
+  }
+  return false;
 }
 
 }  // namespace metro

@@ -38,6 +38,9 @@ public:
   Vec3 pseudo_normal(const NearestHit& hit, const Hint&, Scratch& s) const override {
     return grid_->pseudo_normal(hit, *static_cast<GridScratch&>(s).s);
   }
+  bool on_boundary(const NearestHit& hit, Scratch& s) const override {
+    return grid_->on_boundary(hit, *static_cast<GridScratch&>(s).s);
+  }
   void signed_errors(const SampleBlockView& block, SignFrom sign, double tile, Scratch& s, double* error,
                      std::uint64_t& tested, NearestHit* hits) const override;
   PreparedTriangle triangle(const NearestHit& hit, Scratch&) const override { return grid_->triangle(hit.local); }

@@ -213,6 +213,12 @@ RunIdentity identity_of(const CompareOptions& o) {
   id.transform_b = o.transform_b ? o.transform_b->to_string() : "";
   id.verify = o.verify;
   id.bound_tolerance = o.bounds ? o.bound_tolerance : -1.0;
+  if (o.max_distance) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g%s", *o.max_distance, o.max_distance_percent ? "%" : "");
+    id.max_distance = b;
+  }
+  id.ignore_boundary = o.ignore_boundary;
   return id;
 }
 
@@ -229,6 +235,13 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
   x.small_faces = run.small_faces[s];
   x.vertices = run.vertices[s];
   if (x.vertices) x.stats.vertices_evaluated = x.vertices->evaluated;
+  x.stats.beyond_counted = !run.identity.max_distance.empty();
+  if (x.stats.beyond_counted) {
+    const std::string& d = run.identity.max_distance;  // as run_identity wrote it
+    const double v = std::strtod(d.c_str(), nullptr);
+    x.max_distance = d.back() == '%' ? v / 100.0 * (s == 0 ? run.a : run.b).bbox_diagonal : v;
+  }
+  x.stats.boundary_counted = run.identity.ignore_boundary;
   x.stats.percentiles = run.percentiles[s];
   x.bounds = run.bounds[s];
   if (x.bounds) {
@@ -532,6 +545,12 @@ private:
     }
     // (Fewer than 10 expected were refused above; none at all is then a draw of odds
     // below e^-10, but still never a result.)
+    const SideStats& st = res.stats;
+    if (st.samples == 0 && st.samples_beyond + st.samples_on_boundary > 0)
+      throw InputError((s == 0 ? o_.mesh_a : o_.mesh_b) + ": every sample was counted apart (" +
+                       std::to_string(st.samples_beyond) + " beyond --max-distance, " +
+                       std::to_string(st.samples_on_boundary) +
+                       " nearest to the other's border): the meshes do not overlap there; check their placement");
     if (res.stats.samples == 0)
       throw InputError((s == 0 ? o_.mesh_a : o_.mesh_b) + ": no sample fell on it at the step h = " +
                        std::to_string(spec.h) + " (its faces are smaller): give -n SAMPLES");

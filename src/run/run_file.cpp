@@ -76,7 +76,10 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
           o.transform_b.empty() ? "none" : o.transform_b),
         d("--verify", std::to_string(verify), std::to_string(o.verify)),
         d("the bound tolerance", bounds() ? num(bound_tolerance) : "none (--no-bounds)",
-          o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)")}) {
+          o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)"),
+        d("--max-distance", max_distance.empty() ? "none" : max_distance,
+          o.max_distance.empty() ? "none" : o.max_distance),
+        d("--ignore-boundary", ignore_boundary ? "on" : "off", o.ignore_boundary ? "on" : "off")}) {
     if (!s.empty()) return s;
   }
   return "";
@@ -183,7 +186,8 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
     for (int s = 0; s < (id.symmetric ? 2 : 1); ++s) {
       std::string base = std::string("/") + side_name(s);
       for (const auto& spec : side_datasets())
-        create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress, true);
+        if (!spec.filtered || id.filtered())
+          create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress, true);
       const hsize_t faces = s == 0 ? a.faces : b.faces;
       create_dataset(file, part, base + "/faces/sum", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
       create_dataset(file, part, base + "/faces/weight", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
@@ -347,6 +351,10 @@ void RunFile::commit(ChunkSamples&& c) {
   m.write_rows(m.dataset(s, "chunk_faces/max"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.max.data());
   m.write_rows(m.dataset(s, "chunk_faces/count"), H5T_NATIVE_UINT32, a0, na, 0, c.faces.count.data());
   m.write_rows(m.dataset(s, "chunk_faces/upper"), H5T_NATIVE_DOUBLE, a0, na, 0, c.faces.upper.data());
+  const bool filtered = m.dataset(s, "samples/flag") >= 0;
+  if (filtered != !c.samples.flag.empty() && n > 0)
+    throw InternalError(path_ + ": a chunk's sample flags do not match the run's options");
+  if (filtered) m.write_rows(m.dataset(s, "samples/flag"), H5T_NATIVE_UINT8, n0, n, 0, c.samples.flag.data());
   // Its row of the chunk tables, and the digests of its rows (docs/hdf5.md), checked by
   // every later read.
   ChunkRow row{{n0, n}, {a0, na}, {}, c.accumulator.state(), {}};
@@ -355,6 +363,11 @@ void RunFile::commit(ChunkSamples&& c) {
                             b.empty() ? -1 : b.hi.x, b.empty() ? -1 : b.hi.y, b.empty() ? -1 : b.hi.z};
   std::copy(bounds, bounds + 6, row.bounds);
   c.certified.to_state(row.certified);
+  if (filtered) {
+    row.apart = c.accumulator.apart().state();
+    row.has_apart = true;
+    m.write_rows(m.dataset(s, "chunks/apart"), H5T_NATIVE_INT64, c.index, 1, ApartSums::kStateWords, row.apart.data());
+  }
   m.write_rows(m.dataset(s, "chunks/samples"), H5T_NATIVE_UINT64, c.index, 1, 2, row.samples);
   m.write_rows(m.dataset(s, "chunks/faces"), H5T_NATIVE_UINT64, c.index, 1, 2, row.faces);
   m.write_rows(m.dataset(s, "chunks/bounds"), H5T_NATIVE_DOUBLE, c.index, 1, 6, row.bounds);
@@ -458,8 +471,9 @@ LabelledPercentiles RunFile::finish_side(Side side, const std::optional<VerifyRe
     ctl.begin(std::string(side_name(s)) + ": histogram", total, "samples");
     for (std::uint64_t first = 0; first < total; first += block) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(block, total - first));
-      read_samples(side_of(s), first, n, b, Column::distance | Column::weight);
-      for (std::size_t i = 0; i < n; ++i) {
+      read_samples(side_of(s), first, n, b, Column::distance | Column::weight | Column::flag);
+      const std::size_t kept = keep_included(b, n, 0);  // the samples of the figures
+      for (std::size_t i = 0; i < kept; ++i) {
         const std::size_t k = binning.bin(std::fabs(b.distance[i]));
         ++counts[k];
         area[k].add(b.weight[i]);

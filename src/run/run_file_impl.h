@@ -134,6 +134,7 @@ struct DatasetSpec {
   bool compress;
   bool extendable;
   bool since_0_3 = false;  // absent from older run files
+  bool filtered = false;   // only in runs that count samples apart (RunIdentity::filtered, since 0.6.1)
 };
 
 // (A function, not a namespace-scope array: H5T_* are calls that open the library, and in
@@ -159,6 +160,9 @@ inline const std::vector<DatasetSpec>& side_datasets() {
     {"chunks/accumulator", H5T_STD_I64LE, SideAccumulator::kStateWords, 4, false, true},
     // (data digest, row digest) of each chunk, since 0.4 (docs/hdf5.md)
     {"chunks/digest", H5T_STD_U64LE, 2, 64, false, true, true},
+    // each sample's SampleFlag bits, and each chunk's ApartSums state
+    {"samples/flag", H5T_STD_U8LE, 0, kSampleChunk, true, true, true, true},
+    {"chunks/apart", H5T_STD_I64LE, ApartSums::kStateWords, 4, false, true, true, true},
   };
   return specs;
 }
@@ -201,7 +205,8 @@ inline std::uint64_t chunk_data_digest(std::uint64_t index, const SampleColumns&
   h = digest_of(h, f.weight);
   h = digest_of(h, f.max);
   h = digest_of(h, f.count);
-  return digest_of(h, f.upper);
+  h = digest_of(h, f.upper);
+  return c.flag.empty() ? h : digest_of(h, c.flag);  // (a filtered run's flags)
 }
 // What a side's finish writes (and the vertex pass before its chunks), each digested as
 // it is written, since 0.5 (docs/hdf5.md): /SIDE/digests holds one digest per entry, and
@@ -245,13 +250,16 @@ struct ChunkRow {
   double bounds[6];
   std::array<std::int64_t, SideAccumulator::kStateWords> acc;
   double certified[BoundStats::kStateWords];
+  std::array<std::int64_t, ApartSums::kStateWords> apart{};
+  bool has_apart = false;  // a filtered run's row
   std::uint64_t digest(std::uint64_t index) const {
     std::uint64_t h = digest_mix(~index);
     h = digest_bytes(h, samples, sizeof samples);
     h = digest_bytes(h, faces, sizeof faces);
     h = digest_bytes(h, bounds, sizeof bounds);
     h = digest_bytes(h, acc.data(), sizeof(std::int64_t) * acc.size());
-    return digest_bytes(h, certified, sizeof certified);
+    h = digest_bytes(h, certified, sizeof certified);
+    return has_apart ? digest_bytes(h, apart.data(), sizeof(std::int64_t) * apart.size()) : h;
   }
 };
 
@@ -343,6 +351,8 @@ inline void write_identity(hid_t root, const RunIdentity& id, const std::string&
   write_string_attr(root, "transform_b", id.transform_b, path);
   write_num_attr(root, "verify", id.verify, path);
   write_num_attr(root, "bound_tolerance", id.bound_tolerance, path);
+  if (!id.max_distance.empty()) write_string_attr(root, "max_distance", id.max_distance, path);
+  if (id.ignore_boundary) write_num_attr(root, "ignore_boundary", std::uint64_t(1), path);
 }
 
 inline RunIdentity read_identity(hid_t root, const std::string& path) {
@@ -367,6 +377,10 @@ inline RunIdentity read_identity(hid_t root, const std::string& path) {
   id.verify = read_num_attr<std::uint64_t>(root, "verify", path);
   // Run files of metro before 0.3 have no bounds.
   id.bound_tolerance = H5Aexists(root, "bound_tolerance") > 0 ? read_num_attr<double>(root, "bound_tolerance", path) : -1.0;
+  // (Written only when given, since 0.6.1.)
+  if (H5Aexists(root, "max_distance") > 0) id.max_distance = read_string_attr(root, "max_distance", path);
+  if (H5Aexists(root, "ignore_boundary") > 0)
+    id.ignore_boundary = read_num_attr<std::uint64_t>(root, "ignore_boundary", path) != 0;
   return id;
 }
 
@@ -523,7 +537,7 @@ struct RunFile::Impl {
     for (const auto& spec : side_datasets()) {
       std::string n = base + "/" + spec.name;
       // (Run files of metro before 0.3 have no bounds' datasets.)
-      if (spec.since_0_3 && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
+      if ((spec.since_0_3 || spec.filtered) && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
       else sd.ds.emplace_back(need(H5Dopen2(file, n.c_str(), dapl), "open " + n));
     }
     auto open = [&](const std::string& n) { return Id(need(H5Dopen2(file, (base + "/" + n).c_str(), dapl), "open " + base + "/" + n)); };

@@ -18,7 +18,10 @@ std::uint64_t RunFile::samples(Side side) const {
 // The chunk table's rows come from Impl::table, read (and checked against their digests)
 // when the file was opened, and kept up to date by commit().
 SideAccumulator RunFile::chunk_accumulator(Side side, std::uint64_t chunk) const {
-  return SideAccumulator::from_state(impl_->table_row(static_cast<int>(side), chunk).acc);
+  const ChunkRow& row = impl_->table_row(static_cast<int>(side), chunk);
+  SideAccumulator a = SideAccumulator::from_state(row.acc);
+  if (row.has_apart) a.set_apart(ApartSums::from_state(row.apart));
+  return a;
 }
 
 SideAccumulator RunFile::committed_accumulator(Side side) const {
@@ -37,6 +40,9 @@ std::vector<ChunkRow> RunFile::Impl::chunk_rows(int s, std::uint64_t n) const {
   read_rows(dataset(s, "chunks/accumulator"), H5T_NATIVE_INT64, 0, n, SideAccumulator::kStateWords, acc.data());
   if (dataset(s, "chunks/upper") >= 0)
     read_rows(dataset(s, "chunks/upper"), H5T_NATIVE_DOUBLE, 0, n, BoundStats::kStateWords, certified.data());
+  const bool filtered = dataset(s, "chunks/apart") >= 0;
+  std::vector<std::int64_t> apart(filtered ? ApartSums::kStateWords * n : 0);
+  if (filtered) read_rows(dataset(s, "chunks/apart"), H5T_NATIVE_INT64, 0, n, ApartSums::kStateWords, apart.data());
   std::vector<ChunkRow> rows(n);
   for (std::uint64_t k = 0; k < n; ++k) {
     ChunkRow& r = rows[k];
@@ -44,6 +50,8 @@ std::vector<ChunkRow> RunFile::Impl::chunk_rows(int s, std::uint64_t n) const {
     for (int j = 0; j < 6; ++j) r.bounds[j] = bounds[6 * k + j];
     for (int j = 0; j < SideAccumulator::kStateWords; ++j) r.acc[j] = acc[SideAccumulator::kStateWords * k + j];
     for (int j = 0; j < BoundStats::kStateWords; ++j) r.certified[j] = certified[BoundStats::kStateWords * k + j];
+    r.has_apart = filtered;
+    for (int j = 0; filtered && j < ApartSums::kStateWords; ++j) r.apart[j] = apart[ApartSums::kStateWords * k + j];
   }
   return rows;
 }
@@ -61,7 +69,8 @@ void RunFile::Impl::verify_structure() {
         (planned == 0 && committed > 0))
       bad(s, "the commit marker's counts are impossible");
     const auto n = static_cast<std::uint64_t>(committed);
-    if (n > rows(dataset(s, "chunks/samples")) || n > rows(dataset(s, "chunks/accumulator")))
+    if (n > rows(dataset(s, "chunks/samples")) || n > rows(dataset(s, "chunks/accumulator")) ||
+        (dataset(s, "chunks/apart") >= 0 && n > rows(dataset(s, "chunks/apart"))))
       bad(s, "the commit marker counts more chunks than the chunk table holds");
     const bool done = state[st_side_done + s] != 0;
     if (done && (planned == 0 || committed != planned)) bad(s, "marked done with chunks missing");
@@ -85,7 +94,8 @@ void RunFile::Impl::verify_structure() {
     if (at_sample != static_cast<std::uint64_t>(samples) || at_face != static_cast<std::uint64_t>(faces))
       bad(s, "the commit marker counts " + std::to_string(samples) + " samples and " + std::to_string(faces) +
                  " face rows, the committed chunks " + std::to_string(at_sample) + " and " + std::to_string(at_face));
-    if (at_sample > rows(dataset(s, "samples/distance")) || at_face > rows(dataset(s, "chunk_faces/face")))
+    if (at_sample > rows(dataset(s, "samples/distance")) || at_face > rows(dataset(s, "chunk_faces/face")) ||
+        (dataset(s, "samples/flag") >= 0 && at_sample > rows(dataset(s, "samples/flag"))))
       bad(s, "the committed rows run past their datasets' end");
     verified[s].assign(n, digests >= 0 ? 0 : 1);  // (run files before 0.4 carry no digests)
   }
@@ -98,7 +108,8 @@ void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
   SampleColumns c;
   FaceColumns f;
   read_sample_columns(s, r.samples[0], r.samples[1], c,
-                      Column::position | Column::distance | Column::face | Column::weight | Column::raster);
+                      Column::position | Column::distance | Column::face | Column::weight | Column::raster |
+                          Column::flag);
   read_face_columns(s, r.faces[0], r.faces[1], f.face, f.sum, f.weight, f.max, f.count, f.upper);
   std::uint64_t dg[2];
   read_rows(dataset(s, "chunks/digest"), H5T_NATIVE_UINT64, k, 1, 2, dg);
@@ -174,6 +185,14 @@ void RunFile::Impl::read_sample_columns(int s, std::uint64_t first, std::size_t 
     out.raster.resize(2 * n);
     read_rows(dataset(s, "samples/raster"), H5T_NATIVE_INT32, first, n, 2, out.raster.data());
   }
+  // A run that counts no sample apart has no flags: none of its samples is flagged (and
+  // its chunks' digests hold none).
+  if (what.has(Column::flag) && dataset(s, "samples/flag") >= 0) {
+    out.flag.resize(n);
+    read_rows(dataset(s, "samples/flag"), H5T_NATIVE_UINT8, first, n, 0, out.flag.data());
+  } else if (what.has(Column::flag)) {
+    out.flag.clear();
+  }
 }
 
 void RunFile::Impl::read_face_columns(int s, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,
@@ -242,8 +261,8 @@ std::vector<double> RunFile::percentiles(Side side, const std::vector<Percentile
   const SamplePass pass = [&](const std::function<void(const double*, const double*, std::size_t)>& visit) {
     SampleColumns b;
     for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
-      read_samples(side, first, k, b, Column::distance | Column::weight);
-      visit(b.distance.data(), b.weight.data(), k);
+      read_samples(side, first, k, b, Column::distance | Column::weight | Column::flag);
+      visit(b.distance.data(), b.weight.data(), keep_included(b, k, 0));  // (the samples of the figures)
     });
   };
   return exact_percentiles(pass, ps, std::max<std::size_t>(memory / 32, kRunRowBlock));

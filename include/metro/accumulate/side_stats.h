@@ -35,6 +35,11 @@ struct SideStats {
   double rms = 0, rms_positive = 0, rms_negative = 0;
   double volume_positive = 0, volume_negative = 0, volume_total = 0;
   std::uint64_t vertices_evaluated = 0;  // pivot vertices whose distance entered the maxima
+  // Samples counted apart and left out of every figure (--max-distance, --ignore-boundary):
+  // how many and their area; JSON null when the option was not given.
+  bool beyond_counted = false, boundary_counted = false;
+  std::uint64_t samples_beyond = 0, samples_on_boundary = 0;
+  double area_beyond = 0, area_on_boundary = 0;
   std::optional<double> upper;           // certified upper bound of the side's distance (none: --no-bounds)
   // Area-weighted percentiles of |e|, (label, value) in SPEC.md's order (empty: not known,
   // JSON null).
@@ -56,6 +61,38 @@ struct VerifyResult {
 struct VertexMaxima {
   std::uint64_t evaluated = 0;
   double max[3] = {0, 0, 0};
+};
+
+// The samples of a side counted apart (--max-distance, --ignore-boundary): per kind, their
+// count and the exact sum of their weights. A sample beyond the distance is counted beyond
+// only, wherever its nearest point is.
+class ApartSums {
+public:
+  enum Kind { beyond = 0, boundary = 1 };
+  // n samples of weight w each (count x w added exactly).
+  void add(int kind, std::uint64_t n, double w) {
+    if (n == 0) return;
+    count_[kind] += n;
+    const double c = static_cast<double>(n), p = c * w;
+    area_[kind].add(p);
+    area_[kind].add(std::fma(c, w, -p));
+  }
+  void merge(const ApartSums& o) {
+    for (int k = 0; k < 2; ++k) {
+      count_[k] += o.count_[k];
+      area_[k] += o.area_[k];
+    }
+  }
+  std::uint64_t count(int kind) const { return count_[kind]; }
+  double area(int kind) const { return area_[kind].value(); }
+  // The state as numbers (a run file's chunk table), and back.
+  static constexpr int kStateWords = 2 + 2 * ExactSum::kStateWords;
+  std::array<std::int64_t, kStateWords> state() const;
+  static ApartSums from_state(const std::array<std::int64_t, kStateWords>& s);
+
+private:
+  std::uint64_t count_[2] = {0, 0};
+  ExactSum area_[2];
 };
 
 class SideAccumulator {
@@ -116,7 +153,12 @@ public:
       if (m[k] > max_[k]) max_[k] = m[k];
   }
   void add_maxima(const VertexMaxima& v) { add_maxima(v.max); }
+  // n samples of one face, of weight w, counted apart (their errors in no figure).
+  void add_apart(int kind, std::uint64_t n, double w) { apart_.add(kind, n, w); }
+  const ApartSums& apart() const { return apart_; }
+  void set_apart(const ApartSums& a) { apart_ = a; }
   void merge(const SideAccumulator& o) {
+    apart_.merge(o.apart_);
     if (o.uniform_ != uniform_) {  // different uniform weights: add the other's exactly
       SideAccumulator other = o;
       other.fold_uniform();
@@ -146,7 +188,9 @@ public:
   static constexpr int kStateWords = 3 + 3 + 9 * ExactSum::kStateWords + 4;
   std::array<std::int64_t, kStateWords> state() const;
   static SideAccumulator from_state(const std::array<std::int64_t, kStateWords>& s);
-  bool operator==(const SideAccumulator& o) const { return state() == o.state(); }
+  bool operator==(const SideAccumulator& o) const {
+    return state() == o.state() && apart_.state() == o.apart_.state();
+  }
 
 private:
   // The class's total weight, exactly: the sum of the others plus count x uniform.
@@ -159,6 +203,7 @@ private:
   double uniform_ = 0;
   ExactSum w_[3], ew_[3], e2w_[3];
   double max_[3] = {0, 0, 0};
+  ApartSums apart_;  // kept apart from state(): the run file stores it in a table of its own
 };
 
 }  // namespace metro

@@ -15,6 +15,11 @@
 
 namespace metro {
 
+// `include` (SampleFlag bits): the samples a run with --max-distance or --ignore-boundary
+// counted apart that a query takes back (metro query --include beyond,boundary); by
+// default (0) a query answers over the samples of the run's figures. A run that counted
+// none apart has no flags: every sample is in.
+
 // The run's state for a query: throws MismatchError (exit 4) for an unfinished run unless
 // `partial`, UsageError (exit 1) for a side the run does not have.
 RunSummary query_summary(const RunFile& run, Side side, bool partial);
@@ -38,7 +43,7 @@ struct HistogramResult {
   std::string to_json() const;
 };
 HistogramResult query_histogram(const RunFile& run, Side side, unsigned bins, std::optional<double> max_error,
-                                bool signed_errors, const Control& ctl = Control());
+                                bool signed_errors, const Control& ctl = Control(), std::uint8_t include = 0);
 // A bar plot of the histogram (area per bin, % of the sampled area), axes, labels, the
 // scale and the side named: a PNG of width x height pixels.
 void plot_histogram(const HistogramResult& h, const std::string& title, const std::string& png, int width = 900,
@@ -48,7 +53,7 @@ void plot_histogram(const HistogramResult& h, const std::string& title, const st
 // position is compared with the box rounded outwards to float32; chunks whose bounds miss
 // the box are not read.
 SideAccumulator query_region(const RunFile& run, Side side, const Vec3& lo, const Vec3& hi, std::uint64_t* chunks_read,
-                             const Control& ctl = Control());
+                             const Control& ctl = Control(), std::uint8_t include = 0);
 
 // The samples with |e| > threshold: their count and area, and the sorted ids of their
 // faces (kept in `face_ids` up to `max_ids`, all of them counted). With `possible`, the
@@ -61,7 +66,8 @@ struct AboveResult {
   std::vector<std::uint64_t> face_ids;
 };
 AboveResult query_above(const RunFile& run, Side side, double threshold, bool possible, std::uint64_t max_ids,
-                        std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
+                        std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control(),
+                        std::uint8_t include = 0);
 // Faces of the pivot (sorted ids, such as query_above's face_ids) grouped into connected
 // regions: faces that share an edge (two corners at the same coordinates, so that a soup's
 // faces join too) are in one region. Each region's face count, area, area-weighted
@@ -83,6 +89,7 @@ std::vector<ErrorRegion> query_regions(const RunFile& run, Side side, const std:
 // Writes those faces of the pivot `mesh` as a PLY (all the pivot's vertices, the selected
 // faces).
 void write_faces_above(const RunFile& run, Side side, double threshold, bool possible, const std::string& mesh,
-                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control());
+                       const std::string& out, std::size_t memory, const std::string& tmp_dir, const Control& ctl = Control(),
+                       std::uint8_t include = 0);
 
 }  // namespace metro

@@ -39,6 +39,7 @@ struct SideResult {
   std::optional<VertexMaxima> vertices;   // the pivot's vertices (in stats' maxima too)
   std::optional<BoundStats> bounds;       // the certified bound (its points in stats' maxima too)
   double bound_tolerance = 0;             // its tolerance, model units
+  double max_distance = 0;                // --max-distance in model units (stats.beyond_counted)
 };
 
 // One process's figures under mpirun (docs/distributed.md; alone, the one process's):

@@ -31,6 +31,14 @@ struct CompareOptions {
   std::optional<Transform> transform_a, transform_b;
   std::vector<std::string> align_notes;  // inputs --align's file does not name (warnings)
   std::optional<double> max_error;       // -e
+  // Partial overlap (docs/cli.md): samples farther than max_distance (model units; with
+  // max_distance_percent, % of the side's pivot's diagonal), and with ignore_boundary
+  // those whose nearest point lies on a boundary edge of the other mesh, are counted apart
+  // and left out of every figure.
+  std::optional<double> max_distance;    // --max-distance D or D%
+  bool max_distance_percent = false;
+  bool ignore_boundary = false;          // --ignore-boundary
+  bool filtered() const { return max_distance.has_value() || ignore_boundary; }
   ColorMode color_mode = ColorMode::vertex;  // -b, -bs
   bool color_mode_given = false;
   bool text_only = false;                // -t

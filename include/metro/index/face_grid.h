@@ -134,6 +134,11 @@ public:
   // The same for a hit on `t` (a triangle of this grid or of a neighbouring brick) whose
   // point lies in one of this grid's cells.
   Vec3 pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& scratch) const;
+  // Whether a hit lies on a boundary edge of the mesh (--ignore-boundary): on an edge that
+  // no other face holds, or at a vertex that is an end of such an edge (faces matched by
+  // exact corner coordinates, as above). Never inside a face.
+  bool on_boundary(const NearestHit& hit, Scratch& scratch) const;
+  bool on_boundary(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& scratch) const;
 
   std::size_t triangles() const { return tris_.size(); }
   std::size_t capacity() const { return tris_.capacity(); }  // the triangles its arrays hold
@@ -164,6 +169,9 @@ private:
   // Calls f(t) for each triangle t of `cell` not yet seen by the scratch's current query.
   template <class F>
   void for_new_faces(std::uint32_t cell, Scratch& s, F&& f) const;
+  // Calls f(triangle) once for each triangle of the cells that `point` touches.
+  template <class F>
+  void for_faces_at(const Vec3& point, Scratch& s, F&& f) const;
   UninitVector<GridTriangle> tris_;
   UninitVector<std::uint32_t> ids_;
   UninitVector<std::uint32_t> refs_;        // local triangle indices, cell by cell

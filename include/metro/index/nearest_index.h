@@ -71,6 +71,8 @@ public:
   virtual void test(const Vec3& p, const Candidate& c, NearestHit& best, Scratch& s) const = 0;
   // The pseudo-normal at a hit (for --sign-from reference).
   virtual Vec3 pseudo_normal(const NearestHit& hit, const Hint& hint, Scratch& s) const = 0;
+  // Whether a hit lies on a boundary edge of the mesh (FaceGrid::on_boundary).
+  virtual bool on_boundary(const NearestHit& hit, Scratch& s) const = 0;
   // The signed error of every sample of the block into error[0, samples): its distance to
   // the nearest face, negative where the sign's normal points away from the nearest point
   // (SPEC.md). `tile` is the side of a sample group (about the other mesh's mean edge);

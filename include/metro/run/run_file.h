@@ -61,6 +61,11 @@ struct RunIdentity {
   std::string transform_a, transform_b;  // the meshes' matrices (Transform::to_string), "" for none
   std::uint64_t verify = 0;
   double bound_tolerance = 0.01;  // --bound-tolerance; -1: --no-bounds
+  std::string max_distance;       // --max-distance as given ("0.5", "1%"), "" for none
+  bool ignore_boundary = false;   // --ignore-boundary
+
+  // Samples counted apart: the run file has samples/flag and chunks/apart.
+  bool filtered() const { return !max_distance.empty() || ignore_boundary; }
 
   bool bounds() const { return bound_tolerance >= 0; }
   // The first difference between two identities, "" if they match.

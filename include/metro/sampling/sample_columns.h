@@ -9,7 +9,13 @@
 
 namespace metro {
 
-enum class Column : unsigned { position = 1, distance = 2, weight = 4, face = 8, raster = 16 };
+enum class Column : unsigned { position = 1, distance = 2, weight = 4, face = 8, raster = 16, flag = 32 };
+
+// A sample's flag bits (--max-distance, --ignore-boundary): counted apart, in no figure.
+enum SampleFlag : std::uint8_t {
+  kFlagBeyond = 1,      // farther than --max-distance
+  kFlagOnBoundary = 2,  // its nearest point on a boundary edge of the other mesh
+};
 
 class ColumnSet {
 public:
@@ -35,6 +41,7 @@ struct SampleColumns {
   std::vector<double> weight;
   std::vector<std::uint64_t> face;
   std::vector<std::int32_t> raster;  // 2 per sample (i, j); -1, -1 for -r
+  std::vector<std::uint8_t> flag;    // SampleFlag bits, in a run that counts samples apart (else empty)
   // Bytes of one sample's row, in memory and in the run file.
   static constexpr std::size_t kRowBytes = 12 + 8 + 8 + 8 + 8;
 
@@ -45,8 +52,37 @@ struct SampleColumns {
     append_to(weight, o.weight);
     append_to(face, o.face);
     append_to(raster, o.raster);
+    append_to(flag, o.flag);
   }
 };
+
+// A flagged sample's class, as the report counts it: beyond if it is beyond (wherever its
+// nearest point), else on the boundary.
+inline std::uint8_t flag_class(std::uint8_t f) { return (f & kFlagBeyond) ? std::uint8_t(kFlagBeyond) : f; }
+
+// Of the n rows read, keeps those unflagged or of a class in `include` (SampleFlag bits),
+// in order, in every column read; all n when there are no flags. Returns the rows kept.
+inline std::size_t keep_included(SampleColumns& c, std::size_t n, std::uint8_t include) {
+  if (c.flag.empty()) return n;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (flag_class(c.flag[i]) & ~include & 0xff) continue;
+    if (!c.position.empty())
+      for (int a = 0; a < 3; ++a) c.position[3 * k + a] = c.position[3 * i + a];
+    if (!c.distance.empty()) c.distance[k] = c.distance[i];
+    if (!c.weight.empty()) c.weight[k] = c.weight[i];
+    if (!c.face.empty()) c.face[k] = c.face[i];
+    if (!c.raster.empty()) c.raster[2 * k] = c.raster[2 * i], c.raster[2 * k + 1] = c.raster[2 * i + 1];
+    c.flag[k++] = c.flag[i];
+  }
+  if (!c.position.empty()) c.position.resize(3 * k);
+  if (!c.distance.empty()) c.distance.resize(k);
+  if (!c.weight.empty()) c.weight.resize(k);
+  if (!c.face.empty()) c.face.resize(k);
+  if (!c.raster.empty()) c.raster.resize(2 * k);
+  c.flag.resize(k);
+  return k;
+}
 
 struct FaceColumns {
   std::vector<std::uint64_t> face;
