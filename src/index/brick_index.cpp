@@ -60,7 +60,30 @@ struct BrickInfo {
   std::uint64_t offset = 0, count = 0;
   Box3 region;  // the brick's cube: the cubes partition space
   Box3 grown;   // the cube and its halo: every face touching it is in the brick
+  // The part of the cube that its faces' boxes reach (of the faces touching the cube): the
+  // lower bound of a query's distance to the brick. A face's point nearest a query lies in
+  // some cube, which the face touches, so in that cube's `reach` too.
+  Box3 reach;
 };
+
+// BrickInfo::reach: the box of the brick's faces that touch its cube (`core`), grown by a
+// hair for the cube test's slack, clipped to the cube (on an axis where the two miss by
+// rounding, the cube's span).
+template <class T>
+Box3 core_reach(const std::vector<BrickRec<T>>& recs, const Box3& cube) {
+  Box3 faces;
+  for (const auto& r : recs)
+    if (r.core)
+      for (int k = 0; k < 3; ++k) faces.add(Vec3{r.p[3 * k], r.p[3 * k + 1], r.p[3 * k + 2]});
+  Box3 out = cube;
+  if (faces.empty()) return out;
+  const double hair = 1e-9 * (cube.hi.x - cube.lo.x);
+  for (int a = 0; a < 3; ++a) {
+    const double lo = std::max(cube.lo[a], faces.lo[a] - hair), hi = std::min(cube.hi[a], faces.hi[a] + hair);
+    if (lo <= hi) out.lo[a] = lo, out.hi[a] = hi;
+  }
+  return out;
+}
 
 // Whether the ball of centre p and radius r lies inside the box.
 bool ball_inside(const Box3& b, const Vec3& p, double r) {
@@ -386,6 +409,7 @@ private:
         b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
         b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
         b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
+        b.reach = core_reach(pending, b.region);
         index_[key] = static_cast<std::uint32_t>(bricks_.size());
         bricks_.push_back(b);
         for (const auto& rec : pending) w.push(rec);
@@ -444,7 +468,7 @@ private:
             for (int x = lo[0]; x <= hi[0]; ++x) {
               auto it = index_.find(brick_key(x, y, z));
               if (it == index_.end()) continue;
-              const double d2 = box_distance2(bricks_[it->second].region, p);
+              const double d2 = box_distance2(bricks_[it->second].reach, p);
               if (d2 <= r2 * kRangeSlack + kRangeFloor2) out.push_back({d2, it->second});
             }
         std::sort(out.begin(), out.end());
@@ -452,7 +476,7 @@ private:
       }
     }
     for (std::uint32_t id = 0; id < bricks_.size(); ++id) {
-      const double d2 = box_distance2(bricks_[id].region, p);
+      const double d2 = box_distance2(bricks_[id].reach, p);
       if (d2 <= r2 * kRangeSlack + kRangeFloor2) out.push_back({d2, id});
     }
     std::sort(out.begin(), out.end());
