@@ -171,7 +171,7 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
 // A raw range image against the reconstruction, registered, with the samples past its
 // border and past 0.5% counted apart: killed in each side's sampling and resumed, the
 // same datasets (the flags and the chunks' counts apart among them) and report.
-TEST(RunFile, AKilledRunThatCountsSamplesApartResumesToTheSameBits) {
+TEST(RunFile, KilledRunsResumeToTheSameBitsWithSamplesCountedApart) {
   if (!have_datasets()) GTEST_SKIP();
   Scratch s;
   const std::string d = datasets() + "/stanford_bunny/";
