@@ -25,8 +25,8 @@ opts=(-s --threads 1 -q --no-progress --tmp-dir "$dir")
 [ -n "$limit" ] && opts+=(--memory-limit "$limit")
 secs() { awk -F': ' '/Elapsed/{split($2,t,":"); s=0; for(i=1;i<=length(t);i++) s=s*60+t[i]; print s}' "$1"; }
 rss() { awk '/Maximum resident/{printf "%.0f\n", $6/1024}' "$1"; }
-echo "| run | rep | wall s | peak RSS MB (each rank) | read s | forward s (index) | backward s (index) | chunks (each rank) | bytes sent (each rank) |"
-echo "|---|---:|---:|---|---:|---:|---:|---|---|"
+echo "| run | rep | wall s | peak RSS MB (each rank) | read s | forward s (index) | backward s (index) | chunks (each rank) | bytes sent (each rank) | of them sums / vertices / percentiles (rank 0) |"
+echo "|---|---:|---:|---|---:|---:|---:|---|---|---|"
 for rep in $(seq 1 "$reps"); do
   for np in 1 "$ranks"; do
     out=$dir/mpi_${n}_np${np}_$rep
@@ -40,16 +40,18 @@ for rep in $(seq 1 "$reps"); do
     fi
     wall=$(echo "$(date +%s.%N) - $start" | bc)
     rs=$(for t in "$out".*.time; do rss "$t"; done | paste -sd/)
-    read -r rd fw bw ch by < <(/usr/bin/python3 - "$out.json" <<'EOF'
+    read -r rd fw bw ch by st < <(/usr/bin/python3 - "$out.json" <<'EOF'
 import json, sys
 t = json.load(open(sys.argv[1]))["timing"]
 r = t["ranks"]
 f, b = t["forward"], t["backward"]
-print("%.1f %.1f(%.1f) %.1f(%.1f) %s %s" % (t["read_seconds"], f["seconds"], f["index_seconds"], b["seconds"], b["index_seconds"],
-      "/".join(str(x["chunks"]) for x in r), "/".join(str(x["bytes_sent"]) for x in r)))
+st = r[0].get("bytes_by_stage", {})
+print("%.1f %.1f(%.1f) %.1f(%.1f) %s %s %s" % (t["read_seconds"], f["seconds"], f["index_seconds"], b["seconds"], b["index_seconds"],
+      "/".join(str(x["chunks"]) for x in r), "/".join(str(x["bytes_sent"]) for x in r),
+      "/".join(str(st.get(k, {}).get("sent", 0)) for k in ("sums", "vertices", "percentiles"))))
 EOF
 )
-    printf '| %s rank(s) x 1 thread | %s | %.1f | %s | %s | %s | %s | %s | %s |\n' "$np" "$rep" "$wall" "$rs" "$rd" "$fw" "$bw" "$ch" "$by"
+    printf '| %s rank(s) x 1 thread | %s | %.1f | %s | %s | %s | %s | %s | %s | %s |\n' "$np" "$rep" "$wall" "$rs" "$rd" "$fw" "$bw" "$ch" "$by" "$st"
   done
   /usr/bin/python3 - "$dir/mpi_${n}_np1_$rep.json" "$dir/mpi_${n}_np${ranks}_$rep.json" <<'EOF'
 import json, sys

@@ -63,7 +63,25 @@ TEST(Distributed, TheSameReportWithOneToFourRanks) {
       // One entry a rank, and the chunks shared among them.
       const std::size_t entries = static_cast<std::size_t>(std::count(r.out.begin(), r.out.end(), '{')) -
                                   static_cast<std::size_t>(std::count(alone.out.begin(), alone.out.end(), '{'));
-      EXPECT_EQ(entries, static_cast<std::size_t>(ranks - 1)) << options << ", " << ranks << " ranks";
+      EXPECT_EQ(entries, static_cast<std::size_t>(ranks - 1) * 5) << options << ", " << ranks << " ranks";
+      // Each rank's bytes by stage add up to its bytes: the sums are the two sides'
+      // accumulators, bound states and counts (6,152 bytes a side) sent to every other rank,
+      // the vertices' maxima 24 bytes a side.
+      if (ranks > 1) {
+        const std::regex rank_bytes("\"bytes_sent\": ([0-9]+),\\s*\"bytes_received\": ([0-9]+),\\s*\"bytes_by_stage\": "
+                                    "\\{\\s*\"sums\": \\{\\s*\"sent\": ([0-9]+),\\s*\"received\": ([0-9]+)\\s*\\},\\s*"
+                                    "\"vertices\": \\{\\s*\"sent\": ([0-9]+),\\s*\"received\": ([0-9]+)\\s*\\},\\s*"
+                                    "\"percentiles\": \\{\\s*\"sent\": ([0-9]+),\\s*\"received\": ([0-9]+)");
+        int seen = 0;
+        for (std::sregex_iterator m(r.out.begin(), r.out.end(), rank_bytes), end; m != end; ++m, ++seen) {
+          auto v = [&](int k) { return std::stoull((*m)[k].str()); };
+          EXPECT_EQ(v(1), v(3) + v(5) + v(7)) << options << ", " << ranks << " ranks";
+          EXPECT_EQ(v(2), v(4) + v(6) + v(8)) << options << ", " << ranks << " ranks";
+          EXPECT_EQ(v(3), 2u * 6152u * static_cast<unsigned>(ranks - 1)) << options << ", " << ranks << " ranks";
+          EXPECT_EQ(v(5), 2u * 24u * static_cast<unsigned>(ranks - 1)) << options << ", " << ranks << " ranks";
+        }
+        EXPECT_EQ(seen, ranks) << r.out;
+      }
     }
   }
 }

@@ -232,6 +232,15 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("chunks", f.chunks);
     j.field("bytes_sent", f.bytes_sent);
     j.field("bytes_received", f.bytes_received);
+    j.key("bytes_by_stage").begin_object();
+    const char* const stages[3] = {"sums", "vertices", "percentiles"};
+    for (int k = 0; k < 3; ++k) {
+      j.key(stages[k]).begin_object();
+      j.field("sent", f.sent_by_stage[k]);
+      j.field("received", f.received_by_stage[k]);
+      j.end_object();
+    }
+    j.end_object();
     j.end_object();
   }
   j.end_array();

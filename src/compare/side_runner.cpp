@@ -371,7 +371,7 @@ public:
     total_.set_uniform_weight(uniform_);
     bound_total_ = BoundStats();
     faces_tested = brick_loads = 0;
-    for (const std::string& r : Cluster::allgather(mine)) {
+    for (const std::string& r : Cluster::allgather(mine, Exchange::sums)) {
       if (r.size() != mine.size()) throw InternalError("a rank's side figures have the wrong size");
       std::array<std::int64_t, SideAccumulator::kStateWords> a;
       std::array<std::int64_t, ApartSums::kStateWords> ap;
@@ -438,7 +438,7 @@ private:
 VertexMaxima merge_rank_maxima(VertexMaxima v) {
   if (!Cluster::many()) return v;
   const std::string mine(reinterpret_cast<const char*>(v.max), sizeof v.max);
-  for (const std::string& r : Cluster::allgather(mine)) {
+  for (const std::string& r : Cluster::allgather(mine, Exchange::vertices)) {
     double m[3];
     if (r.size() != sizeof m) throw InternalError("a rank's vertex maxima have the wrong size");
     std::memcpy(m, r.data(), sizeof m);
@@ -474,7 +474,7 @@ LabelledPercentiles side_percentiles(ValueSpill& spill, std::size_t memory, cons
   const std::size_t gather =
       in_memory ? std::size_t(1) << 15 : std::max<std::size_t>(memory / 16, std::size_t(1) << 16);
   PassExchange exchange;
-  if (Cluster::many()) exchange = [](const std::string& mine) { return Cluster::allgather(mine); };
+  if (Cluster::many()) exchange = [](const std::string& mine) { return Cluster::allgather(mine, Exchange::percentiles); };
   const std::vector<double> v = exact_percentiles(spill.pass(), ps, gather, exchange);
   ctl.end();
   return labelled(ps, v);

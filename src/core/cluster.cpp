@@ -24,6 +24,7 @@ namespace {
 int g_rank = 0, g_size = 1, g_local = 1;
 bool g_mpi = false;
 std::uint64_t g_sent = 0, g_received = 0;
+std::uint64_t g_sent_by[static_cast<int>(Exchange::kinds)] = {}, g_received_by[static_cast<int>(Exchange::kinds)] = {};
 
 // The size mpirun gave this process's job, from the launcher's environment (Open MPI's,
 // or PMIx's, MPICH's and Slurm's PMI): 0 when no launcher started it.
@@ -74,8 +75,10 @@ int Cluster::size() { return g_size; }
 int Cluster::local_size() { return g_local; }
 std::uint64_t Cluster::bytes_sent() { return g_sent; }
 std::uint64_t Cluster::bytes_received() { return g_received; }
+std::uint64_t Cluster::bytes_sent(Exchange what) { return g_sent_by[static_cast<int>(what)]; }
+std::uint64_t Cluster::bytes_received(Exchange what) { return g_received_by[static_cast<int>(what)]; }
 
-std::vector<std::string> Cluster::allgather(const std::string& mine) {
+std::vector<std::string> Cluster::allgather(const std::string& mine, Exchange what) {
 #ifdef METRO_HAVE_MPI
   if (g_mpi) {
     if (mine.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
@@ -92,8 +95,12 @@ std::vector<std::string> Cluster::allgather(const std::string& mine) {
     }
     std::string all(total, '\0');
     MPI_Allgatherv(mine.data(), n, MPI_BYTE, &all[0], sizes.data(), at.data(), MPI_BYTE, MPI_COMM_WORLD);
-    g_sent += static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(g_size - 1);
-    g_received += total - mine.size();
+    const std::uint64_t sent = static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(g_size - 1),
+                        received = total - mine.size();
+    g_sent += sent;
+    g_received += received;
+    g_sent_by[static_cast<int>(what)] += sent;
+    g_received_by[static_cast<int>(what)] += received;
     std::vector<std::string> out(static_cast<std::size_t>(g_size));
     for (int r = 0; r < g_size; ++r)
       out[static_cast<std::size_t>(r)] = all.substr(static_cast<std::size_t>(at[static_cast<std::size_t>(r)]),

@@ -427,6 +427,10 @@ private:
     f.chunks = r_.forward.chunks_settled + (r_.backward ? r_.backward->chunks_settled : 0);
     f.bytes_sent = Cluster::bytes_sent();
     f.bytes_received = Cluster::bytes_received();
+    for (Exchange e : {Exchange::sums, Exchange::vertices, Exchange::percentiles}) {
+      f.sent_by_stage[static_cast<int>(e)] = Cluster::bytes_sent(e);
+      f.received_by_stage[static_cast<int>(e)] = Cluster::bytes_received(e);
+    }
     static_assert(std::is_trivially_copyable_v<RankFigures>);
     std::vector<RankFigures> out;
     for (const std::string& b : Cluster::allgather(std::string(reinterpret_cast<const char*>(&f), sizeof f))) {

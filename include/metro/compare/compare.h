@@ -48,6 +48,8 @@ struct RankFigures {
   double seconds = 0, read_seconds = 0, forward_seconds = 0, backward_seconds = 0;
   std::uint64_t chunks = 0;  // the sides' chunks it settled
   std::uint64_t bytes_sent = 0, bytes_received = 0;
+  // The same by stage: the sides' sums, the vertices' maxima, the percentiles' passes.
+  std::uint64_t sent_by_stage[3] = {0, 0, 0}, received_by_stage[3] = {0, 0, 0};
 };
 
 struct CompareResult {

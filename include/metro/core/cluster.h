@@ -14,6 +14,11 @@
 
 namespace metro {
 
+// What an exchange is for, to count its bytes apart (docs/distributed.md): the sides'
+// exact sums and bound states, the vertices' maxima, the percentiles' passes, and the
+// rest (the ranks' own figures).
+enum class Exchange : int { sums = 0, vertices, percentiles, other, kinds };
+
 class Cluster {
 public:
   // From main, first: MPI_Init_thread when launched by mpirun with more than one process.
@@ -28,13 +33,16 @@ public:
   static int local_size();
 
   // Collective: every rank's bytes, in rank order (rank r's at [r]). One process: {mine}.
-  static std::vector<std::string> allgather(const std::string& mine);
+  static std::vector<std::string> allgather(const std::string& mine, Exchange what = Exchange::other);
   // Collective: the logical OR of every rank's flag.
   static bool any(bool mine);
 
   // Bytes this rank sent and received through allgather, since the start.
   static std::uint64_t bytes_sent();
   static std::uint64_t bytes_received();
+  // The same for one kind of exchange.
+  static std::uint64_t bytes_sent(Exchange what);
+  static std::uint64_t bytes_received(Exchange what);
 
   // Ends every rank with exit code `code` (MPI_Abort), for an error only this rank met
   // while the others may wait for it in a collective. One process: std::exit(code).
