@@ -508,7 +508,8 @@ void FaceGrid::for_faces_at(const Vec3& point, Scratch& s, F&& f) const {
 Vec3 FaceGrid::pseudo_normal(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
   if (feature == Feature::face) return unit_normal(t);
   const Vec3 corner[3] = {t.a, t.b, t.c};
-  const auto [va, vb] = feature_corners(feature);
+  const std::pair<int, int> corners = feature_corners(feature);
+  const int va = corners.first, vb = corners.second;  // (not a structured binding: lambdas capture these)
   Vec3 sum;
   bool any = false;
   for_faces_at(point, s, [&](const GridTriangle& g) {
@@ -539,7 +540,8 @@ bool FaceGrid::on_boundary(const NearestHit& hit, Scratch& s) const {
 bool FaceGrid::on_boundary(const GridTriangle& t, Feature feature, const Vec3& point, Scratch& s) const {
   if (feature == Feature::face) return false;
   const Vec3 corner[3] = {t.a, t.b, t.c};
-  const auto [va, vb] = feature_corners(feature);
+  const std::pair<int, int> corners = feature_corners(feature);
+  const int va = corners.first, vb = corners.second;  // (not a structured binding: lambdas capture these)
   // The far ends of the edges at corner va, once per face that holds the edge: an edge
   // that only one face holds is a boundary edge.
   std::vector<Vec3>& ends = s.ends;
