@@ -490,6 +490,62 @@ std::string query_help() {
          "  metro query run.h5 report --html run.html\n";
 }
 
+namespace {
+
+// A finite number given to a query option.
+double number(const std::string& t, const std::string& opt) {
+  double v;
+  if (!parse_double(t, v) || !std::isfinite(v)) throw UsageError("invalid number '" + t + "' for " + opt);
+  return v;
+}
+
+// A comma-separated list's items ("50,99.5" -> "50", "99.5"; "" -> one empty item).
+std::vector<std::string> comma_list(const std::string& list) {
+  std::vector<std::string> out;
+  for (std::size_t from = 0; from <= list.size();) {
+    const std::size_t comma = std::min(list.find(',', from), list.size());
+    out.push_back(list.substr(from, comma - from));
+    from = comma + 1;
+  }
+  return out;
+}
+
+// The query's verb and positional arguments, and the options that go with it only.
+void check_query(QueryArgs& q, const std::vector<std::string>& pos, bool have_box) {
+  if (pos.size() < 2) throw UsageError("metro query RUN.h5 WHAT: give the run file and what to ask (see metro query --help)");
+  q.run_file = pos[0];
+  q.what = pos[1];
+  static const char* const verbs[] = {"summary", "histogram", "colorize", "region", "above", "report"};
+  bool known = false;
+  for (const char* v : verbs) known = known || q.what == v;
+  if (!known) throw UsageError("unknown query '" + q.what + "' (summary, histogram, colorize, region, above or report)");
+  if (q.what == "above") {
+    if (pos.size() != 3) throw UsageError("above needs the error threshold: metro query RUN.h5 above E");
+    q.threshold = checked(number(pos[2], "above"), "above E", 0, INFINITY, false);
+  } else if (pos.size() > 2) {
+    throw UsageError("too many arguments: '" + pos[2] + "'");
+  }
+  if (q.what == "region") {
+    if (!have_box) throw UsageError("region needs --box X0 Y0 Z0 X1 Y1 Z1");
+    for (int k = 0; k < 3; ++k) {
+      if (q.box[k] > q.box[k + 3])
+        throw UsageError("--box: the minimum corner must not exceed the maximum (" + std::string(1, "xyz"[k]) + ": " +
+                         std::to_string(q.box[k]) + " > " + std::to_string(q.box[k + 3]) + ")");
+    }
+  }
+  if (q.regions && q.what != "above")
+    throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
+  if (q.include && q.what != "histogram" && q.what != "region" && q.what != "above")
+    throw UsageError("--include goes with histogram, region and above (the run's figures leave those samples out)");
+  if (q.include && q.possible) throw UsageError("--include has no use with --possible (no run with --max-distance or "
+                                                "--ignore-boundary has certified bounds)");
+  if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
+  if (q.what == "report" && q.html.empty()) throw UsageError("report needs --html P.html");
+  if (!q.html.empty() && q.what != "report") throw UsageError("--html goes with report: metro query RUN.h5 report --html P.html");
+}
+
+}  // namespace
+
 QueryArgs parse_query(const std::vector<std::string>& args) {
   // Hand-parsed: --box takes six numbers that may be negative, which a generic parser
   // would read as options.
@@ -499,12 +555,7 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
     if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
     return args[++i];
   };
-  auto number = [](const std::string& t, const std::string& opt) {
-    double v;
-    if (!parse_double(t, v) || !std::isfinite(v)) throw UsageError("invalid number '" + t + "' for " + opt);
-    return v;
-  };
-  bool have_box = false, have_threshold = false;
+  bool have_box = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") throw Exit{query_help()};
@@ -517,15 +568,10 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
     } else if (a == "--partial") {
       q.partial = true;
     } else if (a == "--include") {
-      const std::string list = need(i, a);
-      std::size_t from = 0;
-      while (from <= list.size()) {
-        const std::size_t comma = std::min(list.find(',', from), list.size());
-        const std::string w = list.substr(from, comma - from);
+      for (const std::string& w : comma_list(need(i, a))) {
         if (w == "beyond") q.include |= kFlagBeyond;
         else if (w == "boundary") q.include |= kFlagOnBoundary;
         else throw UsageError("--include takes beyond, boundary or both (beyond,boundary); got '" + w + "'");
-        from = comma + 1;
       }
     } else if (a == "--bins") {
       q.bins = static_cast<unsigned>(parse_count(need(i, a), "--bins", 1));
@@ -533,13 +579,9 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
     } else if (a == "--max-error" || a == "-e") {
       q.max_error = checked(number(need(i, a), a), a, 0, INFINITY, true);
     } else if (a == "--percentiles") {
-      const std::string list = need(i, a);
-      std::size_t from = 0;
-      while (from <= list.size()) {
-        const std::size_t comma = std::min(list.find(',', from), list.size());
-        q.percentiles.push_back(list.substr(from, comma - from));
-        parse_percentile(q.percentiles.back());  // a usage error now, not after reading the file
-        from = comma + 1;
+      for (const std::string& p : comma_list(need(i, a))) {
+        q.percentiles.push_back(p);
+        parse_percentile(p);  // a usage error now, not after reading the file
       }
     } else if (a == "--possible") {
       q.possible = true;
@@ -582,38 +624,7 @@ QueryArgs parse_query(const std::vector<std::string>& args) {
       pos.push_back(a);
     }
   }
-  if (pos.size() < 2) throw UsageError("metro query RUN.h5 WHAT: give the run file and what to ask (see metro query --help)");
-  q.run_file = pos[0];
-  q.what = pos[1];
-  static const char* const verbs[] = {"summary", "histogram", "colorize", "region", "above", "report"};
-  bool known = false;
-  for (const char* v : verbs) known = known || q.what == v;
-  if (!known) throw UsageError("unknown query '" + q.what + "' (summary, histogram, colorize, region, above or report)");
-  if (q.what == "above") {
-    if (pos.size() != 3) throw UsageError("above needs the error threshold: metro query RUN.h5 above E");
-    q.threshold = checked(number(pos[2], "above"), "above E", 0, INFINITY, false);
-    have_threshold = true;
-  } else if (pos.size() > 2) {
-    throw UsageError("too many arguments: '" + pos[2] + "'");
-  }
-  if (q.what == "region") {
-    if (!have_box) throw UsageError("region needs --box X0 Y0 Z0 X1 Y1 Z1");
-    for (int k = 0; k < 3; ++k) {
-      if (q.box[k] > q.box[k + 3])
-        throw UsageError("--box: the minimum corner must not exceed the maximum (" + std::string(1, "xyz"[k]) + ": " +
-                         std::to_string(q.box[k]) + " > " + std::to_string(q.box[k + 3]) + ")");
-    }
-  }
-  if (q.regions && q.what != "above")
-    throw UsageError("--regions goes with above: metro query RUN.h5 above E --regions");
-  if (q.include && q.what != "histogram" && q.what != "region" && q.what != "above")
-    throw UsageError("--include goes with histogram, region and above (the run's figures leave those samples out)");
-  if (q.include && q.possible) throw UsageError("--include has no use with --possible (no run with --max-distance or "
-                                                "--ignore-boundary has certified bounds)");
-  if (q.what == "colorize" && q.out.empty()) throw UsageError("colorize needs --out P.ply (or P.obj in the texture modes)");
-  if (q.what == "report" && q.html.empty()) throw UsageError("report needs --html P.html");
-  if (!q.html.empty() && q.what != "report") throw UsageError("--html goes with report: metro query RUN.h5 report --html P.html");
-  (void)have_threshold;
+  check_query(q, pos, have_box);
   return q;
 }
 
