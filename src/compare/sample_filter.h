@@ -27,10 +27,13 @@ struct SampleFilter {
   }
 };
 
-// A side's filter: --max-distance D% is D% of that side's pivot's bounding-box diagonal.
+// --max-distance in model units: D% is D% of the side's pivot's bounding-box diagonal.
+inline double max_distance_of(double d, bool percent, double diagonal) { return percent ? d / 100.0 * diagonal : d; }
+
+// A side's filter.
 inline SampleFilter sample_filter(const CompareOptions& o, double diagonal) {
   SampleFilter f;
-  if (o.max_distance) f.max_distance = o.max_distance_percent ? *o.max_distance / 100.0 * diagonal : *o.max_distance;
+  if (o.max_distance) f.max_distance = max_distance_of(*o.max_distance, o.max_distance_percent, diagonal);
   f.boundary = o.ignore_boundary;
   return f;
 }

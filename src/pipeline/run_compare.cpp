@@ -21,6 +21,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "compare/sample_filter.h"
 #include "metro/answers/colorize.h"
 #include "metro/answers/html_report.h"
 #include "metro/core/cluster.h"
@@ -238,8 +239,8 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
   x.stats.beyond_counted = !run.identity.max_distance.empty();
   if (x.stats.beyond_counted) {
     const std::string& d = run.identity.max_distance;  // as run_identity wrote it
-    const double v = std::strtod(d.c_str(), nullptr);
-    x.max_distance = d.back() == '%' ? v / 100.0 * (s == 0 ? run.a : run.b).bbox_diagonal : v;
+    x.max_distance = max_distance_of(std::strtod(d.c_str(), nullptr), d.back() == '%',
+                                     (s == 0 ? run.a : run.b).bbox_diagonal);
   }
   x.stats.boundary_counted = run.identity.ignore_boundary;
   x.stats.percentiles = run.percentiles[s];
