@@ -23,6 +23,7 @@ add_library(metro_core STATIC
   ingest/packed_file.cpp
   ingest/topology.cpp
   ingest/triangle_store.cpp
+  ingest/feature_edges.cpp
   core/memory_budget.cpp
   core/version.cpp
   sampling/sample_faces.cpp
@@ -36,12 +37,14 @@ add_library(metro_core STATIC
   index/memory_index.cpp
   index/bin_query.cpp
   index/brick_index.cpp
+  index/segment_index.cpp
   sampling/chunk.cpp
   compare/side_runner.cpp
   compare/verify.cpp
   compare/vertex_pass.cpp
   compare/vertex_stream.cpp
   compare/face_bounds.cpp
+  compare/feature_side.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp
   pipeline/disk_plan.cpp

@@ -25,6 +25,7 @@ add_executable(metro_tests
   test_bounds.cpp
   test_percentiles.cpp
   test_partial_overlap.cpp
+  test_feature_edges.cpp
 )
 # metro under mpirun: with MPI only (CI installs it: scripts/install-deps.sh).
 if(MPI_C_FOUND)
@@ -37,7 +38,7 @@ target_compile_definitions(metro_tests PRIVATE
   METRO_GEN_EXE="$<TARGET_FILE:metro_gen>"
   METRO_PYTHON="/usr/bin/python3")
 target_include_directories(metro_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(metro_tests PRIVATE metro_cli hdf5::hdf5 TBB::tbb GTest::gtest GTest::gtest_main)
+target_link_libraries(metro_tests PRIVATE metro_cli embree hdf5::hdf5 TBB::tbb GTest::gtest GTest::gtest_main)
 add_dependencies(metro_tests metro metro_gen)
 
 include(GoogleTest)

@@ -168,6 +168,19 @@ TEST(RunFile, KilledRunsResumeToTheSameBits) {
   EXPECT_FALSE(file_exists(s.path("k.h5.tmp")));  // the resume's temporary files are gone
 }
 
+// The run of `c` into k.h5 killed at each of `points` in turn, then resumed to its end:
+// every dataset as in ref.h5 (the same run never interrupted) and the report `ref`.
+void kill_and_resume(const Case& c, Scratch& s, const std::vector<std::string>& points, const std::string& ref) {
+  for (const std::string& point : points) {
+    const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"), point));
+    EXPECT_EQ(code, 128 + SIGKILL) << point << ": " << read_file(s.path("e"));
+  }
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
+  EXPECT_EQ(without_timing(ref), without_timing(read_file(s.path("k.json"))));
+}
+
 // A raw range image against the reconstruction, registered, with the samples past its
 // border and past 0.5% counted apart: killed in each side's sampling and resumed, the
 // same datasets (the flags and the chunks' counts apart among them) and report.
@@ -188,14 +201,28 @@ TEST(RunFile, KilledRunsResumeToTheSameBitsWithSamplesCountedApart) {
   const std::size_t back = ref.find("\"backward\":");
   EXPECT_EQ(ref.find("\"samples_beyond\":0,", back), std::string::npos) << ref;
   EXPECT_EQ(ref.find("\"samples_on_boundary\":0,", back), std::string::npos) << ref;
-  for (const std::string point : {"KILL 2 forward: sampling", "KILL 2 backward: sampling"}) {
-    const int code = wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"), point));
-    EXPECT_EQ(code, 128 + SIGKILL) << point << ": " << read_file(s.path("e"));
-  }
-  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k.json")), s.path("o"), s.path("e"))), 0)
+  kill_and_resume(c, s, {"KILL 2 forward: sampling", "KILL 2 backward: sampling"}, ref);
+}
+
+// With --feature-edges: killed in a side's feature pass (after its first block of rows,
+// before its figures) and in the sampling between, and resumed: the same datasets (the
+// feature samples and figures among them) and report as a run never interrupted.
+TEST(RunFile, KilledRunsResumeToTheSameBitsWithFeatureEdges) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  Case c = bunny();
+  c.step = "0.2";
+  c.extra = {"--feature-edges"};
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0)
       << read_file(s.path("e"));
-  expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
-  EXPECT_EQ(without_timing(ref), without_timing(read_file(s.path("k.json"))));
+  const std::string ref = read_file(s.path("ref.json"));
+  ASSERT_NE(ref.find("\"feature_edges\": {"), std::string::npos) << ref;
+  kill_and_resume(c, s, {"KILL 1 forward: feature edges", "KILL 2 backward: sampling", "KILL 1 backward: feature edges"},
+                  ref);
+  // A resume without --feature-edges is another run's.
+  c.extra.clear();
+  EXPECT_EQ(wait_exit(spawn_metro(c.args(s.path("k.h5"), s.path("k2.json")), s.path("o"), s.path("e"))), 4);
+  EXPECT_NE(read_file(s.path("e")).find("--feature-edges"), std::string::npos) << read_file(s.path("e"));
 }
 
 // The string after `"key":` in timing's object of `side`.

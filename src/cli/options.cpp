@@ -87,7 +87,9 @@ std::string compare_help() {
        "       --sign-from pivot|reference\n"
        "                            sign by A's normal (Metro) or B's pseudo-normal [pivot]\n"
        "Report:\n"
-       "  -a#, --crease-angle DEG   feature-edge angle of the edge-length statistic [30]\n"
+       "  -a#, --crease-angle DEG   feature-edge angle (edge-length statistic, --feature-edges) [30]\n"
+       "       --feature-edges      also the distance between the meshes' feature edges (edges\n"
+       "                            over -a, and borders) and their angle (paper section 4)\n"
        "       --grid-max-edge F    a range image's triangles longer than F x its median grid\n"
        "                            edge are dropped (depth jumps); 0 keeps them all [4]\n"
        "       --transform-a M      read A through the 4x4 matrix M: 16 numbers, row-major,\n"
@@ -184,6 +186,7 @@ po::options_description compare_options() {
     ("no-bounds", "")
     ("max-distance", po::value<std::string>(), "")
     ("ignore-boundary", "")
+    ("feature-edges", "")
     ("json", po::value<std::string>(), "")
     ("color", po::value<std::string>(), "")
     ("html", po::value<std::string>(), "")
@@ -203,6 +206,7 @@ po::options_description compare_options() {
 // not the part left in the figures: it is off with them (docs/cli.md).
 void partial_overlap(const po::variables_map& vm, CompareOptions& o) {
   o.ignore_boundary = vm.count("ignore-boundary");
+  o.feature_edges = vm.count("feature-edges");
   if (vm.count("max-distance")) {
     std::string d = vm["max-distance"].as<std::string>();
     o.max_distance_percent = !d.empty() && d.back() == '%';

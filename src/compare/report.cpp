@@ -148,6 +148,68 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   out += rule;
 }
 
+// --feature-edges' figures of a side (feature_side.h).
+std::string feature_object(const FeatureStats& f) {
+  std::string out;
+  JsonWriter j(out, 0);
+  auto opt = [&](const char* k, const std::optional<double>& v) {
+    j.key(k);
+    if (v) j.value(*v);
+    else j.null();
+  };
+  j.begin_object();
+  j.field("edges", f.edges);
+  j.field("other_edges", f.other_edges);
+  j.field("length", f.length);
+  j.field("samples", f.samples);
+  j.field("samples_matched", f.samples_matched);
+  j.field("matched_length", f.matched_length);
+  j.field("unmatched_length", f.unmatched_length);
+  opt("max", f.max);
+  opt("mean", f.mean);
+  opt("rms", f.rms);
+  opt("mean_angle", f.mean_angle);
+  j.end_object();
+  return out;
+}
+
+void feature_json(JsonWriter& j, const CompareResult& r) {
+  j.key("feature_edges");
+  if (!r.forward.features) {
+    j.null();
+    return;
+  }
+  j.begin_object();
+  j.field("crease_angle", r.a.crease_angle);
+  j.key("max_distance");
+  if (r.forward.stats.beyond_counted) j.value(r.forward.max_distance);
+  else j.null();
+  j.key("forward").raw(feature_object(*r.forward.features));
+  j.key("backward");
+  if (r.backward && r.backward->features) j.raw(feature_object(*r.backward->features));
+  else j.null();
+  j.end_object();
+}
+
+void feature_text(std::string& out, const char* title, const FeatureStats& f, const MeshStats& pivot, Verbosity v) {
+  const auto figure = [&](const char* label, const std::optional<double>& x, bool length) {
+    if (!x) return std::string(label) + " -";
+    return std::string(label) + " " + g(*x) + (length ? " " + pct(*x, pivot.bbox_diagonal) : std::string(" deg"));
+  };
+  const std::string figures = figure("max", f.max, true) + "  " + figure("mean", f.mean, true) + "  " +
+                              figure("rms", f.rms, true) + "  " + figure("angle", f.mean_angle, false);
+  if (v == Verbosity::quiet) {
+    out += std::string(title) + " feature edges: " + figures + "\n";
+    return;
+  }
+  out += "  " + std::string(title) + ": " + std::to_string(f.edges) + " edges, length " + g(f.length) + ", " +
+         std::to_string(f.samples) + " samples; the other mesh has " + std::to_string(f.other_edges) + "\n";
+  out += "    " + figures + "\n";
+  if (f.unmatched_length > 0 || f.samples_matched < f.samples)
+    out += "    matched length " + g(f.matched_length) + ", unmatched " + g(f.unmatched_length) +
+           (f.other_edges == 0 ? " (the other mesh has no feature edges)" : " (beyond --max-distance)") + "\n";
+}
+
 }  // namespace
 
 std::string report_json(const CompareResult& r, bool with_timing) {
@@ -172,6 +234,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
   } else {
     j.null();
   }
+  feature_json(j, r);
   j.key("warnings").begin_array();
   for (const auto& w : r.warnings) j.value(w);
   j.end_array();
@@ -217,6 +280,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("vertex_path", s.vertex_path);
     j.field("vertex_window", s.vertex_window);
     j.field("vertex_spilled", s.vertex_spilled);
+    if (s.features) j.field("feature_seconds", s.feature_seconds);
     j.end_object();
   };
   side_timing("forward", r.forward);
@@ -268,6 +332,13 @@ std::string report_text(const CompareResult& r, Verbosity v) {
     if (r.hausdorff_upper)
       out += "  certified at most:  " + g(*r.hausdorff_upper) + " " + pct(*r.hausdorff_upper, r.a.bbox_diagonal) + " " +
              pct(*r.hausdorff_upper, r.b.bbox_diagonal) + "\n";
+  }
+  if (r.forward.features) {
+    if (v != Verbosity::quiet)
+      out += "\nFeature edges (dihedral angle over " + g(r.a.crease_angle) + " deg, and borders), distances to the "
+             "other mesh's:\n";
+    feature_text(out, "Forward", *r.forward.features, r.a, v);
+    if (r.backward && r.backward->features) feature_text(out, "Backward", *r.backward->features, r.b, v);
   }
   if (v == Verbosity::verbose) {
     char line[200];

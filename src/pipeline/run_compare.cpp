@@ -220,6 +220,7 @@ RunIdentity identity_of(const CompareOptions& o) {
     id.max_distance = b;
   }
   id.ignore_boundary = o.ignore_boundary;
+  id.feature_edges = o.feature_edges;
   return id;
 }
 
@@ -244,6 +245,7 @@ SideResult side_result_of(const RunSummary& run, std::size_t s) {
   }
   x.stats.boundary_counted = run.identity.ignore_boundary;
   x.stats.percentiles = run.percentiles[s];
+  x.features = run.features[s];
   x.bounds = run.bounds[s];
   if (x.bounds) {
     x.stats.upper = x.bounds->upper;
@@ -544,9 +546,11 @@ private:
     } else if (run) {
       RunSink sink(*run);
       res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, &sink);
+      feature_edges(s, pivot, other, spec, res, scratch, run);
       res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
     } else {
       res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, nullptr);
+      feature_edges(s, pivot, other, spec, res, scratch, nullptr);
     }
     // (Fewer than 10 expected were refused above; none at all is then a draw of odds
     // below e^-10, but still never a result.)
@@ -560,6 +564,32 @@ private:
       throw InputError((s == 0 ? o_.mesh_a : o_.mesh_b) + ": no sample fell on it at the step h = " +
                        std::to_string(spec.h) + " (its faces are smaller): give -n SAMPLES");
     return res;
+  }
+
+  // --feature-edges: side s's feature-edge distance (feature_side.h), its samples into the
+  // run file, if any, before the side is marked done. (Under mpirun every rank computes it
+  // whole: the edges are few against the faces.)
+  void feature_edges(int s, const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
+                     SideResult& res, TempDir& scratch, RunFile* run) const {
+    if (!o_.feature_edges) return;
+    const Stopwatch clock;
+    FeatureParams p;
+    p.h = spec.h;
+    p.crease_angle = o_.crease_angle;
+    if (res.stats.beyond_counted) p.max_distance = res.max_distance;
+    // (After the side: its index and chunks are gone, the stores stay.)
+    p.sort_memory = 4 * plan_.chunk;
+    p.index_memory = plan_.index;
+    std::uint64_t row = 0;
+    std::function<void(const FeatureRows&)> rows;
+    if (run)
+      rows = [&](const FeatureRows& b) {
+        run->write_feature_rows(side_of(s), row, b);
+        row += b.size();
+      };
+    res.features = feature_side(pivot, other, p, scratch, ctl_, side_name(side_of(s)), rows);
+    if (run) run->store_features(side_of(s), *res.features);
+    res.feature_seconds = clock.seconds();
   }
 
   const CompareOptions& o_;

@@ -79,7 +79,8 @@ std::string RunIdentity::difference(const RunIdentity& o) const {
           o.bounds() ? num(o.bound_tolerance) : "none (--no-bounds)"),
         d("--max-distance", max_distance.empty() ? "none" : max_distance,
           o.max_distance.empty() ? "none" : o.max_distance),
-        d("--ignore-boundary", ignore_boundary ? "on" : "off", o.ignore_boundary ? "on" : "off")}) {
+        d("--ignore-boundary", ignore_boundary ? "on" : "off", o.ignore_boundary ? "on" : "off"),
+        d("--feature-edges", feature_edges ? "on" : "off", o.feature_edges ? "on" : "off")}) {
     if (!s.empty()) return s;
   }
   return "";
@@ -186,7 +187,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
     for (int s = 0; s < (id.symmetric ? 2 : 1); ++s) {
       std::string base = std::string("/") + side_name(s);
       for (const auto& spec : side_datasets())
-        if (!spec.filtered || id.filtered())
+        if ((!spec.filtered || id.filtered()) && (!spec.features || id.feature_edges))
           create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress, true);
       const hsize_t faces = s == 0 ? a.faces : b.faces;
       create_dataset(file, part, base + "/faces/sum", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
@@ -202,6 +203,13 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       create_fixed(file, part, base + "/vertices", H5T_IEEE_F64LE, 4);
       create_fixed(file, part, base + "/percentiles", H5T_IEEE_F64LE, default_percentiles().size());
       create_fixed(file, part, base + "/digests", H5T_STD_U64LE, kFinishDigests);
+      if (id.feature_edges) {
+        create_fixed(file, part, base + "/feature_edges", H5T_IEEE_F64LE, FeatureStats::kWords);
+        create_fixed(file, part, base + "/feature_digest", H5T_STD_U64LE, 2);
+        Id fe(H5Dopen2(file, (base + "/feature_edges").c_str(), H5P_DEFAULT));
+        std::vector<double> none(FeatureStats::kWords, -1.0);  // not written yet
+        check(H5Dwrite(fe, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, none.data()), part, "write feature_edges");
+      }
       create_fixed(file, part, base + "/faces/digest", H5T_STD_U64LE,
                    std::max<hsize_t>(1, (faces + kRunRowBlock - 1) / kRunRowBlock));
       {
@@ -523,6 +531,43 @@ void RunFile::store_vertices(Side side, const VertexMaxima& v) {
     m.write_finish_digest(s, fd_vertices, finish_digest(s, fd_vertices, f, sizeof f));
     m.flush();
     check(H5Dwrite(m.side[s].vertices, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f), path_, "vertices");
+    m.flush();
+  } catch (...) {
+    m.failed = true;
+    throw;
+  }
+}
+
+void RunFile::write_feature_rows(Side side, std::uint64_t first, const FeatureRows& rows) {
+  Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  if (!m.side[s].features.valid()) throw InternalError("feature samples in a run file made without --feature-edges");
+  try {
+    const std::uint64_t n = rows.size();
+    m.write_rows(m.dataset(s, "feature_samples/position"), H5T_NATIVE_FLOAT, first, n, 3, rows.position.data());
+    m.write_rows(m.dataset(s, "feature_samples/distance"), H5T_NATIVE_DOUBLE, first, n, 0, rows.distance.data());
+    m.write_rows(m.dataset(s, "feature_samples/angle"), H5T_NATIVE_DOUBLE, first, n, 0, rows.angle.data());
+    m.write_rows(m.dataset(s, "feature_samples/weight"), H5T_NATIVE_DOUBLE, first, n, 0, rows.weight.data());
+  } catch (...) {
+    m.failed = true;
+    throw;
+  }
+}
+
+void RunFile::store_features(Side side, const FeatureStats& f) {
+  Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  double w[FeatureStats::kWords];
+  f.to_words(w);
+  try {
+    // The rows first (flushed), then their digest and the figures' (flushed), then the
+    // figures: a run killed before them finds the features not written, and a resume
+    // writes them all again.
+    m.flush();
+    const std::uint64_t d[2] = {m.feature_rows_digest(s, f.samples), finish_digest(s, kFinishDigests, w, sizeof w)};
+    m.write_rows(m.side[s].feature_digest, H5T_NATIVE_UINT64, 0, 2, 0, d);
+    m.flush();
+    check(H5Dwrite(m.side[s].features, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, w), path_, "feature_edges");
     m.flush();
   } catch (...) {
     m.failed = true;

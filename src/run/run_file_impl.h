@@ -135,6 +135,7 @@ struct DatasetSpec {
   bool extendable;
   bool since_0_3 = false;  // absent from older run files
   bool filtered = false;   // only in runs that count samples apart (RunIdentity::filtered, since 0.6.1)
+  bool features = false;   // only in runs with --feature-edges (since 0.6.2)
 };
 
 // (A function, not a namespace-scope array: H5T_* are calls that open the library, and in
@@ -163,6 +164,11 @@ inline const std::vector<DatasetSpec>& side_datasets() {
     // each sample's SampleFlag bits, and each chunk's ApartSums state
     {"samples/flag", H5T_STD_U8LE, 0, kSampleChunk, true, true, true, true},
     {"chunks/apart", H5T_STD_I64LE, ApartSums::kStateWords, 4, false, true, true, true},
+    // the feature-edge samples (--feature-edges), written after the side's chunks
+    {"feature_samples/position", H5T_IEEE_F32LE, 3, kSampleChunk, true, true, true, false, true},
+    {"feature_samples/distance", H5T_IEEE_F64LE, 0, kSampleChunk, true, true, true, false, true},
+    {"feature_samples/angle", H5T_IEEE_F64LE, 0, kSampleChunk, true, true, true, false, true},
+    {"feature_samples/weight", H5T_IEEE_F64LE, 0, kSampleChunk, true, true, true, false, true},
   };
   return specs;
 }
@@ -353,6 +359,7 @@ inline void write_identity(hid_t root, const RunIdentity& id, const std::string&
   write_num_attr(root, "bound_tolerance", id.bound_tolerance, path);
   if (!id.max_distance.empty()) write_string_attr(root, "max_distance", id.max_distance, path);
   if (id.ignore_boundary) write_num_attr(root, "ignore_boundary", std::uint64_t(1), path);
+  if (id.feature_edges) write_num_attr(root, "feature_edges", std::uint64_t(1), path);
 }
 
 inline RunIdentity read_identity(hid_t root, const std::string& path) {
@@ -381,6 +388,8 @@ inline RunIdentity read_identity(hid_t root, const std::string& path) {
   if (H5Aexists(root, "max_distance") > 0) id.max_distance = read_string_attr(root, "max_distance", path);
   if (H5Aexists(root, "ignore_boundary") > 0)
     id.ignore_boundary = read_num_attr<std::uint64_t>(root, "ignore_boundary", path) != 0;
+  if (H5Aexists(root, "feature_edges") > 0)
+    id.feature_edges = read_num_attr<std::uint64_t>(root, "feature_edges", path) != 0;
   return id;
 }
 
@@ -408,6 +417,7 @@ struct RunFile::Impl {
     Id small_faces, vertices;  // not in run files of metro before 0.2
     Id percentiles;            // nor before 0.3
     Id digests, faces_digest;  // nor before 0.5
+    Id features, feature_digest;  // with --feature-edges (since 0.6.2)
     std::uint64_t faces = 0;  // of the pivot
     mutable std::vector<std::uint8_t> faces_verified;  // blocks of faces/* checked
   } side[2];
@@ -537,7 +547,7 @@ struct RunFile::Impl {
     for (const auto& spec : side_datasets()) {
       std::string n = base + "/" + spec.name;
       // (Run files of metro before 0.3 have no bounds' datasets.)
-      if ((spec.since_0_3 || spec.filtered) && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
+      if ((spec.since_0_3 || spec.filtered || spec.features) && H5Lexists(file, n.c_str(), H5P_DEFAULT) <= 0) sd.ds.emplace_back();
       else sd.ds.emplace_back(need(H5Dopen2(file, n.c_str(), dapl), "open " + n));
     }
     auto open = [&](const std::string& n) { return Id(need(H5Dopen2(file, (base + "/" + n).c_str(), dapl), "open " + base + "/" + n)); };
@@ -557,6 +567,10 @@ struct RunFile::Impl {
       sd.digests = open("digests");
       sd.faces_digest = open("faces/digest");
     }
+    if (H5Lexists(file, (base + "/feature_edges").c_str(), H5P_DEFAULT) > 0) {
+      sd.features = open("feature_edges");
+      sd.feature_digest = open("feature_digest");
+    }
     sd.faces = rows(sd.faces_sum);
     sd.faces_verified.assign(sd.faces_digest.valid() ? (sd.faces + kRunRowBlock - 1) / kRunRowBlock : 0, 0);
   }
@@ -573,6 +587,24 @@ struct RunFile::Impl {
     std::uint64_t stored = 0;
     read_rows(side[s].digests, H5T_NATIVE_UINT64, static_cast<std::uint64_t>(what), 1, 0, &stored);
     if (stored != d) damaged(std::string(side_name(s)) + ": " + name + " does not match its digest");
+  }
+  // The digest of side s's feature samples [0, n), read back block by block.
+  std::uint64_t feature_rows_digest(int s, std::uint64_t n) const {
+    std::uint64_t h = finish_seed(s, kFinishDigests + 1);
+    std::vector<float> position;
+    std::vector<double> distance, angle, weight;
+    for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
+      position.resize(3 * k);
+      distance.resize(k);
+      angle.resize(k);
+      weight.resize(k);
+      read_rows(dataset(s, "feature_samples/position"), H5T_NATIVE_FLOAT, first, k, 3, position.data());
+      read_rows(dataset(s, "feature_samples/distance"), H5T_NATIVE_DOUBLE, first, k, 0, distance.data());
+      read_rows(dataset(s, "feature_samples/angle"), H5T_NATIVE_DOUBLE, first, k, 0, angle.data());
+      read_rows(dataset(s, "feature_samples/weight"), H5T_NATIVE_DOUBLE, first, k, 0, weight.data());
+      h = digest_of(digest_of(digest_of(digest_of(h, position), distance), angle), weight);
+    });
+    return h;
   }
   // Every block of faces/* holding rows [first, first + n) against its digest (once per
   // open file), when the side is done.

@@ -290,6 +290,22 @@ std::optional<VertexMaxima> RunFile::stored_vertices(Side side) const {
   return vm;
 }
 
+std::optional<FeatureStats> RunFile::stored_features(Side side) const {
+  const Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  if (!m.side[s].features.valid()) return std::nullopt;
+  double w[FeatureStats::kWords];
+  m.read_ok(H5Dread(m.side[s].features, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, w), "feature_edges");
+  if (w[0] < 0) return std::nullopt;  // not written yet
+  std::uint64_t d[2];
+  m.read_rows(m.side[s].feature_digest, H5T_NATIVE_UINT64, 0, 2, 0, d);
+  const FeatureStats f = FeatureStats::from_words(w);
+  if (d[1] != finish_digest(s, kFinishDigests, w, sizeof w) ||
+      f.samples != Impl::rows(m.dataset(s, "feature_samples/distance")) || d[0] != m.feature_rows_digest(s, f.samples))
+    m.damaged(std::string(side_name(s)) + ": the feature edges do not match their digest");
+  return f;
+}
+
 std::uint64_t RunFile::chunk_face_rows(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_aggregates + static_cast<int>(side)]);
 }
@@ -353,6 +369,7 @@ RunSummary RunFile::summary() const {
         if (f[0] >= 0) r.small_faces[s] = SmallFaces{f[0], f[1]};
       }
       if ((r.vertices[s] = stored_vertices(side_of(s)))) r.accumulator[s].add_maxima(*r.vertices[s]);
+      r.features[s] = stored_features(side_of(s));
       if (m.side[s].percentiles.valid()) {
         const std::vector<PercentileSpec> ps = default_percentiles();
         std::vector<double> pv(ps.size());

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "metro/compare/feature_side.h"
 #include "metro/compare/compare_options.h"
 #include "metro/core/control.h"
 #include "metro/ingest/ingest.h"
@@ -40,6 +41,8 @@ struct SideResult {
   std::optional<BoundStats> bounds;       // the certified bound (its points in stats' maxima too)
   double bound_tolerance = 0;             // its tolerance, model units
   double max_distance = 0;                // --max-distance in model units (stats.beyond_counted)
+  std::optional<FeatureStats> features;   // --feature-edges
+  double feature_seconds = 0;
 };
 
 // One process's figures under mpirun (docs/distributed.md; alone, the one process's):

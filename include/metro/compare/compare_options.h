@@ -38,6 +38,8 @@ struct CompareOptions {
   std::optional<double> max_distance;    // --max-distance D or D%
   bool max_distance_percent = false;
   bool ignore_boundary = false;          // --ignore-boundary
+  // --feature-edges: the distance between the meshes' feature edges (feature_side.h).
+  bool feature_edges = false;
   bool filtered() const { return max_distance.has_value() || ignore_boundary; }
   ColorMode color_mode = ColorMode::vertex;  // -b, -bs
   bool color_mode_given = false;

@@ -27,6 +27,7 @@
 #include "metro/core/control.h"
 #include "metro/accumulate/percentiles.h"
 #include "metro/accumulate/side_stats.h"
+#include "metro/compare/feature_side.h"
 #include "metro/core/side.h"
 #include "metro/ingest/mesh_stats.h"
 #include "metro/sampling/chunk.h"
@@ -63,6 +64,7 @@ struct RunIdentity {
   double bound_tolerance = 0.01;  // --bound-tolerance; -1: --no-bounds
   std::string max_distance;       // --max-distance as given ("0.5", "1%"), "" for none
   bool ignore_boundary = false;   // --ignore-boundary
+  bool feature_edges = false;     // --feature-edges: the run file has /SIDE/feature_samples
 
   // Samples counted apart: the run file has samples/flag and chunks/apart.
   bool filtered() const { return !max_distance.empty() || ignore_boundary; }
@@ -95,6 +97,8 @@ struct RunSummary {
   // The side's default percentiles (labelled), once it is done; empty in run files of
   // metro before 0.3.
   LabelledPercentiles percentiles[2];
+  // With --feature-edges, once the side is done.
+  std::optional<FeatureStats> features[2];
 };
 
 class RunFile {
@@ -128,6 +132,12 @@ public:
   // The chunk plan: the stored one if the side was planned before, else `proposed`,
   // stored.
   std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed);
+  // --feature-edges: a block of the side's feature samples at row `first` (after its
+  // chunks; a resume writes them again from 0, the same rows), then their figures, which
+  // mark them written (nullopt: not yet).
+  void write_feature_rows(Side side, std::uint64_t first, const FeatureRows& rows);
+  void store_features(Side side, const FeatureStats& f);
+  std::optional<FeatureStats> stored_features(Side side) const;
   // Appends a chunk and commits it.
   void commit(ChunkSamples&& chunk);
   // After a side's last chunk: the per-face aggregates in face order (an external sort of
