@@ -355,3 +355,33 @@ TEST(FeatureEdges, TheSameFiguresForEveryBudgetAndThreadCount) {
   EXPECT_EQ(features(all.out), features(small.out));
   EXPECT_EQ(features(none.out).rfind("\"feature_edges\": null", 0), 0u) << none.out;
 }
+
+// The other mesh's edges more than the index's memory holds: the pivot's samples go to a
+// file and meet the edges a part at a time, and give the same rows and figures, bit for
+// bit, as the edges indexed whole.
+TEST(FeatureEdges, EdgesIndexedByPartsGiveTheSameBits) {
+  Scratch s;
+  const Mesh a(s, "a.ply", ply_ascii(triangulated(grid(120, 120, 0, true)))),
+      b(s, "b.ply", ply_ascii(triangulated(grid(150, 150, 0, true))));
+  FeatureParams whole = params(0.004);
+  whole.crease_angle = 0;  // every edge: 67,800 of b's
+  FeatureParams parts = whole;
+  parts.index_memory = 20000 * SegmentIndex::kBytesPerSegment;  // four parts
+  std::vector<double> rw, rp;
+  auto keep = [](std::vector<double>& v) {
+    return [&v](const FeatureRows& r) {
+      for (std::size_t i = 0; i < r.size(); ++i)
+        v.insert(v.end(), {r.distance[i], r.angle[i], r.weight[i], double(r.position[3 * i]), double(r.position[3 * i + 2])});
+    };
+  };
+  const FeatureStats fw = feature_side(a.store(), b.store(), whole, s.dir(), Control(), "test", keep(rw));
+  const FeatureStats fp = feature_side(a.store(), b.store(), parts, s.dir(), Control(), "test", keep(rp));
+  EXPECT_EQ(fw.other_edges, 67800u);
+  ASSERT_GT(rw.size(), 0u);
+  EXPECT_TRUE(rw == rp);
+  double w[FeatureStats::kWords], p[FeatureStats::kWords];
+  fw.to_words(w);
+  fp.to_words(p);
+  for (int k = 0; k < FeatureStats::kWords; ++k) EXPECT_EQ(w[k], p[k]) << k;
+  EXPECT_GT(*fw.mean_angle, 0);
+}

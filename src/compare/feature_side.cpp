@@ -3,14 +3,15 @@
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <cmath>
 
 #include "metro/accumulate/exact_sum.h"
-#include "metro/core/error.h"
-#include "metro/core/memory_budget.h"
 #include "metro/index/segment_index.h"
 #include "metro/ingest/feature_edges.h"
+#include "metro/ingest/record_file.h"
 
 namespace metro {
 
@@ -69,19 +70,130 @@ std::uint64_t samples_on(const FeatureSegment& s, double h) {
   return n > 1 ? static_cast<std::uint64_t>(n) : 1;
 }
 
-// The other mesh's feature edges, in its index, within `memory`.
-SegmentIndex other_index(const TriangleStore& other, const FeatureParams& p, TempDir& scratch, const Control& ctl,
-                         const char* what) {
-  std::vector<FeatureSegment> all;
-  for_each_feature_edge(other, p.crease_angle, p.sort_memory, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
-    all.insert(all.end(), b.begin(), b.end());
-    if (all.size() * SegmentIndex::kBytesPerSegment > p.index_memory || all.size() >= (std::uint64_t(1) << 32) - 1)
-      throw UsageError(std::string(what) + ": --feature-edges: the mesh measured against has more than " +
-                       std::to_string(all.size()) + " feature edges, whose index needs " +
-                       format_size(all.size() * SegmentIndex::kBytesPerSegment) + ", more than its share " +
-                       format_size(p.index_memory) + " of --memory-limit; raise --memory-limit or -a");
+// A sample of a pivot edge and its nearest edge of the other mesh so far: the least
+// (distance, -|cos| with the sample's edge, index) of the edges looked at, as
+// SegmentIndex::nearest gives it over one index.
+struct FeatureSample {
+  Vec3 q, dir;  // the point, its edge's direction
+  double w;
+  double distance = INFINITY, cos = -1, angle = NAN;
+  std::uint64_t segment = ~std::uint64_t(0);
+  // The hit of an index whose edges are [first, ...) of the other mesh's.
+  void take(const SegmentIndex& index, std::uint64_t first) {
+    const SegmentIndex::Hit h = index.nearest(q, dir);
+    if (h.distance == INFINITY) return;
+    const FeatureSegment& o = index.segments()[h.segment];
+    const Vec3 od = o.b - o.a;
+    const double c = std::fabs(dot(od, dir)) / (norm(od) * norm(dir));
+    const std::uint64_t g = first + h.segment;
+    if (h.distance < distance || (h.distance == distance && (c > cos || (c == cos && g < segment)))) {
+      distance = h.distance;
+      cos = c;
+      segment = g;
+      angle = line_angle(dir, od);
+    }
+  }
+};
+
+// Samples a located or settled at a time (bounded, whatever the edges' lengths).
+constexpr std::size_t kSampleBlock = std::size_t(1) << 14;
+
+// visit(samples) for the samples of a block of pivot edges, in order, at most about
+// kSampleBlock at a time (an edge's samples are never split); the edges' lengths into
+// `sums`.
+template <class Visit>
+void sample_edges(const std::vector<FeatureSegment>& block, double h, std::vector<FeatureSample>& out,
+                  std::vector<std::uint64_t>& first, tbb::enumerable_thread_specific<FeatureSums>& sums,
+                  Visit&& visit) {
+  for (std::size_t e0 = 0; e0 < block.size();) {
+    first.assign(1, 0);
+    std::size_t e1 = e0;
+    while (e1 < block.size() && (e1 == e0 || first.back() < kSampleBlock)) first.push_back(first.back() + samples_on(block[e1++], h));
+    out.resize(first.back());
+    tbb::parallel_for(e0, e1, [&](std::size_t e) {
+      const FeatureSegment& s = block[e];
+      const std::uint64_t at = first[e - e0], k = first[e - e0 + 1] - at;
+      const Vec3 d = s.b - s.a;
+      const double len = norm(d), w = len / static_cast<double>(k);
+      sums.local().length.add(len);
+      for (std::uint64_t i = 0; i < k; ++i) {
+        FeatureSample& x = out[at + i];
+        x = FeatureSample();
+        x.q = s.a + d * ((static_cast<double>(i) + 0.5) / static_cast<double>(k));
+        x.dir = d;
+        x.w = w;
+      }
+    });
+    visit(out);
+    e0 = e1;
+  }
+}
+
+void take_all(std::vector<FeatureSample>& samples, const SegmentIndex& index, std::uint64_t first) {
+  tbb::parallel_for(std::size_t(0), samples.size(), [&](std::size_t i) { samples[i].take(index, first); });
+}
+
+// Settled samples into their rows and the figures' sums.
+void settle(const std::vector<FeatureSample>& samples, const std::optional<double>& max_distance, FeatureRows& out,
+            tbb::enumerable_thread_specific<FeatureSums>& sums) {
+  const std::size_t n = samples.size();
+  out.position.resize(3 * n);
+  out.distance.resize(n);
+  out.angle.resize(n);
+  out.weight.resize(n);
+  tbb::parallel_for(std::size_t(0), n, [&](std::size_t r) {
+    const FeatureSample& x = samples[r];
+    FeatureSums& t = sums.local();
+    out.position[3 * r] = static_cast<float>(x.q.x);
+    out.position[3 * r + 1] = static_cast<float>(x.q.y);
+    out.position[3 * r + 2] = static_cast<float>(x.q.z);
+    out.distance[r] = x.distance;
+    out.angle[r] = x.angle;
+    out.weight[r] = x.w;
+    if (x.distance != INFINITY && (!max_distance || x.distance <= *max_distance)) {
+      t.matched.add(x.w);
+      t.wd.add(x.w * x.distance);
+      t.wd2.add(x.w * x.distance * x.distance);
+      t.wangle.add(x.w * x.angle);
+      ++t.matched_samples;
+      t.max = std::max(t.max, x.distance);
+    } else {
+      t.unmatched.add(x.w);
+    }
   });
-  return SegmentIndex(std::move(all));
+}
+
+// The other mesh's feature edges: in memory when their index fits `memory`, else in a
+// file, to be indexed a part at a time.
+struct OtherEdges {
+  std::vector<FeatureSegment> edges;  // in memory
+  std::string file;                   // else
+  std::uint64_t count = 0;
+  std::uint64_t part = 0;  // edges a part
+};
+
+OtherEdges other_edges(const TriangleStore& other, const FeatureParams& p, TempDir& scratch, const Control& ctl) {
+  OtherEdges o;
+  o.part = std::max<std::uint64_t>(1024, p.index_memory / SegmentIndex::kBytesPerSegment);
+  o.part = std::min<std::uint64_t>(o.part, (std::uint64_t(1) << 32) - 2);
+  RecordWriter<FeatureSegment> out;
+  for_each_feature_edge(other, p.crease_angle, p.sort_memory, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
+    o.count += b.size();
+    if (o.file.empty() && o.edges.empty()) o.edges.reserve(o.part);  // (pages touched as they fill)
+    if (o.file.empty() && o.count <= o.part) {
+      o.edges.insert(o.edges.end(), b.begin(), b.end());
+      return;
+    }
+    if (o.file.empty()) {
+      o.file = scratch.unique("feature-edges");
+      out.open(o.file, std::size_t(1) << 20);
+      out.push(o.edges.data(), o.edges.size());
+      std::vector<FeatureSegment>().swap(o.edges);
+    }
+    out.push(b.data(), b.size());
+  });
+  if (!o.file.empty()) out.close();
+  return o;
 }
 
 }  // namespace
@@ -90,63 +202,79 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
                           TempDir& scratch, const Control& ctl, const char* what,
                           const std::function<void(const FeatureRows&)>& rows) {
   ctl.begin(std::string(what) + ": feature edges", 0, "samples");
-  const SegmentIndex index = other_index(other, p, scratch, ctl, what);
+  malloc_trim(0);  // (what the side before left to malloc)
+  OtherEdges o = other_edges(other, p, scratch, ctl);
+  malloc_trim(0);  // (the sort's buffers: the budget is the process's, not malloc's)
   FeatureStats st;
-  st.other_edges = index.segments().size();
-  const bool any = st.other_edges > 0;
-  FeatureSums total;
-  FeatureRows out;
-  std::vector<std::uint64_t> first;  // each edge's first sample in the block's rows
+  st.other_edges = o.count;
   tbb::enumerable_thread_specific<FeatureSums> sums;
-  st.edges = for_each_feature_edge(pivot, p.crease_angle, p.sort_memory, scratch, ctl,
-                                   [&](const std::vector<FeatureSegment>& block) {
-    first.assign(1, 0);
-    for (const FeatureSegment& s : block) first.push_back(first.back() + samples_on(s, p.h));
-    const std::size_t n = first.back();
-    out.position.resize(3 * n);
-    out.distance.resize(n);
-    out.angle.resize(n);
-    out.weight.resize(n);
-    tbb::parallel_for(std::size_t(0), block.size(), [&](std::size_t e) {
-      FeatureSums& t = sums.local();
-      const FeatureSegment& s = block[e];
-      const std::uint64_t k = first[e + 1] - first[e];
-      const Vec3 d = s.b - s.a;
-      const double len = norm(d), w = len / static_cast<double>(k);
-      t.length.add(len);
-      for (std::uint64_t i = 0; i < k; ++i) {
-        const std::size_t r = first[e] + i;
-        const Vec3 q = s.a + d * ((static_cast<double>(i) + 0.5) / static_cast<double>(k));
-        double dist = INFINITY, angle = NAN;
-        if (any) {
-          const SegmentIndex::Hit hit = index.nearest(q, d);
-          const FeatureSegment& o = index.segments()[hit.segment];
-          dist = hit.distance;
-          angle = line_angle(d, o.b - o.a);
-        }
-        out.position[3 * r] = static_cast<float>(q.x);
-        out.position[3 * r + 1] = static_cast<float>(q.y);
-        out.position[3 * r + 2] = static_cast<float>(q.z);
-        out.distance[r] = dist;
-        out.angle[r] = angle;
-        out.weight[r] = w;
-        if (any && (!p.max_distance || dist <= *p.max_distance)) {
-          t.matched.add(w);
-          t.wd.add(w * dist);
-          t.wd2.add(w * dist * dist);
-          t.wangle.add(w * angle);
-          ++t.matched_samples;
-          t.max = std::max(t.max, dist);
-        } else {
-          t.unmatched.add(w);
-        }
-      }
-    });
-    st.samples += n;
+  std::vector<FeatureSample> samples;
+  std::vector<std::uint64_t> first;
+  FeatureRows out;
+  auto emit = [&] {
+    settle(samples, p.max_distance, out, sums);
     if (rows) rows(out);
     ctl.update(st.samples);
     ctl.check();
-  });
+  };
+  if (o.file.empty()) {
+    // In memory: each block of pivot edges sampled, located and settled.
+    const SegmentIndex index(std::move(o.edges));
+    st.edges = for_each_feature_edge(pivot, p.crease_angle, p.sort_memory, scratch, ctl,
+                                     [&](const std::vector<FeatureSegment>& block) {
+      sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
+        take_all(samples, index, 0);
+        st.samples += samples.size();
+        emit();
+      });
+    });
+  } else {
+    // Out of core: the pivot's samples to a file, located against each part of the other
+    // mesh's edges in turn (a pass over the file each), then settled. The least (distance,
+    // -|cos|, index) over the parts is that over all the edges: the same bits as above.
+    std::string at = scratch.unique("feature-samples");
+    {
+      RecordWriter<FeatureSample> w(at, std::size_t(1) << 20);
+      st.edges = for_each_feature_edge(pivot, p.crease_angle, p.sort_memory, scratch, ctl,
+                                       [&](const std::vector<FeatureSegment>& block) {
+        sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
+          st.samples += samples.size();
+          w.push(samples.data(), samples.size());
+        });
+        ctl.check();
+      });
+      w.close();
+    }
+    const RecordFile<FeatureSegment> edges(o.file);
+    for (std::uint64_t f0 = 0; f0 < o.count; f0 += o.part) {
+      std::vector<FeatureSegment> part(static_cast<std::size_t>(std::min(o.part, o.count - f0)));
+      edges.read(f0, part.size(), part.data());
+      const SegmentIndex index(std::move(part));
+      const std::string next = scratch.unique("feature-samples");
+      RecordReader<FeatureSample> r = RecordReader<FeatureSample>::consuming(at, kSampleBlock * sizeof(FeatureSample));
+      RecordWriter<FeatureSample> w(next, std::size_t(1) << 20);
+      std::size_t n = 0;
+      while (const FeatureSample* b = r.next_block(n)) {
+        samples.assign(b, b + n);
+        take_all(samples, index, f0);
+        w.push(samples.data(), samples.size());
+        ctl.check();
+      }
+      w.close();
+      remove_tree(at);
+      at = next;
+      malloc_trim(0);
+    }
+    remove_tree(o.file);
+    RecordReader<FeatureSample> r = RecordReader<FeatureSample>::consuming(at, kSampleBlock * sizeof(FeatureSample));
+    std::size_t n = 0;
+    while (const FeatureSample* b = r.next_block(n)) {
+      samples.assign(b, b + n);
+      emit();
+    }
+    remove_tree(at);
+  }
+  FeatureSums total;
   for (const FeatureSums& t : sums) total.add(t);
   ctl.end();
   st.length = total.length.value();

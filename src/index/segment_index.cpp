@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace metro {
 
@@ -16,6 +17,16 @@ SegmentPoint point_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
 
 namespace {
 constexpr std::uint32_t kLeafSize = 4;
+// The nodes of the tree over n segments (build's splits), so that they are reserved once:
+// each level's counts are two neighbours, so the memo holds two a level.
+std::size_t node_count(std::uint32_t n, std::map<std::uint32_t, std::size_t>& memo) {
+  if (n <= kLeafSize) return 1;
+  const auto at = memo.find(n);
+  if (at != memo.end()) return at->second;
+  const std::size_t c = 1 + node_count(n / 2, memo) + node_count(n - n / 2, memo);
+  memo.emplace(n, c);
+  return c;
+}
 }
 
 SegmentIndex::SegmentIndex(std::vector<FeatureSegment> segments) : segments_(std::move(segments)) {
@@ -27,7 +38,8 @@ SegmentIndex::SegmentIndex(std::vector<FeatureSegment> segments) : segments_(std
     mid[i] = (segments_[i].a + segments_[i].b) * 0.5;
   }
   if (n == 0) return;
-  nodes_.reserve(2 * (n / kLeafSize + 1));
+  std::map<std::uint32_t, std::size_t> memo;
+  nodes_.reserve(node_count(n, memo));
   nodes_.emplace_back();
   build(0, n, mid);
 }

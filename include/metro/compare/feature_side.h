@@ -57,8 +57,10 @@ struct FeatureParams {
   std::size_t index_memory = 0;        // the other mesh's edges in their index
 };
 
-// Throws UsageError when the other mesh's feature edges do not fit index_memory (with
-// the numbers), Interrupted on Control's cancel flag.
+// The other mesh's edges are indexed whole when the index fits index_memory; else the
+// pivot's samples go to a file and are located against one part of the edges at a time
+// that fits it, a pass each: the same rows and figures. Throws Interrupted on Control's
+// cancel flag, IoError (temporary files).
 FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other, const FeatureParams& params,
                           TempDir& scratch, const Control& control, const char* what,
                           const std::function<void(const FeatureRows&)>& rows = nullptr);
