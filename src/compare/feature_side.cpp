@@ -163,11 +163,48 @@ void settle(const std::vector<FeatureSample>& samples, const std::optional<doubl
   });
 }
 
+// visit(block) for the feature edges of `store`, from `cache` if an earlier side left them
+// there (the same edges in the same blocks), else found, and kept there if `cache` names a
+// file (whole or not at all: renamed into place when complete). Returns their count.
+std::uint64_t edges_of(const TriangleStore& store, const std::string& cache, const FeatureParams& p, TempDir& scratch,
+                       const Control& ctl, const std::function<void(const std::vector<FeatureSegment>&)>& visit) {
+  if (!cache.empty() && file_exists(cache)) {
+    RecordReader<FeatureSegment> r(cache, kFeatureBlock * sizeof(FeatureSegment));
+    std::vector<FeatureSegment> b;
+    b.reserve(kFeatureBlock);
+    std::uint64_t n = 0;
+    FeatureSegment e;
+    while (r.next(e)) {
+      b.push_back(e);
+      if (b.size() < kFeatureBlock) continue;
+      visit(b);
+      n += b.size();
+      b.clear();
+      ctl.check();
+    }
+    if (!b.empty()) visit(b);
+    return n + b.size();
+  }
+  RecordWriter<FeatureSegment> w;
+  if (!cache.empty()) w.open(cache + ".part", std::size_t(1) << 20);
+  const std::uint64_t n =
+      for_each_feature_edge(store, p.crease_angle, p.sort_memory, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
+        if (!cache.empty()) w.push(b.data(), b.size());
+        visit(b);
+      });
+  if (!cache.empty()) {
+    w.close();
+    rename_file(cache + ".part", cache);
+  }
+  return n;
+}
+
 // The other mesh's feature edges: in memory when their index fits `memory`, else in a
-// file, to be indexed a part at a time.
+// file (the cache, if there is one), to be indexed a part at a time.
 struct OtherEdges {
   std::vector<FeatureSegment> edges;  // in memory
   std::string file;                   // else
+  bool own_file = false;              // a temporary file (not the cache)
   std::uint64_t count = 0;
   std::uint64_t part = 0;  // edges a part
 };
@@ -177,22 +214,28 @@ OtherEdges other_edges(const TriangleStore& other, const FeatureParams& p, TempD
   o.part = std::max<std::uint64_t>(1024, p.index_memory / SegmentIndex::kBytesPerSegment);
   o.part = std::min<std::uint64_t>(o.part, (std::uint64_t(1) << 32) - 2);
   RecordWriter<FeatureSegment> out;
-  for_each_feature_edge(other, p.crease_angle, p.sort_memory, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
+  bool spilled = false;
+  edges_of(other, p.other_cache, p, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
     o.count += b.size();
-    if (o.file.empty() && o.edges.empty()) o.edges.reserve(o.part);  // (pages touched as they fill)
-    if (o.file.empty() && o.count <= o.part) {
+    if (!spilled && o.edges.empty()) o.edges.reserve(o.part);  // (pages touched as they fill)
+    if (!spilled && o.count <= o.part) {
       o.edges.insert(o.edges.end(), b.begin(), b.end());
       return;
     }
-    if (o.file.empty()) {
-      o.file = scratch.unique("feature-edges");
-      out.open(o.file, std::size_t(1) << 20);
-      out.push(o.edges.data(), o.edges.size());
+    if (!spilled) {
+      spilled = true;
+      o.own_file = p.other_cache.empty();
+      if (o.own_file) {
+        o.file = scratch.unique("feature-edges");
+        out.open(o.file, std::size_t(1) << 20);
+        out.push(o.edges.data(), o.edges.size());
+      }
       std::vector<FeatureSegment>().swap(o.edges);
     }
-    out.push(b.data(), b.size());
+    if (o.own_file) out.push(b.data(), b.size());
   });
-  if (!o.file.empty()) out.close();
+  if (o.own_file) out.close();
+  if (spilled && !o.own_file) o.file = p.other_cache;  // (complete now)
   return o;
 }
 
@@ -220,8 +263,7 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
   if (o.file.empty()) {
     // In memory: each block of pivot edges sampled, located and settled.
     const SegmentIndex index(std::move(o.edges));
-    st.edges = for_each_feature_edge(pivot, p.crease_angle, p.sort_memory, scratch, ctl,
-                                     [&](const std::vector<FeatureSegment>& block) {
+    st.edges = edges_of(pivot, p.pivot_cache, p, scratch, ctl, [&](const std::vector<FeatureSegment>& block) {
       sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
         take_all(samples, index, 0);
         st.samples += samples.size();
@@ -235,8 +277,7 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
     std::string at = scratch.unique("feature-samples");
     {
       RecordWriter<FeatureSample> w(at, std::size_t(1) << 20);
-      st.edges = for_each_feature_edge(pivot, p.crease_angle, p.sort_memory, scratch, ctl,
-                                       [&](const std::vector<FeatureSegment>& block) {
+      st.edges = edges_of(pivot, p.pivot_cache, p, scratch, ctl, [&](const std::vector<FeatureSegment>& block) {
         sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
           st.samples += samples.size();
           w.push(samples.data(), samples.size());
@@ -265,7 +306,7 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
       at = next;
       malloc_trim(0);
     }
-    remove_tree(o.file);
+    if (o.own_file) remove_tree(o.file);
     RecordReader<FeatureSample> r = RecordReader<FeatureSample>::consuming(at, kSampleBlock * sizeof(FeatureSample));
     std::size_t n = 0;
     while (const FeatureSample* b = r.next_block(n)) {

@@ -10,6 +10,8 @@
 #include "compare/vertex_pass.h"
 #include "metro/core/error.h"
 #include "metro/index/nearest_index.h"
+#include "metro/index/segment_index.h"
+#include "metro/ingest/feature_edges.h"
 #include "metro/core/parse_number.h"
 #include "metro/core/temp_dir.h"
 #include "metro/io/mesh_reader.h"
@@ -81,6 +83,23 @@ double side_bytes(const MeshEstimate& p, const MeshEstimate& r, const MemoryPlan
   return b;
 }
 
+// --feature-edges, a side with pivot p against reference r (compare/feature_side.cpp):
+// the edges' sort of each mesh past its share (3 half-edges a face), with -s each mesh's
+// edges kept for the other side (48 bytes an edge, counted as if every edge, 1.5 a face,
+// were a feature), and when r's edges could outgrow the index's share, the pivot's
+// samples in two files (88 bytes a sample, counted as one an edge of p).
+double feature_bytes(const MeshEstimate& p, const MeshEstimate& r, bool symmetric, const MemoryPlan& plan) {
+  const double fp = static_cast<double>(p.faces), fr = static_cast<double>(r.faces);
+  const double sort_share = 4.0 * static_cast<double>(plan.chunk);
+  auto sort = [&](double f) {
+    const double b = 3 * f * static_cast<double>(feature_record_bytes());
+    return b > sort_share ? b : 0.0;
+  };
+  const double keep = symmetric ? 48 * 1.5 : 0.0;
+  const bool parts = 1.5 * fr * static_cast<double>(SegmentIndex::kBytesPerSegment) > static_cast<double>(plan.index);
+  return std::max(sort(fr), sort(fp)) + keep * (fp + fr) + (parts ? 2 * 88 * 1.5 * fp : 0.0);
+}
+
 std::string gb(double bytes) {
   char s[32];
   std::snprintf(s, sizeof s, "%.1f GB", bytes / 1e9);
@@ -105,7 +124,8 @@ MeshEstimate estimate_mesh(const std::string& path) {
   return m;
 }
 
-DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool symmetric, const MemoryPlan& plan) {
+DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool symmetric, const MemoryPlan& plan,
+                           bool feature_edges) {
   const double stores = store_on_disk(a, plan) + store_on_disk(b, plan);
   struct Phase {
     double bytes;
@@ -115,6 +135,9 @@ DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool sy
       {store_on_disk(a, plan) + ingest_bytes(b, plan), "reading " + b.path},
       {stores + side_bytes(a, b, plan), "the forward side"},
       {symmetric ? stores + side_bytes(b, a, plan) : 0.0, "the backward side"},
+      {feature_edges ? stores + feature_bytes(a, b, symmetric, plan) : 0.0, "the forward side's feature edges"},
+      {feature_edges && symmetric ? stores + feature_bytes(b, a, symmetric, plan) : 0.0,
+       "the backward side's feature edges"},
   };
   const Phase* top = std::max_element(std::begin(phases), std::end(phases),
                                       [](const Phase& x, const Phase& y) { return x.bytes < y.bytes; });

@@ -390,7 +390,8 @@ private:
     TempDir scratch(o_.tmp_dir.empty() && !keep_dir_.empty() ? keep_dir_ : o_.tmp_dir, "metro");
     if (!run) {
       // The disk first (a resume has its stores and its plan already).
-      const DiskPlan disk = plan_compare_disk(estimate_mesh(o_.mesh_a), estimate_mesh(o_.mesh_b), o_.symmetric, plan_);
+      const DiskPlan disk = plan_compare_disk(estimate_mesh(o_.mesh_a), estimate_mesh(o_.mesh_b), o_.symmetric, plan_,
+                                             o_.feature_edges);
       r_.scratch_estimate_bytes = disk.bytes;
       check_disk(scratch.path(), disk);
     }
@@ -580,6 +581,12 @@ private:
     // (After the side: its index and chunks are gone, the stores stay.)
     p.sort_memory = 4 * plan_.chunk;
     p.index_memory = plan_.index;
+    // Each mesh's edges found once: with -s the backward side takes both from the forward's
+    // files, and removes them.
+    if (o_.symmetric) {
+      p.pivot_cache = scratch.file(s == 0 ? "feature-edges-a" : "feature-edges-b");
+      p.other_cache = scratch.file(s == 0 ? "feature-edges-b" : "feature-edges-a");
+    }
     std::uint64_t row = 0;
     std::function<void(const FeatureRows&)> rows;
     if (run)
@@ -588,6 +595,8 @@ private:
         row += b.size();
       };
     res.features = feature_side(pivot, other, p, scratch, ctl_, side_name(side_of(s)), rows);
+    if (s == 1)
+      for (const std::string* f : {&p.pivot_cache, &p.other_cache}) remove_tree(*f);
     if (run) run->store_features(side_of(s), *res.features);
     res.feature_seconds = clock.seconds();
   }

@@ -55,6 +55,10 @@ struct FeatureParams {
   std::optional<double> max_distance;  // model units
   std::size_t sort_memory = 0;         // the edges' sorts
   std::size_t index_memory = 0;        // the other mesh's edges in their index
+  // Files keeping each mesh's edges once they have been found ("": none): a side finds
+  // the edges there that the side before found (with -s, each mesh is the pivot of one
+  // side and measured against in the other), and writes them there for the next.
+  std::string pivot_cache, other_cache;
 };
 
 // The other mesh's edges are indexed whole when the index fits index_memory; else the

@@ -25,9 +25,11 @@ struct DiskPlan {
   std::uint64_t bytes = 0;  // the estimated peak of the temporary files
   std::string detail;       // the phase at the peak, for the error
 };
-// `metro A B` (and -s): the ingests, the stores left on disk, and each side's brick files
-// and vertex sort. The run file (-o) and a spill of the samples' errors are not counted.
-DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool symmetric, const MemoryPlan& plan);
+// `metro A B` (and -s): the ingests, the stores left on disk, each side's brick files and
+// vertex sort, and with --feature-edges each side's feature pass. The run file (-o) and a
+// spill of the samples' errors are not counted.
+DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool symmetric, const MemoryPlan& plan,
+                           bool feature_edges = false);
 // `metro stats FILE` with an ingest budget of `ingest_bytes` (of --memory-limit `total`).
 DiskPlan plan_stats_disk(const MeshEstimate& m, std::uint64_t ingest_bytes, std::uint64_t total);
 
