@@ -148,8 +148,10 @@ void side_text(std::string& out, const char* title, const SideResult& s, const M
   out += rule;
 }
 
-// --feature-edges' figures of a side (feature_side.h).
-std::string feature_object(const FeatureStats& f) {
+// --feature-edges' figures of a side (feature_side.h), with the distance that matched them
+// (its --max-distance, in model units: each side's own with D%).
+std::string feature_object(const SideResult& s) {
+  const FeatureStats& f = *s.features;
   std::string out;
   JsonWriter j(out, 0);
   auto opt = [&](const char* k, const std::optional<double>& v) {
@@ -165,6 +167,7 @@ std::string feature_object(const FeatureStats& f) {
   j.field("samples_matched", f.samples_matched);
   j.field("matched_length", f.matched_length);
   j.field("unmatched_length", f.unmatched_length);
+  opt("max_distance", s.stats.beyond_counted ? std::optional<double>(s.max_distance) : std::nullopt);
   opt("max", f.max);
   opt("mean", f.mean);
   opt("rms", f.rms);
@@ -181,12 +184,9 @@ void feature_json(JsonWriter& j, const CompareResult& r) {
   }
   j.begin_object();
   j.field("crease_angle", r.a.crease_angle);
-  j.key("max_distance");
-  if (r.forward.stats.beyond_counted) j.value(r.forward.max_distance);
-  else j.null();
-  j.key("forward").raw(feature_object(*r.forward.features));
+  j.key("forward").raw(feature_object(r.forward));
   j.key("backward");
-  if (r.backward && r.backward->features) j.raw(feature_object(*r.backward->features));
+  if (r.backward && r.backward->features) j.raw(feature_object(*r.backward));
   else j.null();
   j.end_object();
 }
