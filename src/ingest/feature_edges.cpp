@@ -1,17 +1,25 @@
 #include "metro/ingest/feature_edges.h"
 
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <tuple>
 
 #include "metro/ingest/external_sort.h"
+#include "metro/ingest/ingest.h"
 
 namespace metro {
 namespace {
 
-// A face's half-edge: its ends in lexicographic order, whether the face runs a -> b, the
-// face and its unit normal (zero if degenerate).
+// A face's half-edge: the Morton key of its edge's midpoint (in the store's frame), its
+// ends in lexicographic order, whether the face runs a -> b, the face and its unit normal
+// (zero if degenerate). Sorted by key first: the edges come out in space-filling order
+// (the out-of-core parts of feature_side.cpp are then parts of space), and the sort is a
+// radix sort (radix_sort.h).
 struct HalfEdge {
+  std::uint64_t key;
   double a[3], b[3];
   double n[3];
   std::uint32_t face;
@@ -24,14 +32,15 @@ bool less_point(const double* p, const double* q) {
 bool same_point(const double* p, const double* q) { return p[0] == q[0] && p[1] == q[1] && p[2] == q[2]; }
 bool same_edge(const HalfEdge& x, const HalfEdge& y) { return same_point(x.a, y.a) && same_point(x.b, y.b); }
 
-struct HalfEdgeLess {
-  bool operator()(const HalfEdge& x, const HalfEdge& y) const {
-    if (!same_point(x.a, y.a)) return less_point(x.a, y.a);
-    if (!same_point(x.b, y.b)) return less_point(x.b, y.b);
-    if (x.face != y.face) return x.face < y.face;
-    return x.forward < y.forward;
-  }
-};
+std::uint64_t radix_key(const HalfEdge& h) { return h.key; }
+
+bool operator<(const HalfEdge& x, const HalfEdge& y) {
+  if (x.key != y.key) return x.key < y.key;
+  if (!same_point(x.a, y.a)) return less_point(x.a, y.a);
+  if (!same_point(x.b, y.b)) return less_point(x.b, y.b);
+  if (x.face != y.face) return x.face < y.face;
+  return x.forward < y.forward;
+}
 
 // Whether the edge of the half-edges [e, e + k) (one edge, sorted) is a feature.
 bool is_feature(const HalfEdge* e, std::size_t k, double cos_crease) {
@@ -53,30 +62,53 @@ std::size_t feature_record_bytes() { return sizeof(HalfEdge); }
 std::uint64_t for_each_feature_edge(const TriangleStore& store, double crease_angle, std::size_t memory_bytes,
                                     TempDir& scratch, const Control& control,
                                     const std::function<void(const std::vector<FeatureSegment>&)>& visit) {
-  ExternalSorter<HalfEdge, HalfEdgeLess> sorter(memory_bytes, scratch, "feature-edges");
+  ExternalSorter<HalfEdge> sorter(memory_bytes, scratch, "feature-edges");
   std::vector<StoredTriangle> buffer;
+  // The frame of the keys: the store's order frame, else its triangles' box (a pass more).
+  Box3 frame;
+  if (store.order_frame()) {
+    frame = *store.order_frame();
+  } else {
+    for_each_block(store, buffer, [&](std::uint64_t, const std::vector<StoredTriangle>& tris) {
+      for (const StoredTriangle& t : tris)
+        for (const Vec3& v : t.v) frame.add(v);
+    });
+  }
+  // Records made on all threads, 8,192 triangles at a time (three records each, `used`
+  // marking those that are edges; 2 MB), then pushed in order.
+  constexpr std::size_t kPart = 8192;
+  std::vector<HalfEdge> recs(3 * kPart);
+  std::vector<std::uint8_t> used(3 * kPart);
   for_each_block(store, buffer, [&](std::uint64_t, const std::vector<StoredTriangle>& tris) {
-    for (const StoredTriangle& t : tris) {
-      const Vec3 c = cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
-      const double len = norm(c);
-      const Vec3 n = len > 0 ? c / len : Vec3();
-      for (int k = 0; k < 3; ++k) {
-        const Vec3& p = t.v[k];
-        const Vec3& q = t.v[(k + 1) % 3];
-        if (p == q) continue;  // no edge
-        HalfEdge h;
-        const bool fwd = std::tie(p.x, p.y, p.z) < std::tie(q.x, q.y, q.z);
-        const Vec3& lo = fwd ? p : q;
-        const Vec3& hi = fwd ? q : p;
-        for (int a = 0; a < 3; ++a) {
-          h.a[a] = lo[a];
-          h.b[a] = hi[a];
-          h.n[a] = n[a];
+    for (std::size_t t0 = 0; t0 < tris.size(); t0 += kPart) {
+      const std::size_t m = std::min(kPart, tris.size() - t0);
+      std::fill(used.begin(), used.begin() + 3 * m, 0);
+      tbb::parallel_for(std::size_t(0), m, [&](std::size_t i) {
+        const StoredTriangle& t = tris[t0 + i];
+        const Vec3 c = cross(t.v[1] - t.v[0], t.v[2] - t.v[0]);
+        const double len = norm(c);
+        const Vec3 n = len > 0 ? c / len : Vec3();
+        for (int k = 0; k < 3; ++k) {
+          const Vec3& p = t.v[k];
+          const Vec3& q = t.v[(k + 1) % 3];
+          if (p == q) continue;  // no edge
+          HalfEdge& h = recs[3 * i + k];
+          const bool fwd = std::tie(p.x, p.y, p.z) < std::tie(q.x, q.y, q.z);
+          const Vec3& lo = fwd ? p : q;
+          const Vec3& hi = fwd ? q : p;
+          for (int a = 0; a < 3; ++a) {
+            h.a[a] = lo[a];
+            h.b[a] = hi[a];
+            h.n[a] = n[a];
+          }
+          h.key = morton_key((lo + hi) * 0.5, frame);  // (the same bits from either face)
+          h.face = t.face;
+          h.forward = fwd ? 1 : 0;
+          used[3 * i + k] = 1;
         }
-        h.face = t.face;
-        h.forward = fwd ? 1 : 0;
-        sorter.push(h);
-      }
+      });
+      for (std::size_t r = 0; r < 3 * m; ++r)
+        if (used[r]) sorter.push(recs[r]);
     }
     control.check();
   });

@@ -6,9 +6,10 @@
 // for the statistics; faces are matched by their corners' exact coordinates, as the
 // pseudo-normals are, so that a soup (STL) has the edges of its surface too.
 //
-// The triangles' half-edges go through an external sort keyed by their ends (bounded by
-// `memory_bytes`, on disk beyond it), and the edges come out in that order, which is the
-// same whatever the budget: the figures and the rows built on them are too.
+// The triangles' half-edges go through an external sort keyed by the Morton code of their
+// edge's midpoint, then their ends (bounded by `memory_bytes`, on disk beyond it), and the
+// edges come out in that order, which is the same whatever the budget: the figures and the
+// rows built on them are too.
 
 #include <cstdint>
 #include <functional>
@@ -30,7 +31,8 @@ struct FeatureSegment {
 constexpr std::size_t kFeatureBlock = std::size_t(1) << 16;
 
 // visit(block) for the feature edges of `store`, in blocks of at most kFeatureBlock, in the
-// order of their ends. Edges of zero length are not features. Returns their count.
+// Morton order of their midpoints (in the store's order frame, else its box), ties by their
+// ends. Edges of zero length are not features. Returns their count.
 std::uint64_t for_each_feature_edge(const TriangleStore& store, double crease_angle, std::size_t memory_bytes,
                                     TempDir& scratch, const Control& control,
                                     const std::function<void(const std::vector<FeatureSegment>&)>& visit);
