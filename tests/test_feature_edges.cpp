@@ -240,7 +240,7 @@ TEST(FeatureEdges, TheSegmentIndexAgreesWithBruteForceAndEmbree) {
     const SegmentIndex::Hit h = index.nearest(p, Vec3{u(rng), u(rng), u(rng)});
     worst_brute = std::max(worst_brute, std::fabs(h.distance - static_cast<double>(brute_nearest(p, segs))));
     worst_embree = std::max(worst_embree, std::fabs(h.distance - embree.nearest(p)));
-    EXPECT_EQ(point_segment(p, segs[h.segment].a, segs[h.segment].b).distance, h.distance);
+    EXPECT_EQ(point_segment(p, segs[h.segment].a, segs[h.segment].b), h.distance);
   }
   EXPECT_LT(worst_brute, 1e-14);
   EXPECT_LT(worst_embree, 1e-14);

@@ -206,7 +206,6 @@ po::options_description compare_options() {
 // not the part left in the figures: it is off with them (docs/cli.md).
 void partial_overlap(const po::variables_map& vm, CompareOptions& o) {
   o.ignore_boundary = vm.count("ignore-boundary");
-  o.feature_edges = vm.count("feature-edges");
   if (vm.count("max-distance")) {
     std::string d = vm["max-distance"].as<std::string>();
     o.max_distance_percent = !d.empty() && d.back() == '%';
@@ -320,6 +319,7 @@ CompareOptions parse_compare(const std::vector<std::string>& raw) {
   o.montecarlo = vm.count("montecarlo");
   o.symmetric = vm.count("symmetric");
   if (vm.count("crease-angle")) o.crease_angle = checked(vm["crease-angle"].as<double>(), "-a/--crease-angle", 0, 180, false);
+  o.feature_edges = vm.count("feature-edges");
   if (vm.count("grid-max-edge"))
     o.grid_max_edge = checked(vm["grid-max-edge"].as<double>(), "--grid-max-edge", 0, 1e6, false);
   placements(vm, o);

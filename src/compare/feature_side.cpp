@@ -17,9 +17,17 @@ namespace metro {
 
 void FeatureStats::to_words(double w[kWords]) const {
   const double none = NAN;
-  const double v[kWords] = {double(edges),         double(other_edges),   double(samples),        double(samples_matched),
-                            length,                matched_length,        unmatched_length,       max.value_or(none),
-                            mean.value_or(none),   rms.value_or(none),    mean_angle.value_or(none)};
+  const double v[kWords] = {double(edges),
+                            double(other_edges),
+                            double(samples),
+                            double(samples_matched),
+                            length,
+                            matched_length,
+                            unmatched_length,
+                            max.value_or(none),
+                            mean.value_or(none),
+                            rms.value_or(none),
+                            mean_angle.value_or(none)};
   std::copy(v, v + kWords, w);
 }
 
@@ -59,12 +67,6 @@ struct FeatureSums {
   }
 };
 
-// The angle in degrees between the lines of two edges (0 to 90).
-double line_angle(const Vec3& u, const Vec3& v) {
-  const double c = std::fabs(dot(u, v)) / (norm(u) * norm(v));
-  return std::acos(std::min(1.0, c)) * (180.0 / M_PI);
-}
-
 std::uint64_t samples_on(const FeatureSegment& s, double h) {
   const double n = std::ceil(norm(s.b - s.a) / h);
   return n > 1 ? static_cast<std::uint64_t>(n) : 1;
@@ -78,19 +80,17 @@ struct FeatureSample {
   double w;
   double distance = INFINITY, cos = -1, angle = NAN;
   std::uint64_t segment = ~std::uint64_t(0);
-  // The hit of an index whose edges are [first, ...) of the other mesh's.
+  // The hit of an index whose edges are [first, ...) of the other mesh's; the angle between
+  // the two edges' lines (0 to 90 degrees) from the hit's |cos|.
   void take(const SegmentIndex& index, std::uint64_t first) {
     const SegmentIndex::Hit h = index.nearest(q, dir);
     if (h.distance == INFINITY) return;
-    const FeatureSegment& o = index.segments()[h.segment];
-    const Vec3 od = o.b - o.a;
-    const double c = std::fabs(dot(od, dir)) / (norm(od) * norm(dir));
     const std::uint64_t g = first + h.segment;
-    if (h.distance < distance || (h.distance == distance && (c > cos || (c == cos && g < segment)))) {
+    if (h.distance < distance || (h.distance == distance && (h.cos > cos || (h.cos == cos && g < segment)))) {
       distance = h.distance;
-      cos = c;
+      cos = h.cos;
       segment = g;
-      angle = line_angle(dir, od);
+      angle = std::acos(std::min(1.0, h.cos)) * (180.0 / M_PI);
     }
   }
 };
@@ -98,9 +98,9 @@ struct FeatureSample {
 // Samples a located or settled at a time (bounded, whatever the edges' lengths).
 constexpr std::size_t kSampleBlock = std::size_t(1) << 14;
 
-// visit(samples) for the samples of a block of pivot edges, in order, at most about
-// kSampleBlock at a time (an edge's samples are never split); the edges' lengths into
-// `sums`.
+// visit() once `out` holds the next samples of a block of pivot edges, in order, at most
+// about kSampleBlock at a time (an edge's samples are never split); the edges' lengths
+// into `sums`.
 template <class Visit>
 void sample_edges(const std::vector<FeatureSegment>& block, double h, std::vector<FeatureSample>& out,
                   std::vector<std::uint64_t>& first, tbb::enumerable_thread_specific<FeatureSums>& sums,
@@ -108,7 +108,8 @@ void sample_edges(const std::vector<FeatureSegment>& block, double h, std::vecto
   for (std::size_t e0 = 0; e0 < block.size();) {
     first.assign(1, 0);
     std::size_t e1 = e0;
-    while (e1 < block.size() && (e1 == e0 || first.back() < kSampleBlock)) first.push_back(first.back() + samples_on(block[e1++], h));
+    while (e1 < block.size() && (e1 == e0 || first.back() < kSampleBlock))
+      first.push_back(first.back() + samples_on(block[e1++], h));
     out.resize(first.back());
     tbb::parallel_for(e0, e1, [&](std::size_t e) {
       const FeatureSegment& s = block[e];
@@ -124,7 +125,7 @@ void sample_edges(const std::vector<FeatureSegment>& block, double h, std::vecto
         x.w = w;
       }
     });
-    visit(out);
+    visit();
     e0 = e1;
   }
 }
@@ -187,11 +188,11 @@ std::uint64_t edges_of(const TriangleStore& store, const std::string& cache, con
   }
   RecordWriter<FeatureSegment> w;
   if (!cache.empty()) w.open(cache + ".part", std::size_t(1) << 20);
-  const std::uint64_t n =
-      for_each_feature_edge(store, p.crease_angle, p.sort_memory, scratch, ctl, [&](const std::vector<FeatureSegment>& b) {
-        if (!cache.empty()) w.push(b.data(), b.size());
-        visit(b);
-      });
+  const std::uint64_t n = for_each_feature_edge(store, p.crease_angle, p.sort_memory, scratch, ctl,
+                                                [&](const std::vector<FeatureSegment>& b) {
+                                                  if (!cache.empty()) w.push(b.data(), b.size());
+                                                  visit(b);
+                                                });
   if (!cache.empty()) {
     w.close();
     rename_file(cache + ".part", cache);
@@ -264,7 +265,7 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
     // In memory: each block of pivot edges sampled, located and settled.
     const SegmentIndex index(std::move(o.edges));
     st.edges = edges_of(pivot, p.pivot_cache, p, scratch, ctl, [&](const std::vector<FeatureSegment>& block) {
-      sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
+      sample_edges(block, p.h, samples, first, sums, [&] {
         take_all(samples, index, 0);
         st.samples += samples.size();
         emit();
@@ -278,7 +279,7 @@ FeatureStats feature_side(const TriangleStore& pivot, const TriangleStore& other
     {
       RecordWriter<FeatureSample> w(at, std::size_t(1) << 20);
       st.edges = edges_of(pivot, p.pivot_cache, p, scratch, ctl, [&](const std::vector<FeatureSegment>& block) {
-        sample_edges(block, p.h, samples, first, sums, [&](std::vector<FeatureSample>&) {
+        sample_edges(block, p.h, samples, first, sums, [&] {
           st.samples += samples.size();
           w.push(samples.data(), samples.size());
         });

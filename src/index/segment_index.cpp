@@ -6,13 +6,13 @@
 
 namespace metro {
 
-SegmentPoint point_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+double point_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 d = b - a;
   const double dd = dot(d, d);
   const double t = dd > 0 ? dot(p - a, d) / dd : 0.0;
-  if (!(t > 0)) return {norm(p - a), 0.0};
-  if (t >= 1) return {norm(p - b), 1.0};
-  return {norm(p - (a + d * t)), t};
+  if (!(t > 0)) return norm(p - a);
+  if (t >= 1) return norm(p - b);
+  return norm(p - (a + d * t));
 }
 
 namespace {
@@ -27,7 +27,7 @@ std::size_t node_count(std::uint32_t n, std::map<std::uint32_t, std::size_t>& me
   memo.emplace(n, c);
   return c;
 }
-}
+}  // namespace
 
 SegmentIndex::SegmentIndex(std::vector<FeatureSegment> segments) : segments_(std::move(segments)) {
   const auto n = static_cast<std::uint32_t>(segments_.size());
@@ -76,14 +76,14 @@ void SegmentIndex::build(std::uint32_t first, std::uint32_t count, const std::ve
 }
 
 SegmentIndex::Hit SegmentIndex::nearest(const Vec3& p, const Vec3& dir) const {
+  if (nodes_.empty()) return Hit();
   Hit best;
-  double best_cos = -1;  // |cos| of the best's angle with dir
+  best.cos = -1;  // (below any segment's, until one is met)
   const double dir_len = norm(dir);
   auto parallel = [&](const FeatureSegment& s) {
     const Vec3 d = s.b - s.a;
     return dir_len > 0 ? std::fabs(dot(d, dir)) / (norm(d) * dir_len) : 0.0;
   };
-  if (nodes_.empty()) return best;
   // A box is skipped when its distance is over the best's by more than its rounding (a
   // few ulps: 1e-12 relative is far more), so that no nearer segment is ever missed.
   auto far = [&](const Node& n) {
@@ -99,13 +99,10 @@ SegmentIndex::Hit SegmentIndex::nearest(const Vec3& p, const Vec3& dir) const {
     if (n.count > 0) {
       for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
         const FeatureSegment& s = segments_[order_[i]];
-        const double d = point_segment(p, s.a, s.b).distance;
+        const double d = point_segment(p, s.a, s.b);
         if (d > best.distance) continue;
         const double c = parallel(s);
-        if (d < best.distance || c > best_cos || (c == best_cos && order_[i] < best.segment)) {
-          best = {d, order_[i]};
-          best_cos = c;
-        }
+        if (d < best.distance || c > best.cos || (c == best.cos && order_[i] < best.segment)) best = {d, order_[i], c};
       }
       continue;
     }
@@ -116,10 +113,6 @@ SegmentIndex::Hit SegmentIndex::nearest(const Vec3& p, const Vec3& dir) const {
     stack[top++] = left_first ? l : r;
   }
   return best;
-}
-
-std::uint64_t SegmentIndex::memory_bytes() const {
-  return segments_.capacity() * sizeof(FeatureSegment) + order_.capacity() * 4 + nodes_.capacity() * sizeof(Node);
 }
 
 }  // namespace metro

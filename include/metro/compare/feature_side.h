@@ -41,12 +41,6 @@ struct FeatureRows {
   std::vector<float> position;  // 3 a sample
   std::vector<double> distance, angle, weight;
   std::size_t size() const { return distance.size(); }
-  void clear() {
-    position.clear();
-    distance.clear();
-    angle.clear();
-    weight.clear();
-  }
 };
 
 struct FeatureParams {

@@ -15,14 +15,9 @@
 
 namespace metro {
 
-// The distance from p to the segment [a, b] and the parameter of its nearest point: the
-// projection clamped to the segment, the ends themselves at t = 0 and 1 (not a + 1 (b - a),
-// which could miss b by a rounding).
-struct SegmentPoint {
-  double distance;
-  double t;
-};
-SegmentPoint point_segment(const Vec3& p, const Vec3& a, const Vec3& b);
+// The distance from p to the segment [a, b]: to the projection clamped to the segment, the
+// ends themselves when it is clamped (not a + 1 (b - a), which could miss b by a rounding).
+double point_segment(const Vec3& p, const Vec3& a, const Vec3& b);
 
 class SegmentIndex {
 public:
@@ -30,12 +25,12 @@ public:
   struct Hit {
     double distance = INFINITY;
     std::uint32_t segment = 0;  // index into segments()
+    double cos = 0;             // |cos| of the segment's angle with the query's direction (0 without one)
   };
   // The nearest segment to p (distance INFINITY if there are none), ties to the one most
   // parallel to `dir` (zero: none). Thread-safe.
   Hit nearest(const Vec3& p, const Vec3& dir = Vec3()) const;
   const std::vector<FeatureSegment>& segments() const { return segments_; }
-  std::uint64_t memory_bytes() const;
   // What a segment costs in the index (for the memory plan): itself, its place and its share
   // of the nodes.
   static constexpr std::uint64_t kBytesPerSegment = sizeof(FeatureSegment) + 4 + 2 * 56;
