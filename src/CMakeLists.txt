@@ -84,7 +84,7 @@ target_compile_options(metro_core PRIVATE ${METRO_WARNINGS} -fno-math-errno)
 target_compile_definitions(metro_core PRIVATE METRO_VERSION="${PROJECT_VERSION}")
 target_link_libraries(metro_core
   PUBLIC Threads::Threads TBB::tbb
-  PRIVATE embree OpenVDB::openvdb hdf5::hdf5 PNG::PNG Boost::headers ${BLOSC_LIBRARY})
+  PRIVATE embree metro_openvdb_headers hdf5::hdf5 PNG::PNG Boost::headers ${BLOSC_LIBRARY})
 if(MPI_C_FOUND)
   target_compile_definitions(metro_core PRIVATE METRO_HAVE_MPI)
   target_link_libraries(metro_core PRIVATE MPI::MPI_C)

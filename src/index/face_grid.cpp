@@ -5,7 +5,16 @@
 #include "metro/core/tolerances.h"
 #include "index/face_grid_cells.h"
 
-#include <openvdb/openvdb.h>
+// Without delayed loading (which version.h turns on): a leaf's buffer then never reads a
+// mapped file, code that is in libopenvdb. metro's grid is made in memory; a leaf's layout
+// and memory are the same either way.
+#include <openvdb/version.h>
+#undef OPENVDB_USE_DELAYED_LOADING
+#include <openvdb/tools/Count.h>
+#include <openvdb/tree/InternalNode.h>
+#include <openvdb/tree/LeafNode.h>
+#include <openvdb/tree/RootNode.h>
+#include <openvdb/tree/Tree.h>
 #include <openvdb/tree/ValueAccessor.h>
 #include <oneapi/tbb/parallel_for.h>
 
@@ -16,7 +25,39 @@
 
 namespace metro {
 
-using CellTree = openvdb::tree::Tree4<std::uint32_t, 5, 4, 3>::Type;
+// OpenVDB's Tree4<uint32, 5, 4, 3> without the Tree class around its root. openvdb::tree::Tree
+// is polymorphic, and its virtual file interface (readTopology, writeBuffers, ...) would be
+// instantiated with it and link libopenvdb, whose 57,000 symbol bindings cost every run of
+// metro 47 ms at start (docs/performance.md). The nodes, the accessor and the node manager
+// are templates in the headers; this is the little of Tree they ask for.
+template <class Root>
+class NodeTree {
+public:
+  using RootNodeType = Root;
+  using ValueType = typename Root::ValueType;
+  using BuildType = typename Root::BuildType;
+  using LeafNodeType = typename Root::LeafNodeType;
+  static const openvdb::Index DEPTH = Root::LEVEL + 1;
+
+  explicit NodeTree(const ValueType& background) : root_(background) {}
+  Root& root() { return root_; }
+  const Root& root() const { return root_; }
+  void clear() { root_.clear(); }
+  // Tree::memUsage's figure (the brick cache counts it): the nodes' and the Tree object's.
+  openvdb::Index64 memUsage() const {
+    return openvdb::tools::memUsage(*this) - sizeof(*this) + sizeof(openvdb::tree::Tree<Root>);
+  }
+  // An accessor registers with its tree only when it is "safe"; metro's are not.
+  template <class A>
+  void attachAccessor(A&) const {}
+  template <class A>
+  void releaseAccessor(A&) const {}
+
+private:
+  Root root_;
+};
+
+using CellTree = NodeTree<openvdb::tree::Tree4<std::uint32_t, 5, 4, 3>::Type::RootNodeType>;
 using RootT = CellTree::RootNodeType;
 using Internal5 = RootT::ChildNodeType;
 using Internal4 = Internal5::ChildNodeType;
