@@ -304,6 +304,44 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
   }
 }
 
+// The stars in memory take their positions from the first pass's vertex window when it
+// holds every vertex (1 GiB), else from a second read of the vertex file (8 MiB: a window
+// of 4,096 vertices, the stars still in memory), or a soup's welded vertices; without a
+// store, every corner in the window, the faces' pass runs on blocks with no pipeline. Each
+// gives the statistics of the stars' sort and the pipeline, to the bit, on a bumpy grid
+// (crease edges) with holes cut in it (boundary edges), shuffled and in order, indexed
+// and as a soup.
+TEST(Ingest, TheStarsInMemoryAndTheFacesWithoutAPipelineGiveTheSortsBits) {
+  Scratch s;
+  PolyMesh g = triangulated(grid(140, 120, 0, true));  // 17,061 vertices
+  PolyMesh holed = g;
+  holed.faces.clear();
+  for (std::size_t f = 0; f < g.faces.size(); ++f)
+    if (f % 97 != 5 && f % 1013 > 3) holed.faces.push_back(g.faces[f]);
+  const std::string inputs[] = {s.write("holed.ply", ply_float(holed)),
+                                s.write("shuffled.ply", ply_float(with_vertices_shuffled(holed, 11))),
+                                s.write("holed.stl", stl_binary(holed))};
+  for (const std::string& path : inputs) {
+    SCOPED_TRACE(path);
+    std::string reference;
+    for (std::size_t memory : {std::size_t(1) << 30, std::size_t(8) << 20})
+      for (bool store : {false, true})
+        for (bool sorted : {true, false}) {
+          SCOPED_TRACE(std::to_string(memory) + (store ? " store" : "") + (sorted ? " sorted" : " in memory"));
+          TempDir tmp("", "metro-stars");
+          IngestOptions o;
+          o.memory_bytes = memory;
+          o.build_store = store;
+          o.force_sorted_stars = sorted;
+          const IngestResult r = ingest_mesh(path, o, tmp);
+          EXPECT_GT(r.stats.boundary_edges, 100u);
+          EXPECT_GT(r.stats.feature_edge_length, 0.0);
+          if (reference.empty()) reference = r.stats.to_json();
+          EXPECT_EQ(r.stats.to_json(), reference);
+        }
+  }
+}
+
 // The vertex window (src/ingest/vertex_window.h) dereferences the corners near the faces'
 // front with no sort, the sort the others: a grid in row order finds every corner in a
 // window of a fifth of its vertices, the same grid with its vertices shuffled a part of

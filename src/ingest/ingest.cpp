@@ -19,6 +19,7 @@
 #include "metro/core/timer.h"
 #include "metro/ingest/record_file.h"
 #include "metro/ingest/union_find.h"
+#include "ingest/face_corners.h"
 #include "ingest/ingest_records.h"
 #include "ingest/sphere_fit.h"
 #include "ingest/store_impl.h"
@@ -36,57 +37,6 @@ constexpr std::uint64_t kMaxFaces = 0x7ffffffeull;  // the parity union-find's l
 bool float_exact(double x) { return static_cast<double>(static_cast<float>(x)) == x; }
 
 double canonical(double x) { return x == 0.0 ? 0.0 : x; }
-
-// A corner record with its vertex's coordinates (through memcpy: DerefRec<double>'s are
-// not aligned).
-template <class T>
-DerefRec<T> deref_record(std::uint64_t fc, std::uint32_t v, const Vec3& p) {
-  DerefRec<T> d;
-  d.fc = fc;
-  d.v = v;
-  const T c[3] = {static_cast<T>(p.x), static_cast<T>(p.y), static_cast<T>(p.z)};
-  std::memcpy(d.p, c, sizeof c);
-  return d;
-}
-
-// The corners in face order (3 face + corner). An indexed mesh's from its faces' spool:
-// those that the first pass found in the vertex window from a second window over the same
-// faces (the same rule, the same corners: vertex_window.h), the others from the sort; a
-// soup's all from the sort.
-template <class T>
-class FaceCorners {
-public:
-  FaceCorners(Spool<FaceRec>* spool, const std::string& vertex_path, std::size_t window, std::uint64_t vertices,
-              ExternalSorter<DerefRec<T>>& sorted)
-      : spool_(spool), sorted_(sorted) {
-    if (!spool_) return;
-    window_ = std::make_unique<VertexWindow>(vertex_path, window, true);
-    window_->set_available(vertices);
-  }
-  bool next(DerefRec<T>& out) {
-    if (!spool_) return sorted_.next(out);
-    if (k_ == 3) {
-      if (!spool_->next(face_)) return false;
-      k_ = 0;
-    }
-    const int k = k_++;
-    const std::uint64_t fc = 3 * f_ + static_cast<std::uint64_t>(k);
-    if (k_ == 3) ++f_;
-    if (!(face_.in_window >> k & 1)) return sorted_.next(out);
-    Vec3 p;
-    if (!window_->find(face_.v[k], p)) throw InternalError("a corner left the vertex window");
-    out = deref_record<T>(fc, face_.v[k], p);
-    return true;
-  }
-
-private:
-  Spool<FaceRec>* spool_;
-  ExternalSorter<DerefRec<T>>& sorted_;
-  std::unique_ptr<VertexWindow> window_;
-  FaceRec face_{};
-  int k_ = 3;
-  std::uint64_t f_ = 0;
-};
 
 // ---- the ingest proper ----
 struct Shares {
@@ -117,6 +67,7 @@ public:
     soup_input_ = reader->soup();
     read_pass(*reader);
     reader.reset();
+    read_window_.reset();
     if (all_float_) stream_faces_as<float>(visit);
     else stream_faces_as<double>(visit);
     remove_tree(vertex_path_);
@@ -211,6 +162,15 @@ private:
     ctl_.end();
     vertices.close();
     stats_.vertices = reader.vertices_read();
+    if (window) window->set_available(stats_.vertices);
+    read_window_ = std::move(window);
+  }
+
+  // Whether the stars are made in memory (star_pass): their faces and positions fit the
+  // stars' share. (An indexed mesh's vertex count is known after the first pass, a soup's
+  // after the second.)
+  bool stars_fit() const {
+    return !opt_.force_sorted_stars && stars_in_memory_bytes(faces_, stats_.vertices) <= share(Shares::star_sort);
   }
 
   // The window's vertices: its ring (the window and a block read ahead, a power of two)
@@ -263,8 +223,11 @@ private:
   template <class T>
   IngestResult finish() {
     stats_.faces = faces_;
+    // The first pass's window is kept for the stars in memory, whose positions it may hold.
+    if (!stars_fit()) read_window_.reset();
     auto deref = sorter<DerefRec<T>>(Shares::deref_sort, "deref");
     join_pass<T>(*deref);
+    stars_in_memory_ = stars_fit();  // else sorted
     sphere_pass();
     timing_.dereference = lap();
     face_pass<T>(*deref);
@@ -362,12 +325,8 @@ private:
   template <class T>
   void face_pass(ExternalSorter<DerefRec<T>>& deref) {
     deref.finish(share(Shares::deref_merge));
-    // The stars in memory when their faces and positions fit the stars' share, else sorted.
-    stars_in_memory_ =
-        !opt_.force_sorted_stars && stars_in_memory_bytes(faces_, stats_.vertices) <= share(Shares::star_sort);
     if (stars_in_memory_) {
-      star_faces_.resize(faces_);
-      star_pos_.resize(stats_.vertices);
+      star_faces_.resize(faces_);  // (star_pos_: from the sphere's pass)
     } else {
       stars_ = sorter<StarRec>(Shares::star_sort, "stars");
     }
@@ -376,7 +335,41 @@ private:
     ExternalSorter<SoupRec<T>>* soup = this->soup<T>().get();
     const Vec3 origin = all_box_.empty() ? Vec3{} : all_box_.center();
     tbb::enumerable_thread_specific<FaceSums> sums;
-    FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref);
+    if (stars_in_memory_ && !soup && faces_spool_ && faces_spool_->in_memory() &&
+        timing_.corners_in_window == 3 * faces_)
+      face_pass_direct<T>(origin, sums);
+    else
+      face_pass_pipeline<T>(deref, origin, soup, sums);
+    ExactSum area2, volume6;
+    for (const FaceSums& t : sums) {
+      area2.add(t.area2);
+      volume6.add(t.volume6);
+      stats_.degenerate_faces += t.degenerate;
+    }
+    stats_.area = 0.5 * area2.value();
+    volume_ = volume6.value() / 6.0;
+  }
+
+  // Pass 3 with everything in memory (faces_in_memory, face_corners.h).
+  template <class T>
+  void face_pass_direct(const Vec3& origin, tbb::enumerable_thread_specific<FaceSums>& sums) {
+    std::vector<DupRec> dups;
+    ctl_.begin("faces", faces_, "faces");
+    faces_in_memory<T>(faces_spool_->memory(), faces_, positions_, origin, all_box_, star_faces_.data(), sums, dups,
+                       [&](std::uint64_t done) {
+                         ctl_.update(done);
+                         ctl_.check();
+                       });
+    ctl_.end();
+    for (const DupRec& d : dups) dups_->push(d);
+  }
+
+  // Pass 3 through a pipeline of blocks (face_pass).
+  template <class T>
+  void face_pass_pipeline(ExternalSorter<DerefRec<T>>& deref, const Vec3& origin, ExternalSorter<SoupRec<T>>* soup,
+                          tbb::enumerable_thread_specific<FaceSums>& sums) {
+    FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref,
+                          stars_in_memory_ ? positions_ : nullptr);
     // A pipeline of blocks: one block's corners gathered while another's records are made
     // and a third's pushed (the first and last stages in face order, one block at a time).
     struct Block {
@@ -412,12 +405,6 @@ private:
     };
     auto push = [&](Block* b) {
       for (std::size_t i = 0; i < b->m; ++i) {
-        if (stars_in_memory_) {
-          for (std::size_t k = 3 * i; k < 3 * i + 3; ++k) {
-            const DerefRec<T>& c = b->corners[k];
-            star_pos_[c.v] = {static_cast<double>(c.p[0]), static_cast<double>(c.p[1]), static_cast<double>(c.p[2])};
-          }
-        }
         const FaceRecords<T>& r = b->out[i];
         if (r.distinct && !stars_in_memory_)
           for (const StarRec& st : r.star) stars_->push(st);
@@ -432,14 +419,6 @@ private:
                                             tbb::make_filter<Block*, Block*>(tbb::filter_mode::parallel, make) &
                                             tbb::make_filter<Block*, void>(tbb::filter_mode::serial_in_order, push));
     ctl_.end();
-    ExactSum area2, volume6;
-    for (const FaceSums& t : sums) {
-      area2.add(t.area2);
-      volume6.add(t.volume6);
-      stats_.degenerate_faces += t.degenerate;
-    }
-    stats_.area = 0.5 * area2.value();
-    volume_ = volume6.value() / 6.0;
   }
 
   // Pass 4: around each vertex, its star (one_star, topology.h): the edges to
@@ -460,18 +439,21 @@ private:
       StarCensus census;
       UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
       ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
-      stars_in_memory(star_faces_, star_pos_, cos_crease, total, census, [&](const std::vector<PairRec>& pairs) {
+      auto unite = [&](const std::vector<PairRec>& pairs) {
         for (const PairRec& p : pairs) {
           comps.unite(p.f1, p.f2);
           if (p.flags & 1) orient.unite(p.f1, p.f2, (p.flags & 2) != 0);
         }
         ctl_.check();
-      });
+      };
+      stars_in_memory(star_faces_, positions_, stats_.vertices, cos_crease, total, census, unite);
       ctl_.end();
       stats_.components = comps.count_roots();
       stats_.orientable = orient.consistent();
       std::vector<StarFace>().swap(star_faces_);
       std::vector<Vec3>().swap(star_pos_);
+      read_window_.reset();
+      positions_ = nullptr;
       stats_.max_vertex_faces = census.max_faces;
       stats_.busiest_vertex = census.busiest;
       star_totals(total);
@@ -569,15 +551,29 @@ private:
     dups_.reset();
   }
 
-  // The sphere's growth pass over the referenced vertices, in vertex order.
+  // The sphere's growth pass over the referenced vertices, in vertex order; with the stars
+  // in memory, every vertex's coordinates kept (positions_): in the first pass's window when
+  // they all fit its ring (read from the file once), else in star_pos_. They are those the
+  // corners carry: a vertex converted to T and back is itself (T is float only when every
+  // coordinate is a float).
   void sphere_pass() {
     sphere_.start();
-    RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
-    Vec3 p;
-    std::uint64_t i = 0;
-    while (vr.next(p)) {
+    auto grow = [&](std::uint64_t i, const Vec3& p) {
       if (soup_input_ || (referenced_[i >> 6] >> (i & 63) & 1)) sphere_.grow(p);
-      ++i;
+    };
+    if (stars_in_memory_ && read_window_ && read_window_->hold_all(stats_.vertices)) {
+      positions_ = read_window_->data();
+      for (std::uint64_t i = 0; i < stats_.vertices; ++i) grow(i, positions_[i]);
+    } else {
+      read_window_.reset();
+      if (stars_in_memory_) star_pos_.resize(stats_.vertices);
+      RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
+      Vec3 p;
+      for (std::uint64_t i = 0; vr.next(p); ++i) {
+        grow(i, p);
+        if (stars_in_memory_ && i < star_pos_.size()) star_pos_[i] = p;
+      }
+      if (stars_in_memory_) positions_ = star_pos_.data();
     }
     std::vector<std::uint64_t>().swap(referenced_);
   }
@@ -652,7 +648,9 @@ private:
   std::unique_ptr<ExternalSorter<StarRec>> stars_;  // or, when they fit, the stars in memory:
   bool stars_in_memory_ = false;
   std::vector<StarFace> star_faces_;
-  std::vector<Vec3> star_pos_;
+  std::vector<Vec3> star_pos_;         // the stars' positions_ when the window does not hold them
+  std::unique_ptr<VertexWindow> read_window_;  // the first pass's, kept while it may hold them
+  const Vec3* positions_ = nullptr;    // with the stars in memory: every vertex's coordinates
   std::unique_ptr<ExternalSorter<DupRec>> dups_;
   std::unique_ptr<ExternalSorter<PairRec>> pairs_;
   // The store's sort, of the coordinates' type (float when every one is a float).

@@ -10,10 +10,59 @@ namespace metro::detail {
 
 namespace {
 
+// The stars of at most kSmallStar faces (nearly all of them) on the stack, with linear
+// searches: the same answers as the sorts and binary searches of larger ones.
+constexpr std::size_t kSmallStar = 24;
+
+// Sorts a[0, m) by operator<, for the few elements of a small star.
+template <class T>
+void insertion_sort(T* a, std::size_t m) {
+  for (std::size_t i = 1; i < m; ++i) {
+    const T x = a[i];
+    std::size_t j = i;
+    for (; j > 0 && x < a[j - 1]; --j) a[j] = a[j - 1];
+    a[j] = x;
+  }
+}
+
+// star_is_fan of a small star: each neighbour's number in order of first appearance, its
+// uses counted (more than two: not a fan), and the link's union-find over those numbers.
+bool small_star_is_fan(const StarRec* star, std::size_t n) {
+  std::uint32_t nb[2 * kSmallStar];
+  std::uint8_t uses[2 * kSmallStar], up[2 * kSmallStar];
+  std::size_t m = 0;
+  auto id = [&](std::uint32_t x) {
+    for (std::size_t i = 0; i < m; ++i)
+      if (nb[i] == x) return i;
+    nb[m] = x;
+    uses[m] = 0;
+    up[m] = static_cast<std::uint8_t>(m);
+    return m++;
+  };
+  auto find = [&](std::size_t x) {
+    while (up[x] != x) x = up[x] = up[up[x]];
+    return x;
+  };
+  std::size_t sets = 0;
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t before = m;
+    const std::size_t a = id(star[q].next), b = id(star[q].prev);
+    sets += m - before;
+    if (++uses[a] > 2 || ++uses[b] > 2) return false;  // in three faces or more
+    const std::size_t ra = find(a), rb = find(b);
+    if (ra != rb) {
+      up[std::max(ra, rb)] = static_cast<std::uint8_t>(std::min(ra, rb));
+      --sets;
+    }
+  }
+  return sets == 1;
+}
+
 // A vertex is manifold when the link of its star (one edge prev-next per face) is a
 // single path or cycle: no neighbour in more than two faces, and connected. `buf` holds
 // the sorted neighbours, then their union-find (no allocation once it has grown).
 bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>& buf) {
+  if (n <= kSmallStar) return small_star_is_fan(star, n);
   buf.clear();
   for (std::size_t q = 0; q < n; ++q) {
     buf.push_back(star[q].next);
@@ -49,19 +98,23 @@ bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>&
 
 // The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
 // neighbours, their face pairs, and whether v is manifold.
-void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out) {
+void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out,
+              const Vec3* pos) {
   const std::uint32_t v = star[0].v;
+  // Edge (v, b), b > v: edge_length(v, pos[v], b, pos[b]), or the record's.
+  auto length = [&](const StarUse& u) { return pos ? norm(pos[v] - pos[u.b()]) : u.len; };
   std::vector<StarUse>& uses = buf.uses;
   uses.clear();
   for (std::size_t q = 0; q < n; ++q) {
     const StarRec& r = star[q];
-    if (r.next > v) uses.push_back({r.next, r.face, true, r.n, r.len_next});
-    if (r.prev > v) uses.push_back({r.prev, r.face, false, r.n, r.len_prev});
+    if (r.next > v) uses.push_back({std::uint64_t(r.next) << 32 | r.face, r.n, r.len_next, true});
+    if (r.prev > v) uses.push_back({std::uint64_t(r.prev) << 32 | r.face, r.n, r.len_prev, false});
   }
-  std::sort(uses.begin(), uses.end());
+  if (uses.size() <= 2 * kSmallStar) insertion_sort(uses.data(), uses.size());
+  else std::sort(uses.begin(), uses.end());
   for (std::size_t i = 0; i < uses.size();) {
     std::size_t j = i;
-    while (j < uses.size() && uses[j].b == uses[i].b) ++j;
+    while (j < uses.size() && uses[j].b() == uses[i].b()) ++j;
     const std::size_t k = j - i;
     ++out.edges;
     // A directed edge used more than once: faces wound against each other there.
@@ -70,25 +123,25 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
     out.misoriented += (outs >= 2) + (k - outs >= 2);
     if (k == 1) {
       ++out.boundary;
-      out.feature.add(uses[i].len);
+      out.feature.add(length(uses[i]));
     } else if (k == 2) {
       const StarUse& a = uses[i];
       const StarUse& b = uses[i + 1];
       const bool same = a.out == b.out;
       out.pairs.push_back(
-          {std::min(a.face, b.face), std::max(a.face, b.face), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
+          {std::min(a.face(), b.face()), std::max(a.face(), b.face()), static_cast<std::uint8_t>(1 | (same ? 2 : 0))});
       double la = std::sqrt(double(a.n[0]) * a.n[0] + double(a.n[1]) * a.n[1] + double(a.n[2]) * a.n[2]);
       double lb = std::sqrt(double(b.n[0]) * b.n[0] + double(b.n[1]) * b.n[1] + double(b.n[2]) * b.n[2]);
       if (la > 0 && lb > 0) {
         double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
         if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
-        if (cosang <= cos_crease) out.feature.add(a.len);
+        if (cosang <= cos_crease) out.feature.add(length(a));
       }
     } else {
       ++out.non_manifold_edges;
-      out.feature.add(uses[i].len);
+      out.feature.add(length(uses[i]));
       for (std::size_t m = i + 1; m < j; ++m)
-        out.pairs.push_back({std::min(uses[i].face, uses[m].face), std::max(uses[i].face, uses[m].face), 0});
+        out.pairs.push_back({std::min(uses[i].face(), uses[m].face()), std::max(uses[i].face(), uses[m].face()), 0});
     }
     i = j;
   }
@@ -100,16 +153,17 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
   for (std::size_t q = 0; q < n; ++q)
     if (star[q].next > v && star[q].prev > v)
       tops.push_back(std::uint64_t(std::min(star[q].next, star[q].prev)) << 32 | std::max(star[q].next, star[q].prev));
-  std::sort(tops.begin(), tops.end());
+  if (tops.size() <= kSmallStar) insertion_sort(tops.data(), tops.size());
+  else std::sort(tops.begin(), tops.end());
   for (std::size_t i = 1; i < tops.size(); ++i) out.duplicates += tops[i] == tops[i - 1];
 }
 
-void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
+void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,
                      StarSums& total, StarCensus& census,
                      const std::function<void(const std::vector<PairRec>&)>& pairs) {
   auto distinct = [](const StarFace& f) { return f.v[0] != f.v[1] && f.v[1] != f.v[2] && f.v[0] != f.v[2]; };
   // Vertex v's faces, in face order: at[start[v], start[v + 1]).
-  const std::size_t nv = pos.size();
+  const std::size_t nv = vertices;
   std::vector<std::uint64_t> start(nv + 1, 0);
   for (const StarFace& f : faces)
     if (distinct(f))
@@ -145,12 +199,19 @@ void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>
         for (std::uint64_t q = start[v]; q < start[v + 1]; ++q) {
           const std::uint32_t face = at[q];
           const StarFace& f = faces[face];
-          const Vec3* at_v[3] = {&pos[f.v[0]], &pos[f.v[1]], &pos[f.v[2]]};
-          b.star.push_back(star_record(f.v, at_v, f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2, face, f.n));
+          const int k = f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2;
+          StarRec st;
+          st.v = f.v[k];
+          st.next = f.v[(k + 1) % 3];
+          st.prev = f.v[(k + 2) % 3];
+          st.face = face;
+          std::memcpy(st.n, f.n, sizeof st.n);
+          st.len_next = st.len_prev = 0;  // (one_star computes a feature's from pos)
+          b.star.push_back(st);
         }
         // (In face order, not sorted as the external sort gives them: one_star's figures
         // and pairs do not depend on the order of a star's faces.)
-        one_star(b.star.data(), b.star.size(), cos_crease, b.one, out[part]);
+        one_star(b.star.data(), b.star.size(), cos_crease, b.one, out[part], pos);
       }
     });
   };

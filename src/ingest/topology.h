@@ -116,16 +116,13 @@ struct StarSums {
   }
 };
 struct StarUse {
-  std::uint32_t b;
-  std::uint32_t face;
-  bool out;  // v -> b
+  std::uint64_t key;  // (neighbour b) << 32 | face: unique in a star (a face's vertices are distinct)
   const float* n;
   double len;
-  bool operator<(const StarUse& o) const {
-    if (b != o.b) return b < o.b;
-    if (face != o.face) return face < o.face;
-    return out < o.out;
-  }
+  bool out;  // v -> b
+  std::uint32_t b() const { return static_cast<std::uint32_t>(key >> 32); }
+  std::uint32_t face() const { return static_cast<std::uint32_t>(key); }
+  bool operator<(const StarUse& o) const { return key < o.key; }
 };
 
 // Buffers one_star reuses (no allocation once they have grown).
@@ -140,7 +137,11 @@ struct StarBuffers {
 // of the faces whose lowest vertex it is (topology.cpp). The same figures and pairs for
 // any order of the records: the edges' uses are sorted by (neighbour, face), a total
 // order, before anything is counted.
-void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out);
+// With `pos` (the stars in memory: every vertex's coordinates), the records' lengths are
+// not read: an edge's is computed from pos when it is a feature, the only time it is
+// needed, by edge_length's expression (so with the same bits).
+void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out,
+              const Vec3* pos = nullptr);
 
 // Bytes the stars in memory take for `faces` faces and `vertices` vertices (with the
 // faces and the positions).
@@ -151,13 +152,13 @@ struct StarCensus {
   std::uint64_t max_faces = 0;  // the most faces at one vertex
   std::uint32_t busiest = 0;    // the first vertex with that many
 };
-// Every vertex's star from the faces and the positions in memory (pos[v]: the coordinates
-// the faces' corners carry): the records face_records gives the stars' sort, gathered by
+// Every vertex's star from the faces and the positions in memory (pos[v], v < vertices: the
+// coordinates the faces' corners carry): the records face_records gives the stars' sort, gathered by
 // vertex (a counting sort), each star in face order. one_star's figures are sums and
 // counts, its pairs sorted by its own keys, so that the order of a star's faces changes
 // nothing. Blocks of vertices, each cut in parts run on all threads, a block's stars made
 // while the previous block's pairs go to `pairs`, in vertex order (topology.cpp).
-void stars_in_memory(const std::vector<StarFace>& faces, const std::vector<Vec3>& pos, double cos_crease,
+void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,
                      StarSums& total, StarCensus& census,
                      const std::function<void(const std::vector<PairRec>&)>& pairs);
 

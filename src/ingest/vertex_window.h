@@ -66,6 +66,16 @@ public:
     return true;
   }
 
+  // Every vertex [0, n) in the ring, n <= available, if they fit it without wrapping (what
+  // has not been read yet is read now): then data()[v] is vertex v. False if they do not.
+  bool hold_all(std::uint64_t n) {
+    if (n > mask_ + 1 || n > available_ || read_ > n) return false;
+    if (read_ < n) pread_all(fd_, ring_.get() + read_, (n - read_) * sizeof(Vec3), read_ * sizeof(Vec3), path_);
+    read_ = n;
+    return true;
+  }
+  const Vec3* data() const { return ring_.get(); }
+
   static constexpr std::size_t kBlock = std::size_t(1) << 12;  // vertices read ahead at once
 
 private:
@@ -137,6 +147,9 @@ public:
     writer_.reset();
     reader_ = std::make_unique<RecordReader<R>>(RecordReader<R>::consuming(path_, std::size_t(1) << 20));
   }
+  // Whether every record is in memory (no file), and then they are memory()[0, pushed).
+  bool in_memory() const { return path_.empty(); }
+  const R* memory() const { return mem_.data(); }
   bool next(R& out) {
     if (reader_) return reader_->next(out);
     if (pos_ == mem_.size()) return false;
