@@ -253,6 +253,7 @@ int run_query(const std::vector<std::string>& args, Context& ctx) {
   check_output(q.png, "--png");
   check_output(q.csv, "--csv");
   ProgressBar bar(q.progress, q.progress_lines);
+  keep_freed_memory(q.memory_limit ? q.memory_limit : default_memory_limit());
   Query x{q, bar, Control{&bar, ctx.cancel}, q.memory_limit ? q.memory_limit : default_memory_limit(),
           RunFile::open_read(q.run_file), q.side == "backward" ? Side::backward : Side::forward, {}, {}};
   x.sum = query_summary(*x.run, x.side, q.partial);

@@ -22,6 +22,7 @@ int run_stats(const std::vector<std::string>& args, Context& ctx) {
   in.take(a.file, a.tmp_dir, ctx.cancel);
   ctx.stdin_copy = in.copy();
   std::uint64_t budget = a.memory_limit ? a.memory_limit : default_memory_limit();
+  keep_freed_memory(budget);
   ProgressBar bar(a.progress, a.progress_lines);
   Control control{&bar, ctx.cancel};
   TempDir scratch(a.tmp_dir, "metro-stats");

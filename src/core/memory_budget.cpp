@@ -1,5 +1,6 @@
 #include "metro/core/memory_budget.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -87,6 +88,12 @@ std::uint64_t peak_rss_bytes() {
   struct rusage ru {};
   ::getrusage(RUSAGE_SELF, &ru);
   return static_cast<std::uint64_t>(ru.ru_maxrss) * 1024;
+}
+
+void keep_freed_memory(std::uint64_t budget) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // (glibc's largest)
+  const std::uint64_t keep = std::clamp<std::uint64_t>(budget / 16, std::uint64_t(128) << 10, std::uint64_t(1) << 30);
+  mallopt(M_TRIM_THRESHOLD, static_cast<int>(keep));
 }
 
 MemoryPlan plan_memory(std::uint64_t total) {

@@ -354,6 +354,7 @@ public:
                                                                 Cluster::local_size()))),
         parallelism_(tbb::global_control::max_allowed_parallelism, threads_), plan_(plan_memory(memory_limit_)),
         id_(identity_of(o)) {
+    keep_freed_memory(memory_limit_);
     r_.memory_limit = memory_limit_;
     r_.threads = threads_;
     // Temporary files: beside the run file (kept for a resume until the run completes),

@@ -37,6 +37,14 @@ struct MemoryPlan {
   std::size_t ingest = 0, store_in_memory = 0, index = 0, chunk = 0, verify = 0;  // bytes, as MemoryShares
 };
 MemoryPlan plan_memory(std::uint64_t total);
+
+// Tells malloc to keep what is freed for what is allocated next, up to 1/16 of the budget
+// (docs/memory.md, "Freed memory"): blocks up to 32 MiB from the heap, and the heap's top
+// given back only past the budget / 16. A page that is given back and asked for again is
+// first touched again, and on a virtual machine a first touch costs 4-8 us a page (the
+// dragon's `metro stats` touched 18,900 pages; now 15,700). Explicit malloc_trim calls
+// still give everything back.
+void keep_freed_memory(std::uint64_t budget);
 // The pivot's vertex pass, before a side's chunks: with the other mesh's grid in memory,
 // what the four chunks in flight take after it (4 x the chunk share); with bricks, whose
 // cache fills as the vertices are located, one chunk's share.
