@@ -29,3 +29,7 @@ set_target_properties(page_touch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BIN
 add_executable(grid_build grid_build.cpp)
 target_link_libraries(grid_build PRIVATE metro_core TBB::tbb)
 set_target_properties(grid_build PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+add_executable(ingest_stages ingest_stages.cpp)
+target_link_libraries(ingest_stages PRIVATE metro_core TBB::tbb)
+set_target_properties(ingest_stages PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
