@@ -91,9 +91,9 @@ std::uint64_t peak_rss_bytes() {
 }
 
 void keep_freed_memory(std::uint64_t budget) {
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // (glibc's largest)
-  const std::uint64_t keep = std::clamp<std::uint64_t>(budget / 16, std::uint64_t(128) << 10, std::uint64_t(1) << 30);
-  mallopt(M_TRIM_THRESHOLD, static_cast<int>(keep));
+  if (budget < (std::uint64_t(1) << 30)) return;  // (malloc's own rules: the resident set matters most)
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);            // (glibc's largest)
+  mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::min<std::uint64_t>(budget / 64, std::uint64_t(1) << 30)));
 }
 
 MemoryPlan plan_memory(std::uint64_t total) {
