@@ -94,6 +94,7 @@ void faces_in_memory(const FaceRec* faces, std::uint64_t n, const Vec3* position
   constexpr std::uint64_t kBlock = 4096;
   tbb::enumerable_thread_specific<std::vector<DupRec>> local_dups;
   std::atomic<std::uint64_t> done{0};
+  const int caller = tbb::this_task_arena::current_thread_index();
   tbb::parallel_for(std::uint64_t(0), (n + kBlock - 1) / kBlock, [&](std::uint64_t b) {
     FaceSums& sum = sums.local();
     std::vector<DupRec>& d = local_dups.local();
@@ -106,7 +107,7 @@ void faces_in_memory(const FaceRec* faces, std::uint64_t n, const Vec3* position
       if (!out.distinct) d.push_back(out.dup);
     }
     done += f1 - b * kBlock;
-    if (tbb::this_task_arena::current_thread_index() == 0) progress(done.load());
+    if (tbb::this_task_arena::current_thread_index() == caller) progress(done.load());
   });
   for (const std::vector<DupRec>& d : local_dups) dups.insert(dups.end(), d.begin(), d.end());
 }
