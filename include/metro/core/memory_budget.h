@@ -41,7 +41,7 @@ MemoryPlan plan_memory(std::uint64_t total);
 // With a budget of 1 GiB or more, tells malloc to keep what is freed for what is allocated
 // next (docs/memory.md, "Freed memory"): blocks up to 32 MiB from the heap, and the heap's
 // top given back only past the budget / 64. A page that is given back and asked for again
-// is first touched again, and on a virtual machine a first touch costs 4-8 us a page (the
+// is first touched again, and on a virtual machine a first touch costs about 9 us a page (the
 // dragon's `metro stats` touched 18,900 pages; now 15,700). Explicit malloc_trim calls
 // still give everything back. Below 1 GiB, malloc's own rules: there the resident set
 // matters more (the heap's blocks raised a 256M ingest's peak by 10 MB).
