@@ -199,15 +199,7 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
         for (std::uint64_t q = start[v]; q < start[v + 1]; ++q) {
           const std::uint32_t face = at[q];
           const StarFace& f = faces[face];
-          const int k = f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2;
-          StarRec st;
-          st.v = f.v[k];
-          st.next = f.v[(k + 1) % 3];
-          st.prev = f.v[(k + 2) % 3];
-          st.face = face;
-          std::memcpy(st.n, f.n, sizeof st.n);
-          st.len_next = st.len_prev = 0;  // (one_star computes a feature's from pos)
-          b.star.push_back(st);
+          b.star.push_back(star_links(f.v, f.v[0] == v ? 0 : f.v[1] == v ? 1 : 2, face, f.n));
         }
         // (In face order, not sorted as the external sort gives them: one_star's figures
         // and pairs do not depend on the order of a star's faces.)

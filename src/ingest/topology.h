@@ -24,16 +24,24 @@ inline double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, co
   return ia < ib ? norm(pa - pb) : norm(pb - pa);
 }
 
-// Corner k's record of the face with vertices v[3] at p[3] and unit normal n (the star
-// of v[k]): the one record both the star sort and the stars in memory build.
-inline StarRec star_record(const std::uint32_t* v, const Vec3* const* p, int k, std::uint32_t face, const float* n) {
-  const int kn = (k + 1) % 3, kp = (k + 2) % 3;
+// Corner k's record of the face with vertices v[3] and unit normal n (the star of v[k]),
+// without its edges' lengths (0): what the stars in memory give one_star, which computes a
+// feature's length from the positions.
+inline StarRec star_links(const std::uint32_t* v, int k, std::uint32_t face, const float* n) {
   StarRec st;
   st.v = v[k];
-  st.next = v[kn];
-  st.prev = v[kp];
+  st.next = v[(k + 1) % 3];
+  st.prev = v[(k + 2) % 3];
   st.face = face;
   std::memcpy(st.n, n, sizeof st.n);
+  st.len_next = st.len_prev = 0;
+  return st;
+}
+
+// The same record with the lengths of its edges, the vertices at p[3]: the star sort's.
+inline StarRec star_record(const std::uint32_t* v, const Vec3* const* p, int k, std::uint32_t face, const float* n) {
+  const int kn = (k + 1) % 3, kp = (k + 2) % 3;
+  StarRec st = star_links(v, k, face, n);
   st.len_next = edge_length(v[k], *p[k], v[kn], *p[kn]);
   st.len_prev = edge_length(v[kp], *p[kp], v[k], *p[k]);
   return st;
