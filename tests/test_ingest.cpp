@@ -342,6 +342,43 @@ TEST(Ingest, TheStarsInMemoryAndTheFacesWithoutAPipelineGiveTheSortsBits) {
   }
 }
 
+// The sorted stars carry no edge lengths: a feature edge's length comes from the range of
+// vertices slid along the stars when its higher end is there (the grid in row order),
+// else from a join with the vertex file (shuffled, or the soup's welded vertices, in
+// position order: ingest.cpp, feature_lengths). With a crease angle of 0.5 degrees many
+// edges of a bumpy grid are features, and fins on it give non-manifold edges; under 8 MiB
+// the features' sort spills. The length must be the stars in memory's, which take it from
+// every vertex's position, to the bit.
+TEST(Ingest, TheSortedStarsJoinTheFeatureLengthsWithTheVertices) {
+  Scratch s;
+  PolyMesh g = triangulated(grid(150, 130, 0, true));
+  const std::size_t faces = g.faces.size();
+  for (std::size_t f = 0; f < faces; f += 211) {  // a fin on the edge of face f's first two corners
+    g.vertices.push_back(g.vertices[g.faces[f][0]] + Vec3{0, 0, 0.37});
+    g.faces.push_back({g.faces[f][0], g.faces[f][1], static_cast<std::uint32_t>(g.vertices.size() - 1)});
+  }
+  const std::string inputs[] = {s.write("fins.ply", ply_float(g)),
+                                s.write("fins_shuffled.ply", ply_float(with_vertices_shuffled(g, 3))),
+                                s.write("fins.stl", stl_binary(g))};
+  for (const std::string& path : inputs)
+    for (double crease : {0.5, 30.0}) {
+      SCOPED_TRACE(path + " " + std::to_string(crease));
+      MeshStats st[2];
+      for (int sorted = 0; sorted < 2; ++sorted) {
+        TempDir tmp("", "metro-features");
+        IngestOptions o;
+        o.memory_bytes = std::size_t(8) << 20;
+        o.crease_angle = crease;
+        o.force_sorted_stars = sorted == 1;
+        st[sorted] = ingest_mesh(path, o, tmp).stats;
+      }
+      EXPECT_GT(st[1].non_manifold_edges, 100u);
+      EXPECT_GT(st[1].feature_edge_length, 0.0);
+      EXPECT_EQ(st[1].to_json(), st[0].to_json());
+      EXPECT_EQ(st[1].feature_edge_length, st[0].feature_edge_length);
+    }
+}
+
 // The vertex window (src/ingest/vertex_window.h) dereferences the corners near the faces'
 // front with no sort, the sort the others: a grid in row order finds every corner in a
 // window of a fifth of its vertices, the same grid with its vertices shuffled a part of

@@ -46,11 +46,12 @@ class FaceCorners {
 public:
   // With `positions` (every vertex's coordinates in memory: the stars in memory), the
   // window's corners are taken from there, the same coordinates with no second read.
+  // `consuming`: the window is the vertex file's last reader (vertex_window.h).
   FaceCorners(Spool<FaceRec>* spool, const std::string& vertex_path, std::size_t window, std::uint64_t vertices,
-              ExternalSorter<DerefRec<T>>& sorted, const Vec3* positions = nullptr)
+              ExternalSorter<DerefRec<T>>& sorted, const Vec3* positions = nullptr, bool consuming = true)
       : spool_(spool), sorted_(sorted), positions_(positions) {
     if (!spool_ || positions_) return;
-    window_ = std::make_unique<VertexWindow>(vertex_path, window, true);
+    window_ = std::make_unique<VertexWindow>(vertex_path, window, consuming);
     window_->set_available(vertices);
   }
   bool next(DerefRec<T>& out) {

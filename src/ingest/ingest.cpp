@@ -51,7 +51,9 @@ struct Shares {
   static constexpr double dup_sort = 0.05;    // duplicate keys,
   static constexpr double soup_sort = 0.30;   // and the store
   static constexpr double star_merge = 0.15;  // pass 4: stars...
-  static constexpr double pair_sort = 0.20;   // ...into face pairs
+  static constexpr double pair_sort = 0.20;   // ...into face pairs,
+  static constexpr double feature_sort = 0.10;  // feature edges by their higher end
+  static constexpr double star_range = 0.02;    // and the vertices of a block of stars
   static constexpr double pair_merge = 0.10;  // pass 5: union-find
   static constexpr double union_find = 0.20;  // each of the two
 };
@@ -170,7 +172,7 @@ private:
   // stars' share. (An indexed mesh's vertex count is known after the first pass, a soup's
   // after the second.)
   bool stars_fit() const {
-    return !opt_.force_sorted_stars && stars_in_memory_bytes(faces_, stats_.vertices) <= share(Shares::star_sort);
+    return !opt_.force_sorted_stars && !ingest_sorts_stars(faces_, stats_.vertices, opt_.memory_bytes);
   }
 
   // The window's vertices: its ring (the window and a block read ahead, a power of two)
@@ -233,9 +235,10 @@ private:
     face_pass<T>(*deref);
     deref.reset();
     faces_spool_.reset();
-    remove_tree(vertex_path_);  // (its last reader: the faces' window)
+    if (stars_in_memory_) remove_tree(vertex_path_);  // (its last reader: the faces' window)
     timing_.faces = lap();
     star_pass();
+    remove_tree(vertex_path_);  // (else its last reader: the feature lengths)
     duplicate_pass();
     timing_.edges = lap();
     union_pass();
@@ -368,8 +371,9 @@ private:
   template <class T>
   void face_pass_pipeline(ExternalSorter<DerefRec<T>>& deref, const Vec3& origin, ExternalSorter<SoupRec<T>>* soup,
                           tbb::enumerable_thread_specific<FaceSums>& sums) {
+    // (the sorted stars' feature lengths read the vertex file after this pass: star_pass)
     FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref,
-                          stars_in_memory_ ? positions_ : nullptr);
+                          stars_in_memory_ ? positions_ : nullptr, stars_in_memory_);
     // A pipeline of blocks: one block's corners gathered while another's records are made
     // and a third's pushed (the first and last stages in face order, one block at a time).
     struct Block {
@@ -423,11 +427,9 @@ private:
 
   // Pass 4: around each vertex, its star (one_star, topology.h): the edges to
   // higher-numbered neighbours (each undirected edge is seen once, at its lower end) and the
-  // vertex's manifoldness. Blocks of whole stars (about kStarBlock records) read in order, cut into kStarParts parts
-  // (whatever the threads), the parts' stars settled on all threads, and their face pairs
-  // pushed part after part: the order of one thread. The stars in memory (stars_in_memory,
-  // topology.h) give one_star the same records, in face order (which changes nothing).
-  static constexpr std::size_t kStarBlock = std::size_t(1) << 15, kStarParts = 16;
+  // vertex's manifoldness: the stars in memory (stars_in_memory, topology.h), or sorted
+  // (sorted_stars), whose face pairs and feature edges are sorted in turn. one_star gets the
+  // same records either way, in another order within a star (which changes nothing).
   void star_pass() {
     const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
     StarSums total;
@@ -461,48 +463,47 @@ private:
     }
     stars_->finish(share(Shares::star_merge));
     pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");
-    std::vector<StarRec> block;
-    std::vector<std::size_t> starts;  // of the block's stars, and its end
-    StarSums parts[kStarParts];
-    tbb::enumerable_thread_specific<StarBuffers> buffers;
+    // (the feature edges' sort made at the first such edge: a sort never used should not
+    // take its buffer, whose release would raise malloc's mmap threshold for what follows)
+    std::unique_ptr<ExternalSorter<FeatureEnd>> features;
+    VertexRange range(vertex_path_);
+    StarCensus census;
     ctl_.begin("edges", stars_->size(), "corners");
-    std::uint64_t done = 0;
-    StarRec s;
-    bool have = stars_->next(s);
-    while (have) {
-      block.clear();
-      starts.clear();
-      // Whole stars, until the block is full.
-      while (have && (block.size() < kStarBlock || s.v == block.back().v)) {
-        if (block.empty() || s.v != block.back().v) starts.push_back(block.size());
-        block.push_back(s);
-        have = stars_->next(s);
+    sorted_stars(
+        *stars_, range, share(Shares::star_range), cos_crease, total, census,
+        [&](StarSums& part) {
+          for (const PairRec& p : part.pairs) pairs_->push(p);
+          if (!part.features.empty() && !features) features = sorter<FeatureEnd>(Shares::feature_sort, "features");
+          for (const FeatureEnd& e : part.features) features->push(e);
+        },
+        [&](std::uint64_t done) {
+          ctl_.update(done);
+          ctl_.check();
+        });
+    ctl_.end();
+    stats_.max_vertex_faces = census.max_faces;
+    stats_.busiest_vertex = census.busiest;
+    stars_.reset();
+    if (features) feature_lengths(*features, total.feature);
+    star_totals(total);
+  }
+
+  // The sorted stars' feature edges: each one's length, edge_length(a, pa, b, pb) for
+  // a < b, from a's coordinates in its record and b's read in order of b, into `sum`
+  // (exact: the same bits as the lengths added in any other order).
+  void feature_lengths(ExternalSorter<FeatureEnd>& features, ExactSum& sum) {
+    ctl_.begin("feature edges' lengths", features.size(), "edges");
+    features.finish(share(Shares::star_merge));
+    AscendingVertices higher(vertex_path_);
+    FeatureEnd e;
+    for (std::uint64_t done = 1; features.next(e); ++done) {
+      sum.add(norm(Vec3{e.pa[0], e.pa[1], e.pa[2]} - higher.at(e.b)));
+      if ((done & 0xfffff) == 0) {
+        ctl_.update(done);
+        ctl_.check();
       }
-      starts.push_back(block.size());
-      const std::size_t stars = starts.size() - 1;
-      for (std::size_t q = 0; q < stars; ++q)
-        if (starts[q + 1] - starts[q] > stats_.max_vertex_faces) {
-          stats_.max_vertex_faces = starts[q + 1] - starts[q];
-          stats_.busiest_vertex = block[starts[q]].v;
-        }
-      tbb::parallel_for(std::size_t(0), kStarParts, [&](std::size_t part) {
-        StarBuffers& b = buffers.local();
-        StarSums& out = parts[part];
-        for (std::size_t q = stars * part / kStarParts; q < stars * (part + 1) / kStarParts; ++q)
-          one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b, out);
-      });
-      for (StarSums& part : parts) {
-        for (const PairRec& p : part.pairs) pairs_->push(p);
-        part.pairs.clear();
-      }
-      done += block.size();
-      ctl_.update(done);
-      ctl_.check();
     }
     ctl_.end();
-    for (const StarSums& part : parts) total.add(part);
-    stars_.reset();
-    star_totals(total);
   }
   void star_totals(const StarSums& total) {
     stats_.edges += total.edges;
@@ -674,6 +675,11 @@ std::uint64_t morton_key(const Vec3& p, const Box3& box) {
     q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
   }
   return morton3(q[0], q[1], q[2]);
+}
+
+bool ingest_sorts_stars(std::uint64_t faces, std::uint64_t vertices, std::size_t memory_bytes) {
+  const double share = static_cast<double>(memory_bytes) * Shares::star_sort;
+  return stars_in_memory_bytes(faces, vertices) > static_cast<std::size_t>(share);
 }
 
 IngestResult ingest_mesh(const std::string& path, const IngestOptions& options, TempDir& scratch,

@@ -37,17 +37,20 @@ struct DerefRec {  // a corner with its vertex and coordinates, by face
   bool operator<(const DerefRec& o) const { return fc < o.fc; }
 };
 
-struct StarRec {  // one face around vertex v: v -> next -> prev -> v
+// One face around vertex v: v -> next -> prev -> v. Ordered by v alone: the stars' sort
+// gathers each vertex's star, and one_star's figures do not depend on the order of a
+// star's faces (topology.h), so the order within a star, which the sort leaves as its
+// passes happen to (the same for the same input and budget), changes no bit.
+struct StarRec {
   std::uint32_t v, next, prev, face;
-  float n[3];         // unit normal of the face (0 if degenerate)
-  double len_next;    // |v next|
-  double len_prev;    // |prev v|
-  bool operator<(const StarRec& o) const {
-    if (v != o.v) return v < o.v;
-    if (next != o.next) return next < o.next;
-    if (prev != o.prev) return prev < o.prev;
-    return face < o.face;
-  }
+  float n[3];  // unit normal of the face (0 if degenerate)
+  bool operator<(const StarRec& o) const { return v < o.v; }
+};
+
+struct FeatureEnd {  // a feature edge a < b with a's coordinates, by b (the lengths' join)
+  std::uint32_t b, a;
+  double pa[3];
+  bool operator<(const FeatureEnd& o) const { return b != o.b ? b < o.b : a < o.a; }
 };
 
 struct DupRec {  // a face's sorted vertex triple
@@ -79,7 +82,8 @@ template <class T>
 std::uint64_t radix_key(const DerefRec<T>& r) {
   return r.fc;
 }
-inline std::uint64_t radix_key(const StarRec& r) { return std::uint64_t(r.v) << 32 | r.next; }
+inline std::uint64_t radix_key(const StarRec& r) { return std::uint64_t(r.v) << 32; }
+inline std::uint64_t radix_key(const FeatureEnd& r) { return std::uint64_t(r.b) << 32 | r.a; }
 inline std::uint64_t radix_key(const DupRec& r) { return std::uint64_t(r.a) << 32 | r.b; }
 inline std::uint64_t radix_key(const PairRec& r) { return std::uint64_t(r.f1) << 32 | r.f2; }
 

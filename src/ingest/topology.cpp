@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include "metro/core/error.h"
+
 namespace metro::detail {
 
 namespace {
@@ -99,16 +101,21 @@ bool star_is_fan(const StarRec* star, std::size_t n, std::vector<std::uint32_t>&
 // The star of vertex v (its faces' records, star[0, n)): its edges to higher-numbered
 // neighbours, their face pairs, and whether v is manifold.
 void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out,
-              const Vec3* pos) {
+              const Positions& pos) {
   const std::uint32_t v = star[0].v;
-  // Edge (v, b), b > v: edge_length(v, pos[v], b, pos[b]), or the record's.
-  auto length = [&](const StarUse& u) { return pos ? norm(pos[v] - pos[u.b()]) : u.len; };
+  if (!pos.has(v)) throw InternalError("a star's vertex outside its positions");
+  const Vec3& pv = pos.at(v);
+  // Feature edge (v, b), b > v: edge_length(v, pv, b, pb), or with pv for the join.
+  auto feature = [&](const StarUse& u) {
+    if (pos.has(u.b())) out.feature.add(norm(pv - pos.at(u.b())));
+    else out.features.push_back({u.b(), v, {pv.x, pv.y, pv.z}});
+  };
   std::vector<StarUse>& uses = buf.uses;
   uses.clear();
   for (std::size_t q = 0; q < n; ++q) {
     const StarRec& r = star[q];
-    if (r.next > v) uses.push_back({std::uint64_t(r.next) << 32 | r.face, r.n, r.len_next, true});
-    if (r.prev > v) uses.push_back({std::uint64_t(r.prev) << 32 | r.face, r.n, r.len_prev, false});
+    if (r.next > v) uses.push_back({std::uint64_t(r.next) << 32 | r.face, r.n, true});
+    if (r.prev > v) uses.push_back({std::uint64_t(r.prev) << 32 | r.face, r.n, false});
   }
   if (uses.size() <= 2 * kSmallStar) insertion_sort(uses.data(), uses.size());
   else std::sort(uses.begin(), uses.end());
@@ -123,7 +130,7 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
     out.misoriented += (outs >= 2) + (k - outs >= 2);
     if (k == 1) {
       ++out.boundary;
-      out.feature.add(length(uses[i]));
+      feature(uses[i]);
     } else if (k == 2) {
       const StarUse& a = uses[i];
       const StarUse& b = uses[i + 1];
@@ -135,11 +142,11 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
       if (la > 0 && lb > 0) {
         double cosang = (double(a.n[0]) * b.n[0] + double(a.n[1]) * b.n[1] + double(a.n[2]) * b.n[2]) / (la * lb);
         if (same) cosang = -cosang;  // opposite windings: compare the normals of a consistent orientation
-        if (cosang <= cos_crease) out.feature.add(length(a));
+        if (cosang <= cos_crease) feature(a);
       }
     } else {
       ++out.non_manifold_edges;
-      out.feature.add(length(uses[i]));
+      feature(uses[i]);
       for (std::size_t m = i + 1; m < j; ++m)
         out.pairs.push_back({std::min(uses[i].face(), uses[m].face()), std::max(uses[i].face(), uses[m].face()), 0});
     }
@@ -156,6 +163,53 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
   if (tops.size() <= kSmallStar) insertion_sort(tops.data(), tops.size());
   else std::sort(tops.begin(), tops.end());
   for (std::size_t i = 1; i < tops.size(); ++i) out.duplicates += tops[i] == tops[i - 1];
+}
+
+void sorted_stars(ExternalSorter<StarRec>& stars, VertexRange& range, std::size_t range_bytes, double cos_crease,
+                  StarSums& total, StarCensus& census, const std::function<void(StarSums&)>& hand_over,
+                  const std::function<void(std::uint64_t)>& progress) {
+  constexpr std::size_t kBlock = std::size_t(1) << 15, kParts = 16;
+  const std::uint64_t reach = std::clamp<std::uint64_t>(range_bytes / (2 * sizeof(Vec3)), 4096, 1 << 16);
+  std::vector<StarRec> block;
+  std::vector<std::size_t> starts;  // of the block's stars, and its end
+  StarSums parts[kParts];
+  tbb::enumerable_thread_specific<StarBuffers> buffers;
+  std::uint64_t done = 0;
+  StarRec s;
+  bool have = stars.next(s);
+  while (have) {
+    block.clear();
+    starts.clear();
+    // Whole stars, until the block is full or spans `reach` vertices.
+    const std::uint64_t first = s.v;
+    range.slide(first, first + 2 * reach);
+    while (have && ((block.size() < kBlock && s.v < first + reach) || s.v == block.back().v)) {
+      if (block.empty() || s.v != block.back().v) starts.push_back(block.size());
+      block.push_back(s);
+      have = stars.next(s);
+    }
+    starts.push_back(block.size());
+    const std::size_t n = starts.size() - 1;
+    for (std::size_t q = 0; q < n; ++q)
+      if (starts[q + 1] - starts[q] > census.max_faces) {
+        census.max_faces = starts[q + 1] - starts[q];
+        census.busiest = block[starts[q]].v;
+      }
+    const Positions pos{range.data(), range.lo(), range.hi()};
+    tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
+      StarBuffers& b = buffers.local();
+      for (std::size_t q = n * part / kParts; q < n * (part + 1) / kParts; ++q)
+        one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b, parts[part], pos);
+    });
+    for (StarSums& part : parts) {
+      hand_over(part);
+      part.pairs.clear();
+      part.features.clear();
+    }
+    done += block.size();
+    progress(done);
+  }
+  for (const StarSums& part : parts) total.add(part);
 }
 
 void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,
@@ -203,7 +257,7 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
         }
         // (In face order, not sorted as the external sort gives them: one_star's figures
         // and pairs do not depend on the order of a star's faces.)
-        one_star(b.star.data(), b.star.size(), cos_crease, b.one, out[part], pos);
+        one_star(b.star.data(), b.star.size(), cos_crease, b.one, out[part], Positions{pos, 0, nv});
       }
     });
   };

@@ -12,9 +12,11 @@
 
 #include "metro/accumulate/exact_sum.h"
 #include "metro/core/vec.h"
+#include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
 #include "ingest/ingest_records.h"
 #include "ingest/store_impl.h"
+#include "ingest/vertex_window.h"
 
 namespace metro::detail {
 
@@ -24,9 +26,10 @@ inline double edge_length(std::uint32_t ia, const Vec3& pa, std::uint32_t ib, co
   return ia < ib ? norm(pa - pb) : norm(pb - pa);
 }
 
-// Corner k's record of the face with vertices v[3] and unit normal n (the star of v[k]),
-// without its edges' lengths (0): what the stars in memory give one_star, which computes a
-// feature's length from the positions.
+// Corner k's record of the face with vertices v[3] and unit normal n: the star of v[k]'s,
+// for the stars' sort and the stars in memory alike. It carries no edge lengths: one_star
+// needs a length only for a feature edge, and takes it from the positions (the stars in
+// memory) or names the edge for the lengths' join (feature_lengths, ingest.cpp).
 inline StarRec star_links(const std::uint32_t* v, int k, std::uint32_t face, const float* n) {
   StarRec st;
   st.v = v[k];
@@ -34,16 +37,6 @@ inline StarRec star_links(const std::uint32_t* v, int k, std::uint32_t face, con
   st.prev = v[(k + 2) % 3];
   st.face = face;
   std::memcpy(st.n, n, sizeof st.n);
-  st.len_next = st.len_prev = 0;
-  return st;
-}
-
-// The same record with the lengths of its edges, the vertices at p[3]: the star sort's.
-inline StarRec star_record(const std::uint32_t* v, const Vec3* const* p, int k, std::uint32_t face, const float* n) {
-  const int kn = (k + 1) % 3, kp = (k + 2) % 3;
-  StarRec st = star_links(v, k, face, n);
-  st.len_next = edge_length(v[k], *p[k], v[kn], *p[kn]);
-  st.len_prev = edge_length(v[kp], *p[kp], v[k], *p[k]);
   return st;
 }
 
@@ -93,8 +86,7 @@ inline void face_records(const DerefRec<T>* r, std::uint32_t face, const Vec3& o
     std::memcpy(in_memory->v, v, sizeof v);
     std::memcpy(in_memory->n, n, sizeof n);
   }
-  const Vec3* at[3] = {&p[0], &p[1], &p[2]};
-  for (int k = 0; k < 3 && distinct && !in_memory; ++k) out.star[k] = star_record(v, at, k, face, n);
+  for (int k = 0; k < 3 && distinct && !in_memory; ++k) out.star[k] = star_links(v, k, face, n);
   std::uint32_t sv[3] = {v[0], v[1], v[2]};
   std::sort(sv, sv + 3);
   out.dup = {sv[0], sv[1], sv[2]};
@@ -113,6 +105,9 @@ struct StarSums {
   std::uint64_t edges = 0, misoriented = 0, boundary = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
   std::uint64_t duplicates = 0;  // faces of three distinct vertices that an earlier one repeats
   std::vector<PairRec> pairs;  // in the stars' order
+  // The feature edges a < b whose b the positions lacked, with a's coordinates: their
+  // lengths are not in `feature` (the lengths' join, ingest.cpp).
+  std::vector<FeatureEnd> features;
   void add(const StarSums& o) {
     feature.add(o.feature);
     edges += o.edges;
@@ -126,7 +121,6 @@ struct StarSums {
 struct StarUse {
   std::uint64_t key;  // (neighbour b) << 32 | face: unique in a star (a face's vertices are distinct)
   const float* n;
-  double len;
   bool out;  // v -> b
   std::uint32_t b() const { return static_cast<std::uint32_t>(key >> 32); }
   std::uint32_t face() const { return static_cast<std::uint32_t>(key); }
@@ -145,11 +139,18 @@ struct StarBuffers {
 // of the faces whose lowest vertex it is (topology.cpp). The same figures and pairs for
 // any order of the records: the edges' uses are sorted by (neighbour, face), a total
 // order, before anything is counted.
-// With `pos` (the stars in memory: every vertex's coordinates), the records' lengths are
-// not read: an edge's is computed from pos when it is a feature, the only time it is
-// needed, by edge_length's expression (so with the same bits).
+// A feature edge's length (boundary, non-manifold or crease: the only edges whose length
+// is needed) is added to out.feature from `pos`, by edge_length's expression, when pos
+// holds its higher end (the stars in memory: every vertex), else the edge goes to
+// out.features with v's coordinates. pos holds v.
+struct Positions {  // vertices [lo, hi), at data[v - lo]
+  const Vec3* data = nullptr;
+  std::uint64_t lo = 0, hi = 0;
+  bool has(std::uint64_t v) const { return v >= lo && v < hi; }
+  const Vec3& at(std::uint64_t v) const { return data[v - lo]; }
+};
 void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out,
-              const Vec3* pos = nullptr);
+              const Positions& pos);
 
 // Bytes the stars in memory take for `faces` faces and `vertices` vertices (with the
 // faces and the positions).
@@ -169,5 +170,16 @@ struct StarCensus {
 void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,
                      StarSums& total, StarCensus& census,
                      const std::function<void(const std::vector<PairRec>&)>& pairs);
+
+// Every vertex's star from the stars' sort (records by vertex): blocks of whole stars,
+// of about 32,768 records and spanning at most `reach` vertices, read in order, each cut
+// in 16 parts (whatever the threads) settled on all threads; `range` slid over the
+// block's vertices and `reach` more (its memory about `range_bytes`), so that a feature
+// edge whose higher end is there has its length at once. hand_over(part) gets each
+// block's parts in order, the order of one thread, with their face pairs and the feature
+// edges left for the lengths' join, then cleared; progress(records done) after each block.
+void sorted_stars(ExternalSorter<StarRec>& stars, VertexRange& range, std::size_t range_bytes, double cos_crease,
+                  StarSums& total, StarCensus& census, const std::function<void(StarSums&)>& hand_over,
+                  const std::function<void(std::uint64_t)>& progress);
 
 }  // namespace metro::detail

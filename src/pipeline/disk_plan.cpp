@@ -12,6 +12,7 @@
 #include "metro/index/nearest_index.h"
 #include "metro/index/segment_index.h"
 #include "metro/ingest/feature_edges.h"
+#include "metro/ingest/ingest.h"
 #include "metro/core/parse_number.h"
 #include "metro/core/temp_dir.h"
 #include "metro/io/mesh_reader.h"
@@ -41,19 +42,23 @@ double bytes_per_face(MeshFormat f) {
 
 // What each stage keeps on disk, in bytes a face (the records of src/ingest and of the
 // sides, packed structs, counted as if their runs did not compress): the ingest at its
-// peak, the faces' pass (a face's stars 3 x 44, or, when its vertices are not distinct,
+// peak, the faces' pass (a face's stars 3 x 28, or, when its vertices are not distinct,
 // its duplicate key 12; the faces' spool 13 and the vertex
-// file, 24 a vertex, a vertex for two faces; the store's sort 48 or 84); the store (48 or
+// file, 24 a vertex, a vertex for two faces, kept for the feature edges' lengths; the
+// store's sort 48 or 84); the store (48 or
 // 84); the bricks' sort and files (45
 // or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
 // into the files). The vertex pass beyond its table streams the store: it spills the
 // vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
 // header's count, which typical meshes stay well below and a fan of long faces can pass:
 // compare/vertex_stream.h) and with bricks sorts its welded vertices (56 bytes each).
-constexpr double kFacePass = 157, kVertexSpill = 64, kVertexRecord = 56;
+constexpr double kFacePass = 109, kVertexSpill = 64, kVertexRecord = 56;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
 constexpr double kMargin = 1.1;
+double sort_bytes(const MeshEstimate& m) {  // the store's sort
+  return m.float_coords ? 48 : 84;
+}
 double store_bytes(const MeshEstimate& m) {
   return m.float_coords ? 48 : 84;
 }
@@ -61,11 +66,12 @@ double brick_bytes(const MeshEstimate& m) {
   return (m.float_coords ? 45 : 81) * 1.3 * 2;
 }
 
-// The ingest of m under the plan: everything on disk once its sorts exceed their share.
+// The ingest of m under the plan: everything on disk once its sorts exceed their share
+// (the stars' sort, when they are not made in memory, or the whole).
 double ingest_bytes(const MeshEstimate& m, const MemoryPlan& plan) {
   const double f = static_cast<double>(m.faces);
-  const double peak = (kFacePass + store_bytes(m)) * f;
-  return peak > static_cast<double>(plan.ingest) ? peak : 0.0;
+  const double peak = (kFacePass + sort_bytes(m)) * f;
+  return peak > static_cast<double>(plan.ingest) || ingest_sorts_stars(m.faces, m.vertices, plan.ingest) ? peak : 0.0;
 }
 double store_on_disk(const MeshEstimate& m, const MemoryPlan& plan) {
   const double s = store_bytes(m) * static_cast<double>(m.faces);
@@ -152,7 +158,9 @@ DiskPlan plan_compare_disk(const MeshEstimate& a, const MeshEstimate& b, bool sy
 DiskPlan plan_stats_disk(const MeshEstimate& m, std::uint64_t ingest, std::uint64_t total) {
   const double peak = kFacePass * static_cast<double>(m.faces);  // (no store)
   DiskPlan d;
-  d.bytes = peak > static_cast<double>(ingest) ? static_cast<std::uint64_t>(kMargin * peak) : 0;
+  d.bytes = peak > static_cast<double>(ingest) || ingest_sorts_stars(m.faces, m.vertices, ingest)
+                ? static_cast<std::uint64_t>(kMargin * peak)
+                : 0;
   d.detail = "reading " + m.path + " (" + std::to_string(m.faces) + " faces" + (m.from_size ? ", estimated" : "") +
              ", out of core under " + format_size(total) + ")";
   return d;

@@ -8,7 +8,9 @@
 // of core, which is what keeps results identical for every --memory-limit.
 //
 // `Less` must be a strict total order on the records that matter (ties are broken by
-// nothing in particular), so that the output is the same whatever the budget.
+// nothing in particular), so that the output is the same whatever the budget, unless
+// what reads the output does not depend on the order of ties (the ingest's stars, by
+// vertex alone).
 //
 // Cost: O(n log n) comparisons, a buffer's sort on all threads (tbb::parallel_sort, in
 // place: no memory beyond the buffer; ties are ordered by nothing in particular either

@@ -74,4 +74,8 @@ void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& sc
 // Morton code (21 bits an axis) of p in box: the store's order.
 std::uint64_t morton_key(const Vec3& p, const Box3& box);
 
+// Whether an ingest under `memory_bytes` sorts the stars of a mesh of `faces` faces and
+// `vertices` vertices on disk (else it makes them in memory): what the disk plan asks.
+bool ingest_sorts_stars(std::uint64_t faces, std::uint64_t vertices, std::size_t memory_bytes);
+
 }  // namespace metro
