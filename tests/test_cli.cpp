@@ -355,7 +355,7 @@ TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   ASSERT_EQ(ok.code, 0) << ok.err;
   const double peak = json_number(ok.out, "timing", "scratch_peak_bytes");
   const double estimate = json_number(ok.out, "timing", "scratch_estimate_bytes");
-  EXPECT_GT(peak, 50e6);  // (out of core: the stores, the bricks and the vertex sort)
+  EXPECT_GT(peak, 40e6);  // (out of core: the stores, the bricks and the vertex sort)
   EXPECT_GE(estimate, peak);
   EXPECT_LE(estimate, 1.6 * peak);
   RunResult memory = run_metro(a + " " + b + " --json -", "METRO_TEST_FREE_BYTES=0");

@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <random>
@@ -264,6 +265,30 @@ TEST(RunFile, AResumeStreamsTheVerticesOfTheStoresItReopens) {
   }
   EXPECT_EQ(without_timing(ref), without_timing(k));
   expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
+  // A cache of another store format (before 0.6.4 the file's records kept their Morton
+  // key; its manifest has no store_format line) is not read: both meshes are ingested
+  // again, and the report is the same.
+  EXPECT_EQ(wait_exit(spawn_metro(c.args(s.path("o.h5"), s.path("o.json")), s.path("o"), s.path("e"),
+                                  "KILL 2 forward: sampling")),
+            128 + SIGKILL);
+  for (const char* tag : {"a", "b"}) {
+    const std::string manifest = s.path("o.h5") + ".tmp/" + tag + ".manifest";
+    std::string text = read_file(manifest);
+    const std::size_t at = text.find("store_format 2\n");
+    ASSERT_NE(at, std::string::npos) << manifest << ": " << text;
+    text.erase(at, 15);
+    std::ofstream(manifest) << text;
+  }
+  ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("o.h5"), s.path("o.json")), s.path("o"), s.path("e"))), 0)
+      << read_file(s.path("e"));
+  const std::string o = read_file(s.path("o.json"));
+  for (const char* mesh : {"\"a\":", "\"b\":"}) {
+    const std::size_t at = o.find(mesh, o.find("\"ingest\":")), d = o.find("\"decode\":", at);
+    ASSERT_NE(d, std::string::npos) << o;
+    EXPECT_GT(std::strtod(o.c_str() + d + 9, nullptr), 0.0) << o;
+  }
+  EXPECT_EQ(without_timing(ref), without_timing(o));
+  expect_same_datasets(s.path("ref.h5"), s.path("o.h5"));
 }
 
 TEST(RunFile, SigintCommitsAndExits130) {

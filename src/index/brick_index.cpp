@@ -13,6 +13,7 @@
 #include <atomic>
 #include <functional>
 #include <cmath>
+#include <cstring>
 #include <list>
 #include <mutex>
 #include <optional>
@@ -42,6 +43,13 @@ struct BrickRec {
   std::uint8_t core;  // the face touches the brick's cube, not only its halo
   T p[9];
   bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
+};
+// A brick's face in the bricks' file: the sort's record less the brick and the flag, which
+// the directory holds (40 bytes instead of 49 with float coordinates).
+template <class T>
+struct BrickFace {
+  std::uint32_t face;
+  T p[9];
 };
 #pragma pack(pop)
 
@@ -385,7 +393,7 @@ private:
     ctl.end();
     sorter.finish();
     path_ = tmp.unique("bricks");
-    RecordWriter<BrickRec<T>> w(path_, std::size_t(4) << 20);
+    RecordWriter<BrickFace<T>> w(path_, std::size_t(4) << 20);
     // A brick whose cube no face touches (only its halo) is not kept: its faces are in the
     // bricks they touch. A brick's records are held until that is known (a brick is about
     // 1/12 of the cache).
@@ -412,7 +420,12 @@ private:
         b.reach = core_reach(pending, b.region);
         index_[key] = static_cast<std::uint32_t>(bricks_.size());
         bricks_.push_back(b);
-        for (const auto& rec : pending) w.push(rec);
+        for (const auto& rec : pending) {
+          BrickFace<T> f;
+          f.face = rec.face;
+          std::memcpy(f.p, rec.p, sizeof f.p);
+          w.push(f);
+        }
       }
       pending.clear();
       pending_core = false;
@@ -426,10 +439,10 @@ private:
     flush();
     w.close();
     // A brick's faces, a block at a time, read by the grid's build from the file.
-    auto file = std::make_shared<RecordFile<BrickRec<T>>>(path_);
+    auto file = std::make_shared<RecordFile<BrickFace<T>>>(path_);
     source_ = [file](const BrickInfo& info) -> FaceGrid::TriangleSource {
       return [file, offset = info.offset](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
-        UninitVector<BrickRec<T>> buf(count);
+        UninitVector<BrickFace<T>> buf(count);
         file->read(offset + first, count, buf.data());
         out.resize(count);
         for (std::size_t i = 0; i < count; ++i) {

@@ -589,12 +589,12 @@ private:
     std::string path = opt_.store_path.empty() ? tmp_.unique("store") : opt_.store_path;
     std::string part = path + ".part";
     {
-      RecordWriter<SoupRec<T>> w(part, std::size_t(4) << 20);
+      RecordWriter<StoreRec<T>> w(part, std::size_t(4) << 20);
       SoupRec<T> r;
       ctl_.begin("writing the triangle store", soup->size(), "faces");
       std::uint64_t done = 0;
       while (soup->next(r)) {
-        w.push(r);
+        w.push(store_record(r));
         if ((++done & 0xfffff) == 0) {
           ctl_.update(done);
           ctl_.check();

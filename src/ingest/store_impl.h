@@ -3,6 +3,7 @@
 // and open_store reopens: private to the ingest stage.
 
 #include <algorithm>
+#include <cstring>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -22,13 +23,31 @@ struct SoupRec {  // a stored triangle, by Morton key
 };
 #pragma pack(pop)
 
+// A stored triangle in the store's file: the sort's record less its key, which only the
+// sort needs (the file is in the key's order).
+#pragma pack(push, 1)
+template <class T>
+struct StoreRec {
+  std::uint32_t face;
+  T p[9];
+};
+#pragma pack(pop)
+
+template <class T>
+StoreRec<T> store_record(const SoupRec<T>& r) {
+  StoreRec<T> s;
+  s.face = r.face;
+  std::memcpy(s.p, r.p, sizeof s.p);
+  return s;
+}
+
 template <class T>
 std::uint64_t radix_key(const SoupRec<T>& r) {  // (radix_sort.h)
   return r.key;
 }
 
-template <class T>
-void to_stored(const SoupRec<T>& r, StoredTriangle& t) {
+template <class R>
+void to_stored(const R& r, StoredTriangle& t) {
   t.face = r.face;
   for (int k = 0; k < 3; ++k) t.v[k] = {static_cast<double>(r.p[3 * k]), static_cast<double>(r.p[3 * k + 1]), static_cast<double>(r.p[3 * k + 2])};
 }
@@ -57,7 +76,7 @@ public:
   explicit FileStore(const std::string& path) : file_(path) {}
   std::uint64_t size() const override { return file_.size(); }
   void read(std::uint64_t first, std::size_t n, std::vector<StoredTriangle>& out) const override {
-    std::vector<SoupRec<T>> buf(std::min<std::size_t>(n, 8192));
+    std::vector<StoreRec<T>> buf(std::min<std::size_t>(n, 8192));
     out.resize(n);
     for (std::size_t done = 0; done < n;) {
       std::size_t k = std::min(buf.size(), n - done);
@@ -72,7 +91,7 @@ public:
   std::string path() const override { return file_.path(); }
 
 private:
-  RecordFile<SoupRec<T>> file_;
+  RecordFile<StoreRec<T>> file_;
 };
 
 }  // namespace metro::detail

@@ -5,10 +5,10 @@
 namespace metro {
 
 using detail::FileStore;
-using detail::SoupRec;
+using detail::StoreRec;
 
 std::size_t TriangleStore::record_bytes(bool float_coords) {
-  return float_coords ? sizeof(SoupRec<float>) : sizeof(SoupRec<double>);
+  return float_coords ? sizeof(StoreRec<float>) : sizeof(StoreRec<double>);
 }
 
 std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_coords,

@@ -45,9 +45,9 @@ double bytes_per_face(MeshFormat f) {
 // peak, the faces' pass (a face's stars 3 x 28, or, when its vertices are not distinct,
 // its duplicate key 12; the faces' spool 13 and the vertex
 // file, 24 a vertex, a vertex for two faces, kept for the feature edges' lengths; the
-// store's sort 48 or 84); the store (48 or
-// 84); the bricks' sort and files (45
-// or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
+// store's sort 48 or 84); the store's file (40 or
+// 76); the bricks' sort and files (49 or 85 a record in the sort, 40 or 76 in the file:
+// 45 or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
 // into the files). The vertex pass beyond its table streams the store: it spills the
 // vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
 // header's count, which typical meshes stay well below and a fan of long faces can pass:
@@ -59,8 +59,8 @@ constexpr double kMargin = 1.1;
 double sort_bytes(const MeshEstimate& m) {  // the store's sort
   return m.float_coords ? 48 : 84;
 }
-double store_bytes(const MeshEstimate& m) {
-  return m.float_coords ? 48 : 84;
+double store_bytes(const MeshEstimate& m) {  // the store's file
+  return m.float_coords ? 40 : 76;
 }
 double brick_bytes(const MeshEstimate& m) {
   return (m.float_coords ? 45 : 81) * 1.3 * 2;

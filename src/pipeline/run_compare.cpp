@@ -130,8 +130,10 @@ std::string manifest_text(const std::string& input, const MeshStats& stats, bool
   struct stat st {};
   ::stat(input.c_str(), &st);
   std::ostringstream o;
+  // store_format 2: the file's records without their Morton key (0.6.4); a cache of
+  // another format, with no such line, is ingested again.
   o << "input_size " << st.st_size << "\ninput_mtime " << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec
-    << "\nstore_float " << (float_coords ? 1 : 0) << "\n";
+    << "\nstore_format 2\nstore_float " << (float_coords ? 1 : 0) << "\n";
   if (frame && !frame->empty()) {
     o << "store_frame";
     for (const Vec3* c : {&frame->lo, &frame->hi})
@@ -168,7 +170,7 @@ IngestResult ingest_cached(const std::string& input, const IngestOptions& base, 
       const std::string head = t.substr(0, t.find("store_float"));
       const MeshStats probe = MeshStats::deserialize(t);
       if (manifest_text(input, probe, false, std::nullopt).substr(0, head.size()) == head &&
-          probe.crease_angle == base.crease_angle) {
+          head.find("\nstore_format 2\n") != std::string::npos && probe.crease_angle == base.crease_angle) {
         IngestResult r;
         r.stats = probe;
         r.store = open_store(store, t.find("store_float 1") != std::string::npos, manifest_frame(t));
