@@ -463,8 +463,8 @@ private:
     }
     stars_->finish(share(Shares::star_merge));
     pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");
-    // (the feature edges' sort made at the first such edge: a sort never used should not
-    // take its buffer, whose release would raise malloc's mmap threshold for what follows)
+    // (the feature edges' sort made at the first edge the range lacks: a mesh in scan
+    // order needs none)
     std::unique_ptr<ExternalSorter<FeatureEnd>> features;
     VertexRange range(vertex_path_);
     StarCensus census;
