@@ -236,6 +236,13 @@ std::string timing_string(const std::string& json, const std::string& side, cons
   return json.substr(open + 1, json.find('"', open + 1) - open - 1);
 }
 
+// timing.ingest.MESH.decode of a JSON report (-1 if it has none).
+double decode_seconds(const std::string& json, const std::string& mesh) {
+  const std::size_t at = json.find("\"" + mesh + "\":", json.find("\"ingest\":"));
+  const std::size_t d = at == std::string::npos ? at : json.find("\"decode\":", at);
+  return d == std::string::npos ? -1.0 : std::strtod(json.c_str() + d + 9, nullptr);
+}
+
 // Out of core, both stores on disk and the vertices beyond the table: the vertex pass
 // streams each store in its order. A run killed in its forward sampling and resumed reopens
 // the stores from its cache with their order frames (the manifest keeps them), so the
@@ -258,11 +265,7 @@ TEST(RunFile, AResumeStreamsTheVerticesOfTheStoresItReopens) {
   EXPECT_EQ(timing_string(k, "forward", "vertex_path"), "run file") << k;
   EXPECT_EQ(timing_string(k, "backward", "vertex_path"), "stream") << k;
   // Both stores came from the cache: their ingest stages are all zero.
-  for (const char* mesh : {"\"a\":", "\"b\":"}) {
-    const std::size_t at = k.find(mesh, k.find("\"ingest\":")), d = k.find("\"decode\":", at);
-    ASSERT_NE(d, std::string::npos) << k;
-    EXPECT_EQ(std::strtod(k.c_str() + d + 9, nullptr), 0.0) << k;
-  }
+  for (const char* mesh : {"a", "b"}) EXPECT_EQ(decode_seconds(k, mesh), 0.0) << k;
   EXPECT_EQ(without_timing(ref), without_timing(k));
   expect_same_datasets(s.path("ref.h5"), s.path("k.h5"));
   // A cache of another store format (before 0.6.4 the file's records kept their Morton
@@ -282,11 +285,7 @@ TEST(RunFile, AResumeStreamsTheVerticesOfTheStoresItReopens) {
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("o.h5"), s.path("o.json")), s.path("o"), s.path("e"))), 0)
       << read_file(s.path("e"));
   const std::string o = read_file(s.path("o.json"));
-  for (const char* mesh : {"\"a\":", "\"b\":"}) {
-    const std::size_t at = o.find(mesh, o.find("\"ingest\":")), d = o.find("\"decode\":", at);
-    ASSERT_NE(d, std::string::npos) << o;
-    EXPECT_GT(std::strtod(o.c_str() + d + 9, nullptr), 0.0) << o;
-  }
+  for (const char* mesh : {"a", "b"}) EXPECT_GT(decode_seconds(o, mesh), 0.0) << o;
   EXPECT_EQ(without_timing(ref), without_timing(o));
   expect_same_datasets(s.path("ref.h5"), s.path("o.h5"));
 }
