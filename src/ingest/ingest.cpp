@@ -494,10 +494,12 @@ private:
   void feature_lengths(ExternalSorter<FeatureEnd>& features, ExactSum& sum) {
     ctl_.begin("feature edges' lengths", features.size(), "edges");
     features.finish(share(Shares::star_merge));
-    AscendingVertices higher(vertex_path_);
+    VertexRange higher(vertex_path_);
+    constexpr std::uint64_t kAhead = std::uint64_t(1) << 13;  // vertices read at once (192 KiB)
     FeatureEnd e;
     for (std::uint64_t done = 1; features.next(e); ++done) {
-      sum.add(norm(Vec3{e.pa[0], e.pa[1], e.pa[2]} - higher.at(e.b)));
+      if (e.b < higher.lo() || e.b >= higher.hi()) higher.slide(e.b, std::uint64_t(e.b) + kAhead);
+      sum.add(norm(Vec3{e.pa[0], e.pa[1], e.pa[2]} - higher.data()[e.b - higher.lo()]));
       if ((done & 0xfffff) == 0) {
         ctl_.update(done);
         ctl_.check();

@@ -110,40 +110,18 @@ private:
   std::uint64_t read_ = 0;   // vertices [read_ - capacity, read_) are in the ring
 };
 
-// Vertices of the vertex file asked for in ascending order, each maybe many times: a
-// block read from the first one asked for past the last block. Asks that skip most of the
-// file read little of it; asks for every vertex read it once.
-class AscendingVertices {
-public:
-  explicit AscendingVertices(const std::string& path) : file_(path), buf_(kBlock) {}
-  const Vec3& at(std::uint64_t v) {
-    if (v < first_ || v >= first_ + n_) {
-      if (v < first_ || v >= file_.size()) throw InternalError(file_.path() + ": a vertex asked for out of order");
-      first_ = v;
-      n_ = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, file_.size() - v));
-      file_.read(first_, n_, buf_.data());
-    }
-    return buf_[v - first_];
-  }
-
-private:
-  static constexpr std::size_t kBlock = std::size_t(1) << 13;  // vertices, 192 KiB
-  RecordFile<Vec3> file_;
-  std::vector<Vec3> buf_;
-  std::uint64_t first_ = 0;
-  std::size_t n_ = 0;
-};
-
 // Vertices [lo, hi) of the vertex file in memory, a range slid forward: the sorted stars'
-// positions for their feature edges' lengths (ingest.cpp). A slide reads only the vertices
-// it adds.
+// positions for their feature edges' lengths, and the higher ends of those the stars'
+// range lacked, asked for in ascending order (ingest.cpp). A slide reads only the
+// vertices it adds.
 class VertexRange {
 public:
   explicit VertexRange(const std::string& path) : file_(path) {}
-  // Holds [lo, min(hi, the file's vertices)) after; lo and hi never go back.
+  // Holds [lo, min(hi, the file's vertices)) after, lo among them; lo and hi never go back.
   void slide(std::uint64_t lo, std::uint64_t hi) {
     hi = std::min(hi, file_.size());
-    if (lo < lo_ || hi < hi_ || lo > hi) throw InternalError(file_.path() + ": a vertex range slid back");
+    if (lo < lo_ || hi < hi_ || lo >= hi)
+      throw InternalError(file_.path() + ": a vertex range slid back or past its end");
     const std::uint64_t keep = lo < hi_ ? hi_ - lo : 0;
     if (keep > 0) std::copy(buf_.end() - static_cast<std::ptrdiff_t>(keep), buf_.end(), buf_.begin());
     buf_.resize(static_cast<std::size_t>(hi - lo));
