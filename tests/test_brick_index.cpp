@@ -124,4 +124,46 @@ TEST(BrickIndex, BlocksOfSamplesGiveTheGridsSignedErrors) {
   }
 }
 
+// Points located with a starting face each (the certified bound's centroids, from their
+// parent part's best face) get the same errors and nearest faces as without one, in either
+// index, whether the face given is near, far, or no face at all.
+TEST(BrickIndex, PointsFromAStartingFaceGiveTheSameAnswers) {
+  Fixture f;
+  std::vector<Vec3> pts = random_points(150, 13);
+  std::sort(pts.begin(), pts.end(), [](const Vec3& a, const Vec3& b) { return a.x < b.x; });  // a few bricks at a time
+  std::mt19937 rng(5);
+  for (SignFrom sign : {SignFrom::pivot, SignFrom::reference}) {
+    for (const NearestIndex* index : {f.memory.get(), f.bricks.get()}) {
+      auto s = index->make_scratch();
+      const double tile = index->cell_size() / 2;
+      std::uint64_t tested = 0;
+      PointBatch plain;
+      for (const Vec3& p : pts) plain.add(p, Vec3{0.1, -0.2, 1.0});
+      plain.locate(*index, sign, tile, *s, tested);
+      std::uint64_t cost[3] = {0, 0, 0};
+      for (int kind = 0; kind < 3; ++kind) {
+        PointBatch hinted;
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+          NearestHit near;  // kind 2: none (part and local out of range)
+          if (kind == 0) near = plain.hits[i];                                 // the answer itself
+          if (kind == 1) near = plain.hits[std::uniform_int_distribution<std::size_t>(0, pts.size() - 1)(rng)];  // anywhere
+          if (kind == 2) near.part = 1u << 30;
+          hinted.add(pts[i], Vec3{0.1, -0.2, 1.0}, near);
+        }
+        const std::uint64_t before = tested;
+        hinted.locate(*index, sign, tile, *s, tested);
+        cost[kind] = tested - before;
+        ASSERT_EQ(hinted.error, plain.error) << "kind " << kind;
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+          ASSERT_EQ(hinted.hits[i].face, plain.hits[i].face) << "kind " << kind << " point " << i;
+          ASSERT_EQ(hinted.hits[i].d2, plain.hits[i].d2);
+        }
+      }
+      // The starting faces are used: starting from the answer tests fewer faces than from none.
+      EXPECT_LT(cost[0], cost[2]);
+      EXPECT_GT(cost[0], 0u);
+    }
+  }
+}
+
 }  // namespace

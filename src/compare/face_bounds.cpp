@@ -12,7 +12,7 @@ std::uint32_t FaceBounder::candidate(const NearestHit& hit) {
   if (!cands_.empty() && cands_.back().face == hit.face) return static_cast<std::uint32_t>(cands_.size() - 1);
   for (std::size_t i = 0; i < cands_.size(); ++i)
     if (cands_[i].face == hit.face) return static_cast<std::uint32_t>(i);
-  cands_.push_back({hit.face, certify(index_.triangle(hit, scratch_))});
+  cands_.push_back({hit.face, certify(index_.triangle(hit, scratch_)), hit});
   return static_cast<std::uint32_t>(cands_.size() - 1);
 }
 
@@ -142,7 +142,7 @@ void FaceBounder::point_candidates(const NearestHit* hits, std::size_t n) {
     while (slots_[k].stamp == stamp_ && slots_[k].face != f) k = (k + 1) & ((std::size_t(1) << bits) - 1);
     if (slots_[k].stamp != stamp_) {
       slots_[k] = Slot{stamp_, f, static_cast<std::uint32_t>(cands_.size())};
-      cands_.push_back({f, certify(index_.triangle(hits[i], scratch_))});
+      cands_.push_back({f, certify(index_.triangle(hits[i], scratch_)), hits[i]});
     }
     last_face = f;
     last = point_cand_[i] = slots_[k].cand;
@@ -152,7 +152,7 @@ void FaceBounder::point_candidates(const NearestHit* hits, std::size_t n) {
 void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& stats, std::uint64_t& tested) {
   batch_.clear();
   for (const Node& nd : level_)
-    if (nd.r0 == nd.r1) batch_.add((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0, normal);
+    if (nd.r0 == nd.r1) batch_.add((nd.p[0] + nd.p[1] + nd.p[2]) / 3.0, normal, cands_[nd.best].hit);
   batch_.locate(index_, p_.sign, p_.tile, scratch_, tested);
   std::size_t next_centroid = 0;
   split_.clear();

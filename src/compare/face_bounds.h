@@ -61,6 +61,7 @@ private:
   struct Candidate {
     std::uint32_t face;
     CertifiedTriangle tri;
+    NearestHit hit;  // a point's hit on it: where the queries of points near it start
   };
   struct Node {
     Vec3 p[3];

@@ -34,6 +34,10 @@ struct SampleBlockView {
   const Vec3* normals = nullptr;         // per face: cross(v1 - v0, v2 - v0), not normalised
   bool lattice = false;                  // scan conversion: each face's samples row after row of j
   double h = 0;                          // the lattice spacing
+  // For a view of points only: per point, where to start its query (a face near it, as a
+  // Hint's part and local); each point is then settled by its own query from there.
+  const std::uint32_t* hint_part = nullptr;
+  const std::uint32_t* hint_local = nullptr;
 };
 
 class NearestIndex {
@@ -101,13 +105,22 @@ struct PointBatch {
   std::vector<std::uint32_t> begin;
   std::vector<double> error;     // after locate: signed errors
   std::vector<NearestHit> hits;  // and nearest faces
+  std::vector<std::uint32_t> hint_part, hint_local;  // all points' or none
   void clear() {
     points.clear();
     normals.clear();
+    hint_part.clear();
+    hint_local.clear();
   }
   void add(const Vec3& p, const Vec3& normal) {
     points.push_back(Sample{p, 0.0, -1, -1});
     normals.push_back(normal);
+  }
+  // A point whose query starts from a face near it (the hit `near`'s).
+  void add(const Vec3& p, const Vec3& normal, const NearestHit& near) {
+    add(p, normal);
+    hint_part.push_back(near.part);
+    hint_local.push_back(near.local);
   }
   std::size_t size() const { return points.size(); }
   void locate(const NearestIndex& index, SignFrom sign, double tile, NearestIndex::Scratch& s, std::uint64_t& tested) {
@@ -117,7 +130,9 @@ struct PointBatch {
     if (m == 0) return;
     begin.resize(m + 1);
     for (std::size_t i = 0; i <= m; ++i) begin[i] = static_cast<std::uint32_t>(i);
-    const SampleBlockView view{nullptr, m, points.data(), begin.data(), normals.data(), false, 0.0};
+    const bool hinted = hint_part.size() == m;
+    const SampleBlockView view{nullptr, m, points.data(), begin.data(), normals.data(), false, 0.0,
+                               hinted ? hint_part.data() : nullptr, hinted ? hint_local.data() : nullptr};
     index.signed_errors(view, sign, tile, s, error.data(), tested, hits.data());
   }
 };
