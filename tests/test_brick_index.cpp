@@ -144,9 +144,10 @@ TEST(BrickIndex, PointsFromAStartingFaceGiveTheSameAnswers) {
       for (int kind = 0; kind < 3; ++kind) {
         PointBatch hinted;
         for (std::size_t i = 0; i < pts.size(); ++i) {
-          NearestHit near;  // kind 2: none (part and local out of range)
-          if (kind == 0) near = plain.hits[i];                                 // the answer itself
-          if (kind == 1) near = plain.hits[std::uniform_int_distribution<std::size_t>(0, pts.size() - 1)(rng)];  // anywhere
+          // The answer itself, another point's anywhere, or none (part and local out of range).
+          NearestHit near;
+          if (kind == 0) near = plain.hits[i];
+          if (kind == 1) near = plain.hits[std::uniform_int_distribution<std::size_t>(0, pts.size() - 1)(rng)];
           if (kind == 2) near.part = 1u << 30;
           hinted.add(pts[i], Vec3{0.1, -0.2, 1.0}, near);
         }
