@@ -322,11 +322,10 @@ void settle_block(const Index& index, EngineState& es, const SampleBlockView& b,
     error[k] = signed_error(index, hit, es.hint, *es.scratch, es.samples[k].p, b.normals[face], sign);
     if (hits) hits[k] = hit;
   };
-  if (!b.faces && b.hint_part) {  // points, each with a face near it: one query each
+  if (!b.faces && b.starts) {  // points, each with a face near it: one query each
     const std::uint32_t n = fb[b.count];
     for (std::uint32_t k = 0; k < n; ++k) {
-      es.hint.part = b.hint_part[k];
-      es.hint.local = b.hint_local[k];
+      es.hint = b.starts[k];
       finish(k, index.nearest(es.samples[k].p, es.hint, *es.scratch, es.tested));
     }
     return;

@@ -24,21 +24,7 @@
 
 namespace metro {
 
-// The samples of a block of consecutive pivot faces (store order), as sample_block gives
-// them: face f's samples are samples[face_begin[f], face_begin[f + 1]).
-struct SampleBlockView {
-  const StoredTriangle* faces = nullptr;  // null for points that are no face's samples (vertices)
-  std::size_t count = 0;                 // faces
-  const Sample* samples = nullptr;
-  const std::uint32_t* face_begin = nullptr;  // count + 1 entries
-  const Vec3* normals = nullptr;         // per face: cross(v1 - v0, v2 - v0), not normalised
-  bool lattice = false;                  // scan conversion: each face's samples row after row of j
-  double h = 0;                          // the lattice spacing
-  // For a view of points only: per point, where to start its query (a face near it, as a
-  // Hint's part and local); each point is then settled by its own query from there.
-  const std::uint32_t* hint_part = nullptr;
-  const std::uint32_t* hint_local = nullptr;
-};
+struct SampleBlockView;
 
 class NearestIndex {
 public:
@@ -96,6 +82,21 @@ public:
   virtual std::uint64_t memory_bytes() const = 0;
 };
 
+// The samples of a block of consecutive pivot faces (store order), as sample_block gives
+// them: face f's samples are samples[face_begin[f], face_begin[f + 1]).
+struct SampleBlockView {
+  const StoredTriangle* faces = nullptr;  // null for points that are no face's samples (vertices)
+  std::size_t count = 0;                 // faces
+  const Sample* samples = nullptr;
+  const std::uint32_t* face_begin = nullptr;  // count + 1 entries
+  const Vec3* normals = nullptr;         // per face: cross(v1 - v0, v2 - v0), not normalised
+  bool lattice = false;                  // scan conversion: each face's samples row after row of j
+  double h = 0;                          // the lattice spacing
+  // For a view of points only: per point, where to start its query (a face near it); each
+  // point is then settled by its own query from there.
+  const NearestIndex::Hint* starts = nullptr;
+};
+
 // Points located at once through the engine (each a "face" of one sample with its own
 // normal for the sign; the engine reads no triangle of such a view): the centroids and
 // midpoints of the certified bound.
@@ -105,12 +106,11 @@ struct PointBatch {
   std::vector<std::uint32_t> begin;
   std::vector<double> error;     // after locate: signed errors
   std::vector<NearestHit> hits;  // and nearest faces
-  std::vector<std::uint32_t> hint_part, hint_local;  // all points' or none
+  std::vector<NearestIndex::Hint> starts;  // all points' or none
   void clear() {
     points.clear();
     normals.clear();
-    hint_part.clear();
-    hint_local.clear();
+    starts.clear();
   }
   void add(const Vec3& p, const Vec3& normal) {
     points.push_back(Sample{p, 0.0, -1, -1});
@@ -119,8 +119,7 @@ struct PointBatch {
   // A point whose query starts from a face near it (the hit `near`'s).
   void add(const Vec3& p, const Vec3& normal, const NearestHit& near) {
     add(p, normal);
-    hint_part.push_back(near.part);
-    hint_local.push_back(near.local);
+    starts.push_back(NearestIndex::Hint{near.part, near.local});
   }
   std::size_t size() const { return points.size(); }
   void locate(const NearestIndex& index, SignFrom sign, double tile, NearestIndex::Scratch& s, std::uint64_t& tested) {
@@ -130,9 +129,8 @@ struct PointBatch {
     if (m == 0) return;
     begin.resize(m + 1);
     for (std::size_t i = 0; i <= m; ++i) begin[i] = static_cast<std::uint32_t>(i);
-    const bool hinted = hint_part.size() == m;
     const SampleBlockView view{nullptr, m, points.data(), begin.data(), normals.data(), false, 0.0,
-                               hinted ? hint_part.data() : nullptr, hinted ? hint_local.data() : nullptr};
+                               starts.size() == m ? starts.data() : nullptr};
     index.signed_errors(view, sign, tile, s, error.data(), tested, hits.data());
   }
 };
