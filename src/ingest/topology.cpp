@@ -3,10 +3,8 @@
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_invoke.h>
-#include <oneapi/tbb/parallel_pipeline.h>
 
 #include <cmath>
-#include <memory>
 
 #include "metro/core/error.h"
 
@@ -167,80 +165,51 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
   for (std::size_t i = 1; i < tops.size(); ++i) out.duplicates += tops[i] == tops[i - 1];
 }
 
-void sorted_stars(ExternalSorter<StarRec>& stars, const std::string& vertex_path, std::size_t range_bytes,
-                  double cos_crease, StarSums& total, StarCensus& census,
-                  const std::function<void(StarSums&)>& hand_over, const std::function<void(std::uint64_t)>& progress) {
-  constexpr std::size_t kBlock = std::size_t(1) << 15, kParts = 16, kSlots = 3;
-  // A block of whole stars, its vertices' range and its parts' figures.
-  struct Slot {
-    std::vector<StarRec> block;
-    std::vector<std::size_t> starts;  // of the block's stars, and its end
-    VertexRange range;
-    StarSums parts[kParts];
-    explicit Slot(const std::string& path) : range(path) {}
-  };
-  // Each slot's range holds its own block's vertices: range_bytes in all.
-  const std::uint64_t reach = std::clamp<std::uint64_t>(range_bytes / (2 * sizeof(Vec3) * kSlots), 4096, 1 << 16);
-  std::vector<std::unique_ptr<Slot>> slots;
-  for (std::size_t k = 0; k < kSlots; ++k) slots.push_back(std::make_unique<Slot>(vertex_path));
+void sorted_stars(ExternalSorter<StarRec>& stars, VertexRange& range, std::size_t range_bytes, double cos_crease,
+                  StarSums& total, StarCensus& census, const std::function<void(StarSums&)>& hand_over,
+                  const std::function<void(std::uint64_t)>& progress) {
+  constexpr std::size_t kBlock = std::size_t(1) << 15, kParts = 16;
+  const std::uint64_t reach = std::clamp<std::uint64_t>(range_bytes / (2 * sizeof(Vec3)), 4096, 1 << 16);
+  std::vector<StarRec> block;
+  std::vector<std::size_t> starts;  // of the block's stars, and its end
+  StarSums parts[kParts];
   tbb::enumerable_thread_specific<StarBuffers> buffers;
-  std::uint64_t done = 0, blocks = 0;
+  std::uint64_t done = 0;
   StarRec s;
   bool have = stars.next(s);
-  // A pipeline: one block merged from the sort while the one before it is settled on all
-  // threads and the one before that handed over (the first and last stages in order, a
-  // block at a time; a slot is taken again only after its block has left the pipeline).
-  auto gather = [&](tbb::flow_control& fc) -> Slot* {
-    if (!have) {
-      fc.stop();
-      return nullptr;
-    }
-    Slot& b = *slots[blocks++ % kSlots];
-    b.block.clear();
-    b.starts.clear();
+  while (have) {
+    block.clear();
+    starts.clear();
     // Whole stars, until the block is full or spans `reach` vertices.
     const std::uint64_t first = s.v;
-    b.range.slide(first, first + 2 * reach);
-    while (have && ((b.block.size() < kBlock && s.v < first + reach) || s.v == b.block.back().v)) {
-      if (b.block.empty() || s.v != b.block.back().v) b.starts.push_back(b.block.size());
-      b.block.push_back(s);
+    range.slide(first, first + 2 * reach);
+    while (have && ((block.size() < kBlock && s.v < first + reach) || s.v == block.back().v)) {
+      if (block.empty() || s.v != block.back().v) starts.push_back(block.size());
+      block.push_back(s);
       have = stars.next(s);
     }
-    b.starts.push_back(b.block.size());
-    for (std::size_t q = 0; q + 1 < b.starts.size(); ++q)
-      if (b.starts[q + 1] - b.starts[q] > census.max_faces) {
-        census.max_faces = b.starts[q + 1] - b.starts[q];
-        census.busiest = b.block[b.starts[q]].v;
+    starts.push_back(block.size());
+    const std::size_t n = starts.size() - 1;
+    for (std::size_t q = 0; q < n; ++q)
+      if (starts[q + 1] - starts[q] > census.max_faces) {
+        census.max_faces = starts[q + 1] - starts[q];
+        census.busiest = block[starts[q]].v;
       }
-    return &b;
-  };
-  auto settle = [&](Slot* b) {
-    const std::size_t n = b->starts.size() - 1;
-    const Positions pos{b->range.data(), b->range.lo(), b->range.hi()};
+    const Positions pos{range.data(), range.lo(), range.hi()};
     tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
-      StarBuffers& buf = buffers.local();
+      StarBuffers& b = buffers.local();
       for (std::size_t q = n * part / kParts; q < n * (part + 1) / kParts; ++q)
-        one_star(&b->block[b->starts[q]], b->starts[q + 1] - b->starts[q], cos_crease, buf, b->parts[part], pos);
+        one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b, parts[part], pos);
     });
-    return b;
-  };
-  auto hand = [&](Slot* b) {
-    for (StarSums& part : b->parts) {
+    for (StarSums& part : parts) {
       hand_over(part);
-      total.add(part);
-      StarSums next;  // (the lists keep their room)
-      next.pairs.swap(part.pairs);
-      next.features.swap(part.features);
-      next.pairs.clear();
-      next.features.clear();
-      part = std::move(next);
+      part.pairs.clear();
+      part.features.clear();
     }
-    done += b->block.size();
+    done += block.size();
     progress(done);
-  };
-  tbb::parallel_pipeline(kSlots, tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order, gather) &
-                                     tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel, settle) &
-                                     tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, hand));
+  }
+  for (const StarSums& part : parts) total.add(part);
 }
 
 void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,
