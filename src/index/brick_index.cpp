@@ -20,6 +20,7 @@
 #include <unordered_map>
 
 #include <oneapi/tbb/collaborative_call_once.h>
+#include <oneapi/tbb/parallel_for.h>
 
 #include "index/engine_state.h"
 #include "index/group_query.h"
@@ -44,6 +45,14 @@ struct BrickRec {
   T p[9];
   bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
 };
+// The bricks' sort by radix (radix_sort.h): a prefix of (brick, face), the whole order
+// while the brick's Morton code fits 31 bits (1,024 bricks an axis), else the brick alone
+// above every such key (std::sort then orders a brick's faces).
+template <class T>
+std::uint64_t radix_key(const BrickRec<T>& r) {
+  constexpr std::uint64_t kSmall = std::uint64_t(1) << 31;
+  return r.brick < kSmall ? r.brick << 32 | r.face : (std::uint64_t(1) << 63) | (r.brick - kSmall);
+}
 // A brick's face in the bricks' file: the sort's record less the brick and the flag, which
 // the directory holds (40 bytes instead of 49 with float coordinates).
 template <class T>
@@ -353,41 +362,53 @@ private:
   template <class T>
   void build(const TriangleStore& store, TempDir& tmp, const Control& ctl) {
     ExternalSorter<BrickRec<T>> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
+    sorter.spill_by_halves(true);  // (the next records cut while a half is sorted and written)
     std::vector<StoredTriangle> tris;
     const std::uint64_t n = store.size();
     const double eps = kCellSlack * cell_;
     const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
     const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
+    // A block's faces cut into their bricks' records on all threads, a part at a time,
+    // then pushed in face order, as one thread would push them.
+    constexpr std::size_t kParts = 16;
+    std::vector<std::vector<BrickRec<T>>> parts(kParts);
+    auto cut = [&](const StoredTriangle& t, std::vector<BrickRec<T>>& out) {
+      int lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
+        lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
+        hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
+      }
+      BrickRec<T> r;
+      r.face = t.face;
+      for (int k = 0; k < 3; ++k)
+        for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
+      const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+      std::optional<CellOverlap> in_grown, in_core;
+      if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
+      for (int z = lo[2]; z <= hi[2]; ++z)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+          for (int x = lo[0]; x <= hi[0]; ++x) {
+            r.core = 1;
+            if (!single) {
+              const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
+              if (!(*in_grown)(ctr)) continue;
+              r.core = (*in_core)(ctr) ? 1 : 0;
+            }
+            r.brick = brick_key(x, y, z);
+            out.push_back(r);
+          }
+    };
     ctl.begin("bricks: sorting faces into bricks", n, "faces");
     for_each_block(store, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
-      for (const auto& t : block) {
-        int lo[3], hi[3];
-        for (int a = 0; a < 3; ++a) {
-          const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
-          lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
-          hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
-        }
-        BrickRec<T> r;
-        r.face = t.face;
-        for (int k = 0; k < 3; ++k)
-          for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
-        const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
-        std::optional<CellOverlap> in_grown, in_core;
-        if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
-        for (int z = lo[2]; z <= hi[2]; ++z)
-          for (int y = lo[1]; y <= hi[1]; ++y)
-            for (int x = lo[0]; x <= hi[0]; ++x) {
-              r.core = 1;
-              if (!single) {
-                const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
-                if (!(*in_grown)(ctr)) continue;
-                r.core = (*in_core)(ctr) ? 1 : 0;
-              }
-              r.brick = brick_key(x, y, z);
-              sorter.push(r);
-            }
-      }
-      ctl.update(first + block.size());
+      const std::size_t m = block.size();
+      tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
+        parts[part].clear();
+        for (std::size_t i = m * part / kParts; i < m * (part + 1) / kParts; ++i) cut(block[i], parts[part]);
+      });
+      for (const auto& part : parts)
+        for (const BrickRec<T>& r : part) sorter.push(r);
+      ctl.update(first + m);
       ctl.check();
     });
     ctl.end();
