@@ -168,3 +168,45 @@ TEST(BrickIndex, PointsFromAStartingFaceGiveTheSameAnswers) {
 }
 
 }  // namespace
+
+namespace {
+
+// Two patches 4,096 apart along x: the far one's bricks lie past 2,048 bricks an axis, so
+// their Morton codes pass 31 bits, where the bricks' sort keys on the brick alone
+// (radix_key in brick_index.cpp) and std::sort orders a brick's faces. The sort must still
+// bring each brick's faces together, for the answers to be the grid's (a key of the face
+// alone there fails this test).
+TEST(BrickIndex, FarApartPatchesPastTheBricksShortKeys) {
+  Scratch s;
+  PolyMesh two = triangulated(grid(70, 70, 0, true));
+  const std::size_t nv = two.vertices.size(), nf = two.faces.size();
+  for (std::size_t v = 0; v < nv; ++v) {
+    const Vec3& p = two.vertices[v];
+    two.vertices.push_back({double(float(p.x + 4096.0)), p.y, p.z});
+  }
+  for (std::size_t f = 0; f < nf; ++f) {
+    std::vector<std::uint32_t> g = two.faces[f];
+    for (auto& i : g) i += static_cast<std::uint32_t>(nv);
+    two.faces.push_back(g);
+  }
+  IngestOptions io;
+  io.build_store = true;
+  const IngestResult mesh = ingest_mesh(s.write("two.ply", ply_float(two)), io, s.dir());
+  auto memory = make_memory_index(*mesh.store, 2.0);
+  auto bricks = make_brick_index(*mesh.store, 2.0, 48 << 10, s.dir(), Control());
+  ASSERT_GE(bricks->parts(), 4u);
+  auto ms = memory->make_scratch(), bs = bricks->make_scratch();
+  NearestIndex::Hint mh, bh;
+  std::uint64_t tested = 0;
+  std::vector<Vec3> pts = random_points(400, 21);
+  for (std::size_t i = 0; i < pts.size(); i += 2) pts[i].x += 4096.0;  // half of them by the far patch
+  pts.push_back({2048.0, 0.5, 0.0});  // and one between the two
+  for (const Vec3& p : pts) {
+    const NearestHit a = memory->nearest(p, mh, *ms, tested);
+    const NearestHit b = bricks->nearest(p, bh, *bs, tested);
+    ASSERT_EQ(a.d2, b.d2) << p.x << " " << p.y << " " << p.z;
+    ASSERT_EQ(a.face, b.face);
+  }
+}
+
+}  // namespace
