@@ -368,9 +368,10 @@ private:
     const double eps = kCellSlack * cell_;
     const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
     const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
-    // A block's faces cut into their bricks' records on all threads, a part at a time,
-    // then pushed in face order, as one thread would push them.
-    constexpr std::size_t kParts = 16;
+    // A slice of a block's faces cut into their bricks' records on all threads, a part at
+    // a time, then pushed in face order, as one thread would push them (the records of a
+    // slice: about 0.4 MB beyond the sort's buffer).
+    constexpr std::size_t kParts = 16, kSlice = 8192;
     std::vector<std::vector<BrickRec<T>>> parts(kParts);
     auto cut = [&](const StoredTriangle& t, std::vector<BrickRec<T>>& out) {
       int lo[3], hi[3];
@@ -402,12 +403,15 @@ private:
     ctl.begin("bricks: sorting faces into bricks", n, "faces");
     for_each_block(store, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
       const std::size_t m = block.size();
-      tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
-        parts[part].clear();
-        for (std::size_t i = m * part / kParts; i < m * (part + 1) / kParts; ++i) cut(block[i], parts[part]);
-      });
-      for (const auto& part : parts)
-        for (const BrickRec<T>& r : part) sorter.push(r);
+      for (std::size_t s0 = 0; s0 < m; s0 += kSlice) {
+        const std::size_t k = std::min(kSlice, m - s0);
+        tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
+          parts[part].clear();
+          for (std::size_t i = s0 + k * part / kParts; i < s0 + k * (part + 1) / kParts; ++i) cut(block[i], parts[part]);
+        });
+        for (const auto& part : parts)
+          for (const BrickRec<T>& r : part) sorter.push(r);
+      }
       ctl.update(first + m);
       ctl.check();
     });
