@@ -167,10 +167,6 @@ TEST(BrickIndex, PointsFromAStartingFaceGiveTheSameAnswers) {
   }
 }
 
-}  // namespace
-
-namespace {
-
 // Two patches 4,096 apart along x: the far one's bricks lie past 2,048 bricks an axis, so
 // their Morton codes pass 31 bits, where the bricks' sort keys on the brick alone
 // (radix_key in brick_index.cpp) and std::sort orders a brick's faces. The sort must still
