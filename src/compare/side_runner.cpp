@@ -528,7 +528,12 @@ SideResult run_side(const TriangleStore& pivot, const TriangleStore& other, cons
   const auto ranks = static_cast<std::uint64_t>(Cluster::size()), me = static_cast<std::uint64_t>(Cluster::rank());
   const std::uint64_t first = chunks.size() * me / ranks, last = chunks.size() * (me + 1) / ranks;
   std::uint64_t expected_faces = 0, faces_done = 0;
-  for (std::uint64_t k = first; k < last; ++k) expected_faces += chunks[k].count;
+  std::uint64_t most_samples = 0;
+  for (std::uint64_t k = first; k < last; ++k) {
+    expected_faces += chunks[k].count;
+    most_samples += chunks[k].max_samples;
+  }
+  if (spill) spill->reserve(most_samples);
   for (std::uint64_t k = first; k < std::max(first, loop.start()); ++k) faces_done += chunks[k].count;
   ctl.begin(std::string(what) + ": sampling " + (spec.side == Side::forward ? o.mesh_a : o.mesh_b), expected_faces,
             "faces");

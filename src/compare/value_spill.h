@@ -3,7 +3,9 @@
 // no run file to read them back from: in memory up to a cap, beyond it in a temporary file
 // (16 bytes a sample), read back in passes (percentiles.h).
 
+#include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,12 @@ public:
       remove_tree(file_.path());
     } catch (...) {
     }
+  }
+
+  // Room for `n` values, the side's most (within the cap): reserved, not touched, so that
+  // the values are never copied to a larger buffer as they come.
+  void reserve(std::uint64_t n) {
+    if (in_memory()) mem_.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(n, cap_)));
   }
 
   // Whether the values are all in memory (a pass over them is cheap).
