@@ -2,6 +2,7 @@
 // sums, for any block order, ties, and pass sizes that force every level of narrowing.
 
 #include <gtest/gtest.h>
+#include <oneapi/tbb/global_control.h>
 
 #include <algorithm>
 #include <condition_variable>
@@ -187,6 +188,37 @@ TEST(Percentiles, PartsThatExchangeTheirPassesGiveTheValuesOfTheWhole) {
                 << ps[q].label;
       }
     }
+  }
+}
+
+// A pass's blocks split among threads (kPassGrain, 4096 samples a task), each summing its
+// own histogram: on 1 thread and on 4, with blocks of up to 200,000 samples, the values of
+// the brute force, whatever thread took which samples. Weights of every magnitude (double
+// sums that round) and equal ones on values a bin apart (targets on a bin's edge).
+TEST(Percentiles, ThreadsSplittingAPassGiveTheValuesOfOne) {
+  std::mt19937_64 rng(31);
+  std::vector<PercentileSpec> ps = default_percentiles();
+  for (const char* t : {"0", "25", "75", "100", "99.99", "0.1"}) ps.push_back(parse_percentile(t));
+  for (int trial = 0; trial < 4; ++trial) {
+    std::vector<std::pair<double, double>> v;
+    const std::size_t n = 150000 + rng() % 100000;
+    std::lognormal_distribution<double> err(-8, 2);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = trial % 2 == 0 ? 32 + static_cast<double>(i % 5000) : err(rng);
+      const double w = trial < 2 ? 1.0 : std::ldexp(1.0 + (rng() % 1000) / 1000.0, static_cast<int>(rng() % 200) - 100);
+      v.push_back({(i % 3 == 0) ? -e : e, w});
+    }
+    std::shuffle(v.begin(), v.end(), rng);
+    std::vector<double> expect;
+    for (const PercentileSpec& p : ps) expect.push_back(brute(v, p));
+    for (int threads : {1, 4})
+      for (std::size_t limit : {std::size_t(0), std::size_t(3000), std::size_t(1) << 30}) {
+        tbb::global_control gc(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+        const std::vector<double> got = exact_percentiles(pass_of(v, 200000), ps, limit);
+        for (std::size_t q = 0; q < ps.size(); ++q)
+          EXPECT_EQ(got[q], expect[q]) << "trial " << trial << ", " << threads << " threads, limit " << limit << ", p "
+                                       << ps[q].label;
+      }
   }
 }
 

@@ -5,6 +5,10 @@
 #include <cstring>
 #include <limits>
 
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/enumerable_thread_specific.h>
+#include <oneapi/tbb/parallel_for.h>
+
 #include "metro/accumulate/exact_sum.h"
 #include "metro/core/error.h"
 #include "metro/core/parse_number.h"
@@ -303,6 +307,92 @@ void sum_passes(const std::vector<std::string>& all, bool first, ExactSum& total
   }
 }
 
+// One thread's share of a pass: the samples of the blocks it took, summed as the pass sums
+// them all. The parts are added into the pass's figures afterwards in no set order: the
+// counts and the exact sums are the same in any order, and a bin's double sum stays within
+// the rounding bound that double_bins allows (a sum of k positive terms in any order, the
+// parts' partial sums included, is within gamma(k - 1) of its exact value: Higham, Accuracy
+// and Stability, 4.2), so the quantiles are the same bits; only which bins a later pass
+// sums exactly may differ.
+constexpr std::size_t kPassGrain = 4096;
+
+struct PassPart {
+  struct Bins {
+    std::uint64_t count = 0;
+    std::vector<std::uint64_t> counts;
+    std::vector<double> sums;
+    std::vector<ExactSum> exact_sums;
+    std::vector<std::pair<std::uint64_t, double>> samples;
+  };
+  ExactSum total;
+  std::uint64_t n = 0;
+  std::vector<ExactSum> segments;
+  std::vector<Bins> bins;
+
+  PassPart(std::size_t segs, const std::vector<Range>& ranges) : segments(segs), bins(ranges.size()) {
+    for (std::size_t k = 0; k < ranges.size(); ++k) {
+      if (ranges[k].gather) continue;
+      bins[k].counts.assign(ranges[k].counts.size(), 0);
+      if (ranges[k].exact) bins[k].exact_sums.assign(ranges[k].counts.size(), ExactSum());
+      else bins[k].sums.assign(ranges[k].counts.size(), 0.0);
+    }
+  }
+
+  void add(const double* e, const double* w, std::size_t i0, std::size_t i1, bool first,
+           const std::vector<std::uint64_t>& los, const std::vector<Range>& ranges) {
+    for (std::size_t i = i0; i < i1; ++i) {
+      const std::uint64_t k = key_of(e[i]);
+      if (first) {
+        total.add_nonnegative(w[i]);
+        ++n;
+      }
+      std::size_t j = 0;  // (without a branch: the keys are in no order)
+      for (std::uint64_t lo : los) j += k >= lo;
+      if (j < los.size()) segments[j].add_nonnegative(w[i]);
+      for (std::size_t q = 0; q < ranges.size(); ++q) {
+        const Range& r = ranges[q];
+        if (k < r.lo || k > r.hi) continue;
+        Bins& o = bins[q];
+        ++o.count;
+        if (r.gather) {
+          o.samples.push_back({k, w[i]});
+        } else {
+          const std::size_t b = static_cast<std::size_t>((k - r.lo) >> r.shift);
+          ++o.counts[b];
+          if (r.exact) o.exact_sums[b].add(w[i]);
+          else o.sums[b] += w[i];
+        }
+      }
+    }
+  }
+
+  // Adds this part into the pass's figures; its gathered samples are freed as they are
+  // copied (into room reserved for all: the pages touched stay those of the samples).
+  void into(bool first, ExactSum& all_total, std::uint64_t& all_n, std::vector<ExactSum>& all_segments,
+            std::vector<Range>& ranges) {
+    if (first) {
+      all_total += total;
+      all_n += n;
+    }
+    for (std::size_t j = 0; j < segments.size(); ++j) all_segments[j] += segments[j];
+    for (std::size_t q = 0; q < ranges.size(); ++q) {
+      Range& r = ranges[q];
+      Bins& o = bins[q];
+      r.count += o.count;
+      if (r.gather) {
+        r.samples.insert(r.samples.end(), o.samples.begin(), o.samples.end());
+        std::vector<std::pair<std::uint64_t, double>>().swap(o.samples);
+        continue;
+      }
+      for (std::size_t b = 0; b < r.counts.size(); ++b) r.counts[b] += o.counts[b];
+      if (r.exact)
+        for (std::size_t b = 0; b < r.counts.size(); ++b) r.exact_sums[b] += o.exact_sums[b];
+      else
+        for (std::size_t b = 0; b < r.counts.size(); ++b) r.sums[b] += o.sums[b];
+    }
+  }
+};
+
 }  // namespace
 
 std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<PercentileSpec>& ps,
@@ -338,30 +428,18 @@ std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<
     std::sort(los.begin(), los.end());
     los.erase(std::unique(los.begin(), los.end()), los.end());
     std::vector<ExactSum> segments(los.size());  // segment j: keys in [los[j-1], los[j])
+    tbb::enumerable_thread_specific<PassPart> partials([&] { return PassPart(los.size(), ranges); });
     pass([&](const double* e, const double* w, std::size_t m) {
-      for (std::size_t i = 0; i < m; ++i) {
-        const std::uint64_t k = key_of(e[i]);
-        if (first) {
-          total.add_nonnegative(w[i]);
-          ++n;
-        }
-        std::size_t j = 0;  // (without a branch: the keys are in no order)
-        for (std::uint64_t lo : los) j += k >= lo;
-        if (j < los.size()) segments[j].add_nonnegative(w[i]);
-        for (Range& r : ranges) {
-          if (k < r.lo || k > r.hi) continue;
-          ++r.count;
-          if (r.gather) {
-            r.samples.push_back({k, w[i]});
-          } else {
-            const std::size_t b = static_cast<std::size_t>((k - r.lo) >> r.shift);
-            ++r.counts[b];
-            if (r.exact) r.exact_sums[b].add(w[i]);
-            else r.sums[b] += w[i];
-          }
-        }
-      }
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, kPassGrain), [&](const tbb::blocked_range<std::size_t>& b) {
+        partials.local().add(e, w, b.begin(), b.end(), first, los, ranges);
+      });
     });
+    for (std::size_t q = 0; q < ranges.size(); ++q) {
+      std::size_t gathered = 0;
+      for (const PassPart& part : partials) gathered += part.bins[q].samples.size();
+      ranges[q].samples.reserve(gathered);
+    }
+    for (PassPart& part : partials) part.into(first, total, n, segments, ranges);
     std::size_t parts = 1;
     if (exchange) {
       PassBytes mine;
