@@ -3,6 +3,7 @@
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_invoke.h>
 #include <oneapi/tbb/parallel_sort.h>
 
 #include <algorithm>
@@ -243,18 +244,31 @@ VertexMaxima vertices_in_memory(const TriangleStore& pivot, const NearestIndex& 
                                 const SampleFilter& filter, const Control& ctl) {
   VertexTable table(3 * pivot.size());
   std::vector<StoredTriangle> tris;
-  std::vector<Vec3> corners, weights;
+  // A block's corners and their weights made on all threads while the block before is
+  // added to the table (on one: the table is filled in block order, as by one thread).
+  std::vector<Vec3> corners[2], weights[2];
+  int at = 0;
+  bool pending = false;
+  auto add = [&](int b) { table.add(corners[b].data(), weights[b].data(), corners[b].size()); };
   for_each_block(pivot, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
-    corners.resize(3 * block.size());
-    weights.resize(3 * block.size());
-    for (std::size_t f = 0; f < block.size(); ++f) {
-      corner_weights(block[f], &weights[3 * f]);
-      for (int k = 0; k < 3; ++k) corners[3 * f + static_cast<std::size_t>(k)] = block[f].v[k];
-    }
-    table.add(corners.data(), weights.data(), corners.size());
+    corners[at].resize(3 * block.size());
+    weights[at].resize(3 * block.size());
+    auto make = [&, b = at] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, block.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t f = r.begin(); f < r.end(); ++f) {
+          corner_weights(block[f], &weights[b][3 * f]);
+          for (int k = 0; k < 3; ++k) corners[b][3 * f + static_cast<std::size_t>(k)] = block[f].v[k];
+        }
+      });
+    };
+    if (pending) tbb::parallel_invoke([&] { add(at ^ 1); }, make);
+    else make();
+    pending = true;
+    at ^= 1;
     ctl.update(first + block.size());
     ctl.check();
   });
+  if (pending) add(at ^ 1);
   std::size_t done = 0;
   const std::vector<Vec3>& p = table.points();
   const std::vector<Vec3>& n = table.normals();
