@@ -266,6 +266,11 @@ TEST(Percentiles, SameFromTheSpillTheRunFileAndAQuery) {
   EXPECT_EQ(p2.substr(0, p2.find(',')), p.substr(0, p.find(',')));  // the same median
   EXPECT_NE(p2.find("\"99.5\":"), std::string::npos) << p2;
   EXPECT_EQ(p2.find("\"90\":"), std::string::npos) << p2;
+  // Read once into memory (above), or under 32M (14 MB of values: beyond a quarter of it)
+  // read from the file at every pass: the same values.
+  const RunResult q3 = run_metro("query " + s.path("r.h5") + " summary --json - --percentiles 50,99.5 --memory-limit 32M");
+  ASSERT_EQ(q3.code, 0) << q3.err;
+  EXPECT_EQ(percentiles_of(q3.out), p2);
   EXPECT_EQ(run_metro("query " + s.path("r.h5") + " summary --percentiles 101").code, 1);
 }
 

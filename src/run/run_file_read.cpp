@@ -258,14 +258,29 @@ bool RunFile::read_face_upper(Side side, std::uint64_t first, std::size_t n, std
 
 std::vector<double> RunFile::percentiles(Side side, const std::vector<PercentileSpec>& ps, std::size_t memory) const {
   const std::uint64_t n = samples(side);
-  const SamplePass pass = [&](const std::function<void(const double*, const double*, std::size_t)>& visit) {
+  const std::size_t gather = std::max<std::size_t>(memory / 32, kRunRowBlock);  // (16 bytes a sample: half of memory)
+  // Each block of the samples of the figures (the included ones), read from the file.
+  auto read_all = [&](const std::function<void(const double*, const double*, std::size_t)>& visit) {
     SampleColumns b;
     for_each_row_block(n, [&](std::uint64_t first, std::size_t k) {
       read_samples(side, first, k, b, Column::distance | Column::weight | Column::flag);
-      visit(b.distance.data(), b.weight.data(), keep_included(b, k, 0));  // (the samples of the figures)
+      visit(b.distance.data(), b.weight.data(), keep_included(b, k, 0));
     });
   };
-  return exact_percentiles(pass, ps, std::max<std::size_t>(memory / 32, kRunRowBlock));
+  // Within the other half of memory, the errors and weights are read (and inflated) once
+  // and the passes go over them in memory; beyond it, every pass reads the file.
+  if (n * 16 > memory / 2) return exact_percentiles(read_all, ps, gather);
+  std::vector<double> e, w;
+  e.reserve(static_cast<std::size_t>(n));
+  w.reserve(static_cast<std::size_t>(n));
+  read_all([&](const double* pe, const double* pw, std::size_t k) {
+    e.insert(e.end(), pe, pe + k);
+    w.insert(w.end(), pw, pw + k);
+  });
+  const SamplePass in_memory = [&](const std::function<void(const double*, const double*, std::size_t)>& visit) {
+    for (std::size_t i = 0; i < e.size(); i += kRunRowBlock) visit(e.data() + i, w.data() + i, std::min(kRunRowBlock, e.size() - i));
+  };
+  return exact_percentiles(in_memory, ps, gather);
 }
 
 BoundStats RunFile::committed_bounds(Side side) const {
