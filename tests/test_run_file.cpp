@@ -534,6 +534,37 @@ TEST(RunFile, FinishDigestsProveTheFile) {
 
 // One writer: a second run on the same -o while the first holds it exits 3 at once, naming
 // the first's pid, and leaves the first's file alone; a query still reads it.
+// A reader's blocks come from the columns that the check of their chunk against its digest
+// read (RunFile::read_samples keeps them): blocks of 7,777 rows, which straddle the 80
+// chunks of this run, give every column's rows as the file holds them, flags included.
+TEST(RunFile, ReadSamplesGivesTheFilesRowsAcrossChunks) {
+  if (!have_datasets()) GTEST_SKIP();
+  Scratch s;
+  const Case c = bunny();
+  const std::string path = s.path("r.h5");
+  ASSERT_EQ(run_metro(c.a + " " + c.b + " -q -t -o " + path + " --memory-limit 32M --max-distance 0.0005").code, 0);
+  std::map<std::string, std::string> raw = datasets_of(path);
+  const auto run = RunFile::open_read(path);
+  ASSERT_GT(run->chunks(Side::forward).size(), 10u);
+  const std::uint64_t n = run->samples(Side::forward);
+  const ColumnSet every = Column::position | Column::distance | Column::weight | Column::face | Column::raster | Column::flag;
+  SampleColumns all, b;
+  for (std::uint64_t first = 0; first < n; first += 7777) {
+    const auto k = static_cast<std::size_t>(std::min<std::uint64_t>(7777, n - first));
+    run->read_samples(Side::forward, first, k, b, every);
+    ASSERT_EQ(b.distance.size(), k);
+    all.append(b);
+  }
+  auto bytes = [](const auto& v) { return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof v[0]); };
+  EXPECT_TRUE(bytes(all.position) == raw["forward/samples/position"]);
+  EXPECT_TRUE(bytes(all.distance) == raw["forward/samples/distance"]);
+  EXPECT_TRUE(bytes(all.weight) == raw["forward/samples/weight"]);
+  EXPECT_TRUE(bytes(all.face) == raw["forward/samples/face"]);
+  EXPECT_TRUE(bytes(all.raster) == raw["forward/samples/raster"]);
+  ASSERT_FALSE(all.flag.empty());
+  EXPECT_TRUE(bytes(all.flag) == raw["forward/samples/flag"]);
+}
+
 TEST(RunFile, SecondWriterIsRefused) {
   if (!have_datasets()) GTEST_SKIP();
   Scratch s;

@@ -518,15 +518,23 @@ struct RunFile::Impl {
   void verify_structure();
   // A complete run's /run/report against its digest.
   void verify_report() const;
-  // The data digest of chunk k of side s (once per open file).
-  void verify_chunk(int s, std::uint64_t k) const;
+  // The data digest of chunk k of side s (once per open file). `keep`: the chunk's sample
+  // columns, read for the check, kept for the reads that follow it (read_samples).
+  void verify_chunk(int s, std::uint64_t k, bool keep = false) const;
+  // The sample columns of the chunk last checked for a reader (side -1: none), from row
+  // `first`: a reader's blocks of that chunk are copied from them, not inflated again.
+  mutable int kept_side = -1;
+  mutable std::uint64_t kept_first = 0;
+  mutable SampleColumns kept;
+  // Rows [first, first + n) of side s from `kept` into `out`, if it holds them all.
+  bool read_kept(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const;
   // Every committed chunk's (a resume's check before it writes anything).
   void verify_all() const {
     for (int s = 0; s < 2; ++s)
       for (std::uint64_t k = 0; k < verified[s].size(); ++k) verify_chunk(s, k);
   }
   // Every chunk holding sample rows [first, first + n) (or face rows, !samples).
-  void verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n) const;
+  void verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n, bool keep = false) const;
 
   // An object the run file must hold: its absence is damage.
   hid_t need(hid_t id, const std::string& what) const {

@@ -102,8 +102,12 @@ void RunFile::Impl::verify_structure() {
   if (state[st_complete] != 0 && !all_done) damaged("marked complete while a side is not done");
 }
 
-void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
+void RunFile::Impl::verify_chunk(int s, std::uint64_t k, bool keep) const {
   if (k >= verified[s].size() || verified[s][k]) return;
+  if (keep) {  // (one chunk's columns held at a time)
+    kept = SampleColumns();
+    kept_side = -1;
+  }
   const ChunkRow& r = table[s][k];
   SampleColumns c;
   FaceColumns f;
@@ -116,6 +120,40 @@ void RunFile::Impl::verify_chunk(int s, std::uint64_t k) const {
   if (dg[0] != chunk_data_digest(k, c, f))
     damaged(std::string(side_name(s)) + ": chunk " + std::to_string(k) + ": its rows do not match its digest");
   verified[s][k] = 1;
+  if (keep) {
+    kept = std::move(c);
+    kept_side = s;
+    kept_first = r.samples[0];
+  }
+}
+
+bool RunFile::Impl::read_kept(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
+  if (kept_side != s || first < kept_first || first + n > kept_first + kept.size()) {
+    // A reader past the kept chunk (they read forward) will not come back to it soon.
+    if (kept_side == s && first >= kept_first + kept.size()) {
+      kept = SampleColumns();
+      kept_side = -1;
+    }
+    return false;
+  }
+  const std::size_t at = static_cast<std::size_t>(first - kept_first);
+  auto take = [&](auto& to, const auto& from, std::size_t per) {
+    to.assign(from.begin() + static_cast<std::ptrdiff_t>(per * at), from.begin() + static_cast<std::ptrdiff_t>(per * (at + n)));
+  };
+  if (what.has(Column::position)) take(out.position, kept.position, 3);
+  if (what.has(Column::distance)) take(out.distance, kept.distance, 1);
+  if (what.has(Column::weight)) take(out.weight, kept.weight, 1);
+  if (what.has(Column::face)) take(out.face, kept.face, 1);
+  if (what.has(Column::raster)) take(out.raster, kept.raster, 2);
+  if (what.has(Column::flag)) {
+    if (kept.flag.empty()) out.flag.clear();  // (a run without flags)
+    else take(out.flag, kept.flag, 1);
+  }
+  if (first + n == kept_first + kept.size()) {  // its last rows read: let it go
+    kept = SampleColumns();
+    kept_side = -1;
+  }
+  return true;
 }
 
 void RunFile::Impl::verify_report() const {
@@ -156,11 +194,11 @@ void RunFile::Impl::verify_face_blocks(int s, std::uint64_t first, std::uint64_t
   }
 }
 
-void RunFile::Impl::verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n) const {
+void RunFile::Impl::verify_rows(int s, bool samples, std::uint64_t first, std::uint64_t n, bool keep) const {
   if (n == 0 || std::all_of(verified[s].begin(), verified[s].end(), [](std::uint8_t v) { return v != 0; })) return;
   for (std::uint64_t k = 0; k < table[s].size(); ++k) {
     const std::uint64_t* r = samples ? table[s][k].samples : table[s][k].faces;
-    if (r[0] < first + n && first < r[0] + r[1]) verify_chunk(s, k);
+    if (r[0] < first + n && first < r[0] + r[1]) verify_chunk(s, k, keep);
   }
 }
 
@@ -214,8 +252,8 @@ void RunFile::Impl::read_face_columns(int s, std::uint64_t first, std::size_t n,
 
 void RunFile::read_samples(Side side, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
   const int s = static_cast<int>(side);
-  impl_->verify_rows(s, true, first, n);
-  impl_->read_sample_columns(s, first, n, out, what);
+  impl_->verify_rows(s, true, first, n, true);
+  if (!impl_->read_kept(s, first, n, out, what)) impl_->read_sample_columns(s, first, n, out, what);
 }
 
 std::vector<RunFile::ChunkInfo> RunFile::chunks(Side side) const {
