@@ -129,8 +129,9 @@ void RunFile::Impl::verify_chunk(int s, std::uint64_t k, bool keep) const {
 
 bool RunFile::Impl::read_kept(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const {
   if (kept_side != s || first < kept_first || first + n > kept_first + kept.size()) {
-    // A reader past the kept chunk (they read forward) will not come back to it soon.
-    if (kept_side == s && first >= kept_first + kept.size()) {
+    // A reader past the kept chunk (they read forward), or on the other side, will not
+    // come back to it soon.
+    if (kept_side >= 0 && (kept_side != s || first >= kept_first + kept.size())) {
       kept = SampleColumns();
       kept_side = -1;
     }
