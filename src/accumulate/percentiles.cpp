@@ -317,29 +317,15 @@ void sum_passes(const std::vector<std::string>& all, bool first, ExactSum& total
 constexpr std::size_t kPassGrain = 4096;
 
 struct PassPart {
-  struct Bins {
-    std::uint64_t count = 0;
-    std::vector<std::uint64_t> counts;
-    std::vector<double> sums;
-    std::vector<ExactSum> exact_sums;
-    std::vector<std::pair<std::uint64_t, double>> samples;
-  };
   ExactSum total;
   std::uint64_t n = 0;
   std::vector<ExactSum> segments;
-  std::vector<Bins> bins;
+  std::vector<Range> ranges;  // the pass's ranges, their histograms still empty
 
-  PassPart(std::size_t segs, const std::vector<Range>& ranges) : segments(segs), bins(ranges.size()) {
-    for (std::size_t k = 0; k < ranges.size(); ++k) {
-      if (ranges[k].gather) continue;
-      bins[k].counts.assign(ranges[k].counts.size(), 0);
-      if (ranges[k].exact) bins[k].exact_sums.assign(ranges[k].counts.size(), ExactSum());
-      else bins[k].sums.assign(ranges[k].counts.size(), 0.0);
-    }
-  }
+  PassPart(std::size_t segs, const std::vector<Range>& pass_ranges) : segments(segs), ranges(pass_ranges) {}
 
   void add(const double* e, const double* w, std::size_t i0, std::size_t i1, bool first,
-           const std::vector<std::uint64_t>& los, const std::vector<Range>& ranges) {
+           const std::vector<std::uint64_t>& los) {
     for (std::size_t i = i0; i < i1; ++i) {
       const std::uint64_t k = key_of(e[i]);
       if (first) {
@@ -349,18 +335,16 @@ struct PassPart {
       std::size_t j = 0;  // (without a branch: the keys are in no order)
       for (std::uint64_t lo : los) j += k >= lo;
       if (j < los.size()) segments[j].add_nonnegative(w[i]);
-      for (std::size_t q = 0; q < ranges.size(); ++q) {
-        const Range& r = ranges[q];
+      for (Range& r : ranges) {
         if (k < r.lo || k > r.hi) continue;
-        Bins& o = bins[q];
-        ++o.count;
+        ++r.count;
         if (r.gather) {
-          o.samples.push_back({k, w[i]});
+          r.samples.push_back({k, w[i]});
         } else {
           const std::size_t b = static_cast<std::size_t>((k - r.lo) >> r.shift);
-          ++o.counts[b];
-          if (r.exact) o.exact_sums[b].add(w[i]);
-          else o.sums[b] += w[i];
+          ++r.counts[b];
+          if (r.exact) r.exact_sums[b].add(w[i]);
+          else r.sums[b] += w[i];
         }
       }
     }
@@ -369,15 +353,15 @@ struct PassPart {
   // Adds this part into the pass's figures; its gathered samples are freed as they are
   // copied (into room reserved for all: the pages touched stay those of the samples).
   void into(bool first, ExactSum& all_total, std::uint64_t& all_n, std::vector<ExactSum>& all_segments,
-            std::vector<Range>& ranges) {
+            std::vector<Range>& all_ranges) {
     if (first) {
       all_total += total;
       all_n += n;
     }
     for (std::size_t j = 0; j < segments.size(); ++j) all_segments[j] += segments[j];
-    for (std::size_t q = 0; q < ranges.size(); ++q) {
-      Range& r = ranges[q];
-      Bins& o = bins[q];
+    for (std::size_t q = 0; q < all_ranges.size(); ++q) {
+      Range& r = all_ranges[q];
+      Range& o = ranges[q];
       r.count += o.count;
       if (r.gather) {
         r.samples.insert(r.samples.end(), o.samples.begin(), o.samples.end());
@@ -431,12 +415,12 @@ std::vector<double> exact_percentiles(const SamplePass& pass, const std::vector<
     tbb::enumerable_thread_specific<PassPart> partials([&] { return PassPart(los.size(), ranges); });
     pass([&](const double* e, const double* w, std::size_t m) {
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, m, kPassGrain), [&](const tbb::blocked_range<std::size_t>& b) {
-        partials.local().add(e, w, b.begin(), b.end(), first, los, ranges);
+        partials.local().add(e, w, b.begin(), b.end(), first, los);
       });
     });
     for (std::size_t q = 0; q < ranges.size(); ++q) {
       std::size_t gathered = 0;
-      for (const PassPart& part : partials) gathered += part.bins[q].samples.size();
+      for (const PassPart& part : partials) gathered += part.ranges[q].samples.size();
       ranges[q].samples.reserve(gathered);
     }
     for (PassPart& part : partials) part.into(first, total, n, segments, ranges);

@@ -526,6 +526,10 @@ struct RunFile::Impl {
   mutable int kept_side = -1;
   mutable std::uint64_t kept_first = 0;
   mutable SampleColumns kept;
+  void drop_kept() const {
+    kept = SampleColumns();
+    kept_side = -1;
+  }
   // Rows [first, first + n) of side s from `kept` into `out`, if it holds them all.
   bool read_kept(int s, std::uint64_t first, std::size_t n, SampleColumns& out, ColumnSet what) const;
   // Every committed chunk's (a resume's check before it writes anything).

@@ -104,10 +104,7 @@ void RunFile::Impl::verify_structure() {
 
 void RunFile::Impl::verify_chunk(int s, std::uint64_t k, bool keep) const {
   if (k >= verified[s].size() || verified[s][k]) return;
-  if (keep) {  // (one chunk's columns held at a time)
-    kept = SampleColumns();
-    kept_side = -1;
-  }
+  if (keep) drop_kept();  // (one chunk's columns held at a time)
   const ChunkRow& r = table[s][k];
   SampleColumns c;
   FaceColumns f;
@@ -131,10 +128,7 @@ bool RunFile::Impl::read_kept(int s, std::uint64_t first, std::size_t n, SampleC
   if (kept_side != s || first < kept_first || first + n > kept_first + kept.size()) {
     // A reader past the kept chunk (they read forward), or on the other side, will not
     // come back to it soon.
-    if (kept_side >= 0 && (kept_side != s || first >= kept_first + kept.size())) {
-      kept = SampleColumns();
-      kept_side = -1;
-    }
+    if (kept_side >= 0 && (kept_side != s || first >= kept_first + kept.size())) drop_kept();
     return false;
   }
   const std::size_t at = static_cast<std::size_t>(first - kept_first);
@@ -150,10 +144,7 @@ bool RunFile::Impl::read_kept(int s, std::uint64_t first, std::size_t n, SampleC
     if (kept.flag.empty()) out.flag.clear();  // (a run without flags)
     else take(out.flag, kept.flag, 1);
   }
-  if (first + n == kept_first + kept.size()) {  // its last rows read: let it go
-    kept = SampleColumns();
-    kept_side = -1;
-  }
+  if (first + n == kept_first + kept.size()) drop_kept();  // its last rows read: let it go
   return true;
 }
 
