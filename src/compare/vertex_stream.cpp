@@ -66,9 +66,8 @@ class VertexStream::Part {
 public:
   Part(const VertexStream& vs, std::size_t cap, std::size_t bloom_bytes, std::size_t spill_memory, TempDir& tmp)
       : vs_(vs), cap_(cap) {
-    std::size_t words = 128;
-    while (words * 2 * sizeof(std::uint64_t) <= bloom_bytes) words *= 2;
-    bloom_.assign(words, 0);
+    bloom_words_ = 128;
+    while (bloom_words_ * 2 * sizeof(std::uint64_t) <= bloom_bytes) bloom_words_ *= 2;
     spill_ = std::make_unique<ExternalSorter<SpillRec>>(spill_memory, tmp, "vertex-spill");
     slots_.assign(kFirstSlots, 0);
   }
@@ -83,11 +82,12 @@ public:
   std::uint64_t spilled = 0;
 
 private:
-  struct Entry {
+  // One cache line: a corner's probe reads p and writes n and seq. (The key beyond which
+  // no face holds p is in the heap.)
+  struct alignas(64) Entry {
     Vec3 p, n;
-    std::uint64_t done;  // the key beyond which no face holds p
-    std::uint64_t hash;
     std::uint64_t seq;  // its last corner: 3 x the face's place + the corner
+    std::uint64_t hash;
   };
   // A spilled record (packed; through memcpy only): an evicted vertex's sum so far, or
   // one corner of a spilled position; by position, then store order.
@@ -112,17 +112,33 @@ private:
   void give(std::uint32_t e);
   void pop();
   void grow();
-  std::array<std::size_t, 2> bloom_bits(std::uint64_t h) const;  // a position's two bits
-  bool maybe_spilled(std::uint64_t h) const;
+  // A position's word of the Bloom filter and its two bits there (one cache miss a test).
+  std::size_t bloom_word(std::uint64_t h) const { return (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & (bloom_.size() - 1); }
+  static std::uint64_t bloom_bits(std::uint64_t h) { return std::uint64_t(1) << (h & 63) | std::uint64_t(1) << (h >> 6 & 63); }
+  bool maybe_spilled(std::uint64_t h) const {
+    if (bloom_.empty()) return false;  // (none evicted yet: the filter is made at the first eviction)
+    const std::uint64_t b = bloom_bits(h);
+    return (bloom_[bloom_word(h)] & b) == b;
+  }
+  // Loads ahead the slot of the corner `h` and the entry of the corner `h2` (linear
+  // probing: most probes end in their home slot's line).
+  void prefetch(std::uint64_t h, std::uint64_t h2) const {
+    const std::size_t mask = slots_.size() - 1;
+    __builtin_prefetch(&slots_[h & mask]);
+    if (const std::uint32_t s = slots_[h2 & mask]) __builtin_prefetch(pool_.data() + (s - 1));
+    if (!bloom_.empty()) __builtin_prefetch(&bloom_[bloom_word(h)]);
+  }
 
   const VertexStream& vs_;
   std::size_t cap_;  // the most open vertices
   std::vector<Entry> pool_;
   std::vector<std::uint32_t> free_;
+  std::vector<std::uint32_t> own_;  // the block's corners of this part
   std::vector<std::uint32_t> slots_;  // open vertices by position: pool index + 1, 0 empty
   std::vector<std::pair<std::uint64_t, std::uint32_t>> heap_;  // (done, pool index), least first
   std::size_t open_ = 0;
   std::vector<std::uint64_t> bloom_;
+  std::size_t bloom_words_ = 0;  // its size once made
   std::unique_ptr<ExternalSorter<SpillRec>> spill_;
   bool have_ = false;
   SpillRec head_;  // the sort's next record while draining
@@ -230,17 +246,6 @@ void VertexStream::read_block() {
   ctl_.check();
 }
 
-std::array<std::size_t, 2> VertexStream::Part::bloom_bits(std::uint64_t h) const {
-  const std::size_t mask = bloom_.size() * 64 - 1;
-  return {h & mask, (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & mask};
-}
-
-bool VertexStream::Part::maybe_spilled(std::uint64_t h) const {
-  for (const std::size_t bit : bloom_bits(h))
-    if (!(bloom_[bit >> 6] >> (bit & 63) & 1)) return false;
-  return true;
-}
-
 void VertexStream::Part::spill(const Vec3& q, const Vec3& n, std::uint64_t seq) {
   SpillRec r;
   r.key = morton_key(q, vs_.frame_);
@@ -279,9 +284,9 @@ void VertexStream::Part::add(const Vec3& q, const Vec3& w, std::uint64_t seq, st
     idx = static_cast<std::uint32_t>(pool_.size());
     pool_.emplace_back();
   }
-  pool_[idx] = {q, w, vs_.done_key(q, h), h, seq};
+  pool_[idx] = {q, w, seq, h};
   slots_[i] = idx + 1;
-  heap_.emplace_back(pool_[idx].done, idx);
+  heap_.emplace_back(vs_.done_key(q, h), idx);
   std::push_heap(heap_.begin(), heap_.end(), std::greater<>());
   peak = std::max(peak, ++open_);
   if (2 * open_ > slots_.size()) grow();
@@ -290,13 +295,14 @@ void VertexStream::Part::add(const Vec3& q, const Vec3& w, std::uint64_t seq, st
 // The quarter of the open vertices with the latest keys of closing, to the spill.
 void VertexStream::Part::evict() {
   const std::size_t n = heap_.size() / 4 + 1;
+  if (bloom_.empty()) bloom_.assign(bloom_words_, 0);
   std::nth_element(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n - 1), heap_.end(), std::greater<>());
   // (heap_[0, n) now holds the n latest, ties broken by index: deterministic.)
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint32_t e = heap_[k].second;
     const Entry& x = pool_[e];
     spill(x.p, x.n, x.seq);
-    for (const std::size_t bit : bloom_bits(x.hash)) bloom_[bit >> 6] |= std::uint64_t(1) << (bit & 63);
+    bloom_[bloom_word(x.hash)] |= bloom_bits(x.hash);
     erase(e);
   }
   heap_.erase(heap_.begin(), heap_.begin() + static_cast<std::ptrdiff_t>(n));
@@ -350,16 +356,30 @@ void VertexStream::Part::pop() {
 }
 
 void VertexStream::Part::weld(std::size_t n, std::uint64_t first, std::size_t self, std::size_t parts) {
-  for (std::size_t f = 0; f < n; ++f) {
-    // Every face from here on has a key of at least this one's.
-    while (!heap_.empty() && heap_.front().first < vs_.keys_[f]) pop();
-    for (std::size_t k = 0; k < 3; ++k) {
-      const std::size_t c = 3 * f + k;
-      const std::uint64_t h = vs_.hashes_[c];
-      if (parts > 1 && ((h >> 32) * parts >> 32) != self) continue;
-      add(vs_.block_[f].v[k] + Vec3{0.0, 0.0, 0.0}, vs_.weights_[c], 3 * (first + f) + k, h);
-    }
+  // This part's corners of the block, in store order; each one's slot and entry loaded
+  // ahead (the table's lines are far apart: a probe waits on memory otherwise).
+  own_.clear();
+  for (std::size_t c = 0; c < 3 * n; ++c) {
+    const std::uint64_t h = vs_.hashes_[c];
+    if (parts == 1 || ((h >> 32) * parts >> 32) == self) own_.push_back(static_cast<std::uint32_t>(c));
   }
+  constexpr std::size_t kSlotAhead = 16, kEntryAhead = 8;
+  const std::size_t m = own_.size();
+  std::size_t face = n;  // the face whose key the heap was last popped to
+  for (std::size_t i = 0; i < m; ++i) {
+    if (i + kSlotAhead < m) prefetch(vs_.hashes_[own_[i + kSlotAhead]], vs_.hashes_[own_[i + kEntryAhead]]);
+    const std::size_t c = own_[i], f = c / 3;
+    // Every face from here on has a key of at least this one's. (The faces between two of
+    // this part's corners add nothing here, so popping at this part's faces alone gives
+    // out the same vertices before each corner, in the same order.)
+    if (f != face) {
+      face = f;
+      while (!heap_.empty() && heap_.front().first < vs_.keys_[f]) pop();
+    }
+    add(vs_.block_[f].v[c % 3] + Vec3{0.0, 0.0, 0.0}, vs_.weights_[c], 3 * first + c, vs_.hashes_[c]);
+  }
+  if (n > 0)
+    while (!heap_.empty() && heap_.front().first < vs_.keys_[n - 1]) pop();
 }
 
 void VertexStream::Part::end() {
