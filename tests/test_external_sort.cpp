@@ -75,12 +75,16 @@ TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
 }
 
 // The radix sort gives std::sort's order on keys spread over all 64 bits, on keys that
-// share their upper bits, on few keys (the rest of the order deciding), on one key, and
-// at every size around its small-range and parallel thresholds.
+// share their upper bits, on few keys (the rest of the order deciding), on one key, on
+// keys in order and in reverse order (the striped first level's stripes then hold the
+// records of other stripes: its repair moves them), and at every size around its
+// small-range, parallel and striped thresholds.
 TEST(ExternalSort, RadixSortIsStdSort) {
   std::mt19937_64 rng(7);
-  const std::vector<std::size_t> sizes = {0, 1, 2, 63, 64, 65, 300, 5000, 40000, 300000};
-  for (int kind = 0; kind < 5; ++kind) {
+  const std::vector<std::size_t> sizes = {0,     1,      2,           63,          64,
+                                          65,    300,    5000,        40000,       300000,
+                                          radix_detail::kStriped - 1, radix_detail::kStriped, 1500007};
+  for (int kind = 0; kind < 7; ++kind) {
     for (std::size_t n : sizes) {
       std::vector<RadixRec> in(n);
       for (std::uint32_t i = 0; i < n; ++i) {
@@ -89,6 +93,8 @@ TEST(ExternalSort, RadixSortIsStdSort) {
         if (kind == 2) k %= 7;                                         // few keys
         if (kind == 3) k = 42;                                         // one key
         if (kind == 4) k = (k & 0xF) << 40 | (k >> 60);                // two far groups of bits
+        if (kind == 5) k = std::uint64_t(i) << 20;                     // in order
+        if (kind == 6) k = std::uint64_t(n - i) << 20;                 // in reverse order
         in[i] = {k, static_cast<std::uint32_t>(rng()), float(i)};
       }
       std::vector<RadixRec> ref = in, got = in;
@@ -101,6 +107,25 @@ TEST(ExternalSort, RadixSortIsStdSort) {
       }
     }
   }
+}
+
+// Records whose order leaves ties of different bytes (the stars, ordered by vertex alone)
+// come out of the radix sort in one order whatever the threads: its striped first level's
+// tasks each touch their own stripes, and its repair runs on one thread.
+TEST(ExternalSort, RadixSortOfTiesIsTheSameOnAnyThreads) {
+  std::mt19937_64 rng(11);
+  std::vector<RadixRec> in(radix_detail::kStriped + 4321);
+  for (std::uint32_t i = 0; i < in.size(); ++i) in[i] = {rng() % 100003 << 3, i, float(i)};
+  const auto by_key = [](const RadixRec& a, const RadixRec& b) { return a.key < b.key; };
+  std::vector<std::vector<RadixRec>> got;
+  for (int threads : {1, 2, 4}) {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, threads);
+    got.push_back(in);
+    radix_sort(got.back().data(), got.back().data() + in.size(), by_key);
+    ASSERT_TRUE(std::is_sorted(got.back().begin(), got.back().end(), by_key));
+  }
+  for (std::size_t t = 1; t < got.size(); ++t)
+    for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(got[t][i].id, got[0][i].id) << "threads case " << t << " at " << i;
 }
 
 // Sorted by radix, in memory, spilled whole, by halves on a thread of their own (merged in
