@@ -466,11 +466,10 @@ private:
     // (the feature edges' sort made at the first edge the range lacks: a mesh in scan
     // order needs none)
     std::unique_ptr<ExternalSorter<FeatureEnd>> features;
-    VertexRange range(vertex_path_);
     StarCensus census;
     ctl_.begin("edges", stars_->size(), "corners");
     sorted_stars(
-        *stars_, range, share(Shares::star_range), cos_crease, total, census,
+        *stars_, vertex_path_, share(Shares::star_range), cos_crease, total, census,
         [&](StarSums& part) {
           for (const PairRec& p : part.pairs) pairs_->push(p);
           if (!part.features.empty() && !features) features = sorter<FeatureEnd>(Shares::feature_sort, "features");

@@ -3,8 +3,10 @@
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_invoke.h>
+#include <oneapi/tbb/parallel_pipeline.h>
 
 #include <cmath>
+#include <memory>
 
 #include "metro/core/error.h"
 
@@ -165,51 +167,76 @@ void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers
   for (std::size_t i = 1; i < tops.size(); ++i) out.duplicates += tops[i] == tops[i - 1];
 }
 
-void sorted_stars(ExternalSorter<StarRec>& stars, VertexRange& range, std::size_t range_bytes, double cos_crease,
-                  StarSums& total, StarCensus& census, const std::function<void(StarSums&)>& hand_over,
-                  const std::function<void(std::uint64_t)>& progress) {
+void sorted_stars(ExternalSorter<StarRec>& stars, const std::string& vertex_path, std::size_t range_bytes,
+                  double cos_crease, StarSums& total, StarCensus& census,
+                  const std::function<void(StarSums&)>& hand_over, const std::function<void(std::uint64_t)>& progress) {
   constexpr std::size_t kBlock = std::size_t(1) << 15, kParts = 16;
-  const std::uint64_t reach = std::clamp<std::uint64_t>(range_bytes / (2 * sizeof(Vec3)), 4096, 1 << 16);
-  std::vector<StarRec> block;
-  std::vector<std::size_t> starts;  // of the block's stars, and its end
-  StarSums parts[kParts];
+  // Blocks in flight: one read from the merge while another's stars are settled and a
+  // third handed over (the first and last stages in block order, one block at a time).
+  constexpr std::size_t kTokens = 3;
+  const std::uint64_t reach =
+      std::clamp<std::uint64_t>(range_bytes / (2 * kTokens * sizeof(Vec3)), 4096, 1 << 16);
+  struct Block {
+    std::vector<StarRec> recs;
+    std::vector<std::size_t> starts;  // of the block's stars, and its end
+    StarSums parts[kParts];
+    std::unique_ptr<VertexRange> range;  // its own: the next block's slides while this one reads
+  };
+  std::vector<Block> blocks(kTokens);
+  for (Block& b : blocks) b.range = std::make_unique<VertexRange>(vertex_path);
   tbb::enumerable_thread_specific<StarBuffers> buffers;
-  std::uint64_t done = 0;
+  std::uint64_t done = 0, taken = 0;
   StarRec s;
   bool have = stars.next(s);
-  while (have) {
-    block.clear();
-    starts.clear();
+  auto read = [&](tbb::flow_control& fc) -> Block* {
+    if (!have) {
+      fc.stop();
+      return nullptr;
+    }
+    Block* b = &blocks[taken++ % kTokens];
+    b->recs.clear();
+    b->starts.clear();
     // Whole stars, until the block is full or spans `reach` vertices.
     const std::uint64_t first = s.v;
-    range.slide(first, first + 2 * reach);
-    while (have && ((block.size() < kBlock && s.v < first + reach) || s.v == block.back().v)) {
-      if (block.empty() || s.v != block.back().v) starts.push_back(block.size());
-      block.push_back(s);
+    b->range->slide(first, first + 2 * reach);
+    while (have && ((b->recs.size() < kBlock && s.v < first + reach) || s.v == b->recs.back().v)) {
+      if (b->recs.empty() || s.v != b->recs.back().v) b->starts.push_back(b->recs.size());
+      b->recs.push_back(s);
       have = stars.next(s);
     }
-    starts.push_back(block.size());
-    const std::size_t n = starts.size() - 1;
-    for (std::size_t q = 0; q < n; ++q)
-      if (starts[q + 1] - starts[q] > census.max_faces) {
-        census.max_faces = starts[q + 1] - starts[q];
-        census.busiest = block[starts[q]].v;
-      }
-    const Positions pos{range.data(), range.lo(), range.hi()};
+    b->starts.push_back(b->recs.size());
+    return b;
+  };
+  auto settle = [&](Block* b) {
+    const std::size_t n = b->starts.size() - 1;
+    const Positions pos{b->range->data(), b->range->lo(), b->range->hi()};
     tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
-      StarBuffers& b = buffers.local();
+      StarBuffers& buf = buffers.local();
       for (std::size_t q = n * part / kParts; q < n * (part + 1) / kParts; ++q)
-        one_star(&block[starts[q]], starts[q + 1] - starts[q], cos_crease, b, parts[part], pos);
+        one_star(&b->recs[b->starts[q]], b->starts[q + 1] - b->starts[q], cos_crease, buf, b->parts[part], pos);
     });
-    for (StarSums& part : parts) {
+    return b;
+  };
+  auto give = [&](Block* b) {
+    const std::size_t n = b->starts.size() - 1;
+    for (std::size_t q = 0; q < n; ++q)
+      if (b->starts[q + 1] - b->starts[q] > census.max_faces) {
+        census.max_faces = b->starts[q + 1] - b->starts[q];
+        census.busiest = b->recs[b->starts[q]].v;
+      }
+    for (StarSums& part : b->parts) {
       hand_over(part);
       part.pairs.clear();
       part.features.clear();
     }
-    done += block.size();
+    done += b->recs.size();
     progress(done);
-  }
-  for (const StarSums& part : parts) total.add(part);
+  };
+  tbb::parallel_pipeline(kTokens, tbb::make_filter<void, Block*>(tbb::filter_mode::serial_in_order, read) &
+                                      tbb::make_filter<Block*, Block*>(tbb::filter_mode::parallel, settle) &
+                                      tbb::make_filter<Block*, void>(tbb::filter_mode::serial_in_order, give));
+  for (const Block& b : blocks)
+    for (const StarSums& part : b.parts) total.add(part);
 }
 
 void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::size_t vertices, double cos_crease,

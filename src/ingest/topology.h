@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "metro/accumulate/exact_sum.h"
@@ -173,13 +174,15 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
 
 // Every vertex's star from the stars' sort (records by vertex): blocks of whole stars,
 // of about 32,768 records and spanning at most `reach` vertices, read in order, each cut
-// in 16 parts (whatever the threads) settled on all threads; `range` slid over the
-// block's vertices and `reach` more (its memory about `range_bytes`), so that a feature
+// in 16 parts (whatever the threads) settled on all threads, through a pipeline of three
+// blocks (one read from the merge while another is settled and a third handed over). Each
+// block has its own range of the vertex file `vertex_path`, slid over the block's vertices
+// and `reach` more (the three ranges' memory about `range_bytes`), so that a feature
 // edge whose higher end is there has its length at once. hand_over(part) gets each
 // block's parts in order, the order of one thread, with their face pairs and the feature
 // edges left for the lengths' join, then cleared; progress(records done) after each block.
-void sorted_stars(ExternalSorter<StarRec>& stars, VertexRange& range, std::size_t range_bytes, double cos_crease,
-                  StarSums& total, StarCensus& census, const std::function<void(StarSums&)>& hand_over,
-                  const std::function<void(std::uint64_t)>& progress);
+void sorted_stars(ExternalSorter<StarRec>& stars, const std::string& vertex_path, std::size_t range_bytes,
+                  double cos_crease, StarSums& total, StarCensus& census,
+                  const std::function<void(StarSums&)>& hand_over, const std::function<void(std::uint64_t)>& progress);
 
 }  // namespace metro::detail
