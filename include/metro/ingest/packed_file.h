@@ -150,6 +150,11 @@ public:
   bool next(R& r) {
     if (pos_ == frame_.size() && !load()) return false;
     r = frame_[pos_++];
+    // The next record's lines loaded ahead: a merge of many runs comes back to this one
+    // only after the others' records, by when its frame has left the caches.
+    const char* ahead = reinterpret_cast<const char*>(frame_.data() + pos_);
+    __builtin_prefetch(ahead);
+    __builtin_prefetch(ahead + sizeof(R) - 1);
     return true;
   }
 
