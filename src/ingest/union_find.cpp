@@ -23,7 +23,7 @@ PagedArray::PagedArray(std::uint64_t n, std::size_t cache_bytes, TempDir& tmp, c
   std::size_t slots = std::max<std::size_t>(4, cache_bytes / (kPageWords * sizeof(std::uint32_t)));
   slots_.resize(slots);
   data_.assign(slots * kPageWords, 0);
-  where_.reserve(slots * 2);
+  where_.assign(static_cast<std::size_t>((n + kPageWords - 1) / kPageWords), 0);
 }
 
 PagedArray::~PagedArray() {
@@ -40,10 +40,9 @@ std::uint32_t* PagedArray::page(std::uint64_t p, bool dirty) {
     s.used = true;
     return data_.data() + last_slot_ * kPageWords;
   }
-  auto it = where_.find(p);
   std::size_t slot;
-  if (it != where_.end()) {
-    slot = it->second;
+  if (where_[p]) {
+    slot = where_[p] - 1;
   } else {
     // Clock: skip recently used slots once.
     for (;;) {
@@ -62,7 +61,7 @@ std::uint32_t* PagedArray::page(std::uint64_t p, bool dirty) {
         std::size_t words = static_cast<std::size_t>(std::min<std::uint64_t>(kPageWords, n_ - first));
         pwrite_all(fd_, d, words * sizeof(std::uint32_t), first * sizeof(std::uint32_t), path_);
       }
-      where_.erase(s.page);
+      where_[s.page] = 0;
     }
     std::uint64_t first = p * kPageWords;
     std::size_t words = static_cast<std::size_t>(std::min<std::uint64_t>(kPageWords, n_ - first));
@@ -70,7 +69,7 @@ std::uint32_t* PagedArray::page(std::uint64_t p, bool dirty) {
     ++reads_;
     s.page = p;
     s.dirty = false;
-    where_[p] = slot;
+    where_[p] = static_cast<std::uint32_t>(slot + 1);
   }
   Slot& s = slots_[slot];
   s.dirty |= dirty;

@@ -15,7 +15,6 @@
 #include <cstdint>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "metro/core/temp_dir.h"
@@ -63,7 +62,7 @@ private:
   };
   std::vector<Slot> slots_;
   std::vector<std::uint32_t> data_;  // slots_.size() * kPageWords
-  std::unordered_map<std::uint64_t, std::size_t> where_;
+  std::vector<std::uint32_t> where_;  // by page: its slot + 1, 0 if not cached
   std::size_t hand_ = 0;
   std::uint64_t last_page_ = ~std::uint64_t(0);
   std::size_t last_slot_ = 0;
