@@ -13,7 +13,7 @@
 //
 // Cost: one pass over a bucket for its key range, one to count and one to permute per
 // level, about ceil(log2(n) / 8) levels on keys spread evenly; no memory beyond 2 KiB a
-// level. The buckets of a large range are sorted on all threads (TBB), and so is its first
+// level (the striped first level below: 40 KiB). The buckets of a large range are sorted on all threads (TBB), and so is its first
 // level: each bucket's place is cut in kStripes stripes, stripe s of every bucket
 // permuted by one task (cycles that stay within stripe s: a record whose stripe of its
 // bucket is full stays where it is), then each stripe's misplaced records moved to its end
