@@ -81,9 +81,8 @@ TEST(ExternalSort, SpilledAndInMemorySortsAgree) {
 // small-range, parallel and striped thresholds.
 TEST(ExternalSort, RadixSortIsStdSort) {
   std::mt19937_64 rng(7);
-  const std::vector<std::size_t> sizes = {0,     1,      2,           63,          64,
-                                          65,    300,    5000,        40000,       300000,
-                                          radix_detail::kStriped - 1, radix_detail::kStriped, 1500007};
+  const std::vector<std::size_t> sizes = {
+      0, 1, 2, 63, 64, 65, 300, 5000, 40000, 300000, radix_detail::kStriped - 1, radix_detail::kStriped, 1500007};
   for (int kind = 0; kind < 7; ++kind) {
     for (std::size_t n : sizes) {
       std::vector<RadixRec> in(n);
@@ -125,7 +124,8 @@ TEST(ExternalSort, RadixSortOfTiesIsTheSameOnAnyThreads) {
     ASSERT_TRUE(std::is_sorted(got.back().begin(), got.back().end(), by_key));
   }
   for (std::size_t t = 1; t < got.size(); ++t)
-    for (std::size_t i = 0; i < in.size(); ++i) ASSERT_EQ(got[t][i].id, got[0][i].id) << "threads case " << t << " at " << i;
+    for (std::size_t i = 0; i < in.size(); ++i)
+      ASSERT_EQ(got[t][i].id, got[0][i].id) << "threads case " << t << " at " << i;
 }
 
 // Sorted by radix, in memory, spilled whole, by halves on a thread of their own (merged in

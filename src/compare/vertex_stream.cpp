@@ -111,10 +111,18 @@ private:
   void erase(std::uint32_t e);
   void give(std::uint32_t e);
   void pop();
+  // Gives out every open vertex that no face of key `key` or later holds.
+  void pop_before(std::uint64_t key) {
+    while (!heap_.empty() && heap_.front().first < key) pop();
+  }
   void grow();
   // A position's word of the Bloom filter and its two bits there (one cache miss a test).
-  std::size_t bloom_word(std::uint64_t h) const { return (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & (bloom_.size() - 1); }
-  static std::uint64_t bloom_bits(std::uint64_t h) { return std::uint64_t(1) << (h & 63) | std::uint64_t(1) << (h >> 6 & 63); }
+  std::size_t bloom_word(std::uint64_t h) const {
+    return (h >> 32 | h << 32) * 0x9E3779B97F4A7C15ull & (bloom_.size() - 1);
+  }
+  static std::uint64_t bloom_bits(std::uint64_t h) {
+    return std::uint64_t(1) << (h & 63) | std::uint64_t(1) << (h >> 6 & 63);
+  }
   bool maybe_spilled(std::uint64_t h) const {
     if (bloom_.empty()) return false;  // (none evicted yet: the filter is made at the first eviction)
     const std::uint64_t b = bloom_bits(h);
@@ -374,12 +382,11 @@ void VertexStream::Part::weld(std::size_t n, std::uint64_t first, std::size_t se
     // out the same vertices before each corner, in the same order.)
     if (f != face) {
       face = f;
-      while (!heap_.empty() && heap_.front().first < vs_.keys_[f]) pop();
+      pop_before(vs_.keys_[f]);
     }
     add(vs_.block_[f].v[c % 3] + Vec3{0.0, 0.0, 0.0}, vs_.weights_[c], 3 * first + c, vs_.hashes_[c]);
   }
-  if (n > 0)
-    while (!heap_.empty() && heap_.front().first < vs_.keys_[n - 1]) pop();
+  if (n > 0) pop_before(vs_.keys_[n - 1]);
 }
 
 void VertexStream::Part::end() {

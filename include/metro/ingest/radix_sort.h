@@ -13,13 +13,14 @@
 //
 // Cost: one pass over a bucket for its key range, one to count and one to permute per
 // level, about ceil(log2(n) / 8) levels on keys spread evenly; no memory beyond 2 KiB a
-// level (the striped first level below: 40 KiB). The buckets of a large range are sorted on all threads (TBB), and so is its first
-// level: each bucket's place is cut in kStripes stripes, stripe s of every bucket
-// permuted by one task (cycles that stay within stripe s: a record whose stripe of its
-// bucket is full stays where it is), then each stripe's misplaced records moved to its end
-// and those permuted by cycles on one thread (PARADIS, Cho et al. 2015, with one repair
-// round). Each task touches its own stripes only and the repair is serial, so the result
-// depends on kStripes, not on the threads or their timing.
+// level (40 KiB for a striped first level). The buckets of a large range are sorted on
+// all threads (TBB), and so is its first level: each bucket's place is cut in kStripes
+// stripes, stripe s of every bucket permuted by one task (cycles that stay within stripe
+// s: a record whose stripe of its bucket is full stays where it is), then each stripe's
+// misplaced records moved to its end and those permuted by cycles on one thread
+// (PARADIS, Cho et al. 2015, with one repair round). Each task touches its own stripes
+// only and the repair is serial, so the result depends on kStripes, not on the threads or
+// their timing.
 
 #include <oneapi/tbb/parallel_for.h>
 
@@ -73,9 +74,7 @@ void permute(R* a, const std::array<std::size_t, kBuckets + 1>& start, const Dig
 template <class R, class Digit>
 void permute_striped(R* a, const std::array<std::size_t, kBuckets + 1>& start, const Digit& digit) {
   // Stripe s of bucket b: [cut(b, s), cut(b, s + 1)).
-  auto cut = [&](std::size_t b, std::size_t s) {
-    return start[b] + (start[b + 1] - start[b]) * s / kStripes;
-  };
+  auto cut = [&](std::size_t b, std::size_t s) { return start[b] + (start[b + 1] - start[b]) * s / kStripes; };
   // ends[s][b]: where stripe s of bucket b's misplaced records begin once moved to its end.
   std::array<std::array<std::size_t, kBuckets>, kStripes> ends;
   tbb::parallel_for(std::size_t(0), kStripes, [&](std::size_t s) {
