@@ -22,6 +22,7 @@ add_library(metro_core STATIC
   ingest/ingest.cpp
   ingest/packed_file.cpp
   ingest/topology.cpp
+  ingest/star_window.cpp
   ingest/triangle_store.cpp
   ingest/feature_edges.cpp
   core/memory_budget.cpp

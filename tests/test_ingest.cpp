@@ -379,6 +379,102 @@ TEST(Ingest, TheSortedStarsJoinTheFeatureLengthsWithTheVertices) {
     }
 }
 
+// The star window (src/ingest/star_window.h) settles the stars of the vertices whose
+// corners all lag little behind the faces' front in the faces' pass, the sort the others'.
+// Every way a star can take: all local (a bumpy grid in row order, with fins, holes, a
+// repeated face and a degenerate one), local and nonlocal mixed (a narrow grid's rows lag
+// less than the star window, a wide one's more), a strip (the front a vertex a face: many
+// settlings, the ring of positions reused), the held records spilled to the sort (a tiny
+// memory), and a second grid in reverse after the first (the front jumps by the whole
+// grid in one face); with crease angles that make many feature edges or few. In each, the
+// same statistics as every star through the sort and as the stars in memory, to the bit.
+TEST(Ingest, TheStarWindowSettlesTheLocalStarsAsTheSortDoes) {
+  Scratch s;
+  // A bumpy grid in row order with a fin after every 97th face, its vertices numbered in
+  // the order of their first corner (as a streaming mesh has them).
+  auto rows = [](int nx, int ny, double z) {
+    PolyMesh g = triangulated(grid(nx, ny, z, true));
+    std::vector<std::vector<std::uint32_t>> faces;
+    for (std::size_t f = 0; f < g.faces.size(); ++f) {
+      faces.push_back(g.faces[f]);
+      if (f % 97 != 0) continue;  // a fin on the edge of face f's first two corners
+      g.vertices.push_back(g.vertices[g.faces[f][1]] + Vec3{0, 0, 0.37});
+      faces.push_back({g.faces[f][0], g.faces[f][1], static_cast<std::uint32_t>(g.vertices.size() - 1)});
+    }
+    PolyMesh m;
+    std::vector<std::uint32_t> to(g.vertices.size(), ~0u);
+    for (auto& f : faces) {
+      for (auto& v : f) {
+        if (to[v] == ~0u) {
+          to[v] = static_cast<std::uint32_t>(m.vertices.size());
+          m.vertices.push_back(g.vertices[v]);
+        }
+        v = to[v];
+      }
+      m.faces.push_back(f);
+    }
+    return m;
+  };
+  auto append = [](PolyMesh& a, const PolyMesh& b, bool reversed) {
+    const std::uint32_t base = static_cast<std::uint32_t>(a.vertices.size());
+    a.vertices.insert(a.vertices.end(), b.vertices.begin(), b.vertices.end());
+    const std::size_t at = a.faces.size();
+    for (auto f : b.faces) {
+      for (auto& v : f) v += base;
+      a.faces.push_back(f);
+    }
+    if (reversed) std::reverse(a.faces.begin() + static_cast<std::ptrdiff_t>(at), a.faces.end());
+  };
+  PolyMesh local = rows(150, 130, 0);
+  local.faces.erase(local.faces.begin() + 4000, local.faces.begin() + 4100);  // a hole
+  local.faces.push_back(local.faces[7000]);                                   // a repeated face
+  local.faces.insert(local.faces.begin() + 9000, {local.faces[9000][0], local.faces[9000][0], local.faces[9000][1]});
+  PolyMesh mixed = rows(40, 400, 0);
+  append(mixed, rows(600, 8, 1), false);
+  PolyMesh strip = rows(20000, 1, 0);
+  PolyMesh jump = rows(60, 300, 0);
+  append(jump, rows(30, 220, 1), true);
+  struct Case {
+    std::string name;
+    const PolyMesh& mesh;
+    std::uint64_t window;  // the star window's lag (0: the budget's)
+    std::size_t bytes;     // its memory (0: the budget's)
+  };
+  const PolyMesh wide = rows(800, 30, 0);
+  const Case cases[] = {{"local", local, 0, 0},  {"mixed", mixed, 300, 0}, {"strip", strip, 0, 0},
+                        {"spilled", wide, 0, 1}, {"jump", jump, 2000, 0}};
+  for (const Case& c : cases)
+    for (double crease : {0.5, 30.0}) {
+      SCOPED_TRACE(c.name + " " + std::to_string(crease));
+      const std::string path = s.write(c.name + ".ply", ply_float(c.mesh));
+      IngestResult r[3];
+      for (int way = 0; way < 3; ++way) {  // the star window, every star sorted, in memory
+        TempDir tmp("", "metro-star-window");
+        IngestOptions o;
+        o.memory_bytes = way == 2 ? std::size_t(1) << 30 : std::size_t(8) << 20;
+        o.crease_angle = crease;
+        o.force_sorted_stars = way < 2;
+        o.no_star_window = way == 1;
+        o.star_window = c.window;
+        o.star_window_bytes = c.bytes;
+        r[way] = ingest_mesh(path, o, tmp);
+      }
+      const std::uint64_t records = r[0].timing.stars_in_window;
+      EXPECT_GT(records, 0u);
+      EXPECT_EQ(r[1].timing.stars_in_window, 0u);
+      if (c.name == "local" || c.name == "strip") EXPECT_GT(records, 3 * r[0].stats.faces - 400);
+      if (c.name == "mixed" || c.name == "spilled" || c.name == "jump") EXPECT_LT(records, 3 * r[0].stats.faces - 3000);
+      EXPECT_GT(r[0].stats.non_manifold_edges, 20u);
+      EXPECT_GT(r[0].stats.feature_edge_length, 0.0);
+      for (int way = 1; way < 3; ++way) {
+        EXPECT_EQ(r[0].stats.to_json(), r[way].stats.to_json()) << way;
+        EXPECT_EQ(r[0].stats.feature_edge_length, r[way].stats.feature_edge_length) << way;
+        EXPECT_EQ(r[0].stats.max_vertex_faces, r[way].stats.max_vertex_faces) << way;
+        EXPECT_EQ(r[0].stats.busiest_vertex, r[way].stats.busiest_vertex) << way;
+      }
+    }
+}
+
 // The vertex window (src/ingest/vertex_window.h) dereferences the corners near the faces'
 // front with no sort, the sort the others: a grid in row order finds every corner in a
 // window of a fifth of its vertices, the same grid with its vertices shuffled a part of

@@ -258,6 +258,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("components", t.components);
     j.field("store", t.store);
     j.field("corners_in_window", t.corners_in_window);
+    j.field("stars_in_window", t.stars_in_window);
     j.end_object();
   }
   j.end_object();

@@ -22,6 +22,7 @@
 #include "ingest/face_corners.h"
 #include "ingest/ingest_records.h"
 #include "ingest/sphere_fit.h"
+#include "ingest/star_window.h"
 #include "ingest/store_impl.h"
 #include "ingest/topology.h"
 #include "ingest/vertex_window.h"
@@ -47,7 +48,10 @@ struct Shares {
   static constexpr double join_merge = 0.25;  // pass 2: merging them...
   static constexpr double deref_sort = 0.55;  // ...into corners by face
   static constexpr double deref_merge = 0.10;  // pass 3: merging those...
-  static constexpr double star_sort = 0.35;   // ...into stars,
+  static constexpr double star_sort = 0.35;   // ...into stars (with the star window: these four
+  static constexpr double star_window = 0.10;  // the window's records and positions,
+  static constexpr double window_pairs = 0.10;  // the face pairs of its stars
+  static constexpr double window_features = 0.05;  // and their feature edges; the sort the rest),
   static constexpr double dup_sort = 0.05;    // duplicate keys,
   static constexpr double soup_sort = 0.30;   // and the store
   static constexpr double star_merge = 0.15;  // pass 4: stars...
@@ -115,6 +119,8 @@ private:
       faces_spool_ = std::make_unique<Spool<FaceRec>>(share(Shares::spool), tmp_, "faces");
       faces_spool_->reserve(reader.declared_faces());
       window = std::make_unique<VertexWindow>(vertex_path_, window_vertices());
+      star_window_ = opt_.star_window ? opt_.star_window
+                                      : StarWindow::window_for(share(Shares::star_window), window_vertices());
     }
     MeshChunk chunk;
     ctl_.begin("reading " + path_, reader.bytes_total(), "bytes");
@@ -133,6 +139,7 @@ private:
         flushed = written;
         window->set_available(flushed);
         referenced_.resize((flushed + 63) / 64, 0);
+        nonlocal_.resize(referenced_.size(), 0);
       }
       for (const Face& f : chunk.faces) {
         std::uint64_t id = next_face();
@@ -144,6 +151,9 @@ private:
             r.in_window |= static_cast<std::uint8_t>(1u << k);
             reference(f[k], p);
             ++timing_.corners_in_window;
+            const std::uint64_t lag = window->front() - 1 - f[k];  // (behind the front)
+            if (lag >= star_window_) mark_nonlocal(f[k]);
+            else lag_max_ = std::max(lag_max_, lag);
           } else {
             corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
           }
@@ -266,6 +276,7 @@ private:
     if (!soup_input_) {
       corners_->finish(share(Shares::join_merge));
       referenced_.resize((stats_.vertices + 63) / 64, 0);
+      nonlocal_.resize(referenced_.size(), 0);
       RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
       std::int64_t vi = -1;
       Vec3 p;
@@ -276,11 +287,9 @@ private:
           ++vi;
         }
         reference(c.v, p);
+        mark_nonlocal(c.v);
         deref.push(deref_record<T>(c.fc, c.v, p));
-        if ((++done & 0xfffff) == 0) {
-          ctl_.update(done);
-          ctl_.check();
-        }
+        if ((++done & 0xfffff) == 0) tick(done);
       }
       corners_.reset();
       faces_spool_->finish();
@@ -305,10 +314,7 @@ private:
           sphere_.extremes(p, id);
         }
         deref.push(deref_record<T>(w.fc, static_cast<std::uint32_t>(id), p));
-        if ((++done & 0xfffff) == 0) {
-          ctl_.update(done);
-          ctl_.check();
-        }
+        if ((++done & 0xfffff) == 0) tick(done);
       }
       vw.close();
       weld_.reset();
@@ -330,6 +336,13 @@ private:
     deref.finish(share(Shares::deref_merge));
     if (stars_in_memory_) {
       star_faces_.resize(faces_);  // (star_pos_: from the sphere's pass)
+    } else if (use_star_window()) {
+      stars_ = sorter<StarRec>(
+          Shares::star_sort - Shares::star_window - Shares::window_pairs - Shares::window_features, "stars");
+      pairs_ = sorter<PairRec>(Shares::window_pairs, "pairs");
+      const std::size_t bytes = opt_.star_window_bytes ? opt_.star_window_bytes : share(Shares::star_window);
+      star_window_obj_ = std::make_unique<StarWindow>(lag_max_, bytes, nonlocal_, cos_crease(),
+                                                      *stars_, [this](StarSums& part) { take_part(part, Shares::window_features); });
     } else {
       stars_ = sorter<StarRec>(Shares::star_sort, "stars");
     }
@@ -343,6 +356,8 @@ private:
       face_pass_direct<T>(origin, sums);
     else
       face_pass_pipeline<T>(deref, origin, soup, sums);
+    if (star_window_obj_) star_window_obj_->finish();  // (its figures: star_pass)
+    std::vector<std::uint64_t>().swap(nonlocal_);
     ExactSum area2, volume6;
     for (const FaceSums& t : sums) {
       area2.add(t.area2);
@@ -359,10 +374,7 @@ private:
     std::vector<DupRec> dups;
     ctl_.begin("faces", faces_, "faces");
     faces_in_memory<T>(faces_spool_->memory(), faces_, positions_, origin, all_box_, star_faces_.data(), sums, dups,
-                       [&](std::uint64_t done) {
-                         ctl_.update(done);
-                         ctl_.check();
-                       });
+                       progress());
     ctl_.end();
     for (const DupRec& d : dups) dups_->push(d);
   }
@@ -407,10 +419,13 @@ private:
                         b->out[i], local, stars_in_memory_ ? &star_faces_[b->f0 + i] : nullptr);
       return b;
     };
+    StarWindow* const window = star_window_obj_.get();
     auto push = [&](Block* b) {
       for (std::size_t i = 0; i < b->m; ++i) {
         const FaceRecords<T>& r = b->out[i];
-        if (r.distinct && !stars_in_memory_)
+        if (window)
+          window->face(&b->corners[3 * i], r.distinct ? r.star : nullptr);
+        else if (r.distinct && !stars_in_memory_)
           for (const StarRec& st : r.star) stars_->push(st);
         if (!r.distinct) dups_->push(r.dup);
         if (soup) soup->push(r.soup);
@@ -431,7 +446,7 @@ private:
   // (sorted_stars), whose face pairs and feature edges are sorted in turn. one_star gets the
   // same records either way, in another order within a star (which changes nothing).
   void star_pass() {
-    const double cos_crease = std::cos(opt_.crease_angle * M_PI / 180.0);
+    const double cos_crease = this->cos_crease();
     StarSums total;
     if (stars_in_memory_) {
       // The face pairs straight into the union-finds (their results do not depend on the
@@ -456,57 +471,67 @@ private:
       std::vector<Vec3>().swap(star_pos_);
       read_window_.reset();
       positions_ = nullptr;
-      stats_.max_vertex_faces = census.max_faces;
-      stats_.busiest_vertex = census.busiest;
-      star_totals(total);
+      star_totals(total, census);
       return;
     }
     stars_->finish(share(Shares::star_merge));
-    pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");
-    // (the feature edges' sort made at the first edge the range lacks: a mesh in scan
-    // order needs none)
-    std::unique_ptr<ExternalSorter<FeatureEnd>> features;
-    StarCensus census;
+    if (!pairs_) pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");  // (else the star window's)
+    StarCensus census, sorted;
+    if (const StarWindow* w = star_window_obj_.get()) {
+      total.add(w->total());
+      census = w->census();
+      timing_.stars_in_window = w->settled_records();
+    }
     ctl_.begin("edges", stars_->size(), "corners");
     sorted_stars(
-        *stars_, vertex_path_, share(Shares::star_range), cos_crease, total, census,
-        [&](StarSums& part) {
-          for (const PairRec& p : part.pairs) pairs_->push(p);
-          if (!part.features.empty() && !features) features = sorter<FeatureEnd>(Shares::feature_sort, "features");
-          for (const FeatureEnd& e : part.features) features->push(e);
-        },
-        [&](std::uint64_t done) {
-          ctl_.update(done);
-          ctl_.check();
-        });
+        *stars_, vertex_path_, share(Shares::star_range), cos_crease, total, sorted,
+        [&](StarSums& part) { take_part(part, Shares::feature_sort); }, progress());
     ctl_.end();
-    stats_.max_vertex_faces = census.max_faces;
-    stats_.busiest_vertex = census.busiest;
+    merge_census(census, sorted);
     stars_.reset();
-    if (features) feature_lengths(*features, total.feature);
-    star_totals(total);
+    star_window_obj_.reset();
+    if (features_) feature_lengths(*features_, total.feature);
+    features_.reset();
+    star_totals(total, census);
   }
 
-  // The sorted stars' feature edges: each one's length, edge_length(a, pa, b, pb) for
-  // a < b, from a's coordinates in its record and b's read in order of b, into `sum`
-  // (exact: the same bits as the lengths added in any other order).
+  // A part of the sorted or windowed stars: its face pairs to their sort, and its feature
+  // edges whose higher end its positions lacked to theirs (made at the first such edge, in
+  // the share f: a mesh in scan order needs none).
+  void take_part(StarSums& part, double f) {
+    for (const PairRec& p : part.pairs) pairs_->push(p);
+    if (!part.features.empty() && !features_) features_ = sorter<FeatureEnd>(f, "features");
+    for (const FeatureEnd& e : part.features) features_->push(e);
+  }
+  double cos_crease() const { return std::cos(opt_.crease_angle * M_PI / 180.0); }
+
+  // Whether the stars not in memory take the star window (star_window.h): an indexed mesh
+  // at most half of whose vertices are nonlocal.
+  bool use_star_window() const {
+    if (soup_input_ || opt_.no_star_window || stats_.vertices == 0) return false;
+    std::uint64_t n = 0;
+    for (std::uint64_t w : nonlocal_) n += static_cast<std::uint64_t>(__builtin_popcountll(w));
+    return 2 * n <= stats_.vertices;
+  }
+  void mark_nonlocal(std::uint32_t v) { nonlocal_[v >> 6] |= std::uint64_t(1) << (v & 63); }
+
+  // The feature edges' lengths that the stars' positions lacked (feature_lengths, topology.h).
   void feature_lengths(ExternalSorter<FeatureEnd>& features, ExactSum& sum) {
     ctl_.begin("feature edges' lengths", features.size(), "edges");
     features.finish(share(Shares::star_merge));
-    VertexRange higher(vertex_path_);
-    constexpr std::uint64_t kAhead = std::uint64_t(1) << 13;  // vertices read at once (192 KiB)
-    FeatureEnd e;
-    for (std::uint64_t done = 1; features.next(e); ++done) {
-      if (e.b < higher.lo() || e.b >= higher.hi()) higher.slide(e.b, std::uint64_t(e.b) + kAhead);
-      sum.add(norm(Vec3{e.pa[0], e.pa[1], e.pa[2]} - higher.data()[e.b - higher.lo()]));
-      if ((done & 0xfffff) == 0) {
-        ctl_.update(done);
-        ctl_.check();
-      }
-    }
+    detail::feature_lengths(features, vertex_path_, sum, progress());
     ctl_.end();
   }
-  void star_totals(const StarSums& total) {
+  void tick(std::uint64_t done) {
+    ctl_.update(done);
+    ctl_.check();
+  }
+  std::function<void(std::uint64_t)> progress() {
+    return [this](std::uint64_t done) { tick(done); };
+  }
+  void star_totals(const StarSums& total, const StarCensus& census) {
+    stats_.max_vertex_faces = census.max_faces;
+    stats_.busiest_vertex = census.busiest;
     stats_.edges += total.edges;
     stats_.misoriented_edges += total.misoriented;
     stats_.boundary_edges += total.boundary;
@@ -523,16 +548,7 @@ private:
     UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
     ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
     ctl_.begin("components", pairs_->size(), "edges");
-    PairRec p;
-    std::uint64_t done = 0;
-    while (pairs_->next(p)) {
-      comps.unite(p.f1, p.f2);
-      if (p.flags & 1) orient.unite(p.f1, p.f2, (p.flags & 2) != 0);
-      if ((++done & 0xfffff) == 0) {
-        ctl_.update(done);
-        ctl_.check();
-      }
-    }
+    unite_pairs(*pairs_, comps, orient, progress());
     ctl_.end();
     pairs_.reset();
     stats_.components = comps.count_roots();
@@ -543,13 +559,7 @@ private:
   // in their stars).
   void duplicate_pass() {
     dups_->finish();
-    DupRec d, last{};
-    bool have = false;
-    while (dups_->next(d)) {
-      if (have && d == last) ++stats_.duplicate_faces;
-      last = d;
-      have = true;
-    }
+    stats_.duplicate_faces += repeats(*dups_);
     dups_.reset();
   }
 
@@ -587,24 +597,10 @@ private:
     std::vector<SoupRec<T>> mem;
     if (!opt_.force_store_file && soup->size() * sizeof(SoupRec<T>) <= opt_.store_memory_max && soup->take_in_memory(mem))
       return std::make_unique<MemoryStore<T>>(std::move(mem));
-    std::string path = opt_.store_path.empty() ? tmp_.unique("store") : opt_.store_path;
-    std::string part = path + ".part";
-    {
-      RecordWriter<StoreRec<T>> w(part, std::size_t(4) << 20);
-      SoupRec<T> r;
-      ctl_.begin("writing the triangle store", soup->size(), "faces");
-      std::uint64_t done = 0;
-      while (soup->next(r)) {
-        w.push(store_record(r));
-        if ((++done & 0xfffff) == 0) {
-          ctl_.update(done);
-          ctl_.check();
-        }
-      }
-      ctl_.end();
-      w.close();
-    }
-    rename_file(part, path);
+    const std::string path = opt_.store_path.empty() ? tmp_.unique("store") : opt_.store_path;
+    ctl_.begin("writing the triangle store", soup->size(), "faces");
+    write_store<T>(*soup, path, progress());
+    ctl_.end();
     return std::make_unique<FileStore<T>>(path);
   }
 
@@ -655,6 +651,12 @@ private:
   const Vec3* positions_ = nullptr;    // with the stars in memory: every vertex's coordinates
   std::unique_ptr<ExternalSorter<DupRec>> dups_;
   std::unique_ptr<ExternalSorter<PairRec>> pairs_;
+  std::unique_ptr<ExternalSorter<FeatureEnd>> features_;
+  // The star window (star_window.h): its largest lag, the largest lag of a local corner,
+  // the nonlocal vertices (a bit each), and the window itself, its figures kept.
+  std::uint64_t star_window_ = 0, lag_max_ = 0;
+  std::vector<std::uint64_t> nonlocal_;
+  std::unique_ptr<StarWindow> star_window_obj_;
   // The store's sort, of the coordinates' type (float when every one is a float).
   std::unique_ptr<ExternalSorter<SoupRec<float>>> soup_float_;
   std::unique_ptr<ExternalSorter<SoupRec<double>>> soup_double_;

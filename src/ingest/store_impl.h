@@ -94,4 +94,22 @@ private:
   RecordFile<StoreRec<T>> file_;
 };
 
+// The store's file at `path` from the soup's finished sort (written to path.part, then
+// renamed); progress(faces done) now and then.
+template <class T, class Sorter, class Progress>
+void write_store(Sorter& soup, const std::string& path, const Progress& progress) {
+  const std::string part = path + ".part";
+  {
+    RecordWriter<StoreRec<T>> w(part, std::size_t(4) << 20);
+    SoupRec<T> r;
+    std::uint64_t done = 0;
+    while (soup.next(r)) {
+      w.push(store_record(r));
+      if ((++done & 0xfffff) == 0) progress(done);
+    }
+    w.close();
+  }
+  rename_file(part, path);
+}
+
 }  // namespace metro::detail

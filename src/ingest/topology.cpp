@@ -306,4 +306,39 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
     for (std::size_t part = 0; part < kParts; ++part) total.add(set[part]);
 }
 
+void feature_lengths(ExternalSorter<FeatureEnd>& features, const std::string& vertex_path, ExactSum& sum,
+                     const std::function<void(std::uint64_t)>& progress) {
+  VertexRange higher(vertex_path);
+  constexpr std::uint64_t kAhead = std::uint64_t(1) << 13;  // vertices read at once (192 KiB)
+  FeatureEnd e;
+  for (std::uint64_t done = 1; features.next(e); ++done) {
+    if (e.b < higher.lo() || e.b >= higher.hi()) higher.slide(e.b, std::uint64_t(e.b) + kAhead);
+    sum.add(norm(Vec3{e.pa[0], e.pa[1], e.pa[2]} - higher.data()[e.b - higher.lo()]));
+    if ((done & 0xfffff) == 0) progress(done);
+  }
+}
+
+std::uint64_t repeats(ExternalSorter<DupRec>& sorted) {
+  std::uint64_t n = 0;
+  DupRec d, last{};
+  bool have = false;
+  while (sorted.next(d)) {
+    if (have && d == last) ++n;
+    last = d;
+    have = true;
+  }
+  return n;
+}
+
+void unite_pairs(ExternalSorter<PairRec>& pairs, UnionFind& components, ParityUnionFind& orientation,
+                 const std::function<void(std::uint64_t)>& progress) {
+  PairRec p;
+  std::uint64_t done = 0;
+  while (pairs.next(p)) {
+    components.unite(p.f1, p.f2);
+    if (p.flags & 1) orientation.unite(p.f1, p.f2, (p.flags & 2) != 0);
+    if ((++done & 0xfffff) == 0) progress(done);
+  }
+}
+
 }  // namespace metro::detail

@@ -15,6 +15,7 @@
 #include "metro/core/vec.h"
 #include "metro/ingest/external_sort.h"
 #include "metro/ingest/ingest.h"
+#include "metro/ingest/union_find.h"
 #include "ingest/ingest_records.h"
 #include "ingest/store_impl.h"
 #include "ingest/vertex_window.h"
@@ -144,11 +145,13 @@ struct StarBuffers {
 // is needed) is added to out.feature from `pos`, by edge_length's expression, when pos
 // holds its higher end (the stars in memory: every vertex), else the edge goes to
 // out.features with v's coordinates. pos holds v.
-struct Positions {  // vertices [lo, hi), at data[v - lo]
+struct Positions {  // vertices [lo, hi), at data[v - lo]; or a ring (star_window.h):
   const Vec3* data = nullptr;
   std::uint64_t lo = 0, hi = 0;
-  bool has(std::uint64_t v) const { return v >= lo && v < hi; }
-  const Vec3& at(std::uint64_t v) const { return data[v - lo]; }
+  const std::uint32_t* tags = nullptr;  // v at data[v & mask] when tags[v & mask] is v
+  std::uint64_t mask = 0;
+  bool has(std::uint64_t v) const { return tags ? tags[v & mask] == v : v >= lo && v < hi; }
+  const Vec3& at(std::uint64_t v) const { return tags ? data[v & mask] : data[v - lo]; }
 };
 void one_star(const StarRec* star, std::size_t n, double cos_crease, StarBuffers& buf, StarSums& out,
               const Positions& pos);
@@ -184,5 +187,19 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
 void sorted_stars(ExternalSorter<StarRec>& stars, const std::string& vertex_path, std::size_t range_bytes,
                   double cos_crease, StarSums& total, StarCensus& census,
                   const std::function<void(StarSums&)>& hand_over, const std::function<void(std::uint64_t)>& progress);
+
+// The feature edges a < b whose higher end their stars' positions lacked (by b, from their
+// finished sort): each one's length, edge_length(a, pa, b, pb), from a's coordinates in
+// its record and b's read from the vertex file in order of b, into `sum` (exact: the same
+// bits as the lengths added in any other order); progress(edges done) now and then.
+void feature_lengths(ExternalSorter<FeatureEnd>& features, const std::string& vertex_path, ExactSum& sum,
+                     const std::function<void(std::uint64_t)>& progress);
+
+// The records of a finished sort equal to the one before them.
+std::uint64_t repeats(ExternalSorter<DupRec>& sorted);
+
+// The face pairs of a finished sort into the components' and the orientations' union-finds.
+void unite_pairs(ExternalSorter<PairRec>& pairs, UnionFind& components, ParityUnionFind& orientation,
+                 const std::function<void(std::uint64_t)>& progress);
 
 }  // namespace metro::detail

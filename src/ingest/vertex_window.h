@@ -53,6 +53,7 @@ public:
   VertexWindow& operator=(const VertexWindow&) = delete;
 
   void set_available(std::uint64_t n) { available_ = n; }
+  std::uint64_t front() const { return front_; }  // the largest index found so far, plus one
 
   // Whether vertex v is in the window after the front has moved past it; if so, its
   // coordinates. v < available.

@@ -41,6 +41,11 @@ struct IngestOptions {
   // Keep the store on disk even when it would fit in memory (tests of the disk path).
   bool force_store_file = false;
   bool force_sorted_stars = false;  // the stars through their external sort even when they fit in memory (tests)
+  // Not in memory, every star through the sort, none in the star window (tests); the star
+  // window's lag and memory (0: from the budget; tests).
+  bool no_star_window = false;
+  std::uint64_t star_window = 0;
+  std::size_t star_window_bytes = 0;
 };
 
 // Seconds of each stage of an ingest (the JSON's timing.ingest): reading the file into the
@@ -51,6 +56,7 @@ struct IngestOptions {
 struct IngestTiming {
   double decode = 0, dereference = 0, faces = 0, edges = 0, components = 0, store = 0;
   std::uint64_t corners_in_window = 0;  // of an indexed mesh: dereferenced with no sort (vertex_window.h)
+  std::uint64_t stars_in_window = 0;    // star records settled in the faces' pass, with no sort (star_window.h)
   double total() const { return decode + dereference + faces + edges + components + store; }
 };
 

@@ -1,0 +1,119 @@
+#include "ingest/star_window.h"
+
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <limits>
+
+#include "metro/ingest/radix_sort.h"
+
+namespace metro::detail {
+
+namespace {
+
+constexpr std::uint32_t kNoVertex = std::numeric_limits<std::uint32_t>::max();  // (vertices are fewer)
+constexpr std::size_t kParts = 16;  // a settling's stars cut in parts, whatever the threads
+constexpr std::size_t kSlotBytes = sizeof(Vec3) + sizeof(std::uint32_t);
+
+constexpr std::uint64_t kStep = 2048;  // the least advance of the front between settlings
+
+std::uint64_t step_for(std::uint64_t window) { return std::max(kStep, window / 4); }
+
+// The ring's slots: at least twice the window and a step, so that a vertex's position is
+// still there when its star is settled (unless one face moved the front by a ring).
+std::uint64_t ring_for(std::uint64_t window) {
+  std::uint64_t c = 4096;
+  while (c < 2 * (window + step_for(window))) c <<= 1;
+  return c;
+}
+
+}  // namespace
+
+// A window of W vertices (W at least 4 steps): a ring of at most 5 W slots; about 1.25 W
+// vertices' records held, 6 a vertex, in a vector that may double.
+std::uint64_t StarWindow::window_for(std::size_t bytes, std::uint64_t window) {
+  const std::uint64_t w = bytes / (5 * kSlotBytes + 15 * sizeof(StarRec));
+  return std::clamp<std::uint64_t>(w, 1024, std::max<std::uint64_t>(window, 1024));
+}
+
+StarWindow::StarWindow(std::uint64_t lag, std::size_t bytes, std::vector<std::uint64_t>& nonlocal, double cos_crease,
+                       ExternalSorter<StarRec>& sorted, std::function<void(StarSums&)> hand_over)
+    : window_(lag + 1), nonlocal_(nonlocal), cos_crease_(cos_crease), sorted_(sorted), hand_over_(std::move(hand_over)) {
+  const std::uint64_t ring = ring_for(window_);
+  mask_ = ring - 1;
+  pos_.resize(ring);
+  tag_.assign(ring, kNoVertex);
+  const std::size_t ring_bytes = ring * kSlotBytes;
+  // (the vector's capacity may come to twice its records)
+  held_max_ = std::max<std::size_t>(bytes > ring_bytes ? (bytes - ring_bytes) / (2 * sizeof(StarRec)) : 0, 1 << 12);
+  step_ = step_for(window_);
+  settle_at_ = window_ + step_;
+}
+
+void StarWindow::finish() {
+  settle_below(std::numeric_limits<std::uint64_t>::max());
+  std::vector<Vec3>().swap(pos_);
+  std::vector<std::uint32_t>().swap(tag_);
+  std::vector<StarRec>().swap(held_);
+}
+
+// Every step of the front's advance (a quarter window or more, so that a record is moved
+// at most about four times before its star is whole), or when the held records outgrow
+// their memory: then spilled if they still do.
+void StarWindow::settle() {
+  if (front_ > window_) {
+    settle_below(front_ - window_);
+    settle_at_ = front_ + step_;
+  }
+  if (held_.size() > held_max_) spill();
+}
+
+void StarWindow::settle_below(std::uint64_t bound) {
+  // The whole stars (v < bound) to the back, by vertex.
+  const auto mid = std::partition(held_.begin(), held_.end(), [&](const StarRec& r) { return r.v >= bound; });
+  StarRec* const first = held_.data() + (mid - held_.begin());
+  StarRec* const last = held_.data() + held_.size();
+  if (first == last) return;
+  radix_sort(first, last, [](const StarRec& a, const StarRec& b) { return a.v < b.v; });
+  std::vector<std::size_t> starts;
+  for (StarRec* r = first; r != last; ++r)
+    if (r == first || r->v != r[-1].v) starts.push_back(static_cast<std::size_t>(r - first));
+  starts.push_back(static_cast<std::size_t>(last - first));
+  const std::size_t n = starts.size() - 1;
+  const Positions pos{pos_.data(), 0, 0, tag_.data(), mask_};
+  // A star whose vertex the ring has lost: to the sort, whole (its vertex has no more).
+  std::vector<std::uint8_t> lost(n, 0);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t s0 = starts[q], s1 = starts[q + 1];
+    if (pos.has(first[s0].v)) continue;
+    lost[q] = 1;
+    for (std::size_t i = s0; i < s1; ++i) sorted_.push(first[i]);
+  }
+  StarSums parts[kParts];
+  tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
+    thread_local StarBuffers buf;
+    for (std::size_t q = n * part / kParts; q < n * (part + 1) / kParts; ++q)
+      if (!lost[q]) one_star(first + starts[q], starts[q + 1] - starts[q], cos_crease_, buf, parts[part], pos);
+  });
+  for (std::size_t q = 0; q < n; ++q)
+    if (!lost[q] && starts[q + 1] - starts[q] > census_.max_faces) {
+      census_.max_faces = starts[q + 1] - starts[q];
+      census_.busiest = first[starts[q]].v;
+    }
+  for (StarSums& part : parts) {
+    total_.add(part);
+    hand_over_(part);
+  }
+  settled_ += static_cast<std::uint64_t>(last - first);
+  held_.resize(static_cast<std::size_t>(mid - held_.begin()));
+}
+
+void StarWindow::spill() {
+  for (const StarRec& r : held_) {
+    nonlocal_[r.v >> 6] |= std::uint64_t(1) << (r.v & 63);
+    sorted_.push(r);
+  }
+  held_.clear();
+}
+
+}  // namespace metro::detail
