@@ -26,6 +26,7 @@ add_executable(metro_tests
   test_percentiles.cpp
   test_partial_overlap.cpp
   test_feature_edges.cpp
+  test_environment.cpp
 )
 # metro under mpirun: with MPI only (CI installs it: scripts/install-deps.sh).
 if(MPI_C_FOUND)
