@@ -48,10 +48,10 @@ struct Shares {
   static constexpr double join_merge = 0.25;  // pass 2: merging them...
   static constexpr double deref_sort = 0.55;  // ...into corners by face
   static constexpr double deref_merge = 0.10;  // pass 3: merging those...
-  static constexpr double star_sort = 0.35;   // ...into stars (with the star window: these four
-  static constexpr double star_window = 0.10;  // the window's records and positions,
-  static constexpr double window_pairs = 0.10;  // the face pairs of its stars
-  static constexpr double window_features = 0.05;  // and their feature edges; the sort the rest),
+  static constexpr double star_sort = 0.35;   // ...into stars (or, with the star window,
+  static constexpr double star_window = 0.10;  // its held records and positions,
+  static constexpr double window_pairs = 0.10;  // the union-finds of its stars' face pairs,
+  static constexpr double window_features = 0.05;  // their feature edges, and the rest's sort),
   static constexpr double dup_sort = 0.05;    // duplicate keys,
   static constexpr double soup_sort = 0.30;   // and the store
   static constexpr double star_merge = 0.15;  // pass 4: stars...
@@ -339,10 +339,10 @@ private:
     } else if (use_star_window()) {
       stars_ = sorter<StarRec>(
           Shares::star_sort - Shares::star_window - Shares::window_pairs - Shares::window_features, "stars");
-      pairs_ = sorter<PairRec>(Shares::window_pairs, "pairs");
+      unions_ = std::make_unique<FaceUnions>(faces_, share(Shares::window_pairs / 2), tmp_);
       const std::size_t bytes = opt_.star_window_bytes ? opt_.star_window_bytes : share(Shares::star_window);
       star_window_obj_ = std::make_unique<StarWindow>(lag_max_, bytes, nonlocal_, cos_crease(),
-                                                      *stars_, [this](StarSums& part) { take_part(part, Shares::window_features); });
+                                                      *stars_, [this](StarSums& part) { take_part(part, Shares::window_features, true); });
     } else {
       stars_ = sorter<StarRec>(Shares::star_sort, "stars");
     }
@@ -454,19 +454,14 @@ private:
       // 36 bytes a face, so the union-finds' 8 bytes a face are at most 0.08 more.
       ctl_.begin("edges", stats_.vertices, "vertices");
       StarCensus census;
-      UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
-      ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
+      FaceUnions unions(faces_, share(Shares::union_find), tmp_);
       auto unite = [&](const std::vector<PairRec>& pairs) {
-        for (const PairRec& p : pairs) {
-          comps.unite(p.f1, p.f2);
-          if (p.flags & 1) orient.unite(p.f1, p.f2, (p.flags & 2) != 0);
-        }
+        for (const PairRec& p : pairs) unions.add(p);
         ctl_.check();
       };
       stars_in_memory(star_faces_, positions_, stats_.vertices, cos_crease, total, census, unite);
       ctl_.end();
-      stats_.components = comps.count_roots();
-      stats_.orientable = orient.consistent();
+      unions.report(stats_);
       std::vector<StarFace>().swap(star_faces_);
       std::vector<Vec3>().swap(star_pos_);
       read_window_.reset();
@@ -475,7 +470,7 @@ private:
       return;
     }
     stars_->finish(share(Shares::star_merge));
-    if (!pairs_) pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");  // (else the star window's)
+    pairs_ = sorter<PairRec>(Shares::pair_sort, "pairs");
     StarCensus census, sorted;
     if (const StarWindow* w = star_window_obj_.get()) {
       total.add(w->total());
@@ -495,11 +490,15 @@ private:
     star_totals(total, census);
   }
 
-  // A part of the sorted or windowed stars: its face pairs to their sort, and its feature
-  // edges whose higher end its positions lacked to theirs (made at the first such edge, in
-  // the share f: a mesh in scan order needs none).
-  void take_part(StarSums& part, double f) {
-    for (const PairRec& p : part.pairs) pairs_->push(p);
+  // A part of the sorted or windowed stars: its face pairs to their sort (the windowed
+  // stars': straight into the union-finds, near one another in a file in scan order), and
+  // its feature edges whose higher end its positions lacked to theirs (made at the first
+  // such edge, in the share f: a mesh in scan order needs none).
+  void take_part(StarSums& part, double f, bool unite = false) {
+    for (const PairRec& p : part.pairs) {
+      if (unite) unions_->add(p);
+      else pairs_->push(p);
+    }
     if (!part.features.empty() && !features_) features_ = sorter<FeatureEnd>(f, "features");
     for (const FeatureEnd& e : part.features) features_->push(e);
   }
@@ -545,14 +544,14 @@ private:
   void union_pass() {
     if (!pairs_) return;  // (done in the star pass)
     pairs_->finish(share(Shares::pair_merge));
-    UnionFind comps(faces_, share(Shares::union_find), tmp_, "components");
-    ParityUnionFind orient(faces_, share(Shares::union_find), tmp_, "orientation");
+    // (the star window's, which has the windowed stars' pairs)
+    if (!unions_) unions_ = std::make_unique<FaceUnions>(faces_, share(Shares::union_find), tmp_);
     ctl_.begin("components", pairs_->size(), "edges");
-    unite_pairs(*pairs_, comps, orient, progress());
+    unite_pairs(*pairs_, *unions_, progress());
     ctl_.end();
     pairs_.reset();
-    stats_.components = comps.count_roots();
-    stats_.orientable = orient.consistent();
+    unions_->report(stats_);
+    unions_.reset();
   }
 
   // The duplicates among faces whose vertices are not distinct (the others' are counted
@@ -651,6 +650,7 @@ private:
   const Vec3* positions_ = nullptr;    // with the stars in memory: every vertex's coordinates
   std::unique_ptr<ExternalSorter<DupRec>> dups_;
   std::unique_ptr<ExternalSorter<PairRec>> pairs_;
+  std::unique_ptr<FaceUnions> unions_;  // the star window's, then the sorted pairs' too
   std::unique_ptr<ExternalSorter<FeatureEnd>> features_;
   // The star window (star_window.h): its largest lag, the largest lag of a local corner,
   // the nonlocal vertices (a bit each), and the window itself, its figures kept.

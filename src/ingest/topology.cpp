@@ -330,13 +330,11 @@ std::uint64_t repeats(ExternalSorter<DupRec>& sorted) {
   return n;
 }
 
-void unite_pairs(ExternalSorter<PairRec>& pairs, UnionFind& components, ParityUnionFind& orientation,
-                 const std::function<void(std::uint64_t)>& progress) {
+void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions, const std::function<void(std::uint64_t)>& progress) {
   PairRec p;
   std::uint64_t done = 0;
   while (pairs.next(p)) {
-    components.unite(p.f1, p.f2);
-    if (p.flags & 1) orientation.unite(p.f1, p.f2, (p.flags & 2) != 0);
+    unions.add(p);
     if ((++done & 0xfffff) == 0) progress(done);
   }
 }

@@ -198,8 +198,24 @@ void feature_lengths(ExternalSorter<FeatureEnd>& features, const std::string& ve
 // The records of a finished sort equal to the one before them.
 std::uint64_t repeats(ExternalSorter<DupRec>& sorted);
 
-// The face pairs of a finished sort into the components' and the orientations' union-finds.
-void unite_pairs(ExternalSorter<PairRec>& pairs, UnionFind& components, ParityUnionFind& orientation,
-                 const std::function<void(std::uint64_t)>& progress);
+// The components' and the orientations' union-finds over the faces, from face pairs in any
+// order (union_find.h).
+struct FaceUnions {
+  UnionFind components;
+  ParityUnionFind orientation;
+  FaceUnions(std::uint64_t faces, std::size_t bytes_each, TempDir& tmp)
+      : components(faces, bytes_each, tmp, "components"), orientation(faces, bytes_each, tmp, "orientation") {}
+  void add(const PairRec& p) {
+    components.unite(p.f1, p.f2);
+    if (p.flags & 1) orientation.unite(p.f1, p.f2, (p.flags & 2) != 0);
+  }
+  void report(MeshStats& stats) {
+    stats.components = components.count_roots();
+    stats.orientable = orientation.consistent();
+  }
+};
+
+// The face pairs of a finished sort into the union-finds.
+void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions, const std::function<void(std::uint64_t)>& progress);
 
 }  // namespace metro::detail
