@@ -228,7 +228,8 @@ void expect_same_stages(const IngestResult& a, const IngestResult& b) {
               x.non_manifold_edges == y.non_manifold_edges && x.misoriented_edges == y.misoriented_edges &&
               x.non_manifold_vertices == y.non_manifold_vertices &&
               same(x.feature_edge_length, y.feature_edge_length) && x.duplicate_faces == y.duplicate_faces &&
-              x.max_vertex_faces == y.max_vertex_faces && x.busiest_vertex == y.busiest_vertex)
+              x.max_vertex_faces == y.max_vertex_faces && x.busiest_vertex == y.busiest_vertex &&
+              a.timing.stars_in_window == b.timing.stars_in_window)
       << "edges";
   EXPECT_TRUE(x.components == y.components && x.orientable == y.orientable && x.manifold == y.manifold &&
               x.edge_manifold == y.edge_manifold && x.vertex_manifold == y.vertex_manifold && x.closed == y.closed)
@@ -260,7 +261,7 @@ PolyMesh with_vertices_shuffled(PolyMesh m, unsigned seed) {
 }
 
 // Every stage of the ingest runs on all threads (reading ahead, the sorts, the faces'
-// pipeline, the stars, the store): one thread and two give the same bits, stage by stage,
+// pipeline, the stars, the star window, the store): one thread and two give the same bits, stage by stage,
 // whether the sorts stay in memory or spill runs to disk under 2 MiB, on generated scans
 // in vertex order, with their vertices shuffled and with their faces shuffled, on the
 // dragon's res2 as VRIP wrote it, and (in memory) on every real scan of ../shared/datasets.
@@ -301,6 +302,8 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
       r[t] = ingest_mesh(path, o, tmp);
     }
     expect_same_stages(r[0], r[1]);
+    // (in vertex order under 2 MiB: the stars not in memory, in the star window)
+    if (path == generated[0] && memory < (std::size_t(1) << 30)) EXPECT_GT(r[0].timing.stars_in_window, 0u);
   }
 }
 
