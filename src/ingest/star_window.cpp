@@ -57,8 +57,8 @@ void StarWindow::finish() {
   std::vector<StarRec>().swap(held_);
 }
 
-// Every step of the front's advance (a quarter window or more, so that a record is moved
-// at most about four times before its star is whole), or when the held records outgrow
+// Every step of the front's advance (L / 4 or more, so that a record is moved at most
+// about four times before its star is whole), or when the held records outgrow
 // their memory: then spilled if they still do.
 void StarWindow::settle() {
   if (front_ > window_) {
