@@ -27,12 +27,16 @@ std::uint64_t ring_for(std::uint64_t window) {
   return c;
 }
 
+// A held record's bytes: its place in a vector that may double, its copy when its star is
+// settled, and the counting sort's counts (at most one a record).
+constexpr std::size_t kHeldBytes = 3 * sizeof(StarRec) + sizeof(std::uint32_t);
+
 }  // namespace
 
 // A window of W vertices (W at least 4 steps): a ring of at most 5 W slots; about 1.25 W
-// vertices' records held, 6 a vertex, in a vector that may double.
+// vertices' records held, 6 a vertex.
 std::uint64_t StarWindow::window_for(std::size_t bytes, std::uint64_t window) {
-  const std::uint64_t w = bytes / (5 * kSlotBytes + 15 * sizeof(StarRec));
+  const std::uint64_t w = bytes / (5 * kSlotBytes + 15 * kHeldBytes / 2);
   return std::clamp<std::uint64_t>(w, 1024, std::max<std::uint64_t>(window, 1024));
 }
 
@@ -44,8 +48,7 @@ StarWindow::StarWindow(std::uint64_t lag, std::size_t bytes, std::vector<std::ui
   pos_.resize(ring);
   tag_.assign(ring, kNoVertex);
   const std::size_t ring_bytes = ring * kSlotBytes;
-  // (the vector's capacity may come to twice its records)
-  held_max_ = std::max<std::size_t>(bytes > ring_bytes ? (bytes - ring_bytes) / (2 * sizeof(StarRec)) : 0, 1 << 12);
+  held_max_ = std::max<std::size_t>(bytes > ring_bytes ? (bytes - ring_bytes) / kHeldBytes : 0, 1 << 12);
   step_ = step_for(window_);
   settle_at_ = window_ + step_;
 }
@@ -55,6 +58,8 @@ void StarWindow::finish() {
   std::vector<Vec3>().swap(pos_);
   std::vector<std::uint32_t>().swap(tag_);
   std::vector<StarRec>().swap(held_);
+  std::vector<StarRec>().swap(whole_);
+  std::vector<std::uint32_t>().swap(count_);
 }
 
 // Every step of the front's advance (L / 4 or more, so that a record is moved at most
@@ -68,17 +73,52 @@ void StarWindow::settle() {
   if (held_.size() > held_max_) spill();
 }
 
+// The whole stars (v < bound: every held v is at least low_, the last bound, and below the
+// front) into whole_, by vertex, the others kept in held_ in their order: by counting
+// when the vertices span no more than the records (a file in scan order), else sorted.
+void StarWindow::gather_below(std::uint64_t bound, std::vector<std::size_t>& starts) {
+  const std::uint64_t hi = std::min(bound, front_);
+  starts.clear();
+  if (hi <= low_) {
+    whole_.clear();
+    return;
+  }
+  const std::uint64_t range = hi - low_;
+  std::size_t kept = 0;
+  if (range <= held_.size()) {
+    count_.assign(static_cast<std::size_t>(range) + 1, 0);
+    for (const StarRec& r : held_)
+      if (r.v < hi) ++count_[r.v - low_ + 1];
+    for (std::size_t i = 0; i < range; ++i) {
+      if (count_[i + 1] > 0) starts.push_back(count_[i]);
+      count_[i + 1] += count_[i];
+    }
+    whole_.resize(count_[range]);  // (not cleared first: only what it grows by is zeroed)
+    for (const StarRec& r : held_) {
+      if (r.v < hi) whole_[count_[r.v - low_]++] = r;
+      else held_[kept++] = r;
+    }
+  } else {
+    whole_.clear();
+    for (const StarRec& r : held_) {
+      if (r.v < hi) whole_.push_back(r);
+      else held_[kept++] = r;
+    }
+    radix_sort(whole_.data(), whole_.data() + whole_.size(),
+               [](const StarRec& a, const StarRec& b) { return a.v < b.v; });
+    for (std::size_t i = 0; i < whole_.size(); ++i)
+      if (i == 0 || whole_[i].v != whole_[i - 1].v) starts.push_back(i);
+  }
+  held_.resize(kept);
+  if (!whole_.empty()) starts.push_back(whole_.size());
+}
+
 void StarWindow::settle_below(std::uint64_t bound) {
-  // The whole stars (v < bound) to the back, by vertex.
-  const auto mid = std::partition(held_.begin(), held_.end(), [&](const StarRec& r) { return r.v >= bound; });
-  StarRec* const first = held_.data() + (mid - held_.begin());
-  StarRec* const last = held_.data() + held_.size();
-  if (first == last) return;
-  radix_sort(first, last, [](const StarRec& a, const StarRec& b) { return a.v < b.v; });
   std::vector<std::size_t> starts;
-  for (StarRec* r = first; r != last; ++r)
-    if (r == first || r->v != r[-1].v) starts.push_back(static_cast<std::size_t>(r - first));
-  starts.push_back(static_cast<std::size_t>(last - first));
+  gather_below(bound, starts);
+  low_ = std::max(low_, std::min(bound, front_));
+  if (whole_.empty()) return;
+  const StarRec* const first = whole_.data();
   const std::size_t n = starts.size() - 1;
   const Positions pos{pos_.data(), 0, 0, tag_.data(), mask_};
   // A star whose vertex the ring has lost: to the sort, whole (its vertex has no more).
@@ -104,8 +144,7 @@ void StarWindow::settle_below(std::uint64_t bound) {
     total_.add(part);
     hand_over_(part);
   }
-  settled_ += static_cast<std::uint64_t>(last - first);
-  held_.resize(static_cast<std::size_t>(mid - held_.begin()));
+  settled_ += whole_.size();
 }
 
 void StarWindow::spill() {

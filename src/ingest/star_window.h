@@ -78,6 +78,7 @@ public:
 
 private:
   void settle();
+  void gather_below(std::uint64_t bound, std::vector<std::size_t>& starts);
   void settle_below(std::uint64_t bound);
   void spill();
 
@@ -90,6 +91,9 @@ private:
   std::vector<Vec3> pos_;             // a vertex's position at slot v & mask_...
   std::vector<std::uint32_t> tag_;    // ...when tag_ there is v
   std::vector<StarRec> held_;         // the records of the local stars not yet whole
+  std::vector<StarRec> whole_;        // a settling's whole stars, by vertex
+  std::vector<std::uint32_t> count_;  // their counting sort's
+  std::uint64_t low_ = 0;             // every held vertex is at least this
   std::size_t held_max_ = 0;
   std::uint64_t step_ = 0;  // the front's advance from one settling to the next
   std::uint64_t front_ = 0, settle_at_ = 0;
