@@ -18,9 +18,10 @@
 // The front here is the largest local vertex met, plus one: at most the first pass's
 // front (every corner of a local vertex moved or met that front), so that a star is never
 // taken as whole too early. A star whose own position the ring has lost (a front that
-// jumped far in one block) goes to the sort whole; a star's feature edge whose higher end
-// the ring lacks goes to the lengths' join (feature_lengths, ingest.cpp); when the held
-// records outgrow their memory, they all go to the sort, their vertices made nonlocal.
+// jumped by a ring in one face) goes to the sort whole; a star's feature edge whose higher
+// end the ring lacks goes to the lengths' join (feature_lengths, topology.h); when the
+// held records outgrow their memory, they all go to the sort, their vertices made
+// nonlocal.
 
 #include <cstdint>
 #include <functional>
