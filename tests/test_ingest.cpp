@@ -303,7 +303,9 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
     }
     expect_same_stages(r[0], r[1]);
     // (in vertex order under 2 MiB: the stars not in memory, in the star window)
-    if (path == generated[0] && memory < (std::size_t(1) << 30)) EXPECT_GT(r[0].timing.stars_in_window, 0u);
+    if (path == generated[0] && memory < (std::size_t(1) << 30)) {
+      EXPECT_GT(r[0].timing.stars_in_window, 0u);
+    }
   }
 }
 
@@ -464,9 +466,13 @@ TEST(Ingest, TheStarWindowSettlesTheLocalStarsAsTheSortDoes) {
       }
       const std::uint64_t records = r[0].timing.stars_in_window;
       EXPECT_GT(records, 0u);
+      EXPECT_LE(records, 3 * r[0].stats.faces);
       EXPECT_EQ(r[1].timing.stars_in_window, 0u);
-      if (c.name == "local" || c.name == "strip") EXPECT_GT(records, 3 * r[0].stats.faces - 400);
-      if (c.name == "mixed" || c.name == "spilled" || c.name == "jump") EXPECT_LT(records, 3 * r[0].stats.faces - 3000);
+      if (c.name == "local" || c.name == "strip") {
+        EXPECT_GT(records, 3 * r[0].stats.faces - 400);
+      } else {  // (mixed, spilled, jump: some stars sorted)
+        EXPECT_LT(records, 3 * r[0].stats.faces - 3000);
+      }
       EXPECT_GT(r[0].stats.non_manifold_edges, 20u);
       EXPECT_GT(r[0].stats.feature_edge_length, 0.0);
       for (int way = 1; way < 3; ++way) {

@@ -123,10 +123,12 @@ void StarWindow::settle_below(std::uint64_t bound) {
   const Positions pos{pos_.data(), 0, 0, tag_.data(), mask_};
   // A star whose vertex the ring has lost: to the sort, whole (its vertex has no more).
   std::vector<std::uint8_t> lost(n, 0);
+  std::size_t to_sort = 0;
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t s0 = starts[q], s1 = starts[q + 1];
     if (pos.has(first[s0].v)) continue;
     lost[q] = 1;
+    to_sort += s1 - s0;
     for (std::size_t i = s0; i < s1; ++i) sorted_.push(first[i]);
   }
   StarSums parts[kParts];
@@ -144,7 +146,7 @@ void StarWindow::settle_below(std::uint64_t bound) {
     total_.add(part);
     hand_over_(part);
   }
-  settled_ += whole_.size();
+  settled_ += whole_.size() - to_sort;
 }
 
 void StarWindow::spill() {
