@@ -341,8 +341,8 @@ private:
           Shares::star_sort - Shares::star_window - Shares::window_pairs - Shares::window_features, "stars");
       unions_ = std::make_unique<FaceUnions>(faces_, share(Shares::window_pairs / 2), tmp_);
       const std::size_t bytes = opt_.star_window_bytes ? opt_.star_window_bytes : share(Shares::star_window);
-      star_window_obj_ = std::make_unique<StarWindow>(lag_max_, bytes, nonlocal_, cos_crease(),
-                                                      *stars_, [this](StarSums& part) { take_part(part, Shares::window_features, true); });
+      auto hand_over = [this](StarSums& part) { take_part(part, Shares::window_features, true); };
+      star_window_obj_ = std::make_unique<StarWindow>(lag_max_, bytes, nonlocal_, cos_crease(), *stars_, hand_over);
     } else {
       stars_ = sorter<StarRec>(Shares::star_sort, "stars");
     }

@@ -42,7 +42,11 @@ std::uint64_t StarWindow::window_for(std::size_t bytes, std::uint64_t window) {
 
 StarWindow::StarWindow(std::uint64_t lag, std::size_t bytes, std::vector<std::uint64_t>& nonlocal, double cos_crease,
                        ExternalSorter<StarRec>& sorted, std::function<void(StarSums&)> hand_over)
-    : window_(lag + 1), nonlocal_(nonlocal), cos_crease_(cos_crease), sorted_(sorted), hand_over_(std::move(hand_over)) {
+    : window_(lag + 1),
+      nonlocal_(nonlocal),
+      cos_crease_(cos_crease),
+      sorted_(sorted),
+      hand_over_(std::move(hand_over)) {
   const std::uint64_t ring = ring_for(window_);
   mask_ = ring - 1;
   pos_.resize(ring);

@@ -330,7 +330,8 @@ std::uint64_t repeats(ExternalSorter<DupRec>& sorted) {
   return n;
 }
 
-void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions, const std::function<void(std::uint64_t)>& progress) {
+void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions,
+                 const std::function<void(std::uint64_t)>& progress) {
   PairRec p;
   std::uint64_t done = 0;
   while (pairs.next(p)) {

@@ -216,6 +216,7 @@ struct FaceUnions {
 };
 
 // The face pairs of a finished sort into the union-finds.
-void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions, const std::function<void(std::uint64_t)>& progress);
+void unite_pairs(ExternalSorter<PairRec>& pairs, FaceUnions& unions,
+                 const std::function<void(std::uint64_t)>& progress);
 
 }  // namespace metro::detail
