@@ -482,7 +482,7 @@ private:
         *stars_, vertex_path_, share(Shares::star_range), cos_crease, total, sorted,
         [&](StarSums& part) { take_part(part, Shares::feature_sort); }, progress());
     ctl_.end();
-    merge_census(census, sorted);
+    census.merge(sorted);
     stars_.reset();
     star_window_obj_.reset();
     if (features_) feature_lengths(*features_, total.feature);

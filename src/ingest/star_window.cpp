@@ -142,10 +142,7 @@ void StarWindow::settle_below(std::uint64_t bound) {
       if (!lost[q]) one_star(first + starts[q], starts[q + 1] - starts[q], cos_crease_, buf, parts[part], pos);
   });
   for (std::size_t q = 0; q < n; ++q)
-    if (!lost[q] && starts[q + 1] - starts[q] > census_.max_faces) {
-      census_.max_faces = starts[q + 1] - starts[q];
-      census_.busiest = first[starts[q]].v;
-    }
+    if (!lost[q]) census_.add(starts[q + 1] - starts[q], first[starts[q]].v);
   for (StarSums& part : parts) {
     total_.add(part);
     hand_over_(part);

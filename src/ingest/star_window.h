@@ -103,13 +103,4 @@ private:
   StarCensus census_;
 };
 
-// The census of two sets of stars: the most faces at a vertex, and the lowest vertex with
-// them (as one pass in vertex order names it).
-inline void merge_census(StarCensus& into, const StarCensus& other) {
-  if (other.max_faces > into.max_faces || (other.max_faces == into.max_faces && other.max_faces > 0 &&
-                                           other.busiest < into.busiest)) {
-    into = other;
-  }
-}
-
 }  // namespace metro::detail

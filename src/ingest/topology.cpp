@@ -220,10 +220,7 @@ void sorted_stars(ExternalSorter<StarRec>& stars, const std::string& vertex_path
   auto give = [&](Block* b) {
     const std::size_t n = b->starts.size() - 1;
     for (std::size_t q = 0; q < n; ++q)
-      if (b->starts[q + 1] - b->starts[q] > census.max_faces) {
-        census.max_faces = b->starts[q + 1] - b->starts[q];
-        census.busiest = b->recs[b->starts[q]].v;
-      }
+      census.add(b->starts[q + 1] - b->starts[q], b->recs[b->starts[q]].v);
     for (StarSums& part : b->parts) {
       hand_over(part);
       part.pairs.clear();
@@ -257,10 +254,7 @@ void stars_in_memory(const std::vector<StarFace>& faces, const Vec3* pos, std::s
   for (std::size_t v = nv; v > 0; --v) start[v] = start[v - 1];
   start[0] = 0;
   for (std::size_t v = 0; v < nv; ++v)
-    if (start[v + 1] - start[v] > census.max_faces) {
-      census.max_faces = start[v + 1] - start[v];
-      census.busiest = static_cast<std::uint32_t>(v);
-    }
+    census.add(start[v + 1] - start[v], static_cast<std::uint32_t>(v));
   constexpr std::size_t kBlock = std::size_t(1) << 16, kParts = 16;  // vertices; parts of a block
   struct Buffers {
     std::vector<StarRec> star;

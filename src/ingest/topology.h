@@ -164,6 +164,17 @@ inline std::uint64_t stars_in_memory_bytes(std::uint64_t faces, std::uint64_t ve
 struct StarCensus {
   std::uint64_t max_faces = 0;  // the most faces at one vertex
   std::uint32_t busiest = 0;    // the first vertex with that many
+  // Vertex v's star of `faces` faces, the stars met in vertex order.
+  void add(std::uint64_t faces, std::uint32_t v) {
+    if (faces > max_faces) {
+      max_faces = faces;
+      busiest = v;
+    }
+  }
+  // Another set of stars' census, in any order: the lowest vertex among the busiest.
+  void merge(const StarCensus& o) {
+    if (o.max_faces > max_faces || (o.max_faces == max_faces && o.max_faces > 0 && o.busiest < busiest)) *this = o;
+  }
 };
 // Every vertex's star from the faces and the positions in memory (pos[v], v < vertices: the
 // coordinates the faces' corners carry): the records face_records gives the stars' sort, gathered by
