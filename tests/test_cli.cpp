@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <algorithm>
 
+#include <random>
 #include <regex>
 #include <sstream>
 #include <set>
@@ -337,10 +338,18 @@ TEST(Cli, MeshesPlacedByMatricesAndRegistrationFiles) {
   }
 }
 
+// The faces in an order of no locality, as the worst file would have them (the ingest's
+// stars then all go to its sort, as the disk plan assumes).
+PolyMesh shuffled(PolyMesh m) {
+  std::mt19937 rng(7);
+  std::shuffle(m.faces.begin(), m.faces.end(), rng);
+  return m;
+}
+
 TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   Scratch s;
-  const std::string a = s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true))));
-  const std::string b = s.write("b.ply", ply_float(triangulated(grid(350, 350, 0.01, true))));
+  const std::string a = s.write("a.ply", ply_float(shuffled(triangulated(grid(350, 350, 0, true)))));
+  const std::string b = s.write("b.ply", ply_float(shuffled(triangulated(grid(350, 350, 0.01, true)))));
   const std::string dir = s.path("tmp");
   std::filesystem::create_directory(dir);
   for (const std::string& args : {a + " " + b + " -s -q", "stats " + a}) {
@@ -355,9 +364,11 @@ TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   ASSERT_EQ(ok.code, 0) << ok.err;
   const double peak = json_number(ok.out, "timing", "scratch_peak_bytes");
   const double estimate = json_number(ok.out, "timing", "scratch_estimate_bytes");
-  EXPECT_GT(peak, 40e6);  // (out of core: the stores, the bricks and the vertex sort)
+  EXPECT_GT(peak, 25e6);  // (out of core: the stores, 9.8 MB each, and the ingest's sorts)
   EXPECT_GE(estimate, peak);
-  EXPECT_LE(estimate, 1.6 * peak);
+  // (The peak is the second mesh's ingest beside the first's store: 31.1 MB for an
+  // estimate of 53.1 MB, which counts the stars' runs as if they did not compress.)
+  EXPECT_LE(estimate, 2.0 * peak) << "peak " << peak;
   RunResult memory = run_metro(a + " " + b + " --json -", "METRO_TEST_FREE_BYTES=0");
   ASSERT_EQ(memory.code, 0) << memory.err;
   EXPECT_EQ(json_number(memory.out, "timing", "scratch_estimate_bytes"), 0.0);

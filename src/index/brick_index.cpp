@@ -1,7 +1,8 @@
 // The out-of-core index of a non-pivot mesh larger than its share of the budget:
-// bricks on disk (a brick = the faces overlapping one cube of space, with a FaceGrid of
-// its own over the cells of that cube), a small directory in memory, and an LRU cache of
-// loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
+// bricks (a brick = the faces overlapping one cube of space, with a FaceGrid of its own
+// over the cells of that cube), kept on disk as runs of places in the mesh's store (whose
+// faces are read back from the store when the brick is loaded), a small directory in
+// memory, and an LRU cache of loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
 // so that a query whose search ball stays inside the halo needs no other brick; one whose
 // ball leaves it visits the neighbours, nearest first. The answer is the same as the
 // in-memory index's, bit for bit (same lattice, same exact distances, ties to the lowest
@@ -37,28 +38,18 @@ namespace metro {
 namespace {
 
 #pragma pack(push, 1)
-template <class T>
-struct BrickRec {
+// A run of consecutive store places that all touch one brick, in the bricks' sort (by
+// brick, then place).
+struct BrickRun {
   std::uint64_t brick;  // Morton code of the brick's coordinates
-  std::uint32_t face;
-  std::uint8_t core;  // the face touches the brick's cube, not only its halo
-  T p[9];
-  bool operator<(const BrickRec& o) const { return brick != o.brick ? brick < o.brick : face < o.face; }
+  std::uint64_t start;
+  std::uint32_t count;
+  bool operator<(const BrickRun& o) const { return brick != o.brick ? brick < o.brick : start < o.start; }
 };
-// The bricks' sort by radix (radix_sort.h): a prefix of (brick, face), the whole order
-// while the brick's Morton code fits 31 bits (1,024 bricks an axis), else the brick alone
-// above every such key (std::sort then orders a brick's faces).
-template <class T>
-std::uint64_t radix_key(const BrickRec<T>& r) {
-  constexpr std::uint64_t kSmall = std::uint64_t(1) << 31;
-  return r.brick < kSmall ? r.brick << 32 | r.face : (std::uint64_t(1) << 63) | (r.brick - kSmall);
-}
-// A brick's face in the bricks' file: the sort's record less the brick and the flag, which
-// the directory holds (40 bytes instead of 49 with float coordinates).
-template <class T>
-struct BrickFace {
-  std::uint32_t face;
-  T p[9];
+// A brick's run in the bricks' file (the directory holds the brick).
+struct PlaceRun {
+  std::uint64_t start;
+  std::uint32_t count;
 };
 #pragma pack(pop)
 
@@ -74,7 +65,8 @@ struct Brick {
 
 struct BrickInfo {
   int x, y, z;
-  std::uint64_t offset = 0, count = 0;
+  std::uint64_t offset = 0, runs = 0;  // its runs in the bricks' file
+  std::uint64_t count = 0;             // its faces
   Box3 region;  // the brick's cube: the cubes partition space
   Box3 grown;   // the cube and its halo: every face touching it is in the brick
   // The part of the cube that its faces' boxes reach (of the faces touching the cube): the
@@ -83,15 +75,10 @@ struct BrickInfo {
   Box3 reach;
 };
 
-// BrickInfo::reach: the box of the brick's faces that touch its cube (`core`), grown by a
-// hair for the cube test's slack, clipped to the cube (on an axis where the two miss by
-// rounding, the cube's span).
-template <class T>
-Box3 core_reach(const std::vector<BrickRec<T>>& recs, const Box3& cube) {
-  Box3 faces;
-  for (const auto& r : recs)
-    if (r.core)
-      for (int k = 0; k < 3; ++k) faces.add(Vec3{r.p[3 * k], r.p[3 * k + 1], r.p[3 * k + 2]});
+// BrickInfo::reach: the box of the corners of the brick's faces that touch its cube
+// (`faces`), grown by a hair for the cube test's slack, clipped to the cube (on an axis
+// where the two miss by rounding, the cube's span).
+Box3 core_reach(const Box3& faces, const Box3& cube) {
   Box3 out = cube;
   if (faces.empty()) return out;
   const double hair = 1e-9 * (cube.hi.x - cube.lo.x);
@@ -182,7 +169,7 @@ public:
   }
 
   // The bricks' file goes with the index (a side's bricks stayed on disk through the
-  // next side).
+  // next side). The store must outlive the index: loads read it.
   ~BrickIndex() override {
     if (!path_.empty()) remove_tree(path_);
   }
@@ -361,44 +348,76 @@ public:
 private:
   template <class T>
   void build(const TriangleStore& store, TempDir& tmp, const Control& ctl) {
-    ExternalSorter<BrickRec<T>> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
-    sorter.spill_by_halves(true);  // (the next records cut while a half is sorted and written)
+    // A brick is a list of runs of consecutive store places: the store is in the Morton
+    // order of its faces' centroids, so the faces that touch a brick come in a few long
+    // runs, and a face's places in its bricks' lists rise with the store. Only the runs are
+    // sorted (by brick, then place), not the faces: no copy of the coordinates.
+    ExternalSorter<BrickRun> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
     std::vector<StoredTriangle> tris;
     const std::uint64_t n = store.size();
     const double eps = kCellSlack * cell_;
     const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
     const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
-    // A slice of a block's faces cut into their bricks' records on all threads, a part at
-    // a time, then pushed in face order, as one thread would push them (the records of a
-    // slice: about 0.4 MB beyond the sort's buffer).
+    // A slice of a block's faces cut into their bricks on all threads, a part at a time,
+    // then added to the bricks' open runs in store order.
     constexpr std::size_t kParts = 16, kSlice = 8192;
-    std::vector<std::vector<BrickRec<T>>> parts(kParts);
-    auto cut = [&](const StoredTriangle& t, std::vector<BrickRec<T>>& out) {
+    struct Touch {
+      std::uint64_t brick;
+      std::uint32_t at;  // the face's place in the block
+      bool core;         // it touches the brick's cube, not only its halo
+    };
+    std::vector<std::vector<Touch>> parts(kParts);
+    auto cut = [&](const StoredTriangle& t, std::uint32_t at, std::vector<Touch>& out) {
       int lo[3], hi[3];
       for (int a = 0; a < 3; ++a) {
         const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
         lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
         hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
       }
-      BrickRec<T> r;
-      r.face = t.face;
-      for (int k = 0; k < 3; ++k)
-        for (int a = 0; a < 3; ++a) r.p[3 * k + a] = static_cast<T>(t.v[k][a]);
       const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
       std::optional<CellOverlap> in_grown, in_core;
       if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
       for (int z = lo[2]; z <= hi[2]; ++z)
         for (int y = lo[1]; y <= hi[1]; ++y)
           for (int x = lo[0]; x <= hi[0]; ++x) {
-            r.core = 1;
+            bool core = true;
             if (!single) {
               const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
               if (!(*in_grown)(ctr)) continue;
-              r.core = (*in_core)(ctr) ? 1 : 0;
+              core = (*in_core)(ctr);
             }
-            r.brick = brick_key(x, y, z);
-            out.push_back(r);
+            out.push_back({brick_key(x, y, z), at, core});
           }
+    };
+    // Each brick's open run, its faces and the box of the corners of those that touch its
+    // cube (as the coordinates are stored).
+    struct Open {
+      std::uint64_t start = 0, end = 0;
+      std::uint64_t count = 0;
+      bool core = false;
+      Box3 faces;
+    };
+    std::unordered_map<std::uint64_t, Open> open;
+    std::uint64_t last_key = std::numeric_limits<std::uint64_t>::max();
+    Open* last = nullptr;
+    auto add = [&](const Touch& r, std::uint64_t place, const StoredTriangle& t) {
+      if (r.brick != last_key) {
+        last_key = r.brick;
+        last = &open[r.brick];
+      }
+      Open& o = *last;
+      if (o.count == 0 || o.end != place) {
+        if (o.count > 0) sorter.push(BrickRun{r.brick, o.start, static_cast<std::uint32_t>(o.end - o.start)});
+        o.start = place;
+      }
+      o.end = place + 1;
+      ++o.count;
+      if (r.core) {
+        o.core = true;
+        for (int k = 0; k < 3; ++k)
+          o.faces.add(Vec3{static_cast<double>(static_cast<T>(t.v[k].x)), static_cast<double>(static_cast<T>(t.v[k].y)),
+                           static_cast<double>(static_cast<T>(t.v[k].z))});
+      }
     };
     ctl.begin("bricks: sorting faces into bricks", n, "faces");
     for_each_block(store, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
@@ -407,74 +426,73 @@ private:
         const std::size_t k = std::min(kSlice, m - s0);
         tbb::parallel_for(std::size_t(0), kParts, [&](std::size_t part) {
           parts[part].clear();
-          for (std::size_t i = s0 + k * part / kParts; i < s0 + k * (part + 1) / kParts; ++i) cut(block[i], parts[part]);
+          for (std::size_t i = s0 + k * part / kParts; i < s0 + k * (part + 1) / kParts; ++i)
+            cut(block[i], static_cast<std::uint32_t>(i), parts[part]);
         });
         for (const auto& part : parts)
-          for (const BrickRec<T>& r : part) sorter.push(r);
+          for (const Touch& r : part) add(r, first + r.at, block[r.at]);
       }
       ctl.update(first + m);
       ctl.check();
     });
     ctl.end();
+    // (A run longer than 2^32 - 1 faces is cut: a brick holds far fewer.)
+    for (const auto& [key, o] : open)
+      if (o.count > 0) sorter.push(BrickRun{key, o.start, static_cast<std::uint32_t>(o.end - o.start)});
     sorter.finish();
     path_ = tmp.unique("bricks");
-    RecordWriter<BrickFace<T>> w(path_, std::size_t(4) << 20);
+    RecordWriter<PlaceRun> w(path_, std::size_t(1) << 20);
     // A brick whose cube no face touches (only its halo) is not kept: its faces are in the
-    // bricks they touch. A brick's records are held until that is known (a brick is about
-    // 1/12 of the cache).
-    std::vector<BrickRec<T>> pending;
-    bool pending_core = false;
-    auto flush = [&] {
-      if (!pending.empty() && pending_core) {
-        const std::uint64_t key = pending.front().brick;
-        BrickInfo b;
-        b.offset = w.count();
-        b.count = pending.size();
-        // Decode the Morton key.
-        int c[3] = {0, 0, 0};
-        for (int bit = 0; bit < 21; ++bit)
-          for (int a = 0; a < 3; ++a) c[a] |= static_cast<int>((key >> (3 * bit + a)) & 1u) << bit;
-        b.x = c[0];
-        b.y = c[1];
-        b.z = c[2];
-        for (int a = 0; a < 3; ++a) extent_[a] = std::max<std::int64_t>(extent_[a], c[a] + 1);
-        b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
-        b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
-        b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
-        b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
-        b.reach = core_reach(pending, b.region);
-        index_[key] = static_cast<std::uint32_t>(bricks_.size());
-        bricks_.push_back(b);
-        for (const auto& rec : pending) {
-          BrickFace<T> f;
-          f.face = rec.face;
-          std::memcpy(f.p, rec.p, sizeof f.p);
-          w.push(f);
-        }
-      }
-      pending.clear();
-      pending_core = false;
-    };
-    BrickRec<T> r;
-    while (sorter.next(r)) {
-      if (!pending.empty() && r.brick != pending.front().brick) flush();
-      pending.push_back(r);
-      pending_core = pending_core || r.core;
+    // bricks they touch.
+    BrickRun r;
+    bool have = sorter.next(r);
+    while (have) {
+      const std::uint64_t key = r.brick;
+      const Open& o = open.at(key);
+      BrickInfo b;
+      b.offset = w.count();
+      b.count = o.count;
+      for (; have && r.brick == key; have = sorter.next(r))
+        if (o.core) w.push(PlaceRun{r.start, r.count});
+      if (!o.core) continue;
+      b.runs = w.count() - b.offset;
+      runs_ += b.runs;
+      // Decode the Morton key.
+      int c[3] = {0, 0, 0};
+      for (int bit = 0; bit < 21; ++bit)
+        for (int a = 0; a < 3; ++a) c[a] |= static_cast<int>((key >> (3 * bit + a)) & 1u) << bit;
+      b.x = c[0];
+      b.y = c[1];
+      b.z = c[2];
+      for (int a = 0; a < 3; ++a) extent_[a] = std::max<std::int64_t>(extent_[a], c[a] + 1);
+      b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
+      b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
+      b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
+      b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
+      b.reach = core_reach(o.faces, b.region);
+      index_[key] = static_cast<std::uint32_t>(bricks_.size());
+      bricks_.push_back(b);
     }
-    flush();
     w.close();
-    // A brick's faces, a block at a time, read by the grid's build from the file.
-    auto file = std::make_shared<RecordFile<BrickFace<T>>>(path_);
-    source_ = [file](const BrickInfo& info) -> FaceGrid::TriangleSource {
-      return [file, offset = info.offset](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
-        UninitVector<BrickFace<T>> buf(count);
-        file->read(offset + first, count, buf.data());
-        out.resize(count);
-        for (std::size_t i = 0; i < count; ++i) {
-          out[i].face = buf[i].face;
-          for (int k = 0; k < 3; ++k)
-            out[i].v[k] = {static_cast<double>(buf[i].p[3 * k]), static_cast<double>(buf[i].p[3 * k + 1]),
-                           static_cast<double>(buf[i].p[3 * k + 2])};
+    // A brick's faces, a block at a time, read by the grid's build from the store, run by
+    // run (from several threads at once: each call finds its first run).
+    auto file = std::make_shared<RecordFile<PlaceRun>>(path_);
+    source_ = [file, &store](const BrickInfo& info) -> FaceGrid::TriangleSource {
+      auto runs = std::make_shared<std::vector<PlaceRun>>(static_cast<std::size_t>(info.runs));
+      file->read(info.offset, static_cast<std::size_t>(info.runs), runs->data());
+      auto begin = std::make_shared<std::vector<std::uint64_t>>(runs->size() + 1, 0);  // the runs' first faces
+      for (std::size_t i = 0; i < runs->size(); ++i) (*begin)[i + 1] = (*begin)[i] + (*runs)[i].count;
+      return [&store, runs, begin](std::size_t first, std::size_t count, std::vector<StoredTriangle>& out) {
+        out.clear();
+        out.reserve(count);
+        std::vector<StoredTriangle> part;
+        std::size_t i = static_cast<std::size_t>(std::upper_bound(begin->begin(), begin->end(), first) - begin->begin()) - 1;
+        for (std::uint64_t at = first, end = first + count; at < end; ++i) {
+          const std::uint64_t skip = at - (*begin)[i];
+          const std::uint64_t take = std::min<std::uint64_t>((*runs)[i].count - skip, end - at);
+          store.read((*runs)[i].start + skip, static_cast<std::size_t>(take), part);
+          out.insert(out.end(), part.begin(), part.end());
+          at += take;
         }
       };
     };
@@ -658,6 +676,7 @@ private:
   std::int64_t extent_[3] = {1, 1, 1};  // of the brick lattice
   int k_ = 8;
   std::string path_;
+  std::uint64_t runs_ = 0;  // the bricks' runs of store places
   std::vector<BrickInfo> bricks_;
   std::unordered_map<std::uint64_t, std::uint32_t> index_;
   std::function<FaceGrid::TriangleSource(const BrickInfo&)> source_;

@@ -46,9 +46,9 @@ double bytes_per_face(MeshFormat f) {
 // its duplicate key 12; the faces' spool 13 and the vertex
 // file, 24 a vertex, a vertex for two faces, kept for the feature edges' lengths; the
 // store's sort 48 or 84); the store's file (40 or
-// 76); the bricks' sort and files (49 or 85 a record in the sort, 40 or 76 in the file:
-// 45 or 81, about 1.3 copies a face for the halos, twice while the sort's runs are merged
-// into the files). The vertex pass beyond its table streams the store: it spills the
+// 76); the bricks' sort and file: runs of store places, not faces (20 bytes a run in the
+// sort, 12 in the file; 0.01 to 0.15 runs a face measured, counted as 0.25 a face, twice
+// while the sort's runs are merged into the file). The vertex pass beyond its table streams the store: it spills the
 // vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
 // header's count, which typical meshes stay well below and a fan of long faces can pass:
 // compare/vertex_stream.h) and with bricks sorts its welded vertices (56 bytes each).
@@ -62,8 +62,8 @@ double sort_bytes(const MeshEstimate& m) {  // the store's sort
 double store_bytes(const MeshEstimate& m) {  // the store's file
   return m.float_coords ? 40 : 76;
 }
-double brick_bytes(const MeshEstimate& m) {
-  return (m.float_coords ? 45 : 81) * 1.3 * 2;
+double brick_bytes(const MeshEstimate&) {
+  return 20 * 0.25 * 2;
 }
 
 // The ingest of m under the plan: everything on disk once its sorts exceed their share

@@ -137,7 +137,8 @@ struct PointBatch {
 
 // The whole store in one grid.
 std::unique_ptr<NearestIndex> make_memory_index(const TriangleStore& store, double cell_factor = 1.0);
-// Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp).
+// Bricks on disk in `tmp` with an LRU cache of `cache_bytes` (brick_index.cpp): runs of places
+// in `store`, which loads read, so it must outlive the index.
 std::unique_ptr<NearestIndex> make_brick_index(const TriangleStore& store, double cell_factor, std::size_t cache_bytes,
                                                TempDir& tmp, const Control& ctl);
 // Whether a mesh of `faces` triangles gets one grid within `budget` (kGridBuildBytesPerTriangle
