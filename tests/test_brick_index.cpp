@@ -58,6 +58,7 @@ TEST(BrickIndex, NearestIsTheGridsBitForBitAndEmbrees) {
   NearestIndex::Hint mh, bh;
   std::uint64_t tested = 0;
   std::size_t reloads_before = f.bricks->loads();
+  std::size_t at_features = 0;
   for (const Vec3& p : random_points(1500, 7)) {
     const NearestHit a = f.memory->nearest(p, mh, *ms, tested);
     const NearestHit b = f.bricks->nearest(p, bh, *bs, tested);
@@ -65,8 +66,50 @@ TEST(BrickIndex, NearestIsTheGridsBitForBitAndEmbrees) {
     ASSERT_EQ(a.face, b.face);
     const NearestHit e = embree.nearest(p);
     ASSERT_NEAR(std::sqrt(a.d2), std::sqrt(e.d2), 1e-12);
+    // The pseudo-normal (--sign-from reference) sums the faces at the point in one order,
+    // the store's, in bricks as in the grid: the same bits.
+    const Vec3 na = f.memory->pseudo_normal(a, mh, *ms), nb = f.bricks->pseudo_normal(b, bh, *bs);
+    ASSERT_TRUE(na.x == nb.x && na.y == nb.y && na.z == nb.z) << p.x << " " << p.y << " " << p.z;
+    if (a.feature != Feature::face) ++at_features;
   }
+  EXPECT_GT(at_features, 300u);  // (hits on an edge or a corner: sums of several faces)
   EXPECT_GT(f.bricks->loads(), reloads_before);  // it did read bricks from disk
+}
+
+// A vertex of 240 faces (a wavy cone's apex, its faces in no order of space): its
+// pseudo-normal sums 240 terms, whose rounding depends on their order, and the bricks sum
+// them in the store's order, as the grid does.
+TEST(BrickIndex, AHighValenceVertexHasTheGridsPseudoNormal) {
+  Scratch s;
+  PolyMesh cone;
+  constexpr std::uint32_t k = 240;
+  cone.vertices.push_back({0, 0, 0.3});
+  for (std::uint32_t i = 0; i < k; ++i) {
+    const double a = 2 * M_PI * i / k;
+    cone.vertices.push_back({std::cos(a), std::sin(a), 0.05 * std::sin(7.0 * a)});
+  }
+  for (std::uint32_t i = 0; i < k; ++i) cone.faces.push_back({0, 1 + i, 1 + (i + 1) % k});
+  std::mt19937 rng(5);
+  std::shuffle(cone.faces.begin(), cone.faces.end(), rng);
+  IngestOptions io;
+  io.build_store = true;
+  const IngestResult mesh = ingest_mesh(s.write("cone.ply", ply_float(cone)), io, s.dir());
+  const auto memory = make_memory_index(*mesh.store, 2.0);
+  const auto bricks = make_brick_index(*mesh.store, 2.0, 8 << 10, s.dir(), Control());
+  auto ms = memory->make_scratch(), bs = bricks->make_scratch();
+  std::uint64_t tested = 0;
+  std::size_t at_apex = 0;
+  for (const Vec3& p : {Vec3{0, 0, 0.5}, Vec3{0.001, -0.002, 0.6}, Vec3{-0.003, 0.001, 0.45}}) {
+    NearestIndex::Hint mh, bh;
+    const NearestHit a = memory->nearest(p, mh, *ms, tested), b = bricks->nearest(p, bh, *bs, tested);
+    ASSERT_EQ(a.d2, b.d2);
+    ASSERT_EQ(a.face, b.face);
+    if (a.feature == Feature::face) continue;
+    ++at_apex;
+    const Vec3 na = memory->pseudo_normal(a, mh, *ms), nb = bricks->pseudo_normal(b, bh, *bs);
+    EXPECT_TRUE(na.x == nb.x && na.y == nb.y && na.z == nb.z) << na.x - nb.x << " " << na.y - nb.y;
+  }
+  EXPECT_EQ(at_apex, 3u);
 }
 
 TEST(BrickIndex, RangesAreTheGridsBitForBit) {

@@ -1,12 +1,11 @@
-// The out-of-core index of a non-pivot mesh larger than its share of the budget:
-// bricks (a brick = the faces overlapping one cube of space, with a FaceGrid of its own
-// over the cells of that cube), kept on disk as runs of places in the mesh's store (whose
-// faces are read back from the store when the brick is loaded), a small directory in
-// memory, and an LRU cache of loaded bricks. Each brick also holds the faces of a halo of a few cells around its cube,
-// so that a query whose search ball stays inside the halo needs no other brick; one whose
-// ball leaves it visits the neighbours, nearest first. The answer is the same as the
-// in-memory index's, bit for bit (same lattice, same exact distances, ties to the lowest
-// face id).
+// The out-of-core index of a non-pivot mesh larger than its share of the budget: bricks
+// (a brick = the faces overlapping one cube of space and a halo of a few cells around
+// it, with a FaceGrid of its own over those cells), kept on disk as runs of places in the
+// mesh's store, whose faces a load reads back; a small directory in memory, and an LRU
+// cache of loaded bricks. A query whose search ball stays inside a brick's halo needs no
+// other brick; one whose ball leaves it visits the neighbours, nearest first. The answer
+// is the same as the in-memory index's, bit for bit (same lattice, same exact distances,
+// ties to the lowest face id).
 
 #include <malloc.h>
 
@@ -436,7 +435,7 @@ private:
       ctl.check();
     });
     ctl.end();
-    // (A run longer than 2^32 - 1 faces is cut: a brick holds far fewer.)
+    // (A run's count fits 32 bits: a mesh has fewer than 2^32 faces.)
     for (const auto& [key, o] : open)
       if (o.count > 0) sorter.push(BrickRun{key, o.start, static_cast<std::uint32_t>(o.end - o.start)});
     sorter.finish();
