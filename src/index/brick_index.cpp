@@ -123,7 +123,7 @@ double faces_per_brick(const std::unordered_map<std::uint64_t, std::uint32_t>& c
 class BrickIndex final : public NearestIndex {
 public:
   BrickIndex(const TriangleStore& store, double cell_factor, std::size_t cache_bytes, TempDir& tmp, const Control& ctl)
-      : cache_bytes_(cache_bytes), float_(store.float_coords()) {
+      : cache_bytes_(cache_bytes) {
     // Pass 1: the lattice, from the same totals the in-memory index uses, and a census of
     // the faces' centroids in bins of 16 mean edges of the first triangles read (about
     // one bin per 600 faces of a scan), to measure how many faces a brick of a given side holds.
@@ -163,8 +163,7 @@ public:
     k_ = std::max(8, total - 2 * m);
     brick_size_ = k_ * cell_;
     halo_ = m * cell_;
-    if (float_) build<float>(store, tmp, ctl);
-    else build<double>(store, tmp, ctl);
+    build(store, tmp, ctl);
   }
 
   // The bricks' file goes with the index (a side's bricks stayed on disk through the
@@ -345,80 +344,60 @@ public:
   }
 
 private:
-  template <class T>
+  // A brick in the making: its open run of store places [start, end), its faces, whether
+  // one touches its cube (not only its halo), and the box of those faces' corners.
+  struct OpenBrick {
+    std::uint64_t start = 0, end = 0, count = 0;
+    bool core = false;
+    Box3 faces;
+    BrickRun run(std::uint64_t key) const { return {key, start, static_cast<std::uint32_t>(end - start)}; }
+  };
+  // A face's brick: the face's place in its block, whether it touches the brick's cube.
+  struct Touch { std::uint64_t brick; std::uint32_t at; bool core; };
+
+  // A brick is a list of runs of consecutive store places: the store is in the Morton order
+  // of its faces' centroids, so the faces that touch a brick come in a few long runs. Only
+  // the runs are sorted (by brick, then place), not the faces: no copy of the coordinates.
   void build(const TriangleStore& store, TempDir& tmp, const Control& ctl) {
-    // A brick is a list of runs of consecutive store places: the store is in the Morton
-    // order of its faces' centroids, so the faces that touch a brick come in a few long
-    // runs, and a face's places in its bricks' lists rise with the store. Only the runs are
-    // sorted (by brick, then place), not the faces: no copy of the coordinates.
     ExternalSorter<BrickRun> sorter(std::max<std::size_t>(cache_bytes_ / 2, std::size_t(8) << 20), tmp, "bricks");
-    std::vector<StoredTriangle> tris;
-    const std::uint64_t n = store.size();
-    const double eps = kCellSlack * cell_;
-    const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
-    const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
-    // A slice of a block's faces cut into their bricks on all threads, a part at a time,
-    // then added to the bricks' open runs in store order.
+    std::unordered_map<std::uint64_t, OpenBrick> open;
+    cut_store(store, open, sorter, ctl);
+    for (const auto& [key, o] : open)  // (a run's count fits 32 bits: a mesh has fewer than 2^32 faces)
+      if (o.count > 0) sorter.push(o.run(key));
+    sorter.finish();
+    path_ = tmp.unique("bricks");
+    write_directory(sorter, open);
+    source_ = runs_source(store, std::make_shared<RecordFile<PlaceRun>>(path_));
+  }
+
+  // The store read a block of faces at a time, each slice cut into its bricks on all
+  // threads, a part at a time, then added to the bricks' open runs in store order (a run
+  // that breaks to the sort).
+  void cut_store(const TriangleStore& store, std::unordered_map<std::uint64_t, OpenBrick>& open,
+                 ExternalSorter<BrickRun>& sorter, const Control& ctl) const {
     constexpr std::size_t kParts = 16, kSlice = 8192;
-    struct Touch {
-      std::uint64_t brick;
-      std::uint32_t at;  // the face's place in the block
-      bool core;         // it touches the brick's cube, not only its halo
-    };
     std::vector<std::vector<Touch>> parts(kParts);
-    auto cut = [&](const StoredTriangle& t, std::uint32_t at, std::vector<Touch>& out) {
-      int lo[3], hi[3];
-      for (int a = 0; a < 3; ++a) {
-        const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps, mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
-        lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
-        hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
-      }
-      const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
-      std::optional<CellOverlap> in_grown, in_core;
-      if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
-      for (int z = lo[2]; z <= hi[2]; ++z)
-        for (int y = lo[1]; y <= hi[1]; ++y)
-          for (int x = lo[0]; x <= hi[0]; ++x) {
-            bool core = true;
-            if (!single) {
-              const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
-              if (!(*in_grown)(ctr)) continue;
-              core = (*in_core)(ctr);
-            }
-            out.push_back({brick_key(x, y, z), at, core});
-          }
-    };
-    // Each brick's open run, its faces and the box of the corners of those that touch its
-    // cube (as the coordinates are stored).
-    struct Open {
-      std::uint64_t start = 0, end = 0;
-      std::uint64_t count = 0;
-      bool core = false;
-      Box3 faces;
-    };
-    std::unordered_map<std::uint64_t, Open> open;
+    std::vector<StoredTriangle> tris;
     std::uint64_t last_key = std::numeric_limits<std::uint64_t>::max();
-    Open* last = nullptr;
+    OpenBrick* last = nullptr;
     auto add = [&](const Touch& r, std::uint64_t place, const StoredTriangle& t) {
       if (r.brick != last_key) {
         last_key = r.brick;
         last = &open[r.brick];
       }
-      Open& o = *last;
+      OpenBrick& o = *last;
       if (o.count == 0 || o.end != place) {
-        if (o.count > 0) sorter.push(BrickRun{r.brick, o.start, static_cast<std::uint32_t>(o.end - o.start)});
+        if (o.count > 0) sorter.push(o.run(r.brick));
         o.start = place;
       }
       o.end = place + 1;
       ++o.count;
       if (r.core) {
         o.core = true;
-        for (int k = 0; k < 3; ++k)
-          o.faces.add(Vec3{static_cast<double>(static_cast<T>(t.v[k].x)), static_cast<double>(static_cast<T>(t.v[k].y)),
-                           static_cast<double>(static_cast<T>(t.v[k].z))});
+        for (int k = 0; k < 3; ++k) o.faces.add(t.v[k]);  // (as stored: the store gives them exactly)
       }
     };
-    ctl.begin("bricks: sorting faces into bricks", n, "faces");
+    ctl.begin("bricks: sorting faces into bricks", store.size(), "faces");
     for_each_block(store, tris, [&](std::uint64_t first, const std::vector<StoredTriangle>& block) {
       const std::size_t m = block.size();
       for (std::size_t s0 = 0; s0 < m; s0 += kSlice) {
@@ -435,19 +414,45 @@ private:
       ctl.check();
     });
     ctl.end();
-    // (A run's count fits 32 bits: a mesh has fewer than 2^32 faces.)
-    for (const auto& [key, o] : open)
-      if (o.count > 0) sorter.push(BrickRun{key, o.start, static_cast<std::uint32_t>(o.end - o.start)});
-    sorter.finish();
-    path_ = tmp.unique("bricks");
+  }
+
+  // The bricks that face t (at `at` in its block) overlaps, cube or halo.
+  void cut(const StoredTriangle& t, std::uint32_t at, std::vector<Touch>& out) const {
+    const double eps = kCellSlack * cell_;
+    const Vec3 half{0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps, 0.5 * brick_size_ + eps};
+    const Vec3 grown_half = half + Vec3{halo_, halo_, halo_};
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      const double mn = std::min({t.v[0][a], t.v[1][a], t.v[2][a]}) - eps;
+      const double mx = std::max({t.v[0][a], t.v[1][a], t.v[2][a]}) + eps;
+      lo[a] = std::max(0, static_cast<int>(std::floor((mn - halo_ - origin_[a]) / brick_size_)));
+      hi[a] = std::max(0, static_cast<int>(std::floor((mx + halo_ - origin_[a]) / brick_size_)));
+    }
+    const bool single = lo[0] == hi[0] && lo[1] == hi[1] && lo[2] == hi[2];
+    std::optional<CellOverlap> in_grown, in_core;
+    if (!single) in_grown.emplace(t.v[0], t.v[1], t.v[2], grown_half), in_core.emplace(t.v[0], t.v[1], t.v[2], half);
+    for (int z = lo[2]; z <= hi[2]; ++z)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          bool core = true;
+          if (!single) {
+            const Vec3 ctr = origin_ + Vec3{(x + 0.5) * brick_size_, (y + 0.5) * brick_size_, (z + 0.5) * brick_size_};
+            if (!(*in_grown)(ctr)) continue;
+            core = (*in_core)(ctr);
+          }
+          out.push_back({brick_key(x, y, z), at, core});
+        }
+  }
+
+  // The sorted runs into the bricks' file and the directory. A brick whose cube no face
+  // touches (only its halo) is not kept: its faces are in the bricks they touch.
+  void write_directory(ExternalSorter<BrickRun>& sorter, const std::unordered_map<std::uint64_t, OpenBrick>& open) {
     RecordWriter<PlaceRun> w(path_, std::size_t(1) << 20);
-    // A brick whose cube no face touches (only its halo) is not kept: its faces are in the
-    // bricks they touch.
     BrickRun r;
     bool have = sorter.next(r);
     while (have) {
       const std::uint64_t key = r.brick;
-      const Open& o = open.at(key);
+      const OpenBrick& o = open.at(key);
       BrickInfo b;
       b.offset = w.count();
       b.count = o.count;
@@ -455,28 +460,26 @@ private:
         if (o.core) w.push(PlaceRun{r.start, r.count});
       if (!o.core) continue;
       b.runs = w.count() - b.offset;
-      runs_ += b.runs;
-      // Decode the Morton key.
-      int c[3] = {0, 0, 0};
-      for (int bit = 0; bit < 21; ++bit)
-        for (int a = 0; a < 3; ++a) c[a] |= static_cast<int>((key >> (3 * bit + a)) & 1u) << bit;
-      b.x = c[0];
-      b.y = c[1];
-      b.z = c[2];
+      const int c[3] = {static_cast<int>(morton_compact(key)), static_cast<int>(morton_compact(key >> 1)),
+                        static_cast<int>(morton_compact(key >> 2))};
+      b.x = c[0], b.y = c[1], b.z = c[2];
       for (int a = 0; a < 3; ++a) extent_[a] = std::max<std::int64_t>(extent_[a], c[a] + 1);
-      b.region.lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
-      b.region.hi = b.region.lo + Vec3{brick_size_, brick_size_, brick_size_};
-      b.grown.lo = b.region.lo - Vec3{halo_, halo_, halo_};
-      b.grown.hi = b.region.hi + Vec3{halo_, halo_, halo_};
+      const Vec3 lo = origin_ + Vec3{b.x * brick_size_, b.y * brick_size_, b.z * brick_size_};
+      const Vec3 side{brick_size_, brick_size_, brick_size_}, h{halo_, halo_, halo_};
+      b.region = Box3{lo, lo + side};
+      b.grown = Box3{lo - h, lo + side + h};
       b.reach = core_reach(o.faces, b.region);
       index_[key] = static_cast<std::uint32_t>(bricks_.size());
       bricks_.push_back(b);
     }
     w.close();
-    // A brick's faces, a block at a time, read by the grid's build from the store, run by
-    // run (from several threads at once: each call finds its first run).
-    auto file = std::make_shared<RecordFile<PlaceRun>>(path_);
-    source_ = [file, &store](const BrickInfo& info) -> FaceGrid::TriangleSource {
+  }
+
+  // A brick's faces, a block at a time, read by the grid's build from the store, run by
+  // run (from several threads at once: each call finds its first run).
+  static std::function<FaceGrid::TriangleSource(const BrickInfo&)> runs_source(
+      const TriangleStore& store, std::shared_ptr<RecordFile<PlaceRun>> file) {
+    return [file, &store](const BrickInfo& info) -> FaceGrid::TriangleSource {
       auto runs = std::make_shared<std::vector<PlaceRun>>(static_cast<std::size_t>(info.runs));
       file->read(info.offset, static_cast<std::size_t>(info.runs), runs->data());
       auto begin = std::make_shared<std::vector<std::uint64_t>>(runs->size() + 1, 0);  // the runs' first faces
@@ -485,7 +488,7 @@ private:
         out.clear();
         out.reserve(count);
         std::vector<StoredTriangle> part;
-        std::size_t i = static_cast<std::size_t>(std::upper_bound(begin->begin(), begin->end(), first) - begin->begin()) - 1;
+        auto i = static_cast<std::size_t>(std::upper_bound(begin->begin(), begin->end(), first) - begin->begin() - 1);
         for (std::uint64_t at = first, end = first + count; at < end; ++i) {
           const std::uint64_t skip = at - (*begin)[i];
           const std::uint64_t take = std::min<std::uint64_t>((*runs)[i].count - skip, end - at);
@@ -667,7 +670,6 @@ private:
   };
 
   std::size_t cache_bytes_;
-  bool float_;
   Vec3 origin_;
   double scale_ = 0;
   double cell_ = 1, brick_size_ = 1, halo_ = 0;
@@ -675,7 +677,6 @@ private:
   std::int64_t extent_[3] = {1, 1, 1};  // of the brick lattice
   int k_ = 8;
   std::string path_;
-  std::uint64_t runs_ = 0;  // the bricks' runs of store places
   std::vector<BrickInfo> bricks_;
   std::unordered_map<std::uint64_t, std::uint32_t> index_;
   std::function<FaceGrid::TriangleSource(const BrickInfo&)> source_;

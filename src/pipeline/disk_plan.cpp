@@ -43,15 +43,15 @@ double bytes_per_face(MeshFormat f) {
 // What each stage keeps on disk, in bytes a face (the records of src/ingest and of the
 // sides, packed structs, counted as if their runs did not compress): the ingest at its
 // peak, the faces' pass (a face's stars 3 x 28, or, when its vertices are not distinct,
-// its duplicate key 12; the faces' spool 13 and the vertex
-// file, 24 a vertex, a vertex for two faces, kept for the feature edges' lengths; the
-// store's sort 48 or 84); the store's file (40 or
-// 76); the bricks' sort and file: runs of store places, not faces (20 bytes a run in the
-// sort, 12 in the file; 0.01 to 0.15 runs a face measured, counted as 0.25 a face, twice
-// while the sort's runs are merged into the file). The vertex pass beyond its table streams the store: it spills the
-// vertices its window cannot hold (records of 64 bytes, counted as one a vertex of the
-// header's count, which typical meshes stay well below and a fan of long faces can pass:
-// compare/vertex_stream.h) and with bricks sorts its welded vertices (56 bytes each).
+// its duplicate key 12; the faces' spool 13 and the vertex file, 24 a vertex, a vertex for
+// two faces, kept for the feature edges' lengths; the store's sort 48 or 84); the store's
+// file (40 or 76); the bricks' sort and file: runs of store places, not faces (20 bytes a
+// run in the sort, 12 in the file; 0.01 to 0.15 runs a face measured, counted as 0.25 a
+// face, twice while the sort's runs are merged into the file). The vertex pass beyond its
+// table streams the store: it spills the vertices its window cannot hold (records of 64
+// bytes, counted as one a vertex of the header's count, which typical meshes stay well
+// below and a fan of long faces can pass: compare/vertex_stream.h) and with bricks sorts
+// its welded vertices (56 bytes each).
 constexpr double kFacePass = 109, kVertexSpill = 64, kVertexRecord = 56;
 // Beyond the records: sort buffers not yet given back, a 64 KiB grain a run, the samples'
 // errors spilled without a run file (16 bytes a sample).
