@@ -12,6 +12,8 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <random>
+#include <algorithm>
 #include <array>
 #include <sstream>
 #include <string>
@@ -90,6 +92,15 @@ inline PolyMesh triangulated(const PolyMesh& p) {
   m.vertices = p.vertices;
   for (const auto& f : p.faces)
     for (std::size_t k = 1; k + 1 < f.size(); ++k) m.faces.push_back({f[0], f[k], f[k + 1]});
+  return m;
+}
+
+// The faces in an order of no locality (a seeded shuffle), as the worst file would have
+// them: the ingest's stars then go to its sort, and a store's order owes nothing to the
+// file's.
+inline PolyMesh faces_shuffled(PolyMesh m, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::shuffle(m.faces.begin(), m.faces.end(), rng);
   return m;
 }
 

@@ -89,8 +89,7 @@ TEST(BrickIndex, AHighValenceVertexHasTheGridsPseudoNormal) {
     cone.vertices.push_back({std::cos(a), std::sin(a), 0.05 * std::sin(7.0 * a)});
   }
   for (std::uint32_t i = 0; i < k; ++i) cone.faces.push_back({0, 1 + i, 1 + (i + 1) % k});
-  std::mt19937 rng(5);
-  std::shuffle(cone.faces.begin(), cone.faces.end(), rng);
+  cone = faces_shuffled(cone, 5);
   IngestOptions io;
   io.build_store = true;
   const IngestResult mesh = ingest_mesh(s.write("cone.ply", ply_float(cone)), io, s.dir());

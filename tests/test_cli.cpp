@@ -338,18 +338,10 @@ TEST(Cli, MeshesPlacedByMatricesAndRegistrationFiles) {
   }
 }
 
-// The faces in an order of no locality, as the worst file would have them (the ingest's
-// stars then all go to its sort, as the disk plan assumes).
-PolyMesh shuffled(PolyMesh m) {
-  std::mt19937 rng(7);
-  std::shuffle(m.faces.begin(), m.faces.end(), rng);
-  return m;
-}
-
 TEST(Cli, TheScratchDiskIsCheckedBeforeAnyWork) {
   Scratch s;
-  const std::string a = s.write("a.ply", ply_float(shuffled(triangulated(grid(350, 350, 0, true)))));
-  const std::string b = s.write("b.ply", ply_float(shuffled(triangulated(grid(350, 350, 0.01, true)))));
+  const std::string a = s.write("a.ply", ply_float(faces_shuffled(triangulated(grid(350, 350, 0, true)), 7)));
+  const std::string b = s.write("b.ply", ply_float(faces_shuffled(triangulated(grid(350, 350, 0.01, true)), 7)));
   const std::string dir = s.path("tmp");
   std::filesystem::create_directory(dir);
   for (const std::string& args : {a + " " + b + " -s -q", "stats " + a}) {

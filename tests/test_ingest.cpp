@@ -268,13 +268,11 @@ PolyMesh with_vertices_shuffled(PolyMesh m, unsigned seed) {
 TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
   Scratch s;
   const PolyMesh g = triangulated(grid(150, 110, 0, true));
-  PolyMesh faces_shuffled = triangulated(grid(100, 80, 0, true));
-  std::mt19937 rng(3);
-  std::shuffle(faces_shuffled.faces.begin(), faces_shuffled.faces.end(), rng);
+  const PolyMesh in_no_order = faces_shuffled(triangulated(grid(100, 80, 0, true)), 3);
   const std::string generated[] = {s.write("ordered.ply", ply_float(g)),
                                    s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 7))),
                                    s.write("g.ply", ply_little_endian_camera_zyx(grid(120, 90, 0, true))),
-                                   s.write("faces_shuffled.ply", ply_float(faces_shuffled))};
+                                   s.write("faces_shuffled.ply", ply_float(in_no_order))};
   std::vector<std::pair<std::string, std::size_t>> inputs;
   for (std::size_t memory : {std::size_t(1) << 30, std::size_t(2) << 20})
     for (const std::string& path : generated) inputs.push_back({path, memory});

@@ -117,7 +117,7 @@ struct Case {
 
 Case bunny() {
   return {datasets() + "/stanford_bunny/reconstruction/bun_zipper.ply",
-          datasets() + "/stanford_bunny/reconstruction/bun_zipper_res3.ply"};
+          datasets() + "/stanford_bunny/reconstruction/bun_zipper_res3.ply", "0.1", {}};
 }
 
 TEST(RunFile, SuperblockChecksumIsLookup3) {
@@ -250,7 +250,7 @@ double decode_seconds(const std::string& json, const std::string& mesh) {
 TEST(RunFile, AResumeStreamsTheVerticesOfTheStoresItReopens) {
   Scratch s;
   Case c{s.write("a.ply", ply_float(triangulated(grid(350, 350, 0, true)))),
-         s.write("b.ply", ply_float(triangulated(grid(350, 350, 0.01, true)))), "1"};
+         s.write("b.ply", ply_float(triangulated(grid(350, 350, 0.01, true)))), "1", {}};
   ASSERT_EQ(wait_exit(spawn_metro(c.args(s.path("ref.h5"), s.path("ref.json")), s.path("o"), s.path("e"))), 0)
       << read_file(s.path("e"));
   const std::string ref = read_file(s.path("ref.json"));
