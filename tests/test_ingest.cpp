@@ -307,6 +307,48 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
   }
 }
 
+// A file whose corners outside the vertex window outgrow their sort's memory is
+// dereferenced by ranges of vertices instead (vertex_ranges.h): in one range and in
+// several, the same bits, stage by stage, as the two sorts, and the same triangles
+// streamed (stream_faces); on a grid with its vertices shuffled, with its faces shuffled
+// too, and with coordinates that are not floats. Ranges too small for 64 of them to hold
+// the vertices: the sorts.
+TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
+  Scratch s;
+  const PolyMesh g = triangulated(grid(200, 180, 0, true));  // 71,640 faces
+  const std::string paths[] = {s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 5))),
+                               s.write("both.ply", ply_float(faces_shuffled(with_vertices_shuffled(g, 9), 4))),
+                               s.write("double.ply", ply_ascii(with_vertices_shuffled(g, 6)))};
+  constexpr std::size_t kMemory = std::size_t(1) << 20;  // the corners' sort: 0.66 MiB, 57,000 corners
+  for (const std::string& path : paths)
+    for (std::size_t range_bytes : {std::size_t(0), std::size_t(100) << 10, std::size_t(1)}) {
+      SCOPED_TRACE(path + " " + std::to_string(range_bytes));
+      IngestResult r[2];
+      std::vector<Triangle> streamed[2];
+      for (int way = 0; way < 2; ++way) {  // by ranges, by the sorts
+        TempDir tmp("", "metro-ranges");
+        IngestOptions o;
+        o.memory_bytes = kMemory;
+        o.build_store = true;
+        o.no_vertex_ranges = way == 1;
+        o.vertex_range_bytes = range_bytes;
+        r[way] = ingest_mesh(path, o, tmp);
+        if (range_bytes == 0)
+          stream_faces(path, way == 0 ? kMemory : std::size_t(1) << 30, tmp, Control(),
+                       [&](std::uint32_t, const Face&, const Triangle& t) { streamed[way].push_back(t); });
+      }
+      const std::uint64_t ranges = r[0].timing.vertex_ranges;
+      if (range_bytes == 0) EXPECT_EQ(ranges, 1u);
+      if (range_bytes == (std::size_t(100) << 10)) EXPECT_GE(ranges, 4u);
+      if (range_bytes == 1) EXPECT_EQ(ranges, 0u);
+      EXPECT_EQ(r[1].timing.vertex_ranges, 0u);
+      expect_same_stages(r[0], r[1]);
+      ASSERT_EQ(streamed[0].size(), streamed[1].size());
+      EXPECT_TRUE(streamed[0].empty() ||
+                  std::memcmp(streamed[0].data(), streamed[1].data(), streamed[0].size() * sizeof(Triangle)) == 0);
+    }
+}
+
 // The stars in memory take their positions from the first pass's vertex window when it
 // holds every vertex (1 GiB), else from a second read of the vertex file (8 MiB: a window
 // of 4,096 vertices, the stars still in memory), or a soup's welded vertices; without a

@@ -259,6 +259,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("store", t.store);
     j.field("corners_in_window", t.corners_in_window);
     j.field("stars_in_window", t.stars_in_window);
+    j.field("vertex_ranges", t.vertex_ranges);
     j.end_object();
   }
   j.end_object();

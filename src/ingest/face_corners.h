@@ -21,6 +21,7 @@
 #include "metro/ingest/external_sort.h"
 #include "ingest/ingest_records.h"
 #include "ingest/topology.h"
+#include "ingest/vertex_ranges.h"
 #include "ingest/vertex_window.h"
 
 namespace metro::detail {
@@ -47,9 +48,12 @@ public:
   // With `positions` (every vertex's coordinates in memory: the stars in memory), the
   // window's corners are taken from there, the same coordinates with no second read.
   // `consuming`: the window is the vertex file's last reader (vertex_window.h).
+  // With `ranges` (vertex_ranges.h), the corners outside the window come from there
+  // instead of the sort.
   FaceCorners(Spool<FaceRec>* spool, const std::string& vertex_path, std::size_t window, std::uint64_t vertices,
-              ExternalSorter<DerefRec<T>>& sorted, const Vec3* positions = nullptr, bool consuming = true)
-      : spool_(spool), sorted_(sorted), positions_(positions) {
+              ExternalSorter<DerefRec<T>>& sorted, const Vec3* positions = nullptr, bool consuming = true,
+              VertexRanges<T>* ranges = nullptr)
+      : spool_(spool), sorted_(sorted), positions_(positions), ranges_(ranges) {
     if (!spool_ || positions_) return;
     window_ = std::make_unique<VertexWindow>(vertex_path, window, consuming);
     window_->set_available(vertices);
@@ -63,7 +67,11 @@ public:
     const int k = k_++;
     const std::uint64_t fc = 3 * f_ + static_cast<std::uint64_t>(k);
     if (k_ == 3) ++f_;
-    if (!(face_.in_window >> k & 1)) return sorted_.next(out);
+    if (!(face_.in_window >> k & 1)) {
+      if (!ranges_) return sorted_.next(out);
+      out = deref_record<T>(fc, face_.v[k], ranges_->next(face_.v[k]));
+      return true;
+    }
     Vec3 p;
     if (positions_) p = positions_[face_.v[k]];
     else if (!window_->find(face_.v[k], p)) throw InternalError("a corner left the vertex window");
@@ -75,6 +83,7 @@ private:
   Spool<FaceRec>* spool_;
   ExternalSorter<DerefRec<T>>& sorted_;
   const Vec3* positions_;
+  VertexRanges<T>* ranges_;
   std::unique_ptr<VertexWindow> window_;
   FaceRec face_{};
   int k_ = 3;

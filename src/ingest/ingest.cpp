@@ -15,12 +15,12 @@
 #include "metro/ingest/external_sort.h"
 #include "metro/io/mesh_reader.h"
 #include "metro/io/read_ahead.h"
-#include "metro/core/morton.h"
 #include "metro/core/timer.h"
 #include "metro/ingest/record_file.h"
 #include "metro/ingest/union_find.h"
 #include "ingest/face_corners.h"
 #include "ingest/ingest_records.h"
+#include "ingest/ingest_shares.h"
 #include "ingest/sphere_fit.h"
 #include "ingest/star_window.h"
 #include "ingest/store_impl.h"
@@ -40,28 +40,6 @@ bool float_exact(double x) { return static_cast<double>(static_cast<float>(x)) =
 double canonical(double x) { return x == 0.0 ? 0.0 : x; }
 
 // ---- the ingest proper ----
-struct Shares {
-  // Fractions of the budget given to the buffers that are alive at the same time.
-  static constexpr double window = 0.06;      // passes 1 and 3: the vertex window,
-  static constexpr double spool = 0.06;       // the faces' spool (in memory),
-  static constexpr double read_sort = 0.66;   // pass 1: corners outside the window by vertex
-  static constexpr double join_merge = 0.25;  // pass 2: merging them...
-  static constexpr double deref_sort = 0.55;  // ...into corners by face
-  static constexpr double deref_merge = 0.10;  // pass 3: merging those...
-  static constexpr double star_sort = 0.35;   // ...into stars (or, with the star window,
-  static constexpr double star_window = 0.10;  // its held records and positions,
-  static constexpr double window_pairs = 0.10;  // the union-finds of its stars' face pairs,
-  static constexpr double window_features = 0.05;  // their feature edges, and the rest's sort),
-  static constexpr double dup_sort = 0.05;    // duplicate keys,
-  static constexpr double soup_sort = 0.30;   // and the store
-  static constexpr double star_merge = 0.15;  // pass 4: stars...
-  static constexpr double pair_sort = 0.20;   // ...into face pairs,
-  static constexpr double feature_sort = 0.10;  // feature edges by their higher end
-  static constexpr double star_range = 0.02;    // and the vertices of a block of stars
-  static constexpr double pair_merge = 0.10;  // pass 5: union-find
-  static constexpr double union_find = 0.20;  // each of the two
-};
-
 class Ingest {
 public:
   Ingest(const std::string& path, const IngestOptions& o, TempDir& scratch, const Control& c)
@@ -155,7 +133,12 @@ private:
             if (lag >= star_window_) mark_nonlocal(f[k]);
             else lag_max_ = std::max(lag_max_, lag);
           } else {
-            corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
+            // (the corners' sort about to spill: the vertex ranges instead, vertex_ranges.h)
+            if (corners_ && corners_->full_before_spill() && !opt_.no_vertex_ranges &&
+                ranges_for(written, range_bytes(), sizeof(Vec3)) <= kMaxRanges)
+              corners_.reset();
+            if (corners_) corners_->push({f[k], 3 * id + static_cast<std::uint64_t>(k)});
+            ++outside_;
           }
         }
         faces_spool_->push(r);
@@ -213,10 +196,11 @@ private:
   template <class T>
   void stream_faces_as(const FaceVisitor& visit) {
     stats_.faces = faces_;
-    auto deref = sorter<DerefRec<T>>(Shares::deref_sort, "deref");
+    auto deref = sorter<DerefRec<T>>(by_ranges() ? 0.0 : Shares::deref_sort, "deref");
     join_pass<T>(*deref);
     deref->finish(share(Shares::deref_merge));
-    FaceCorners<T> corners(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, *deref);
+    FaceCorners<T> corners(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, *deref, nullptr, true,
+                           ranges<T>().get());
     DerefRec<T> r[3];
     for (std::uint64_t f = 0; f < faces_; ++f) {
       Face v;
@@ -237,13 +221,14 @@ private:
     stats_.faces = faces_;
     // The first pass's window is kept for the stars in memory, whose positions it may hold.
     if (!stars_fit()) read_window_.reset();
-    auto deref = sorter<DerefRec<T>>(Shares::deref_sort, "deref");
+    auto deref = sorter<DerefRec<T>>(by_ranges() ? 0.0 : Shares::deref_sort, "deref");
     join_pass<T>(*deref);
     stars_in_memory_ = stars_fit();  // else sorted
     sphere_pass();
     timing_.dereference = lap();
     face_pass<T>(*deref);
     deref.reset();
+    ranges<T>().reset();
     faces_spool_.reset();
     if (stars_in_memory_) remove_tree(vertex_path_);  // (its last reader: the faces' window)
     timing_.faces = lap();
@@ -268,20 +253,31 @@ private:
   }
 
   // Pass 2: every corner gets its vertex's coordinates (indexed input: merge-join with the
-  // vertex file; soup: corners with equal positions become one vertex).
+  // vertex file, or by ranges of vertices if the corners' sort would have spilled,
+  // vertex_ranges.h; soup: corners with equal positions become one vertex).
   template <class T>
   void join_pass(ExternalSorter<DerefRec<T>>& deref) {
-    ctl_.begin("joining corners with vertices", soup_input_ ? 3 * faces_ : corners_->size(), "corners");
+    ctl_.begin("joining corners with vertices", soup_input_ ? 3 * faces_ : outside_, "corners");
     std::uint64_t done = 0;
     if (!soup_input_) {
-      corners_->finish(share(Shares::join_merge));
       referenced_.resize((stats_.vertices + 63) / 64, 0);
       nonlocal_.resize(referenced_.size(), 0);
+      if (!corners_) {
+        auto& r = ranges<T>() = std::make_unique<VertexRanges<T>>(stats_.vertices, range_bytes(), tmp_, vertex_path_);
+        timing_.vertex_ranges = r->count();
+        r->dereference(*faces_spool_, share(Shares::deref_merge), [&](std::uint32_t v, const Vec3& q) {
+          reference(v, q);
+          mark_nonlocal(v);
+          if ((++done & 0xfffff) == 0) tick(done);
+        });
+      } else {
+        corners_->finish(share(Shares::join_merge));
+      }
       RecordReader<Vec3> vr(vertex_path_, std::size_t(1) << 20);
       std::int64_t vi = -1;
       Vec3 p;
       CornerRec c;
-      while (corners_->next(c)) {
+      while (corners_ && corners_->next(c)) {
         while (vi < static_cast<std::int64_t>(c.v)) {
           if (!vr.next(p)) throw IoError(vertex_path_ + ": vertex file shorter than expected");
           ++vi;
@@ -385,7 +381,7 @@ private:
                           tbb::enumerable_thread_specific<FaceSums>& sums) {
     // (the sorted stars' feature lengths read the vertex file after this pass: star_pass)
     FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref,
-                          stars_in_memory_ ? positions_ : nullptr, stars_in_memory_);
+                          stars_in_memory_ ? positions_ : nullptr, stars_in_memory_, ranges<T>().get());
     // A pipeline of blocks: one block's corners gathered while another's records are made
     // and a third's pushed (the first and last stages in face order, one block at a time).
     struct Block {
@@ -511,6 +507,10 @@ private:
     std::uint64_t n = 0;
     for (std::uint64_t w : nonlocal_) n += static_cast<std::uint64_t>(__builtin_popcountll(w));
     return 2 * n <= stats_.vertices;
+  }
+  bool by_ranges() const { return !soup_input_ && !corners_; }  // (after the first pass)
+  std::size_t range_bytes() const {
+    return opt_.vertex_range_bytes ? opt_.vertex_range_bytes : share(Shares::vertex_ranges);
   }
   void mark_nonlocal(std::uint32_t v) { nonlocal_[v >> 6] |= std::uint64_t(1) << (v & 63); }
 
@@ -640,7 +640,8 @@ private:
   std::unique_ptr<Spool<FaceRec>> faces_spool_;  // an indexed mesh's faces, in order
   SphereFit sphere_;
   double volume_ = 0;
-  std::unique_ptr<ExternalSorter<CornerRec>> corners_;
+  std::unique_ptr<ExternalSorter<CornerRec>> corners_;  // (or, once it would spill, none: the ranges)
+  std::uint64_t outside_ = 0;                           // corners outside the vertex window
   std::unique_ptr<ExternalSorter<WeldRec>> weld_;
   std::unique_ptr<ExternalSorter<StarRec>> stars_;  // or, when they fit, the stars in memory:
   bool stars_in_memory_ = false;
@@ -660,25 +661,20 @@ private:
   // The store's sort, of the coordinates' type (float when every one is a float).
   std::unique_ptr<ExternalSorter<SoupRec<float>>> soup_float_;
   std::unique_ptr<ExternalSorter<SoupRec<double>>> soup_double_;
-  template <class T>
-  std::unique_ptr<ExternalSorter<SoupRec<T>>>& soup() {
-    if constexpr (std::is_same_v<T, float>) return soup_float_;
-    else return soup_double_;
+  std::unique_ptr<VertexRanges<float>> ranges_float_;  // and the dereference by vertex ranges
+  std::unique_ptr<VertexRanges<double>> ranges_double_;
+  template <class T, class F, class D>
+  static auto& of_type(F& f, D& d) {
+    if constexpr (std::is_same_v<T, float>) return f;
+    else return d;
   }
+  template <class T>
+  auto& soup() { return of_type<T>(soup_float_, soup_double_); }
+  template <class T>
+  auto& ranges() { return of_type<T>(ranges_float_, ranges_double_); }
 };
 
 }  // namespace
-
-std::uint64_t morton_key(const Vec3& p, const Box3& box) {
-  std::uint64_t q[3];
-  for (int a = 0; a < 3; ++a) {
-    double ext = box.hi[a] - box.lo[a];
-    double t = ext > 0 ? (p[a] - box.lo[a]) / ext : 0.0;
-    double s = std::floor(t * 2097152.0);
-    q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
-  }
-  return morton3(q[0], q[1], q[2]);
-}
 
 bool ingest_sorts_stars(std::uint64_t faces, std::uint64_t vertices, std::size_t memory_bytes) {
   const double share = static_cast<double>(memory_bytes) * Shares::star_sort;

@@ -170,12 +170,18 @@ public:
     std::vector<R>().swap(mem_);
     writer_->push(r);
   }
-  // Ends the input; next() then reads it back from the start.
-  void finish() {
-    if (!writer_) return;
-    writer_->close();
-    writer_.reset();
-    reader_ = std::make_unique<RecordReader<R>>(RecordReader<R>::consuming(path_, std::size_t(1) << 20));
+  // Ends the input (the first time); next() then reads it back from the start, again at
+  // each call: `consuming` for the last read, which gives the file's blocks back.
+  void finish(bool consuming = true) {
+    pos_ = 0;
+    if (writer_) {
+      writer_->close();
+      writer_.reset();
+    }
+    if (path_.empty()) return;
+    reader_.reset();
+    reader_ = consuming ? std::make_unique<RecordReader<R>>(RecordReader<R>::consuming(path_, std::size_t(1) << 20))
+                        : std::make_unique<RecordReader<R>>(path_, std::size_t(1) << 20);
   }
   // Whether every record is in memory (no file), and then they are memory()[0, pushed).
   bool in_memory() const { return path_.empty(); }

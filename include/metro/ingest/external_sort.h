@@ -78,6 +78,8 @@ public:
   }
   std::uint64_t size() const { return size_; }
   bool spilled() const { return !runs_.empty(); }
+  // Whether the next push spills the buffer for the first time (it fills it).
+  bool full_before_spill() const { return runs_.empty() && !half_ && buffer_.size() + 1 >= buffer_.capacity(); }
   // Lets the sorter spill by halves on a thread of its own once it has spilled whole (see
   // start_halves); off by default. The ingest's sorts use it.
   void spill_by_halves(bool on) { by_halves_ = on; }

@@ -46,6 +46,11 @@ struct IngestOptions {
   bool no_star_window = false;
   std::uint64_t star_window = 0;
   std::size_t star_window_bytes = 0;
+  // The corners outside the vertex window through their two sorts even when they outgrow
+  // the first one's memory, instead of by vertex ranges, and the ranges' memory (0: from
+  // the budget; tests).
+  bool no_vertex_ranges = false;
+  std::size_t vertex_range_bytes = 0;
 };
 
 // Seconds of each stage of an ingest (the JSON's timing.ingest): reading the file into the
@@ -57,6 +62,7 @@ struct IngestTiming {
   double decode = 0, dereference = 0, faces = 0, edges = 0, components = 0, store = 0;
   std::uint64_t corners_in_window = 0;  // of an indexed mesh: dereferenced with no sort (vertex_window.h)
   std::uint64_t stars_in_window = 0;    // star records settled in the faces' pass, with no sort (star_window.h)
+  std::uint64_t vertex_ranges = 0;      // the dereference's vertex ranges (vertex_ranges.h), 0 for the sorts
   double total() const { return decode + dereference + faces + edges + components + store; }
 };
 
