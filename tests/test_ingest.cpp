@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 #include <fstream>
 #include <map>
 #include <random>
@@ -310,9 +311,9 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
 // A file whose corners outside the vertex window outgrow their sort's memory is
 // dereferenced by ranges of vertices instead (vertex_ranges.h): in one range and in
 // several, the same bits, stage by stage, as the two sorts, and the same triangles
-// streamed (stream_faces); on a grid with its vertices shuffled, with its faces shuffled
-// too, and with coordinates that are not floats. Ranges too small for 64 of them to hold
-// the vertices: the sorts.
+// streamed (stream_faces), on one thread as on all; on a grid with its vertices shuffled,
+// with its faces shuffled too, and with coordinates that are not floats. Ranges too small
+// for 64 of them to hold the vertices: the sorts.
 TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
   Scratch s;
   const PolyMesh g = triangulated(grid(200, 180, 0, true));  // 71,640 faces
@@ -323,9 +324,11 @@ TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
   for (const std::string& path : paths)
     for (std::size_t range_bytes : {std::size_t(0), std::size_t(100) << 10, std::size_t(1)}) {
       SCOPED_TRACE(path + " " + std::to_string(range_bytes));
-      IngestResult r[2];
+      IngestResult r[3];
       std::vector<Triangle> streamed[2];
-      for (int way = 0; way < 2; ++way) {  // by ranges, by the sorts
+      for (int way = 0; way < 3; ++way) {  // by ranges, by the sorts, by ranges on one thread
+        std::optional<tbb::global_control> one;
+        if (way == 2) one.emplace(tbb::global_control::max_allowed_parallelism, 1);
         TempDir tmp("", "metro-ranges");
         IngestOptions o;
         o.memory_bytes = kMemory;
@@ -333,16 +336,22 @@ TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
         o.no_vertex_ranges = way == 1;
         o.vertex_range_bytes = range_bytes;
         r[way] = ingest_mesh(path, o, tmp);
-        if (range_bytes == 0)
+        if (range_bytes == 0 && way < 2)
           stream_faces(path, way == 0 ? kMemory : std::size_t(1) << 30, tmp, Control(),
                        [&](std::uint32_t, const Face&, const Triangle& t) { streamed[way].push_back(t); });
       }
       const std::uint64_t ranges = r[0].timing.vertex_ranges;
-      if (range_bytes == 0) EXPECT_EQ(ranges, 1u);
-      if (range_bytes == (std::size_t(100) << 10)) EXPECT_GE(ranges, 4u);
-      if (range_bytes == 1) EXPECT_EQ(ranges, 0u);
+      if (range_bytes == 0) {
+        EXPECT_EQ(ranges, 1u);
+      } else if (range_bytes == 1) {
+        EXPECT_EQ(ranges, 0u);
+      } else {
+        EXPECT_GE(ranges, 4u);
+      }
       EXPECT_EQ(r[1].timing.vertex_ranges, 0u);
+      EXPECT_EQ(r[2].timing.vertex_ranges, ranges);
       expect_same_stages(r[0], r[1]);
+      expect_same_stages(r[0], r[2]);
       ASSERT_EQ(streamed[0].size(), streamed[1].size());
       EXPECT_TRUE(streamed[0].empty() ||
                   std::memcmp(streamed[0].data(), streamed[1].data(), streamed[0].size() * sizeof(Triangle)) == 0);

@@ -83,8 +83,8 @@ private:
   }
 
   // Pass 1: the file, once. Vertices to a file; an indexed mesh's faces to the spool, with
-  // their corners in the vertex window marked referenced, and the others to a sort; a
-  // soup's corners to a sort.
+  // their corners in the vertex window marked referenced, and the others to a sort (until
+  // it would spill: then to none, for pass 2's vertex ranges); a soup's corners to a sort.
   void read_pass(MeshReader& reader) {
     vertex_path_ = tmp_.unique("vertices");
     RecordWriter<Vec3> vertices(vertex_path_, std::size_t(1) << 20);
@@ -265,11 +265,13 @@ private:
       if (!corners_) {
         auto& r = ranges<T>() = std::make_unique<VertexRanges<T>>(stats_.vertices, range_bytes(), tmp_, vertex_path_);
         timing_.vertex_ranges = r->count();
-        r->dereference(*faces_spool_, share(Shares::deref_merge), [&](std::uint32_t v, const Vec3& q) {
-          reference(v, q);
-          mark_nonlocal(v);
-          if ((++done & 0xfffff) == 0) tick(done);
-        });
+        r->dereference(
+            *faces_spool_, share(Shares::deref_merge),
+            [&](std::uint32_t v, const Vec3& q) {
+              reference(v, q);
+              mark_nonlocal(v);
+            },
+            [&](std::uint64_t corners) { tick(done += corners); });
       } else {
         corners_->finish(share(Shares::join_merge));
       }

@@ -15,8 +15,10 @@
 // record of its vertex's range: the same corners with the same coordinates in the same
 // order as the sort by face gave, so nothing after the dereference changes. Cost: a read
 // of the spool (13 bytes a face) and of a range of the vertex file a range, a random
-// access a corner into a range held in memory (fetched ahead), and one write and read of
-// a corner's coordinates (12 bytes, float).
+// access a corner into a range held in memory (on all threads, fetched ahead), and one
+// write and read of a corner's coordinates (12 bytes, float).
+
+#include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -70,10 +72,11 @@ public:
 
   std::size_t count() const { return paths_.size(); }
 
-  // Every pass, then the streams opened for the faces' pass in `buffer_bytes` in all.
-  template <class Corner>
-  void dereference(Spool<FaceRec>& spool, std::size_t buffer_bytes, Corner&& corner) {
-    for (std::size_t p = 0; p < count(); ++p) pass(p, spool, corner);
+  // Every pass (pass, below), then the streams opened for the faces' pass in `buffer_bytes`
+  // in all.
+  template <class Corner, class Progress>
+  void dereference(Spool<FaceRec>& spool, std::size_t buffer_bytes, Corner&& corner, Progress&& progress) {
+    for (std::size_t p = 0; p < count(); ++p) pass(p, spool, corner, progress);
     open(buffer_bytes);
   }
 
@@ -87,11 +90,15 @@ public:
   }
 
 private:
-  // Pass p: the spool read from its start (not consumed); corner(v, position) for each
-  // corner outside the window whose vertex v is in range p, in face order, its
-  // coordinates (as the vertex file has them) written to the range's stream.
-  template <class Corner>
-  void pass(std::size_t p, Spool<FaceRec>& spool, Corner&& corner) {
+  // Pass p: the spool read from its start (not consumed), a block of faces at a time, the
+  // coordinates of each corner outside the window whose vertex is in range p written to
+  // the range's stream in face order (the block's parts gathered on all threads, each
+  // corner's position fetched ahead: the range's positions are touched at random, a cache
+  // miss a corner that the prefetches overlap); progress(corners) after each block; then
+  // corner(v, position) once for each vertex of the range that such a corner refers to, in
+  // vertex order, with its coordinates as the vertex file has them.
+  template <class Corner, class Progress>
+  void pass(std::size_t p, Spool<FaceRec>& spool, Corner&& corner, Progress&& progress) {
     const std::uint64_t lo = p * per_, hi = std::min(vertices_, lo + per_);
     // (of the coordinates' type: float only when every coordinate is a float, exactly)
     std::vector<RangePosition<T>> pos(static_cast<std::size_t>(hi - lo));
@@ -103,34 +110,53 @@ private:
         r = {{static_cast<T>(q.x), static_cast<T>(q.y), static_cast<T>(q.z)}};
       }
     }
+    std::vector<std::uint64_t> seen((pos.size() + 63) / 64, 0);  // a bit a vertex of the range
     paths_[p] = tmp_.unique("range");
     RecordWriter<RangePosition<T>> out(paths_[p], std::size_t(1) << 20);
     spool.finish(false);
-    // Blocks of faces, each corner's position fetched ahead (the range's positions are
-    // touched at random: a cache miss a corner, which the prefetches overlap).
-    constexpr std::size_t kBlock = 4096, kAhead = 8;  // faces
+    constexpr std::size_t kBlock = std::size_t(1) << 15, kPart = 1024, kAhead = 8;  // faces
     std::vector<FaceRec> block(kBlock);
-    for (std::size_t n = 0;; n = 0) {
+    std::vector<std::size_t> at(kBlock / kPart + 1);
+    std::vector<RangePosition<T>> gathered;
+    auto outside = [&](const FaceRec& f, int k) { return !(f.in_window >> k & 1) && f.v[k] >= lo && f.v[k] < hi; };
+    for (;;) {
+      std::size_t n = 0;
       while (n < kBlock && spool.next(block[n])) ++n;
       if (n == 0) break;
-      auto fetch = [&](const FaceRec& f) {
-        for (int k = 0; k < 3; ++k)
-          if (f.v[k] >= lo && f.v[k] < hi) __builtin_prefetch(&pos[f.v[k] - lo]);
-      };
-      for (std::size_t i = 0; i < std::min(n, kAhead); ++i) fetch(block[i]);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (i + kAhead < n) fetch(block[i + kAhead]);
-        const FaceRec& f = block[i];
-        for (int k = 0; k < 3; ++k) {
-          const std::uint32_t v = f.v[k];
-          if (f.in_window >> k & 1 || v < lo || v >= hi) continue;
-          const RangePosition<T>& r = pos[v - lo];
-          out.push(r);
-          corner(v, position(r));
+      const std::size_t parts = (n + kPart - 1) / kPart;
+      tbb::parallel_for(std::size_t(0), parts, [&](std::size_t q) {
+        std::size_t c = 0;
+        for (std::size_t i = q * kPart; i < std::min(n, (q + 1) * kPart); ++i)
+          for (int k = 0; k < 3; ++k) c += outside(block[i], k);
+        at[q + 1] = c;
+      });
+      at[0] = 0;
+      for (std::size_t q = 0; q < parts; ++q) at[q + 1] += at[q];
+      gathered.resize(at[parts]);
+      tbb::parallel_for(std::size_t(0), parts, [&](std::size_t q) {
+        const std::size_t i0 = q * kPart, i1 = std::min(n, i0 + kPart);
+        auto fetch = [&](const FaceRec& f) {
+          for (int k = 0; k < 3; ++k)
+            if (f.v[k] >= lo && f.v[k] < hi) __builtin_prefetch(&pos[f.v[k] - lo]);
+        };
+        for (std::size_t i = i0; i < std::min(i1, i0 + kAhead); ++i) fetch(block[i]);
+        std::size_t w = at[q];
+        for (std::size_t i = i0; i < i1; ++i) {
+          if (i + kAhead < i1) fetch(block[i + kAhead]);
+          for (int k = 0; k < 3; ++k) {
+            if (!outside(block[i], k)) continue;
+            const std::uint64_t x = block[i].v[k] - lo;
+            gathered[w++] = pos[x];
+            __atomic_fetch_or(&seen[x >> 6], std::uint64_t(1) << (x & 63), __ATOMIC_RELAXED);
+          }
         }
-      }
+      });
+      for (const RangePosition<T>& r : gathered) out.push(r);
+      progress(gathered.size());
     }
     out.close();
+    for (std::uint64_t x = 0; x < pos.size(); ++x)
+      if (seen[x >> 6] >> (x & 63) & 1) corner(static_cast<std::uint32_t>(lo + x), position(pos[x]));
   }
 
   // After the passes: the streams opened for the faces' pass, in `buffer_bytes` in all.
