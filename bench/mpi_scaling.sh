@@ -7,6 +7,10 @@
 #
 #   bench/mpi_scaling.sh DIR FACES [RANKS [REPS [LIMIT]]]   e.g. bench/mpi_scaling.sh /work/ooc 20e6 2 2
 #
+# With RUN_FILE=1 every run writes a run file (-o, in DIR) too, and each rep compares the
+# two run files' groups, attributes and datasets (h5py; the command line aside, since the
+# file names differ).
+#
 # Inputs are generated in DIR (never in the repository) and kept for later runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,13 +34,15 @@ echo "|---|---:|---:|---|---:|---:|---:|---|---|---|"
 for rep in $(seq 1 "$reps"); do
   for np in 1 "$ranks"; do
     out=$dir/mpi_${n}_np${np}_$rep
+    run=()
+    [ "${RUN_FILE:-0}" = 1 ] && run=(-o "$out.h5") && rm -rf "$out.h5" "$out.h5.tmp"
     start=$(date +%s.%N)
     if [ "$np" = 1 ]; then
-      /usr/bin/time -v -o "$out.0.time" $B/metro "$scan" "$coarse" "${opts[@]}" --json "$out.json" > /dev/null 2> "$out.err"
+      /usr/bin/time -v -o "$out.0.time" $B/metro "$scan" "$coarse" "${opts[@]}" "${run[@]}" --json "$out.json" > /dev/null 2> "$out.err"
     else
       mpirun -q --oversubscribe -np "$np" bash -c \
         '/usr/bin/time -v -o "$0.$OMPI_COMM_WORLD_RANK.time" "$@"' "$out" \
-        $B/metro "$scan" "$coarse" "${opts[@]}" --json "$out.json" > /dev/null 2> "$out.err"
+        $B/metro "$scan" "$coarse" "${opts[@]}" "${run[@]}" --json "$out.json" > /dev/null 2> "$out.err"
     fi
     wall=$(echo "$(date +%s.%N) - $start" | bc)
     rs=$(for t in "$out".*.time; do rss "$t"; done | paste -sd/)
@@ -60,4 +66,25 @@ for d in (a, b):
     d.pop("timing")
 print("<!-- rep: reports %s -->" % ("the same" if a == b else "DIFFERENT"))
 EOF
+  if [ "${RUN_FILE:-0}" = 1 ]; then
+    /usr/bin/python3 - "$dir/mpi_${n}_np1_$rep.h5" "$dir/mpi_${n}_np${ranks}_$rep.h5" <<'EOF'
+import h5py, sys, numpy as np
+a, b = (h5py.File(f, "r") for f in sys.argv[1:])
+d = []
+def walk(x, y, p):
+    for k in set(x.attrs) | set(y.attrs):
+        if k != "command_line" and (k not in x.attrs or k not in y.attrs or
+                                    np.asarray(x.attrs[k]).tobytes() != np.asarray(y.attrs[k]).tobytes()):
+            d.append(p + "@" + k)
+    if isinstance(x, h5py.Dataset):
+        if x.dtype != y.dtype or x.shape != y.shape or x[()].tobytes() != y[()].tobytes():
+            d.append(p)
+        return
+    for k in set(x) | set(y):
+        if k not in x or k not in y: d.append(p + "/" + k)
+        else: walk(x[k], y[k], p + "/" + k)
+walk(a, b, "")
+print("<!-- rep: run files %s -->" % ("the same" if not d else "DIFFERENT: " + " ".join(sorted(d))))
+EOF
+  fi
 done

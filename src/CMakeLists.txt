@@ -48,6 +48,7 @@ add_library(metro_core STATIC
   compare/feature_side.cpp
   compare/compare_result.cpp
   pipeline/run_compare.cpp
+  pipeline/rank_parts.cpp
   pipeline/disk_plan.cpp
   compare/report.cpp
   run/run_file.cpp

@@ -121,20 +121,20 @@ TEST(Distributed, AnErrorOfOneRanksOwnEndsTheJobWithItsLine) {
   EXPECT_EQ(r.out, "");
 }
 
-// What the ranks cannot do yet is refused before any work, in one line, exit 1: a run
-// file (and the visual outputs made from one), and a mesh on standard input.
+// What the ranks cannot do is refused before any work, in one line, exit 1: the visual
+// outputs without a run file (they come from one, which the ranks make with -o), and a
+// mesh on standard input.
 TEST(Distributed, WhatNeedsOneProcessIsRefusedWithOneLine) {
   Scratch s;
   generate(s, 4000, 500);
   const std::string meshes = s.path("scan.ply") + " " + s.path("coarse.ply");
-  for (const std::string& options :
-       {"-o " + s.path("run.h5"), "--html " + s.path("r.html"), "--color " + s.path("c.ply")}) {
+  for (const std::string& options : {"--html " + s.path("r.html"), "--color " + s.path("c.ply"), std::string("-b")}) {
     const RunResult r = run_ranks(2, meshes + " " + options);
     EXPECT_EQ(r.code, 1) << options << ": " << r.err;
-    EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+ under mpirun [^\n]+\n")))
+    EXPECT_TRUE(std::regex_match(r.err, std::regex("metro: error: [^\n]+ under mpirun [^\n]+-o RUN.h5[^\n]+\n")))
         << options << ": " << r.err;
   }
-  EXPECT_FALSE(metro::file_exists(s.path("run.h5")));
+  EXPECT_FALSE(metro::file_exists(s.path("r.html")));
   const RunResult in = run_ranks(2, "- " + s.path("coarse.ply") + " < " + s.path("scan.ply"));
   EXPECT_EQ(in.code, 1) << in.err;
   EXPECT_TRUE(std::regex_match(in.err, std::regex("metro: error: [^\n]+standard input[^\n]+\n"))) << in.err;
@@ -142,6 +142,107 @@ TEST(Distributed, WhatNeedsOneProcessIsRefusedWithOneLine) {
   const RunResult stats = run_ranks(3, "stats " + s.path("coarse.ply") + " --json -");
   EXPECT_EQ(stats.code, 0) << stats.err;
   EXPECT_EQ(stats.out, run_metro("stats " + s.path("coarse.ply") + " --json -").out);
+}
+
+// Every group, attribute and dataset of two run files, compared bit for bit (h5py): the
+// differences' paths, "" when there are none.
+std::string run_file_differences(const std::string& a, const std::string& b) {
+  const RunResult r = run_python(
+      "import h5py, numpy as np\n"
+      "a, b = h5py.File('" + a + "', 'r'), h5py.File('" + b + "', 'r')\n"
+      "d = []\n"
+      "def walk(x, y, p):\n"
+      "    for k in set(x.attrs) | set(y.attrs):\n"
+      "        if k not in x.attrs or k not in y.attrs or np.asarray(x.attrs[k]).tobytes() != np.asarray(y.attrs[k]).tobytes():\n"
+      "            d.append(p + '@' + k)\n"
+      "    if isinstance(x, h5py.Dataset) or isinstance(y, h5py.Dataset):\n"
+      "        if not (isinstance(x, h5py.Dataset) and isinstance(y, h5py.Dataset)) or x.dtype != y.dtype or x.shape != y.shape or x[()].tobytes() != y[()].tobytes():\n"
+      "            d.append(p)\n"
+      "        return\n"
+      "    for k in set(x) | set(y):\n"
+      "        if k not in x or k not in y: d.append(p + '/' + k)\n"
+      "        else: walk(x[k], y[k], p + '/' + k)\n"
+      "walk(a, b, '')\n"
+      "print(' '.join(sorted(d)))\n");
+  return r.code == 0 ? r.out.substr(0, r.out.find('\n')) : "(h5py failed: " + r.err + ")";
+}
+
+// The settled chunks of every rank in a report's timing, added.
+int settled_chunks(const std::string& json) {
+  const std::regex chunks("\"chunks\": ([0-9]+),\\s*\"bytes_sent\"");
+  int n = 0;
+  for (std::sregex_iterator m(json.begin(), json.end(), chunks), end; m != end; ++m) n += std::stoi((*m)[1].str());
+  return n;
+}
+
+// With -o, the ranks' parts joined by rank 0 (docs/distributed.md, "The run file"): every
+// dataset and attribute of the run file is one process's, bit for bit, with 1 to 4 ranks,
+// in memory and with bricks, for scan conversion and -r, with samples counted apart and
+// with feature edges; so is the report, and so are the visual outputs made from it.
+TEST(Distributed, TheRunFileIsOneProcesssWithOneToFourRanks) {
+  Scratch s;
+  generate(s, 60000, 3000);
+  const std::string meshes = s.path("scan.ply") + " " + s.path("coarse.ply");
+  const std::string run = " -o " + s.path("run.h5") + " --json " + s.path("report.json") + " -q";
+  for (const char* options : {"-s --memory-limit 32M --color " , "-s -r --memory-limit 32M --max-distance 0.05% --ignore-boundary",
+                              "-s --feature-edges --verify 100"}) {
+    std::string o = options;
+    if (o.find("--color") != std::string::npos) o += s.path("colors.ply");
+    ASSERT_EQ(run_metro(meshes + " " + o + run).code, 0) << o;
+    std::rename(s.path("run.h5").c_str(), s.path("alone.h5").c_str());
+    const std::string alone = read_file(s.path("report.json"));
+    const std::string colors = o.find("--color") != std::string::npos ? read_file(s.path("colors.ply")) : "";
+    for (int ranks = 1; ranks <= 4; ++ranks) {
+      const RunResult r = run_ranks(ranks, meshes + " " + o + run);
+      ASSERT_EQ(r.code, 0) << o << ", " << ranks << " ranks: " << r.err;
+      EXPECT_EQ(run_file_differences(s.path("alone.h5"), s.path("run.h5")), "") << o << ", " << ranks << " ranks";
+      EXPECT_EQ(without_timing(read_file(s.path("report.json"))), without_timing(alone)) << o << ", " << ranks << " ranks";
+      if (!colors.empty()) {
+        EXPECT_EQ(read_file(s.path("colors.ply")), colors) << ranks << " ranks";
+      }
+      // Every part joined and removed with the run's directory.
+      EXPECT_FALSE(metro::file_exists(s.path("run.h5.tmp"))) << o << ", " << ranks << " ranks";
+    }
+  }
+}
+
+// A job interrupted on every rank (the test hook signals each rank on its third progress
+// update of a phase, not on the clock) and resumed: with the same ranks it takes the
+// pieces that their parts hold and settles only the rest; with other ranks, or alone, it
+// computes again what the run file lacks. Every time the run file and the report are those
+// of a run never interrupted.
+TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
+  Scratch s;
+  generate(s, 60000, 3000);
+  const std::string args = s.path("scan.ply") + " " + s.path("coarse.ply") + " -s --memory-limit 32M -o " +
+                           s.path("run.h5");
+  // (The run file keeps the command line of the run that made it: the interrupted one's.)
+  const std::string json = " --json " + s.path("report.json") + " -q --progress lines";
+  ASSERT_EQ(run_metro(args + json).code, 0);
+  std::rename(s.path("run.h5").c_str(), s.path("whole.h5").c_str());
+  const std::string whole = read_file(s.path("report.json"));
+  const RunResult full = run_ranks(2, args + json);
+  ASSERT_EQ(full.code, 0) << full.err;
+  const int all_pieces = settled_chunks(read_file(s.path("report.json")));
+  ASSERT_GT(all_pieces, 8);
+  for (const char* phase : {"forward: sampling", "backward: sampling"}) {
+    for (int again : {2, 3, 1}) {
+      std::remove(s.path("run.h5").c_str());
+      const RunResult cut = run_ranks(2, args + json,
+                                      std::string("-x METRO_TEST_SIGNAL='INT 3 ") + phase + "'");
+      ASSERT_EQ(cut.code, 130) << phase << ": " << cut.err;
+      ASSERT_TRUE(metro::file_exists(s.path("run.h5.tmp/rank-1-of-2/part.h5"))) << phase;
+      const RunResult r = again == 1 ? run_metro(args + " --resume" + json) : run_ranks(again, args + " --resume" + json);
+      ASSERT_EQ(r.code, 0) << phase << ", resumed on " << again << ": " << r.err;
+      const std::string report = read_file(s.path("report.json"));
+      EXPECT_EQ(run_file_differences(s.path("whole.h5"), s.path("run.h5")), "") << phase << ", resumed on " << again;
+      EXPECT_EQ(without_timing(report), without_timing(whole)) << phase << ", resumed on " << again;
+      if (again == 2) {
+        EXPECT_LT(settled_chunks(report), all_pieces) << phase << ": the parts' pieces were settled again";
+      }
+      EXPECT_FALSE(metro::file_exists(s.path("run.h5.tmp"))) << phase << ", resumed on " << again;
+    }
+  }
 }
 
 // Interrupted in the forward sampling (the test hook signals on the third progress update,

@@ -256,10 +256,11 @@ public:
     // (Without a sink the samples' errors and weights are still kept a chunk at a time,
     // for the spill: the plan counts rows for them either way.)
     // Under mpirun, chunks small enough for every rank to have several (whatever the
-    // chunks, the figures are the same: sampling is keyed by face, the sums exact).
+    // chunks, the figures are the same: sampling is keyed by face, the sums exact). With a
+    // run file the sink cuts one process's chunks into such pieces itself (rank_parts.h),
+    // so that the file's chunks are one process's.
     const std::uint64_t ranks = static_cast<std::uint64_t>(Cluster::size());
-    const std::uint64_t max_faces =
-        ranks > 1 ? std::clamp<std::uint64_t>(pivot_.size() / (8 * ranks), 1024, kChunkMaxFaces) : kChunkMaxFaces;
+    const std::uint64_t max_faces = ranks > 1 && !sink_ ? rank_chunk_faces(pivot_.size(), ranks) : kChunkMaxFaces;
     ChunkPlan plan = plan_chunks(pivot_, sp_, chunk_bytes, max_faces, true, ctl);
     chunks_ = std::move(plan.ranges);
     small_ = plan.small;

@@ -35,85 +35,13 @@
 #include "metro/run/run_file.h"
 #include "metro/core/temp_dir.h"
 #include "metro/compare/side_runner.h"
+#include "pipeline/rank_parts.h"
+#include "pipeline/run_sink.h"
 #include "metro/core/timer.h"
 
 namespace metro {
 
 namespace {
-
-// Chunks go to the run file from a writer thread, so that HDF5's compression and I/O
-// overlap the next chunk's queries. One chunk in flight at most (the memory plan counts
-// two chunks of samples: one computed, one written).
-class RunSink final : public ChunkSink {
-public:
-  explicit RunSink(RunFile& run) : run_(run), thread_([this] { loop(); }) {}
-  ~RunSink() override {
-    {
-      std::lock_guard<std::mutex> l(m_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    thread_.join();
-  }
-  std::uint64_t committed(Side side) const override { return run_.committed(side); }
-  SideAccumulator committed_accumulator(Side side) const override { return run_.committed_accumulator(side); }
-  BoundStats committed_bounds(Side side) const override { return run_.committed_bounds(side); }
-  std::optional<VertexMaxima> stored_vertices(Side side) const override { return run_.stored_vertices(side); }
-  void store_vertices(Side side, const VertexMaxima& v) override {
-    flush();
-    run_.store_vertices(side, v);
-  }
-  std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) override {
-    flush();
-    return run_.plan(side, std::move(proposed));
-  }
-  void write(ChunkSamples&& c) override {
-    std::unique_lock<std::mutex> l(m_);
-    cv_.wait(l, [&] { return queue_.empty() || error_; });
-    rethrow();
-    queue_.push_back(std::move(c));
-    cv_.notify_all();
-  }
-  void flush() override {
-    std::unique_lock<std::mutex> l(m_);
-    cv_.wait(l, [&] { return (queue_.empty() && !busy_) || error_; });
-    rethrow();
-  }
-
-private:
-  void rethrow() {
-    if (error_) std::rethrow_exception(error_);
-  }
-  void loop() {
-    std::unique_lock<std::mutex> l(m_);
-    for (;;) {
-      cv_.wait(l, [&] { return stop_ || !queue_.empty(); });
-      if (queue_.empty()) return;
-      ChunkSamples c = std::move(queue_.front());
-      queue_.pop_front();
-      busy_ = true;
-      l.unlock();
-      std::exception_ptr e;
-      try {
-        if (!error_) run_.commit(std::move(c));
-      } catch (...) {
-        e = std::current_exception();
-      }
-      l.lock();
-      busy_ = false;
-      if (e && !error_) error_ = e;
-      cv_.notify_all();
-    }
-  }
-
-  RunFile& run_;
-  std::mutex m_;
-  std::condition_variable cv_;
-  std::deque<ChunkSamples> queue_;
-  bool busy_ = false, stop_ = false;
-  std::exception_ptr error_;
-  std::thread thread_;
-};
 
 std::string command_line(const CompareOptions& o) {
   std::string c = "metro";
@@ -316,17 +244,17 @@ void check_output(const std::string& path, const char* what) {
 namespace {
 
 void check_outputs(const CompareOptions& o) {
-  if (Cluster::many()) {
-    // (Not yet: docs/distributed.md.)
-    const char* what = !o.output.empty()                       ? "-o (a run file)"
-                       : o.text_only                           ? nullptr
-                       : !o.html.empty()                       ? "--html"
-                       : !o.color.empty()                      ? "--color"
-                       : o.color_mode != ColorMode::vertex     ? "-b or -bs (the coloured meshes)"
-                                                               : nullptr;
+  if (Cluster::many() && o.output.empty()) {
+    // The visual outputs come from a run file; without -o one process would make it in
+    // its private scratch, which the other ranks' hosts may not see (docs/distributed.md).
+    const char* what = o.text_only                           ? nullptr
+                       : !o.html.empty()                     ? "--html"
+                       : !o.color.empty()                    ? "--color"
+                       : o.color_mode != ColorMode::vertex   ? "-b or -bs (the coloured meshes)"
+                                                             : nullptr;
     if (what)
-      throw UsageError(std::string(what) + " is not available under mpirun yet: the run file is written by one "
-                       "process (run without mpirun for it)");
+      throw UsageError(std::string(what) + " under mpirun comes from a run file: give -o RUN.h5 too, on a file "
+                       "system that every rank sees");
   }
   check_output(o.output, "-o");
   check_output(o.json, "--json");
@@ -355,7 +283,7 @@ public:
                            : std::max(1u, static_cast<unsigned>(tbb::info::default_concurrency() /
                                                                 Cluster::local_size()))),
         parallelism_(tbb::global_control::max_allowed_parallelism, threads_), plan_(plan_memory(memory_limit_)),
-        id_(identity_of(o)) {
+        id_(identity_of(o)), ranked_(Cluster::many() && !o.output.empty()), lead_(Cluster::rank() == 0) {
     keep_freed_memory(memory_limit_);
     r_.memory_limit = memory_limit_;
     r_.threads = threads_;
@@ -365,7 +293,14 @@ public:
     if (!o.output.empty()) {
       keep_dir_ = (o.tmp_dir.empty() ? o.output : o.tmp_dir + "/" + base_name(o.output)) + ".tmp";
       persistent_ = std::make_unique<TempDir>(keep_dir_);
-      lock_ = std::make_unique<RunLock>(keep_dir_ + "/lock", o.output);
+      // Under mpirun rank 0 alone writes the run file: it holds the lock; every rank keeps
+      // its stores and its part of the run in a directory of its own (rank_parts.h).
+      if (lead_) lock_ = std::make_unique<RunLock>(keep_dir_ + "/lock", o.output);
+      rank_dir_ = keep_dir_;
+      if (ranked_) {
+        rank_dir_ = rank_dir(keep_dir_, Cluster::rank(), Cluster::size());
+        rank_keep_ = std::make_unique<TempDir>(rank_dir_);
+      }
     }
   }
 
@@ -385,12 +320,13 @@ public:
 
 private:
   CompareResult work() {
-    std::unique_ptr<RunFile> run;
+    std::unique_ptr<RunFile> run;  // (under mpirun, rank 0's alone)
     if (!o_.output.empty() && o_.resume && file_exists(o_.output)) {
-      run = RunFile::resume(o_.output, id_);
-      if (run->complete()) return finished(*run);
+      if (lead_) run = RunFile::resume(o_.output, id_);
+      if (lead_ ? everyone_sees(run->complete()) : everyone_sees(false))
+        return lead_ ? finished(*run) : finished(*RunFile::open_read(o_.output));
     }
-    TempDir scratch(o_.tmp_dir.empty() && !keep_dir_.empty() ? keep_dir_ : o_.tmp_dir, "metro");
+    TempDir scratch(o_.tmp_dir.empty() && !rank_dir_.empty() ? rank_dir_ : o_.tmp_dir, "metro");
     if (!run) {
       // The disk first (a resume has its stores and its plan already).
       const DiskPlan disk = plan_compare_disk(estimate_mesh(o_.mesh_a), estimate_mesh(o_.mesh_b), o_.symmetric, plan_,
@@ -402,9 +338,11 @@ private:
     ingest_both(scratch, a, b);
     SideSpec spec[2];
     side_specs(spec);
-    if (!run) run = new_run_file(scratch, spec);
+    if (!run && lead_) run = new_run_file(scratch, spec);
+    std::unique_ptr<RankParts> parts = ranked_ ? rank_part(run.get(), spec) : nullptr;
     for (int s = 0; s < (o_.symmetric ? 2 : 1); ++s) {
-      SideResult res = compare_side(s, s == 0 ? *a.store : *b.store, s == 0 ? *b.store : *a.store, spec[s], run.get(), scratch);
+      SideResult res = compare_side(s, s == 0 ? *a.store : *b.store, s == 0 ? *b.store : *a.store, spec[s], run.get(),
+                                    parts.get(), scratch);
       (s == 0 ? r_.forward : r_.backward.emplace()) = std::move(res);
       malloc_trim(0);
     }
@@ -417,11 +355,47 @@ private:
     }
     a.store.reset();
     b.store.reset();
-    if (persistent_) persistent_->set_remove(true);  // complete: nothing left to resume
     r_.seconds = t0_.seconds();
     r_.scratch_peak_bytes = scratch_peak_bytes();
     r_.ranks = rank_figures();
+    parts.reset();
+    release_kept();  // complete: nothing left to resume
     return r_;
+  }
+
+  // A flag of rank 0's, on every rank (collective under mpirun with a run file).
+  bool everyone_sees(bool mine) const {
+    return ranked_ ? Cluster::allgather(mine ? "1" : "0")[0] == "1" : mine;
+  }
+
+  // The kept directories removed: each rank's own, then (once every rank has removed
+  // its own) the run's, by rank 0.
+  void release_kept() {
+    if (rank_keep_) {
+      rank_keep_->set_remove(true);
+      rank_keep_.reset();
+      Cluster::allgather("");
+    }
+    if (persistent_ && lead_) persistent_->set_remove(true);
+  }
+
+  // This rank's part of the run (under mpirun, with a run file): its part file kept from
+  // an earlier run if it can be resumed, else made anew (it only holds what this rank
+  // can compute again).
+  std::unique_ptr<RankParts> rank_part(RunFile* run, const SideSpec spec[2]) const {
+    const std::string path = rank_dir_ + "/part.h5";
+    std::unique_ptr<RunFile> part;
+    if (o_.resume && file_exists(path)) {
+      try {
+        part = RunFile::resume(path, id_);
+      } catch (const Error&) {
+        part.reset();
+      }
+    }
+    const double h[2] = {spec[0].h, spec[1].h};
+    const double step[2] = {spec[0].step_percent(), spec[1].step_percent()};
+    if (!part) part = RunFile::create(path, id_, command_line(o_), r_.a, r_.b, h, step);
+    return std::make_unique<RankParts>(run, std::move(part), keep_dir_);
   }
 
   // Every process's figures, in rank order (collective under mpirun).
@@ -457,12 +431,13 @@ private:
     visual_outputs(run);
     r_.scratch_peak_bytes = scratch_peak_bytes();
     r_.ranks = rank_figures();
-    persistent_->set_remove(true);  // nothing to resume
+    release_kept();  // nothing to resume
     return r_;
   }
 
   // --color (or -b, -bs) and --html, from the run file.
   void visual_outputs(const RunFile& run) const {
+    if (!lead_) return;  // (under mpirun, rank 0's work)
     write_visual_outputs(o_, run, plan_.total, ctl_);
     if (o_.html.empty()) return;
     HtmlOptions h;
@@ -483,9 +458,9 @@ private:
     io.store_memory_max = plan_.store_in_memory;
     // Between phases, what the allocator kept of the last one goes back to the system:
     // the budget is the process's, not malloc's.
-    a = ingest_cached(o_.mesh_a, io, keep_dir_, "a", scratch, ctl_);
+    a = ingest_cached(o_.mesh_a, io, rank_dir_, "a", scratch, ctl_);
     malloc_trim(0);
-    b = ingest_cached(o_.mesh_b, io, keep_dir_, "b", scratch, ctl_);
+    b = ingest_cached(o_.mesh_b, io, rank_dir_, "b", scratch, ctl_);
     malloc_trim(0);
     r_.a = a.stats;
     r_.b = b.stats;
@@ -543,9 +518,18 @@ private:
   // Side s: from the run file if it is done there, else computed (into the run file, if
   // any, and finished there).
   SideResult compare_side(int s, const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec,
-                          RunFile* run, TempDir& scratch) {
+                          RunFile* run, RankParts* parts, TempDir& scratch) {
     SideResult res;
-    if (run && run->side_done(side_of(s))) {
+    if (parts && parts->side_done(side_of(s))) {
+      res = side_result_of(run ? run->summary() : RunFile::open_read(o_.output)->summary(), static_cast<std::size_t>(s));
+    } else if (parts) {
+      // Every rank its share into its part; rank 0 joins them into the run file and
+      // finishes the side there (its percentiles from the run file's samples).
+      res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, parts);
+      parts->join(side_of(s), *res.vertices);
+      feature_edges(s, pivot, other, spec, res, scratch, run);
+      if (run) res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
+    } else if (run && run->side_done(side_of(s))) {
       res = side_result_of(run->summary(), static_cast<std::size_t>(s));
     } else if (run) {
       RunSink sink(*run);
@@ -612,8 +596,10 @@ private:
   tbb::global_control parallelism_;
   const MemoryPlan plan_;
   const RunIdentity id_;
-  std::string keep_dir_;
-  std::unique_ptr<TempDir> persistent_;
+  // Under mpirun with a run file (rank_parts.h); rank 0, the one that writes it and reports.
+  const bool ranked_, lead_;
+  std::string keep_dir_, rank_dir_;
+  std::unique_ptr<TempDir> persistent_, rank_keep_;
   std::unique_ptr<RunLock> lock_;
   CompareResult r_;
 };

@@ -24,6 +24,29 @@ SideAccumulator RunFile::chunk_accumulator(Side side, std::uint64_t chunk) const
   return a;
 }
 
+ChunkSamples RunFile::read_chunk(Side side, std::uint64_t k) const {
+  const Impl& m = *impl_;
+  const int s = static_cast<int>(side);
+  const ChunkRow& row = m.table_row(s, k);
+  m.verify_chunk(s, k);
+  ChunkSamples c;
+  c.side = side;
+  c.index = k;
+  m.read_sample_columns(s, row.samples[0], static_cast<std::size_t>(row.samples[1]), c.samples,
+                        Column::position | Column::distance | Column::face | Column::weight | Column::raster |
+                            Column::flag);
+  m.read_face_columns(s, row.faces[0], static_cast<std::size_t>(row.faces[1]), c.faces.face, c.faces.sum,
+                      c.faces.weight, c.faces.max, c.faces.count, c.faces.upper);
+  c.accumulator = chunk_accumulator(side, k);
+  c.certified = BoundStats::from_state(row.certified);
+  // (The table's 0, 0, 0, -1, -1, -1 of a chunk without samples is the empty box.)
+  if (row.bounds[0] <= row.bounds[3]) {
+    c.bounds.lo = {row.bounds[0], row.bounds[1], row.bounds[2]};
+    c.bounds.hi = {row.bounds[3], row.bounds[4], row.bounds[5]};
+  }
+  return c;
+}
+
 SideAccumulator RunFile::committed_accumulator(Side side) const {
   SideAccumulator a;
   for (std::uint64_t k = 0; k < committed(side); ++k) a.merge(chunk_accumulator(side, k));

@@ -22,7 +22,9 @@ public:
   // a resume (none yet: nullopt). A sink that keeps nothing across runs need not.
   virtual std::optional<VertexMaxima> stored_vertices(Side) const { return std::nullopt; }
   virtual void store_vertices(Side, const VertexMaxima&) {}
-  // The plan of a side: the sink may keep the one of an earlier run (resume) and return it.
+  // The plan of a side: the sink may keep the one of an earlier run (resume) and return it,
+  // or the pieces it cuts the chunks into (under mpirun: pipeline/rank_parts.h). The side
+  // settles and writes what it returns; committed() and write() count in it.
   virtual std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) = 0;
   virtual void write(ChunkSamples&& chunk) = 0;
   // Returns once every chunk written so far is committed (or throws what went wrong).

@@ -174,6 +174,10 @@ public:
   // Exact percentiles of |e| over the committed samples (percentiles.h), reading them in
   // passes within `memory` bytes.
   std::vector<double> percentiles(Side side, const std::vector<PercentileSpec>& ps, std::size_t memory) const;
+  // Committed chunk k as its commit was given it (its data checked against its digest; its
+  // range not kept: the plan's): what a run under mpirun joins its ranks' parts with
+  // (docs/distributed.md, "The run file").
+  ChunkSamples read_chunk(Side side, std::uint64_t k) const;
   // The per-face rows of the committed chunks (chunk order, before finish_side sorts them).
   std::uint64_t chunk_face_rows(Side side) const;
   void read_chunk_faces(Side side, std::uint64_t first, std::size_t n, std::vector<std::uint64_t>& face,

@@ -39,6 +39,12 @@ struct ChunkPlan {
 // `keep_samples` their samples' and faces' rows) and at most `max_faces` faces; on the
 // way, the small faces' figures and the store's bounding box.
 constexpr std::uint64_t kChunkMaxFaces = std::uint64_t(1) << 22;
+// Under mpirun, the most faces of a rank's unit of work: small enough for every rank to
+// have several (docs/distributed.md), 1/(8 N) of the pivot's faces, at least 1,024.
+inline std::uint64_t rank_chunk_faces(std::uint64_t faces, std::uint64_t ranks) {
+  const std::uint64_t f = faces / (8 * ranks);
+  return f < 1024 ? 1024 : (f > kChunkMaxFaces ? kChunkMaxFaces : f);
+}
 ChunkPlan plan_chunks(const TriangleStore& pivot, const SamplingParams& sp, std::size_t chunk_bytes,
                       std::uint64_t max_faces, bool keep_samples,
                       const Control& ctl);

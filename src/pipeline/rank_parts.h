@@ -1,0 +1,71 @@
+#pragma once
+// The run file under mpirun (docs/distributed.md, "The run file"). Every rank commits its
+// share of a side to a part of its own, RUN.h5.tmp/rank-R-of-N/part.h5: a run file like
+// any other whose chunks are the rank's pieces of one process's chunks (each chunk cut into
+// pieces of at most rank_chunk_faces faces, the pieces shared among the ranks as
+// consecutive runs), numbered from 0. When a side's pieces are all committed, rank 0, the
+// one writer of the run file, joins each chunk's pieces, in chunk order, into the chunk one
+// process would have committed: the samples and face rows one after the other, the exact
+// accumulators and bound figures added, the boxes joined. The run file is thus one
+// process's, bit for bit, whatever N; a killed job resumes from its parts and from what the
+// run file had committed (with any N: the pieces of another N are computed again).
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "metro/compare/chunk_sink.h"
+#include "metro/run/run_file.h"
+#include "pipeline/run_sink.h"
+
+namespace metro {
+
+// Each chunk of `plan` cut into pieces of at most `faces` faces, as even as may be (each
+// piece's max_samples is its chunk's: a bound).
+std::vector<ChunkRange> plan_pieces(const std::vector<ChunkRange>& plan, std::uint64_t faces);
+
+// Rank r's part's path: `dir`/rank-r-of-N/part.h5 (`dir`: the run's kept directory).
+std::string rank_dir(const std::string& dir, int rank, int ranks);
+
+class RankParts final : public ChunkSink {
+public:
+  // `run`: the run file (rank 0's; nullptr on the others); `part`: this rank's part;
+  // `dir`: where every rank's part is (a file system that rank 0 sees at the same path).
+  RankParts(RunFile* run, std::unique_ptr<RunFile> part, std::string dir);
+  ~RankParts() override;
+
+  std::uint64_t committed(Side side) const override;
+  SideAccumulator committed_accumulator(Side side) const override { return writer_->committed_accumulator(side); }
+  BoundStats committed_bounds(Side side) const override { return writer_->committed_bounds(side); }
+  // Collective: this rank's part's vertices if every rank's part has them (a job killed
+  // between two ranks' stores evaluates them again on all).
+  std::optional<VertexMaxima> stored_vertices(Side side) const override;
+  void store_vertices(Side side, const VertexMaxima& v) override { writer_->store_vertices(side, v); }
+  // Collective: rank 0's run file's plan (kept from an earlier run, or `proposed`), on
+  // every rank; returns its pieces, of which this rank settles its share.
+  std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) override;
+  void write(ChunkSamples&& chunk) override;
+  void flush() override { writer_->flush(); }
+
+  // Collective: whether rank 0's run file has side `side` done.
+  bool side_done(Side side) const;
+  // After the side's pieces, every rank's committed (the side's collective sums come
+  // after its flush): rank 0 joins them into the run file's chunks, from the first it
+  // has not committed, and stores the side's vertices `v` there. The other ranks return
+  // at once.
+  void join(Side side, const VertexMaxima& v);
+
+private:
+  const RunFile& part_of(int rank) const;
+
+  RunFile* run_;
+  std::unique_ptr<RunFile> part_;
+  std::unique_ptr<RunSink> writer_;
+  std::string dir_;
+  std::vector<ChunkRange> plan_[2], pieces_[2];
+  mutable std::unique_ptr<RunFile> other_;  // another rank's part, read by rank 0
+  mutable int other_rank_ = -1;
+};
+
+}  // namespace metro
