@@ -283,6 +283,7 @@ std::string report_json(const CompareResult& r, bool with_timing) {
     j.field("vertex_window", s.vertex_window);
     j.field("vertex_spilled", s.vertex_spilled);
     if (s.features) j.field("feature_seconds", s.feature_seconds);
+    if (s.join_seconds >= 0) j.field("join_seconds", s.join_seconds);
     j.end_object();
   };
   side_timing("forward", r.forward);

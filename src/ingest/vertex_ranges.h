@@ -76,7 +76,10 @@ public:
   // in all.
   template <class Corner, class Progress>
   void dereference(Spool<FaceRec>& spool, std::size_t buffer_bytes, Corner&& corner, Progress&& progress) {
-    for (std::size_t p = 0; p < count(); ++p) pass(p, spool, corner, progress);
+    // One buffer of positions for every pass: its pages are touched once, not once a pass.
+    std::vector<RangePosition<T>> pos;
+    for (std::size_t p = 0; p < count(); ++p) pass(p, spool, pos, corner, progress);
+    std::vector<RangePosition<T>>().swap(pos);
     open(buffer_bytes);
   }
 
@@ -90,18 +93,20 @@ public:
   }
 
 private:
-  // Pass p: the spool read from its start (not consumed), a block of faces at a time, the
-  // coordinates of each corner outside the window whose vertex is in range p written to
-  // the range's stream in face order (the block's parts gathered on all threads, each
-  // corner's position fetched ahead: the range's positions are touched at random, a cache
-  // miss a corner that the prefetches overlap); progress(corners) after each block; then
+  // Pass p, the range's positions loaded into `pos`: the spool read from its start (not
+  // consumed), a block of faces at a time, the coordinates of each corner outside the
+  // window whose vertex is in range p written to the range's stream in face order (the
+  // block's parts gathered on all threads, each such corner's position fetched ahead: the
+  // range's positions are touched at random, a cache miss a corner that the prefetches
+  // overlap); progress(corners) after each block; then
   // corner(v, position) once for each vertex of the range that such a corner refers to, in
   // vertex order, with its coordinates as the vertex file has them.
   template <class Corner, class Progress>
-  void pass(std::size_t p, Spool<FaceRec>& spool, Corner&& corner, Progress&& progress) {
+  void pass(std::size_t p, Spool<FaceRec>& spool, std::vector<RangePosition<T>>& pos, Corner&& corner,
+            Progress&& progress) {
     const std::uint64_t lo = p * per_, hi = std::min(vertices_, lo + per_);
     // (of the coordinates' type: float only when every coordinate is a float, exactly)
-    std::vector<RangePosition<T>> pos(static_cast<std::size_t>(hi - lo));
+    pos.resize(static_cast<std::size_t>(hi - lo));
     {
       RecordReader<Vec3> vertices(vertex_path_, std::size_t(1) << 20, lo, hi - lo);
       Vec3 q;
@@ -137,7 +142,7 @@ private:
         const std::size_t i0 = q * kPart, i1 = std::min(n, i0 + kPart);
         auto fetch = [&](const FaceRec& f) {
           for (int k = 0; k < 3; ++k)
-            if (f.v[k] >= lo && f.v[k] < hi) __builtin_prefetch(&pos[f.v[k] - lo]);
+            if (outside(f, k)) __builtin_prefetch(&pos[f.v[k] - lo]);
         };
         for (std::size_t i = i0; i < std::min(i1, i0 + kAhead); ++i) fetch(block[i]);
         std::size_t w = at[q];

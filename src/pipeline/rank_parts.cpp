@@ -98,7 +98,7 @@ const RunFile& RankParts::part_of(int rank) const {
   return *other_;
 }
 
-void RankParts::join(Side side, const VertexMaxima& v) {
+void RankParts::join(Side side, const VertexMaxima& v, const Control& ctl, const char* what) {
   if (!run_) return;
   const int s = static_cast<int>(side);
   // (Another rank's part opened for the previous side shows that side's commits only.)
@@ -109,6 +109,7 @@ void RankParts::join(Side side, const VertexMaxima& v) {
   const std::vector<ChunkRange>& pieces = pieces_[s];
   int owner = 0;
   std::size_t q = 0;
+  ctl.begin(std::string(what) + ": joining the ranks' parts", plan.size(), "chunks");
   for (std::uint64_t k = 0; k < plan.size(); ++k) {
     const std::size_t q0 = q;
     while (q < pieces.size() && pieces[q].first < plan[k].first + plan[k].count) ++q;
@@ -132,7 +133,10 @@ void RankParts::join(Side side, const VertexMaxima& v) {
       out.bounds.add(c.bounds);
     }
     run_->commit(std::move(out));
+    ctl.update(k + 1);
+    if (ctl.cancelled()) throw Interrupted();
   }
+  ctl.end();
 }
 
 }  // namespace metro

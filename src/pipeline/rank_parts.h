@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "metro/compare/chunk_sink.h"
+#include "metro/core/control.h"
 #include "metro/run/run_file.h"
 #include "pipeline/run_sink.h"
 
@@ -52,9 +53,10 @@ public:
   bool side_done(Side side) const;
   // After the side's pieces, every rank's committed (the side's collective sums come
   // after its flush): rank 0 joins them into the run file's chunks, from the first it
-  // has not committed, and stores the side's vertices `v` there. The other ranks return
-  // at once.
-  void join(Side side, const VertexMaxima& v);
+  // has not committed, and stores the side's vertices `v` there; a phase of `ctl`'s
+  // progress, in chunks, named after `what` (the side), stopped between two chunks by
+  // `ctl`'s cancel (Interrupted: a resume joins the rest). The other ranks return at once.
+  void join(Side side, const VertexMaxima& v, const Control& ctl, const char* what);
 
 private:
   const RunFile& part_of(int rank) const;

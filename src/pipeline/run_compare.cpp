@@ -394,7 +394,7 @@ private:
     }
     const double h[2] = {spec[0].h, spec[1].h};
     const double step[2] = {spec[0].step_percent(), spec[1].step_percent()};
-    if (!part) part = RunFile::create(path, id_, command_line(o_), r_.a, r_.b, h, step);
+    if (!part) part = RunFile::create(path, id_, command_line(o_), r_.a, r_.b, h, step, false);
     return std::make_unique<RankParts>(run, std::move(part), keep_dir_);
   }
 
@@ -526,7 +526,9 @@ private:
       // Every rank its share into its part; rank 0 joins them into the run file and
       // finishes the side there (its percentiles from the run file's samples).
       res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, parts);
-      parts->join(side_of(s), *res.vertices);
+      const Stopwatch join_clock;
+      parts->join(side_of(s), *res.vertices, ctl_, side_name(side_of(s)));
+      res.join_seconds = join_clock.seconds();
       feature_edges(s, pivot, other, spec, res, scratch, run);
       if (run) res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
     } else if (run && run->side_done(side_of(s))) {

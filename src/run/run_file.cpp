@@ -138,7 +138,8 @@ void create_fixed(hid_t file, const std::string& path, const std::string& name, 
 }  // namespace
 
 std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdentity& id, const std::string& command_line,
-                                         const MeshStats& a, const MeshStats& b, const double h[2], const double step[2]) {
+                                         const MeshStats& a, const MeshStats& b, const double h[2], const double step[2],
+                                         bool compress) {
   const std::string part = path + ".part";
   remove_tree(part);
   // A creation that fails (a full disk, say) leaves no RUN.h5.part behind.
@@ -188,7 +189,7 @@ std::unique_ptr<RunFile> RunFile::create(const std::string& path, const RunIdent
       std::string base = std::string("/") + side_name(s);
       for (const auto& spec : side_datasets())
         if ((!spec.filtered || id.filtered()) && (!spec.features || id.feature_edges))
-          create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress, true);
+          create_dataset(file, part, base + "/" + spec.name, spec.file_type, spec.cols, 0, spec.chunk, spec.compress && compress, true);
       const hsize_t faces = s == 0 ? a.faces : b.faces;
       create_dataset(file, part, base + "/faces/sum", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);
       create_dataset(file, part, base + "/faces/weight", H5T_IEEE_F64LE, 0, faces, kSampleChunk, true, false);

@@ -43,6 +43,9 @@ struct SideResult {
   double max_distance = 0;                // --max-distance in model units (stats.beyond_counted)
   std::optional<FeatureStats> features;   // --feature-edges
   double feature_seconds = 0;
+  // Under mpirun with a run file: rank 0's join of the ranks' parts into it (rank_parts.h);
+  // -1 otherwise (not in the report).
+  double join_seconds = -1;
 };
 
 // One process's figures under mpirun (docs/distributed.md; alone, the one process's):

@@ -110,8 +110,11 @@ public:
   // A new run file at `path` (replacing any), holding the identity, the meshes' statistics
   // and every (empty) dataset. Opened for writing in SWMR mode. Throws IoError.
   // h and step: each side's lattice spacing (model units) and step (% of its diagonal).
+  // `compress` false: the samples' and chunk rows' datasets unfiltered (a rank's part under
+  // mpirun, read once by rank 0: rank_parts.h).
   static std::unique_ptr<RunFile> create(const std::string& path, const RunIdentity& id, const std::string& command_line,
-                                         const MeshStats& a, const MeshStats& b, const double h[2], const double step[2]);
+                                         const MeshStats& a, const MeshStats& b, const double h[2], const double step[2],
+                                         bool compress = true);
   // An existing run file, for --resume: MismatchError when it is not a run file (or another
   // run's); ParseError when it is not HDF5 at all.
   static std::unique_ptr<RunFile> resume(const std::string& path, const RunIdentity& id);
