@@ -7,6 +7,7 @@
 
 #include "metro/core/cluster.h"
 #include "metro/core/error.h"
+#include "metro/core/timer.h"
 
 namespace metro {
 
@@ -41,7 +42,20 @@ static_assert(std::is_trivially_copyable_v<ChunkRange>);
 RankParts::RankParts(RunFile* run, std::unique_ptr<RunFile> part, std::string dir)
     : run_(run), part_(std::move(part)), writer_(std::make_unique<RunSink>(*part_)), dir_(std::move(dir)) {}
 
-RankParts::~RankParts() = default;
+RankParts::~RankParts() {
+  if (background_.valid()) background_.wait();
+}
+
+void RankParts::join_in_background(Side side, const VertexMaxima& v, const Control& ctl) {
+  if (!run_) return;
+  quiet_.progress = nullptr;
+  quiet_.cancel = ctl.cancel;
+  background_ = std::async(std::launch::async, [this, side, v] { join(side, v, quiet_, side_name(side)); });
+}
+
+void RankParts::joined() {
+  if (background_.valid()) background_.get();
+}
 
 std::uint64_t RankParts::committed(Side side) const {
   return first_piece(pieces_[static_cast<int>(side)].size(), Cluster::rank()) + writer_->committed(side);
@@ -51,6 +65,7 @@ std::vector<ChunkRange> RankParts::plan(Side side, std::vector<ChunkRange> propo
   const int s = static_cast<int>(side);
   std::string mine;
   if (run_) {
+    std::lock_guard<std::mutex> l(run_mutex_);
     const std::vector<ChunkRange> p = run_->plan(side, std::move(proposed));
     mine.assign(reinterpret_cast<const char*>(p.data()), p.size() * sizeof(ChunkRange));
   }
@@ -85,7 +100,12 @@ std::optional<VertexMaxima> RankParts::stored_vertices(Side side) const {
 }
 
 bool RankParts::side_done(Side side) const {
-  return Cluster::allgather(run_ && run_->side_done(side) ? "1" : "0")[0] == "1";
+  bool done = false;
+  if (run_) {
+    std::lock_guard<std::mutex> l(run_mutex_);
+    done = run_->side_done(side);
+  }
+  return Cluster::allgather(done ? "1" : "0")[0] == "1";
 }
 
 const RunFile& RankParts::part_of(int rank) const {
@@ -100,11 +120,16 @@ const RunFile& RankParts::part_of(int rank) const {
 
 void RankParts::join(Side side, const VertexMaxima& v, const Control& ctl, const char* what) {
   if (!run_) return;
+  const Stopwatch clock;
   const int s = static_cast<int>(side);
   // (Another rank's part opened for the previous side shows that side's commits only.)
   other_.reset();
   other_rank_ = -1;
-  if (!run_->stored_vertices(side)) run_->store_vertices(side, v);
+  {
+    std::lock_guard<std::mutex> l(run_mutex_);
+    if (!run_->stored_vertices(side)) run_->store_vertices(side, v);
+  }
+  std::unique_lock<std::mutex> lock(run_mutex_, std::defer_lock);
   const std::vector<ChunkRange>& plan = plan_[s];
   const std::vector<ChunkRange>& pieces = pieces_[s];
   int owner = 0;
@@ -113,7 +138,10 @@ void RankParts::join(Side side, const VertexMaxima& v, const Control& ctl, const
   for (std::uint64_t k = 0; k < plan.size(); ++k) {
     const std::size_t q0 = q;
     while (q < pieces.size() && pieces[q].first < plan[k].first + plan[k].count) ++q;
-    if (k < run_->committed(side)) continue;
+    lock.lock();
+    const bool have = k < run_->committed(side);
+    lock.unlock();
+    if (have) continue;
     ChunkSamples out;
     out.side = side;
     out.index = k;
@@ -132,11 +160,14 @@ void RankParts::join(Side side, const VertexMaxima& v, const Control& ctl, const
       out.faces.append(c.faces);
       out.bounds.add(c.bounds);
     }
+    lock.lock();
     run_->commit(std::move(out));
+    lock.unlock();
     ctl.update(k + 1);
     if (ctl.cancelled()) throw Interrupted();
   }
   ctl.end();
+  join_seconds_ = clock.seconds();
 }
 
 }  // namespace metro

@@ -11,6 +11,8 @@
 // run file had committed (with any N: the pieces of another N are computed again).
 
 #include <cstdint>
+#include <future>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <vector>
@@ -57,6 +59,14 @@ public:
   // progress, in chunks, named after `what` (the side), stopped between two chunks by
   // `ctl`'s cancel (Interrupted: a resume joins the rest). The other ranks return at once.
   void join(Side side, const VertexMaxima& v, const Control& ctl, const char* what);
+  // Rank 0: join() in a thread of its own, while the next side runs (its progress silent,
+  // its cancel `ctl`'s); joined() waits for it, throwing what it threw. (The run file is
+  // used by one thread at a time: the next side's calls here take turns with the
+  // join's commits.) The other ranks: nothing to wait for.
+  void join_in_background(Side side, const VertexMaxima& v, const Control& ctl);
+  void joined();
+  // The seconds of the last join (in the background: its own, beside the next side).
+  double join_seconds() const { return join_seconds_; }
 
 private:
   const RunFile& part_of(int rank) const;
@@ -68,6 +78,10 @@ private:
   std::vector<ChunkRange> plan_[2], pieces_[2];
   mutable std::unique_ptr<RunFile> other_;  // another rank's part, read by rank 0
   mutable int other_rank_ = -1;
+  mutable std::mutex run_mutex_;  // run_'s calls: the join's and the next side's
+  Control quiet_;
+  std::future<void> background_;
+  double join_seconds_ = 0;
 };
 
 }  // namespace metro

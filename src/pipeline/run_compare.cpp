@@ -523,14 +523,7 @@ private:
     if (parts && parts->side_done(side_of(s))) {
       res = side_result_of(run ? run->summary() : RunFile::open_read(o_.output)->summary(), static_cast<std::size_t>(s));
     } else if (parts) {
-      // Every rank its share into its part; rank 0 joins them into the run file and
-      // finishes the side there (its percentiles from the run file's samples).
-      res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, parts);
-      const Stopwatch join_clock;
-      parts->join(side_of(s), *res.vertices, ctl_, side_name(side_of(s)));
-      res.join_seconds = join_clock.seconds();
-      feature_edges(s, pivot, other, spec, res, scratch, run);
-      if (run) res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
+      ranked_side(s, pivot, other, spec, run, *parts, scratch, res);
     } else if (run && run->side_done(side_of(s))) {
       res = side_result_of(run->summary(), static_cast<std::size_t>(s));
     } else if (run) {
@@ -554,6 +547,33 @@ private:
       throw InputError((s == 0 ? o_.mesh_a : o_.mesh_b) + ": no sample fell on it at the step h = " +
                        std::to_string(spec.h) + " (its faces are smaller): give -n SAMPLES");
     return res;
+  }
+
+  // Side s under mpirun with a run file: every rank its share into its part; rank 0 joins
+  // them into the run file and finishes the side there (its percentiles from the run
+  // file's samples). The forward side of -s is joined in the background while the
+  // backward side runs, and finished once the backward side's pieces are all committed.
+  void ranked_side(int s, const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec, RunFile* run,
+                   RankParts& parts, TempDir& scratch, SideResult& res) {
+    res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, &parts);
+    if (forward_joining_) {
+      // (Before anything else here uses the run file: the join's thread has it alone.)
+      parts.joined();
+      forward_joining_ = false;
+      r_.forward.join_seconds = parts.join_seconds();
+      if (run)
+        r_.forward.stats.percentiles =
+            run->finish_side(Side::forward, r_.forward.verify, r_.forward.small_faces, plan_.chunk, scratch.path(), ctl_);
+    }
+    feature_edges(s, pivot, other, spec, res, scratch, run);
+    if (s == 0 && o_.symmetric) {
+      parts.join_in_background(side_of(s), *res.vertices, ctl_);
+      forward_joining_ = true;
+      return;
+    }
+    parts.join(side_of(s), *res.vertices, ctl_, side_name(side_of(s)));
+    res.join_seconds = parts.join_seconds();
+    if (run) res.stats.percentiles = run->finish_side(side_of(s), res.verify, res.small_faces, plan_.chunk, scratch.path(), ctl_);
   }
 
   // --feature-edges: side s's feature-edge distance (feature_side.h), its samples into the
@@ -600,6 +620,7 @@ private:
   const RunIdentity id_;
   // Under mpirun with a run file (rank_parts.h); rank 0, the one that writes it and reports.
   const bool ranked_, lead_;
+  bool forward_joining_ = false;  // the forward side's join running beside the backward side
   std::string keep_dir_, rank_dir_;
   std::unique_ptr<TempDir> persistent_, rank_keep_;
   std::unique_ptr<RunLock> lock_;
