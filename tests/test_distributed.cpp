@@ -207,7 +207,8 @@ TEST(Distributed, TheRunFileIsOneProcesssWithOneToFourRanks) {
 }
 
 // A job interrupted on every rank (the test hook signals each rank on its third progress
-// update of a phase, not on the clock) and resumed: with the same ranks it takes the
+// update of a phase, not on the clock: in the sides' sampling, and in rank 0's join of the
+// backward side, 31 chunks) and resumed: with the same ranks it takes the
 // pieces that their parts hold and settles only the rest; with other ranks, or alone, it
 // computes again what the run file lacks. Every time the run file and the report are those
 // of a run never interrupted.
@@ -225,11 +226,10 @@ TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
   ASSERT_EQ(full.code, 0) << full.err;
   const int all_pieces = settled_chunks(read_file(s.path("report.json")));
   ASSERT_GT(all_pieces, 8);
-  for (const char* phase : {"forward: sampling", "backward: sampling"}) {
+  for (const char* phase : {"forward: sampling", "backward: sampling", "backward: joining the ranks' parts"}) {
     for (int again : {2, 3, 1}) {
       std::remove(s.path("run.h5").c_str());
-      const RunResult cut = run_ranks(2, args + json,
-                                      std::string("-x METRO_TEST_SIGNAL='INT 3 ") + phase + "'");
+      const RunResult cut = run_ranks(2, args + json, std::string("-x METRO_TEST_SIGNAL=\"INT 3 ") + phase + "\"");
       ASSERT_EQ(cut.code, 130) << phase << ": " << cut.err;
       ASSERT_TRUE(metro::file_exists(s.path("run.h5.tmp/rank-1-of-2/part.h5"))) << phase;
       const RunResult r = again == 1 ? run_metro(args + " --resume" + json) : run_ranks(again, args + " --resume" + json);

@@ -8,7 +8,7 @@
 // process would have committed: the samples and face rows one after the other, the exact
 // accumulators and bound figures added, the boxes joined. The run file is thus one
 // process's, bit for bit, whatever N; a killed job resumes from its parts and from what the
-// run file had committed (with any N: the pieces of another N are computed again).
+// run file had committed (with any N: the parts of another N are not used).
 
 #include <cstdint>
 #include <future>
