@@ -193,6 +193,8 @@ TEST(Distributed, TheRunFileIsOneProcesssWithOneToFourRanks) {
     const std::string alone = read_file(s.path("report.json"));
     const std::string colors = o.find("--color") != std::string::npos ? read_file(s.path("colors.ply")) : "";
     for (int ranks = 1; ranks <= 4; ++ranks) {
+      // (Each output removed first: one that the ranks did not write cannot pass.)
+      for (const char* f : {"run.h5", "report.json", "colors.ply"}) std::remove(s.path(f).c_str());
       const RunResult r = run_ranks(ranks, meshes + " " + o + run);
       ASSERT_EQ(r.code, 0) << o << ", " << ranks << " ranks: " << r.err;
       EXPECT_EQ(run_file_differences(s.path("alone.h5"), s.path("run.h5")), "") << o << ", " << ranks << " ranks";
@@ -232,6 +234,7 @@ TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
       const RunResult cut = run_ranks(2, args + json, std::string("-x METRO_TEST_SIGNAL=\"INT 3 ") + phase + "\"");
       ASSERT_EQ(cut.code, 130) << phase << ": " << cut.err;
       ASSERT_TRUE(metro::file_exists(s.path("run.h5.tmp/rank-1-of-2/part.h5"))) << phase;
+      std::remove(s.path("report.json").c_str());  // (the resume's own, below)
       const RunResult r = again == 1 ? run_metro(args + " --resume" + json) : run_ranks(again, args + " --resume" + json);
       ASSERT_EQ(r.code, 0) << phase << ", resumed on " << again << ": " << r.err;
       const std::string report = read_file(s.path("report.json"));
