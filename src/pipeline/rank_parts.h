@@ -64,6 +64,8 @@ public:
   // used by one thread at a time: the next side's calls here take turns with the
   // join's commits.) The other ranks: nothing to wait for.
   void join_in_background(Side side, const VertexMaxima& v, const Control& ctl);
+  // Whether a join runs in the background, not yet waited for.
+  bool joining() const { return background_.valid(); }
   void joined();
   // The seconds of the last join (in the background: its own, beside the next side).
   double join_seconds() const { return join_seconds_; }

@@ -323,7 +323,7 @@ private:
     std::unique_ptr<RunFile> run;  // (under mpirun, rank 0's alone)
     if (!o_.output.empty() && o_.resume && file_exists(o_.output)) {
       if (lead_) run = RunFile::resume(o_.output, id_);
-      if (lead_ ? everyone_sees(run->complete()) : everyone_sees(false))
+      if (everyone_sees(run && run->complete()))
         return lead_ ? finished(*run) : finished(*RunFile::open_read(o_.output));
     }
     TempDir scratch(o_.tmp_dir.empty() && !rank_dir_.empty() ? rank_dir_ : o_.tmp_dir, "metro");
@@ -392,9 +392,7 @@ private:
         part.reset();
       }
     }
-    const double h[2] = {spec[0].h, spec[1].h};
-    const double step[2] = {spec[0].step_percent(), spec[1].step_percent()};
-    if (!part) part = RunFile::create(path, id_, command_line(o_), r_.a, r_.b, h, step, false);
+    if (!part) part = create_run_file(path, spec, false);
     return std::make_unique<RankParts>(run, std::move(part), keep_dir_);
   }
 
@@ -510,9 +508,15 @@ private:
     std::string run_path = o_.output;
     if (run_path.empty() && visual) run_path = scratch.file("colors.h5");
     if (run_path.empty()) return nullptr;
+    return create_run_file(run_path, spec, true);
+  }
+
+  // A run file of this run's identity, meshes and sides at `path` (a rank's part: not
+  // compressed).
+  std::unique_ptr<RunFile> create_run_file(const std::string& path, const SideSpec spec[2], bool compress) const {
     const double h[2] = {spec[0].h, spec[1].h};
     const double step[2] = {spec[0].step_percent(), spec[1].step_percent()};
-    return RunFile::create(run_path, id_, command_line(o_), r_.a, r_.b, h, step);
+    return RunFile::create(path, id_, command_line(o_), r_.a, r_.b, h, step, compress);
   }
 
   // Side s: from the run file if it is done there, else computed (into the run file, if
@@ -556,10 +560,9 @@ private:
   void ranked_side(int s, const TriangleStore& pivot, const TriangleStore& other, const SideSpec& spec, RunFile* run,
                    RankParts& parts, TempDir& scratch, SideResult& res) {
     res = run_side(pivot, other, spec, o_, plan_, scratch, ctl_, &parts);
-    if (forward_joining_) {
+    if (parts.joining()) {
       // (Before anything else here uses the run file: the join's thread has it alone.)
       parts.joined();
-      forward_joining_ = false;
       r_.forward.join_seconds = parts.join_seconds();
       if (run)
         r_.forward.stats.percentiles =
@@ -568,7 +571,6 @@ private:
     feature_edges(s, pivot, other, spec, res, scratch, run);
     if (s == 0 && o_.symmetric) {
       parts.join_in_background(side_of(s), *res.vertices, ctl_);
-      forward_joining_ = true;
       return;
     }
     parts.join(side_of(s), *res.vertices, ctl_, side_name(side_of(s)));
@@ -620,7 +622,6 @@ private:
   const RunIdentity id_;
   // Under mpirun with a run file (rank_parts.h); rank 0, the one that writes it and reports.
   const bool ranked_, lead_;
-  bool forward_joining_ = false;  // the forward side's join running beside the backward side
   std::string keep_dir_, rank_dir_;
   std::unique_ptr<TempDir> persistent_, rank_keep_;
   std::unique_ptr<RunLock> lock_;
