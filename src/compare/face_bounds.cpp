@@ -167,7 +167,11 @@ void FaceBounder::bound_level(const Vec3& normal, Subdivision& sd, BoundStats& s
       stats.add_point(e);
       sd.lower = std::max(sd.lower, std::fabs(e));
       pick_.push_back(candidate(batch_.hits[next_centroid]));
-      u = add_up(point_bound(nd.p, batch_.points[next_centroid++].p, cands_[pick_.back()].tri), slack);
+      const Vec3& x = batch_.points[next_centroid++].p;
+      nd.located = static_cast<std::uint32_t>(points_.size());
+      nd.located_cand = pick_.back();
+      points_.push_back({x, std::fabs(e)});
+      u = add_up(point_bound(nd.p, x, cands_[pick_.back()].tri), slack);
     } else {
       const Ref& x = refs_[best_point(nd.p, nd.r0, nd.r1)];
       u = add_up(point_bound(nd.p, points_[x.point].p, cands_[x.cand].tri), slack);
@@ -201,6 +205,15 @@ void FaceBounder::split_level() {
     const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
     // The node's points into its parts, in one pass: counted, then placed.
     std::uint32_t count[4] = {0, 0, 0, 0};
+    if (nd.located != kNoPoint) {
+      // The centroid of the middle part is the part's own (weights 1/3 in both): no other
+      // point falls in a part without points, and that one need not be located again.
+      const std::uint32_t at = static_cast<std::uint32_t>(next_refs_.size());
+      next_refs_.push_back(Ref{nd.located_cand, nd.located, 1.0 / 3, 1.0 / 3});
+      for (int q = 0; q < 4; ++q)
+        next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, q == 3 ? at : at + 1, at + 1});
+      continue;
+    }
     part_.resize(nd.r1 - nd.r0);
     for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
       Ref& x = refs_[r];

@@ -68,7 +68,11 @@ private:
     std::uint32_t best;  // the parent's best candidate (index into cands_)
     int depth;
     std::uint32_t r0, r1;  // its evaluated points: refs_[r0, r1)
+    // A part without points: its located centroid (index into points_, and its
+    // candidate), which its middle part, of the same centroid, inherits.
+    std::uint32_t located = kNoPoint, located_cand = 0;
   };
+  static constexpr std::uint32_t kNoPoint = ~std::uint32_t(0);
   // An evaluated point of the face: its nearest face (index into cands_) and its weights
   // (of the part's first and second corner) in the part it falls in.
   struct Ref {

@@ -278,6 +278,10 @@ struct FaceGrid::NearestSearch {
       n *= static_cast<double>(hi[k] - lo[k] + 1);
     }
     if (!(n <= 64)) return false;
+    // Nearest first: the cell of the point, which mostly holds the nearest face, then the
+    // others while they may still hold a nearer one.
+    auto& cells = s.cells;
+    cells.clear();
     std::uint32_t cell;
     const Vec3& o = g.origin_;
     const double c = g.cell_;
@@ -287,10 +291,16 @@ struct FaceGrid::NearestSearch {
         const double gy = axis_gap(p.y, o.y + y * c, o.y + (y + 1) * c);
         for (int x = lo[0]; x <= hi[0]; ++x) {
           const double gx = axis_gap(p.x, o.x + x * c, o.x + (x + 1) * c);
-          if (beyond(gx * gx + gy * gy + gz * gz)) continue;
-          if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) visit_cell(cell);
+          const double d2 = gx * gx + gy * gy + gz * gz;
+          if (beyond(d2)) continue;
+          if (s.acc.probeValue(openvdb::Coord(x, y, z), cell)) cells.push_back({d2, cell});
         }
       }
+    }
+    if (cells.size() > 1) std::sort(cells.begin(), cells.end());
+    for (const auto& [d2, k] : cells) {
+      if (beyond(d2)) break;
+      visit_cell(k);
     }
     return true;
   }
