@@ -8,8 +8,8 @@
 #   bench/mpi_scaling.sh DIR FACES [RANKS [REPS [LIMIT]]]   e.g. bench/mpi_scaling.sh /work/ooc 20e6 2 2
 #
 # With RUN_FILE=1 every run writes a run file (-o, in DIR) too, and each rep compares the
-# two run files' groups, attributes and datasets (h5py; the command line aside, since the
-# file names differ).
+# two run files' groups, attributes and datasets (scripts/run_file_diff.py; the command
+# line aside, since the file names differ).
 #
 # Inputs are generated in DIR (never in the repository) and kept for later runs.
 set -euo pipefail
@@ -67,24 +67,12 @@ for d in (a, b):
 print("<!-- rep: reports %s -->" % ("the same" if a == b else "DIFFERENT"))
 EOF
   if [ "${RUN_FILE:-0}" = 1 ]; then
-    /usr/bin/python3 - "$dir/mpi_${n}_np1_$rep.h5" "$dir/mpi_${n}_np${ranks}_$rep.h5" <<'EOF'
-import h5py, sys, numpy as np
-a, b = (h5py.File(f, "r") for f in sys.argv[1:])
-d = []
-def walk(x, y, p):
-    for k in set(x.attrs) | set(y.attrs):
-        if k != "command_line" and (k not in x.attrs or k not in y.attrs or
-                                    np.asarray(x.attrs[k]).tobytes() != np.asarray(y.attrs[k]).tobytes()):
-            d.append(p + "@" + k)
-    if isinstance(x, h5py.Dataset):
-        if x.dtype != y.dtype or x.shape != y.shape or x[()].tobytes() != y[()].tobytes():
-            d.append(p)
-        return
-    for k in set(x) | set(y):
-        if k not in x or k not in y: d.append(p + "/" + k)
-        else: walk(x[k], y[k], p + "/" + k)
-walk(a, b, "")
-print("<!-- rep: run files %s -->" % ("the same" if not d else "DIFFERENT: " + " ".join(sorted(d))))
-EOF
+    d=$(/usr/bin/python3 scripts/run_file_diff.py --ignore-attr command_line \
+        "$dir/mpi_${n}_np1_$rep.h5" "$dir/mpi_${n}_np${ranks}_$rep.h5") && rc=0 || rc=$?
+    case $rc in
+      0) echo "<!-- rep: run files the same -->" ;;
+      1) echo "<!-- rep: run files DIFFERENT: $d -->" ;;
+      *) echo "<!-- rep: run files not compared (run_file_diff.py failed) -->" ;;
+    esac
   fi
 done

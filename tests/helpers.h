@@ -336,18 +336,23 @@ inline RunResult run_metro(const std::string& args, const std::string& env = "")
   return r;
 }
 
-// Runs `code` with the Python of the end-to-end checks (h5py, numpy, Open3D); returns its
-// exit code and what it printed.
-inline RunResult run_python(const std::string& code) {
-  TempDir d("", "metro-py");
-  write_file(d.file("check.py"), code);
-  const int status =
-      std::system((std::string(METRO_PYTHON) + " " + d.file("check.py") + " >" + d.file("o") + " 2>" + d.file("e")).c_str());
+// Runs the shell command `cmd`; returns its exit code and what it printed.
+inline RunResult run_command(const std::string& cmd) {
+  TempDir d("", "metro-cmd");
+  const int status = std::system((cmd + " >" + d.file("o") + " 2>" + d.file("e")).c_str());
   RunResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.out = read_file(d.file("o"));
   r.err = read_file(d.file("e"));
   return r;
+}
+
+// Runs `code` with the Python of the end-to-end checks (h5py, numpy, Open3D); returns its
+// exit code and what it printed.
+inline RunResult run_python(const std::string& code) {
+  TempDir d("", "metro-py");
+  write_file(d.file("check.py"), code);
+  return run_command(std::string(METRO_PYTHON) + " " + d.file("check.py"));
 }
 
 }  // namespace metro::test

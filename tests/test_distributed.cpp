@@ -144,27 +144,12 @@ TEST(Distributed, WhatNeedsOneProcessIsRefusedWithOneLine) {
   EXPECT_EQ(stats.out, run_metro("stats " + s.path("coarse.ply") + " --json -").out);
 }
 
-// Every group, attribute and dataset of two run files, compared bit for bit (h5py): the
-// differences' paths, "" when there are none.
+// Every group, attribute and dataset of two run files, compared bit for bit
+// (scripts/run_file_diff.py, h5py): the differences' paths, "" when there are none.
 std::string run_file_differences(const std::string& a, const std::string& b) {
-  const RunResult r = run_python(
-      "import h5py, numpy as np\n"
-      "a, b = h5py.File('" + a + "', 'r'), h5py.File('" + b + "', 'r')\n"
-      "d = []\n"
-      "def walk(x, y, p):\n"
-      "    for k in set(x.attrs) | set(y.attrs):\n"
-      "        if k not in x.attrs or k not in y.attrs or np.asarray(x.attrs[k]).tobytes() != np.asarray(y.attrs[k]).tobytes():\n"
-      "            d.append(p + '@' + k)\n"
-      "    if isinstance(x, h5py.Dataset) or isinstance(y, h5py.Dataset):\n"
-      "        if not (isinstance(x, h5py.Dataset) and isinstance(y, h5py.Dataset)) or x.dtype != y.dtype or x.shape != y.shape or x[()].tobytes() != y[()].tobytes():\n"
-      "            d.append(p)\n"
-      "        return\n"
-      "    for k in set(x) | set(y):\n"
-      "        if k not in x or k not in y: d.append(p + '/' + k)\n"
-      "        else: walk(x[k], y[k], p + '/' + k)\n"
-      "walk(a, b, '')\n"
-      "print(' '.join(sorted(d)))\n");
-  return r.code == 0 ? r.out.substr(0, r.out.find('\n')) : "(h5py failed: " + r.err + ")";
+  const RunResult r = run_command(std::string(METRO_PYTHON) + " " + METRO_SOURCE_DIR + "/scripts/run_file_diff.py " + a + " " + b);
+  if (r.code == 0 || r.code == 1) return r.out.substr(0, r.out.find('\n'));
+  return "(run_file_diff.py failed: " + r.err + ")";
 }
 
 // The settled chunks of every rank in a report's timing, added.
