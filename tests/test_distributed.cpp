@@ -152,6 +152,13 @@ std::string run_file_differences(const std::string& a, const std::string& b) {
   return "(run_file_diff.py failed: " + r.err + ")";
 }
 
+// The pieces of a side's plan in a report's timing (`timing.SIDE.chunks`).
+int side_chunks(const std::string& json, const std::string& side) {
+  std::smatch m;
+  const std::regex chunks("\"" + side + "\": \\{\\s*\"seconds\"[^}]*?\"chunks\": ([0-9]+)");
+  return std::regex_search(json, m, chunks) ? std::stoi(m[1].str()) : -1;
+}
+
 // The settled chunks of every rank in a report's timing, added.
 int settled_chunks(const std::string& json) {
   const std::regex chunks("\"chunks\": ([0-9]+),\\s*\"bytes_sent\"");
@@ -213,6 +220,10 @@ TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
   ASSERT_EQ(full.code, 0) << full.err;
   const int all_pieces = settled_chunks(read_file(s.path("report.json")));
   ASSERT_GT(all_pieces, 8);
+  // The backward side's pieces on 3 ranks, for the resume on 3 after the join's cut.
+  ASSERT_EQ(run_ranks(3, args + json).code, 0);
+  const int backward_pieces_3 = side_chunks(read_file(s.path("report.json")), "backward");
+  ASSERT_GT(backward_pieces_3, 0);
   for (const char* phase : {"forward: sampling", "backward: sampling", "backward: joining the ranks' parts"}) {
     for (int again : {2, 3, 1}) {
       std::remove(s.path("run.h5").c_str());
@@ -227,6 +238,10 @@ TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
       EXPECT_EQ(without_timing(report), without_timing(whole)) << phase << ", resumed on " << again;
       if (again == 2) {
         EXPECT_LT(settled_chunks(report), all_pieces) << phase << ": the parts' pieces were settled again";
+      }
+      if (again == 3 && std::string(phase) == "backward: joining the ranks' parts") {
+        // Fresh parts (another N): the chunks the run file had joined are left out.
+        EXPECT_LT(settled_chunks(report), backward_pieces_3) << "the joined chunks were settled again";
       }
       EXPECT_FALSE(metro::file_exists(s.path("run.h5.tmp"))) << phase << ", resumed on " << again;
     }

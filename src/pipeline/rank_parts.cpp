@@ -2,6 +2,7 @@
 
 #include "pipeline/rank_parts.h"
 
+#include <algorithm>
 #include <cstring>
 #include <type_traits>
 
@@ -29,15 +30,21 @@ std::string rank_dir(const std::string& dir, int rank, int ranks) {
 
 namespace {
 
-// Rank r's share of n pieces: [first_piece(n, r), first_piece(n, r + 1)), as run_side
-// takes it.
-std::uint64_t first_piece(std::size_t n, int r) {
-  return static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(r) / static_cast<std::uint64_t>(Cluster::size());
+// Rank r's share of the pieces [from, n): [share_start(n, from, r), share_start(n, from, r + 1)),
+// as run_side takes it of the pieces it is given.
+std::uint64_t share_start(std::uint64_t n, std::uint64_t from, int r) {
+  return from + (n - from) * static_cast<std::uint64_t>(r) / static_cast<std::uint64_t>(Cluster::size());
+}
+
+bool same_range(const ChunkRange& a, const ChunkRange& b) {
+  return a.first == b.first && a.count == b.count && a.max_samples == b.max_samples;
 }
 
 static_assert(std::is_trivially_copyable_v<ChunkRange>);
 
 }  // namespace
+
+std::uint64_t RankParts::share_begin(int s, int r) const { return share_start(pieces_[s].size(), shared_from_[s], r); }
 
 RankParts::RankParts(RunFile* run, std::unique_ptr<RunFile> part, std::string dir)
     : run_(run), part_(std::move(part)), writer_(std::make_unique<RunSink>(*part_)), dir_(std::move(dir)) {}
@@ -58,37 +65,88 @@ void RankParts::joined() {
 }
 
 std::uint64_t RankParts::committed(Side side) const {
-  return first_piece(pieces_[static_cast<int>(side)].size(), Cluster::rank()) + writer_->committed(side);
+  const int s = static_cast<int>(side);
+  return share_begin(s, Cluster::rank()) - shared_from_[s] + writer_->committed(side);
+}
+
+SideAccumulator RankParts::committed_accumulator(Side side) const {
+  SideAccumulator a = writer_->committed_accumulator(side);
+  if (run_) a.merge(before_[static_cast<int>(side)]);
+  return a;
+}
+
+BoundStats RankParts::committed_bounds(Side side) const {
+  BoundStats b = writer_->committed_bounds(side);
+  if (run_) b.merge(before_bounds_[static_cast<int>(side)]);
+  return b;
 }
 
 std::vector<ChunkRange> RankParts::plan(Side side, std::vector<ChunkRange> proposed) {
   const int s = static_cast<int>(side);
+  const int me = Cluster::rank();
+  // Rank 0's run file: its chunks joined already, then its plan.
   std::string mine;
   if (run_) {
     std::lock_guard<std::mutex> l(run_mutex_);
     const std::vector<ChunkRange> p = run_->plan(side, std::move(proposed));
-    mine.assign(reinterpret_cast<const char*>(p.data()), p.size() * sizeof(ChunkRange));
+    const std::uint64_t joined = run_->committed(side);
+    mine.assign(reinterpret_cast<const char*>(&joined), sizeof joined);
+    mine.append(reinterpret_cast<const char*>(p.data()), p.size() * sizeof(ChunkRange));
   }
   const std::string lead = Cluster::allgather(mine)[0];
-  plan_[s].resize(lead.size() / sizeof(ChunkRange));
-  if (!lead.empty()) std::memcpy(plan_[s].data(), lead.data(), lead.size());
+  std::uint64_t joined = 0;
+  std::memcpy(&joined, lead.data(), sizeof joined);
+  plan_[s].resize((lead.size() - sizeof joined) / sizeof(ChunkRange));
+  if (!plan_[s].empty()) std::memcpy(plan_[s].data(), lead.data() + sizeof joined, lead.size() - sizeof joined);
   std::uint64_t faces = 0;
   for (const ChunkRange& c : plan_[s]) faces += c.count;
-  pieces_[s] = plan_pieces(plan_[s], rank_chunk_faces(faces, static_cast<std::uint64_t>(Cluster::size())));
-  const auto at = [&](int r) { return pieces_[s].begin() + static_cast<std::ptrdiff_t>(first_piece(pieces_[s].size(), r)); };
-  const std::vector<ChunkRange> share(at(Cluster::rank()), at(Cluster::rank() + 1));
+  const std::vector<ChunkRange>& pieces = pieces_[s] =
+      plan_pieces(plan_[s], rank_chunk_faces(faces, static_cast<std::uint64_t>(Cluster::size())));
+  // Each chunk's first piece, c = 0 .. joined.
+  std::vector<std::uint64_t> chunk_piece(joined + 1, pieces.size());
+  for (std::uint64_t c = 0, q = 0; c <= joined && c < plan_[s].size(); ++c) {
+    while (q < pieces.size() && pieces[q].first < plan_[s][c].first) ++q;
+    chunk_piece[c] = q;
+  }
+  // The chunks c from which this rank's part, if it holds a plan of the side (an earlier
+  // run's), holds its share; every rank's verdicts, and the largest c they all take.
+  std::string ok(joined + 1, '1');
+  if (part_->planned(side) > 0) {
+    const std::vector<ChunkRange> kept = part_->plan(side, {});
+    const auto at = std::lower_bound(pieces.begin(), pieces.end(), kept.front().first,
+                                     [](const ChunkRange& r, std::uint64_t f) { return r.first < f; });
+    const auto j0 = static_cast<std::uint64_t>(at - pieces.begin());
+    const bool held = j0 + kept.size() <= pieces.size() && std::equal(kept.begin(), kept.end(), at, same_range);
+    for (std::uint64_t c = 0; c <= joined; ++c) {
+      const std::uint64_t b = share_start(pieces.size(), chunk_piece[c], me);
+      ok[c] = held && b == j0 && share_start(pieces.size(), chunk_piece[c], me + 1) - b == kept.size() ? '1' : '0';
+    }
+  }
+  const std::vector<std::string> all = Cluster::allgather(ok);
+  std::uint64_t from = joined + 1;
+  for (std::uint64_t c = joined + 1; c-- > 0 && from > joined;)
+    if (std::all_of(all.begin(), all.end(), [c](const std::string& v) { return v[c] == '1'; })) from = c;
+  if (from > joined)
+    throw MismatchError(dir_ + ": the ranks' parts of the run hold other shares of the chunks than any that the run "
+                        "file allows: remove " + dir_ + " to compute the parts again");
+  shared_from_[s] = chunk_piece[from];
+  if (run_) {
+    std::lock_guard<std::mutex> l(run_mutex_);
+    before_[s] = run_->committed_accumulator(side, from);
+    before_bounds_[s] = run_->committed_bounds(side, from);
+  }
+  const std::vector<ChunkRange> share(pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me)),
+                                      pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me + 1)));
   const std::vector<ChunkRange> kept = writer_->plan(side, share);
-  const auto same = [](const ChunkRange& a, const ChunkRange& b) {
-    return a.first == b.first && a.count == b.count && a.max_samples == b.max_samples;
-  };
-  if (kept.size() != share.size() || !std::equal(kept.begin(), kept.end(), share.begin(), same))
+  if (kept.size() != share.size() || !std::equal(kept.begin(), kept.end(), share.begin(), same_range))
     throw MismatchError(part_->path() + ": this rank's part of the run was made for other chunks than the run "
                         "file's: remove " + dir_ + " to compute the parts again");
-  return pieces_[s];
+  return std::vector<ChunkRange>(pieces.begin() + static_cast<std::ptrdiff_t>(shared_from_[s]), pieces.end());
 }
 
 void RankParts::write(ChunkSamples&& chunk) {
-  chunk.index -= first_piece(pieces_[static_cast<int>(chunk.side)].size(), Cluster::rank());
+  const int s = static_cast<int>(chunk.side);
+  chunk.index -= share_begin(s, Cluster::rank()) - shared_from_[s];
   writer_->write(std::move(chunk));
 }
 
@@ -146,9 +204,10 @@ void RankParts::join(Side side, const VertexMaxima& v, const Control& ctl, const
     out.side = side;
     out.index = k;
     out.range = plan[k];
+    // (A chunk not joined yet is at or after the first chunk the ranks share.)
     for (std::size_t j = q0; j < q; ++j) {
-      while (first_piece(pieces.size(), owner + 1) <= j) ++owner;
-      ChunkSamples c = part_of(owner).read_chunk(side, j - first_piece(pieces.size(), owner));
+      while (share_begin(s, owner + 1) <= j) ++owner;
+      ChunkSamples c = part_of(owner).read_chunk(side, j - share_begin(s, owner));
       if (j == q0) {
         out.accumulator = std::move(c.accumulator);
         out.certified = c.certified;

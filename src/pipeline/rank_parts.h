@@ -39,14 +39,20 @@ public:
   ~RankParts() override;
 
   std::uint64_t committed(Side side) const override;
-  SideAccumulator committed_accumulator(Side side) const override { return writer_->committed_accumulator(side); }
-  BoundStats committed_bounds(Side side) const override { return writer_->committed_bounds(side); }
+  // This rank's part's; rank 0's with the run file's chunks before the pieces shared.
+  SideAccumulator committed_accumulator(Side side) const override;
+  BoundStats committed_bounds(Side side) const override;
   // Collective: this rank's part's vertices if every rank's part has them (a job killed
   // between two ranks' stores evaluates them again on all).
   std::optional<VertexMaxima> stored_vertices(Side side) const override;
   void store_vertices(Side side, const VertexMaxima& v) override { writer_->store_vertices(side, v); }
   // Collective: rank 0's run file's plan (kept from an earlier run, or `proposed`), on
-  // every rank; returns its pieces, of which this rank settles its share.
+  // every rank; returns its pieces from the first chunk the ranks share (below), of which
+  // this rank settles its consecutive share. The ranks share the pieces from chunk c, the
+  // largest c at most the run file's committed chunks for which every rank's part, if it
+  // holds a plan of the side from an earlier run, holds that share: so a resume with the
+  // same N takes its parts as they are, and one with another N (fresh parts) leaves out
+  // the chunks the run file has joined already.
   std::vector<ChunkRange> plan(Side side, std::vector<ChunkRange> proposed) override;
   void write(ChunkSamples&& chunk) override;
   void flush() override { writer_->flush(); }
@@ -72,12 +78,19 @@ public:
 
 private:
   const RunFile& part_of(int rank) const;
+  // Rank r's share of side s's pieces begins at piece share_begin(s, r) (of pieces_[s];
+  // rank N's is its end).
+  std::uint64_t share_begin(int s, int r) const;
 
   RunFile* run_;
   std::unique_ptr<RunFile> part_;
   std::unique_ptr<RunSink> writer_;
   std::string dir_;
   std::vector<ChunkRange> plan_[2], pieces_[2];
+  std::uint64_t shared_from_[2] = {0, 0};  // the first piece the ranks share
+  // Rank 0: the run file's sums and bound figures of the chunks before shared_from_.
+  SideAccumulator before_[2];
+  BoundStats before_bounds_[2];
   mutable std::unique_ptr<RunFile> other_;  // another rank's part, read by rank 0
   mutable int other_rank_ = -1;
   mutable std::mutex run_mutex_;  // run_'s calls: the join's and the next side's

@@ -11,6 +11,9 @@ bool RunFile::side_done(Side side) const { return impl_->state[st_side_done + st
 std::uint64_t RunFile::committed(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_committed + static_cast<int>(side)]);
 }
+std::uint64_t RunFile::planned(Side side) const {
+  return static_cast<std::uint64_t>(impl_->state[st_planned + static_cast<int>(side)]);
+}
 std::uint64_t RunFile::samples(Side side) const {
   return static_cast<std::uint64_t>(impl_->state[st_samples + static_cast<int>(side)]);
 }
@@ -47,9 +50,9 @@ ChunkSamples RunFile::read_chunk(Side side, std::uint64_t k) const {
   return c;
 }
 
-SideAccumulator RunFile::committed_accumulator(Side side) const {
+SideAccumulator RunFile::committed_accumulator(Side side, std::uint64_t chunks) const {
   SideAccumulator a;
-  for (std::uint64_t k = 0; k < committed(side); ++k) a.merge(chunk_accumulator(side, k));
+  for (std::uint64_t k = 0, n = std::min(chunks, committed(side)); k < n; ++k) a.merge(chunk_accumulator(side, k));
   return a;
 }
 
@@ -336,11 +339,11 @@ std::vector<double> RunFile::percentiles(Side side, const std::vector<Percentile
   return exact_percentiles(in_memory, ps, gather);
 }
 
-BoundStats RunFile::committed_bounds(Side side) const {
+BoundStats RunFile::committed_bounds(Side side, std::uint64_t chunks) const {
   const int s = static_cast<int>(side);
   BoundStats b;
   if (impl_->dataset(s, "chunks/upper") < 0) return b;
-  for (std::uint64_t k = 0; k < committed(side); ++k) b.merge(BoundStats::from_state(impl_->table_row(s, k).certified));
+  for (std::uint64_t k = 0, n = std::min(chunks, committed(side)); k < n; ++k) b.merge(BoundStats::from_state(impl_->table_row(s, k).certified));
   return b;
 }
 

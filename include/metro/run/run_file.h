@@ -126,8 +126,11 @@ public:
 
   // ---- writing (the sink of side_runner; one thread) ----
   std::uint64_t committed(Side side) const;
-  SideAccumulator committed_accumulator(Side side) const;
-  BoundStats committed_bounds(Side side) const;
+  // The sums and bound figures of the first `chunks` committed chunks (all by default).
+  SideAccumulator committed_accumulator(Side side, std::uint64_t chunks = ~std::uint64_t(0)) const;
+  BoundStats committed_bounds(Side side, std::uint64_t chunks = ~std::uint64_t(0)) const;
+  // The chunks of the side's plan, 0 if it has none yet.
+  std::uint64_t planned(Side side) const;
   // The pivot's vertices, written as soon as they are evaluated (before the chunks), and
   // read back by a resume (nullopt: not yet).
   void store_vertices(Side side, const VertexMaxima& v);
