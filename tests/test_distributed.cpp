@@ -246,6 +246,18 @@ TEST(Distributed, AJobKilledOnEveryRankResumesToTheSameBits) {
       EXPECT_FALSE(metro::file_exists(s.path("run.h5.tmp"))) << phase << ", resumed on " << again;
     }
   }
+  // A run started alone and cut in its forward sampling, resumed on 2 ranks: they share
+  // the chunks the lone process had not committed, rank 0 adding the committed ones' sums.
+  std::remove(s.path("run.h5").c_str());
+  const RunResult alone = run_metro(args + json, "METRO_TEST_SIGNAL='INT 3 forward: sampling'");
+  ASSERT_EQ(alone.code, 130) << alone.err;
+  std::remove(s.path("report.json").c_str());
+  const RunResult r = run_ranks(2, args + " --resume" + json);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string report = read_file(s.path("report.json"));
+  EXPECT_EQ(run_file_differences(s.path("whole.h5"), s.path("run.h5")), "") << "started alone, resumed on 2";
+  EXPECT_EQ(without_timing(report), without_timing(whole)) << "started alone, resumed on 2";
+  EXPECT_LT(settled_chunks(report), all_pieces) << "the chunks committed alone were settled again";
 }
 
 // Interrupted in the forward sampling (the test hook signals on the third progress update,
