@@ -10,7 +10,8 @@
 // max(threshold, the face's own lower bound) + tolerance, T is split in four at its edges'
 // midpoints, level by level, and each part bounded the same way with its parent's best
 // face and the nearest faces of the samples inside it as candidates (a part without
-// samples has its centroid located: an evaluated point, which raises the lower bound).
+// samples has its centroid located: an evaluated point, which raises the lower bound, and
+// which goes down into the part's middle part, of the same centroid, with the part).
 // `threshold` is a lower bound of the side's maximum known before any face is bounded
 // (the pivot's vertices), so that every face's result depends on that face
 // alone: the same bits for any chunking, thread count or resume.

@@ -111,6 +111,7 @@ std::vector<ChunkRange> RankParts::plan(Side side, std::vector<ChunkRange> propo
   // The chunks c from which this rank's part, if it holds a plan of the side (an earlier
   // run's), holds its share; every rank's verdicts, and the largest c they all take.
   std::string ok(joined + 1, '1');
+  writer_->flush();  // (the part is read here, not through its writer thread)
   if (part_->planned(side) > 0) {
     const std::vector<ChunkRange> kept = part_->plan(side, {});
     const auto at = std::lower_bound(pieces.begin(), pieces.end(), kept.front().first,
