@@ -260,6 +260,11 @@ struct FaceGrid::NearestSearch {
       const double d2 = box_d2(it.getCoord(), 1);
       if (!beyond(d2)) cells.push_back({d2, *it});
     }
+    visit_nearest_first(cells);
+  }
+  // The cells (distance², cell) nearest first, while they may hold a face nearer than the
+  // best.
+  void visit_nearest_first(std::vector<std::pair<double, std::uint32_t>>& cells) {
     std::sort(cells.begin(), cells.end());
     for (const auto& [d2, cell] : cells) {
       if (beyond(d2)) break;
@@ -297,11 +302,7 @@ struct FaceGrid::NearestSearch {
         }
       }
     }
-    if (cells.size() > 1) std::sort(cells.begin(), cells.end());
-    for (const auto& [d2, k] : cells) {
-      if (beyond(d2)) break;
-      visit_cell(k);
-    }
+    visit_nearest_first(cells);
     return true;
   }
   // A bounded ball of moderate size: the leaves (8^3 cells) it overlaps, nearest first;

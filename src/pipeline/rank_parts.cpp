@@ -136,12 +136,9 @@ std::vector<ChunkRange> RankParts::plan(Side side, std::vector<ChunkRange> propo
     before_[s] = run_->committed_accumulator(side, from);
     before_bounds_[s] = run_->committed_bounds(side, from);
   }
-  const std::vector<ChunkRange> share(pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me)),
-                                      pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me + 1)));
-  const std::vector<ChunkRange> kept = writer_->plan(side, share);
-  if (kept.size() != share.size() || !std::equal(kept.begin(), kept.end(), share.begin(), same_range))
-    throw MismatchError(part_->path() + ": this rank's part of the run was made for other chunks than the run "
-                        "file's: remove " + dir_ + " to compute the parts again");
+  // (A part that held a plan holds this share, by the verdicts above; a new part keeps it.)
+  writer_->plan(side, std::vector<ChunkRange>(pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me)),
+                                              pieces.begin() + static_cast<std::ptrdiff_t>(share_begin(s, me + 1))));
   return std::vector<ChunkRange>(pieces.begin() + static_cast<std::ptrdiff_t>(shared_from_[s]), pieces.end());
 }
 
