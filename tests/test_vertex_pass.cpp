@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <oneapi/tbb/global_control.h>
 
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <random>
 
 #include "compare/vertex_pass.h"
@@ -176,6 +178,33 @@ TEST(VertexPass, TheThreeWaysAlikeOnTheRealScans) {
     for (int k = 0; k < 3; ++k) EXPECT_EQ(small.maxima.max[k], r.maxima.max[k]) << k;
   }
   EXPECT_EQ(scans, 40u);
+}
+
+// next_up, which the window's closing keys use, is std::nextafter(x, +infinity): at the
+// zeros, the denormals, the largest finite values, the infinities, a NaN and random bits.
+TEST(VertexPass, NextUpIsNextAfterTowardsInfinity) {
+  std::vector<double> xs = {0.0, -0.0, std::numeric_limits<double>::denorm_min(),
+                            -std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(),
+                            -std::numeric_limits<double>::min(), std::numeric_limits<double>::max(),
+                            -std::numeric_limits<double>::max(), INFINITY, -INFINITY, 1.0, -1.0};
+  std::mt19937_64 rng(5);
+  for (int k = 0; k < 100000; ++k) {
+    const std::uint64_t b = rng();
+    double x;
+    std::memcpy(&x, &b, sizeof x);
+    xs.push_back(x);
+  }
+  for (double x : xs) {
+    const double want = std::nextafter(x, INFINITY), got = next_up(x);
+    if (std::isnan(x)) {
+      EXPECT_TRUE(std::isnan(got));
+      continue;
+    }
+    std::uint64_t bw, bg;
+    std::memcpy(&bw, &want, sizeof bw);
+    std::memcpy(&bg, &got, sizeof bg);
+    EXPECT_EQ(bg, bw) << x;
+  }
 }
 
 }  // namespace

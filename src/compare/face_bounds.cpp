@@ -203,8 +203,6 @@ void FaceBounder::split_level() {
     const Vec3 m[3] = {(nd.p[0] + nd.p[1]) * 0.5, (nd.p[1] + nd.p[2]) * 0.5, (nd.p[2] + nd.p[0]) * 0.5};
     // (p0, m01, m20), (m01, p1, m12), (m20, m12, p2), (m01, m12, m20)
     const Vec3 parts[4][3] = {{nd.p[0], m[0], m[2]}, {m[0], nd.p[1], m[1]}, {m[2], m[1], nd.p[2]}, {m[0], m[1], m[2]}};
-    // The node's points into its parts, in one pass: counted, then placed.
-    std::uint32_t count[4] = {0, 0, 0, 0};
     if (nd.located != kNoPoint) {
       // The centroid of the middle part is the part's own (weights 1/3 in both): no other
       // point falls in a part without points, and that one need not be located again.
@@ -214,6 +212,8 @@ void FaceBounder::split_level() {
         next_.push_back(Node{{parts[q][0], parts[q][1], parts[q][2]}, nd.best, nd.depth + 1, q == 3 ? at : at + 1, at + 1});
       continue;
     }
+    // The node's points into its parts, in one pass: counted, then placed.
+    std::uint32_t count[4] = {0, 0, 0, 0};
     part_.resize(nd.r1 - nd.r0);
     for (std::uint32_t r = nd.r0; r < nd.r1; ++r) {
       Ref& x = refs_[r];

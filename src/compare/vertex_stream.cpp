@@ -218,6 +218,14 @@ VertexStream::VertexStream(const TriangleStore& pivot, std::size_t memory, TempD
       marked_reach_.push_back(l.r);
       marked_slots_[i] = static_cast<std::uint32_t>(marked_points_.size());
     }
+  // Their filter: 16 bits a corner, in L2, where the table's lines are not.
+  std::size_t words = 64;
+  while (words * 4 < marked_points_.size()) words *= 2;
+  marked_filter_.assign(words, 0);
+  for (const Vec3& q : marked_points_) {
+    const std::uint64_t h = position_hash(q);
+    marked_filter_[marked_word(h)] |= marked_bits(h);
+  }
 }
 
 VertexStream::~VertexStream() = default;
@@ -235,12 +243,13 @@ const Vec3* VertexStream::marked(const Vec3& q, std::uint64_t h) const {
 // |c - v| rounded to nearest, at most 2^-52 relative below the real one), raised by 2^-40
 // and the sum by two ulps.
 std::uint64_t VertexStream::done_key(const Vec3& q, std::uint64_t h) const {
-  const Vec3* m = marked(q, h);
+  const std::uint64_t b = marked_bits(h);
+  const Vec3* m = (marked_filter_[marked_word(h)] & b) == b ? marked(q, h) : nullptr;
   const Vec3 r = m ? max(reach0_, *m) : reach0_;
   Vec3 u;
   for (int a = 0; a < 3; ++a) {
     const double s = q[a] + r[a] * (1.0 + 0x1p-40);
-    u[a] = std::nextafter(std::nextafter(s, INFINITY), INFINITY);
+    u[a] = next_up(next_up(s));
   }
   return morton_key(u, frame_);
 }

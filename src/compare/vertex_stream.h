@@ -27,9 +27,11 @@
 // on the parts, and nothing downstream does.
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -51,6 +53,17 @@ inline std::uint64_t position_hash(const Vec3& q) {
   h ^= h >> 29;
   h *= 0xBF58476D1CE4E5B9ull;
   return h ^ (h >> 32);
+}
+
+// std::nextafter(x, +infinity), inline (the window's closing keys take six a vertex).
+inline double next_up(double x) {
+  if (!(x < INFINITY)) return x;  // +infinity, NaN
+  if (x == 0) return std::numeric_limits<double>::denorm_min();
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  b = x > 0 ? b + 1 : b - 1;
+  std::memcpy(&x, &b, sizeof b);
+  return x;
 }
 
 // The angle of each corner of t times t's unit normal: what each corner adds to its
@@ -96,6 +109,11 @@ private:
   std::vector<Vec3> marked_points_;          // the long faces' corners
   std::vector<Vec3> marked_reach_;           // each one's largest reach of a long face
   std::vector<std::uint32_t> marked_slots_;  // their hash table (index + 1, 0 empty)
+  std::vector<std::uint64_t> marked_filter_;  // and a Bloom filter of them (two bits each)
+  std::size_t marked_word(std::uint64_t h) const { return (h >> 40) & (marked_filter_.size() - 1); }
+  static std::uint64_t marked_bits(std::uint64_t h) {
+    return std::uint64_t(1) << (h >> 20 & 63) | std::uint64_t(1) << (h >> 26 & 63);
+  }
   std::uint64_t next_first_ = 0;             // the store's next block
   std::vector<StoredTriangle> block_;
   std::vector<Vec3> weights_;          // a block's corners' contributions

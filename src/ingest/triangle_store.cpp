@@ -1,5 +1,4 @@
-// TriangleStore's free functions (triangle_store.h), and the Morton key of the stores'
-// order (ingest.h).
+// TriangleStore's free functions (triangle_store.h).
 
 #include <algorithm>
 #include <cmath>
@@ -26,15 +25,5 @@ std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_co
   return s;
 }
 
-std::uint64_t morton_key(const Vec3& p, const Box3& box) {
-  std::uint64_t q[3];
-  for (int a = 0; a < 3; ++a) {
-    double ext = box.hi[a] - box.lo[a];
-    double t = ext > 0 ? (p[a] - box.lo[a]) / ext : 0.0;
-    double s = std::floor(t * 2097152.0);
-    q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
-  }
-  return morton3(q[0], q[1], q[2]);
-}
 
 }  // namespace metro

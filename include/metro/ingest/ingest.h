@@ -16,6 +16,8 @@
 // Throws ParseError (bad input), InputError (more than 2^31 - 2 triangles), IoError
 // (temporary files), Interrupted (Control's cancel flag).
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -23,6 +25,7 @@
 #include <vector>
 
 #include "metro/core/control.h"
+#include "metro/core/morton.h"
 #include "metro/ingest/mesh_stats.h"
 #include "metro/core/temp_dir.h"
 #include "metro/core/vec.h"
@@ -83,8 +86,18 @@ using FaceVisitor = std::function<void(std::uint32_t face, const Face& vertices,
 void stream_faces(const std::string& path, std::size_t memory_bytes, TempDir& scratch, const Control& control,
                   const FaceVisitor& visit);
 
-// Morton code (21 bits an axis) of p in box: the store's order.
-std::uint64_t morton_key(const Vec3& p, const Box3& box);
+// Morton code (21 bits an axis) of p in box: the store's order. (Inline: the vertex
+// stream takes one a face and one a vertex.)
+inline std::uint64_t morton_key(const Vec3& p, const Box3& box) {
+  std::uint64_t q[3];
+  for (int a = 0; a < 3; ++a) {
+    const double ext = box.hi[a] - box.lo[a];
+    const double t = ext > 0 ? (p[a] - box.lo[a]) / ext : 0.0;
+    const double s = std::floor(t * 2097152.0);
+    q[a] = static_cast<std::uint64_t>(std::clamp(s, 0.0, 2097151.0));
+  }
+  return morton3(q[0], q[1], q[2]);
+}
 
 // Whether an ingest under `memory_bytes` sorts the stars of a mesh of `faces` faces and
 // `vertices` vertices on disk (else it makes them in memory): what the disk plan asks.
