@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.18)
 # HDF5's CMake module needs the C language enabled.
-project(metro VERSION 0.6.14 LANGUAGES C CXX)
+project(metro VERSION 0.6.15 LANGUAGES C CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

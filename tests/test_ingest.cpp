@@ -212,8 +212,9 @@ TEST(Ingest, SameStatisticsForAnyBudget) {
 // What each stage of the ingest gives, compared between two runs with a message naming
 // the stage: the reading (counts, box), the dereference (referenced vertices, diameter, the
 // window's corners), the faces' pass (area, volume, degenerate faces), the edges' (stars
-// and duplicates), the components' and the store's (every stored triangle's bytes).
-void expect_same_stages(const IngestResult& a, const IngestResult& b) {
+// and duplicates), the components' and the store's (every stored triangle's bytes). The
+// stars settled in the star window too unless `window_apart` (one run renumbered).
+void expect_same_stages(const IngestResult& a, const IngestResult& b, bool window_apart = false) {
   const MeshStats &x = a.stats, &y = b.stats;
   auto same = [](double p, double q) { return std::memcmp(&p, &q, sizeof p) == 0; };
   EXPECT_TRUE(x.vertices == y.vertices && x.faces == y.faces && x.float_coordinates == y.float_coordinates &&
@@ -230,7 +231,7 @@ void expect_same_stages(const IngestResult& a, const IngestResult& b) {
               x.non_manifold_vertices == y.non_manifold_vertices &&
               same(x.feature_edge_length, y.feature_edge_length) && x.duplicate_faces == y.duplicate_faces &&
               x.max_vertex_faces == y.max_vertex_faces && x.busiest_vertex == y.busiest_vertex &&
-              a.timing.stars_in_window == b.timing.stars_in_window)
+              (window_apart || a.timing.stars_in_window == b.timing.stars_in_window))
       << "edges";
   EXPECT_TRUE(x.components == y.components && x.orientable == y.orientable && x.manifold == y.manifold &&
               x.edge_manifold == y.edge_manifold && x.vertex_manifold == y.vertex_manifold && x.closed == y.closed)
@@ -316,7 +317,13 @@ TEST(Ingest, EveryStageTheSameOnOneThreadAsOnTwo) {
 // for 64 of them to hold the vertices: the sorts.
 TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
   Scratch s;
-  const PolyMesh g = triangulated(grid(200, 180, 0, true));  // 71,640 faces
+  PolyMesh g = triangulated(grid(200, 180, 0, true));  // 71,640 faces
+  // (and faces with a repeated vertex, whose stars are none, and a face repeated)
+  for (std::uint32_t i = 0; i < 50; ++i) {
+    g.faces.push_back({i * 601, i * 601, i * 601 + 1});
+    g.faces.push_back({i * 613 + 7, i * 613 + 9, i * 613 + 7});
+    g.faces.push_back(g.faces[i * 1301]);
+  }
   const std::string paths[] = {s.write("shuffled.ply", ply_float(with_vertices_shuffled(g, 5))),
                                s.write("both.ply", ply_float(faces_shuffled(with_vertices_shuffled(g, 9), 4))),
                                s.write("double.ply", ply_ascii(with_vertices_shuffled(g, 6)))};
@@ -324,9 +331,10 @@ TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
   for (const std::string& path : paths)
     for (std::size_t range_bytes : {std::size_t(0), std::size_t(100) << 10, std::size_t(1)}) {
       SCOPED_TRACE(path + " " + std::to_string(range_bytes));
-      IngestResult r[3];
+      IngestResult r[4];
       std::vector<Triangle> streamed[2];
-      for (int way = 0; way < 3; ++way) {  // by ranges, by the sorts, by ranges on one thread
+      // by ranges (renumbered), by the sorts, by ranges on one thread, by ranges not renumbered
+      for (int way = 0; way < 4; ++way) {
         std::optional<tbb::global_control> one;
         if (way == 2) one.emplace(tbb::global_control::max_allowed_parallelism, 1);
         TempDir tmp("", "metro-ranges");
@@ -334,6 +342,7 @@ TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
         o.memory_bytes = kMemory;
         o.build_store = true;
         o.no_vertex_ranges = way == 1;
+        o.no_renumbering = way == 3;
         o.vertex_range_bytes = range_bytes;
         r[way] = ingest_mesh(path, o, tmp);
         if (range_bytes == 0 && way < 2)
@@ -350,8 +359,22 @@ TEST(Ingest, TheVertexRangesGiveTheSortsBits) {
       }
       EXPECT_EQ(r[1].timing.vertex_ranges, 0u);
       EXPECT_EQ(r[2].timing.vertex_ranges, ranges);
-      expect_same_stages(r[0], r[1]);
+      // (renumbered, a range's vertices take 8 bytes more: more ranges in a small budget)
+      EXPECT_EQ(r[3].timing.vertex_ranges > 1, ranges > 1);
+      EXPECT_LE(r[3].timing.vertex_ranges, ranges);
+      expect_same_stages(r[0], r[1], true);
       expect_same_stages(r[0], r[2]);
+      expect_same_stages(r[3], r[1]);
+      // Renumbered, a file with its faces in scan order settles its stars in the window (the
+      // sorts and the ranges not renumbered: none, its vertices being shuffled); one with
+      // its faces shuffled too, hardly any.
+      const std::uint64_t corners = 3 * g.faces.size();
+      EXPECT_LT(r[1].timing.stars_in_window, corners / 10);
+      if (ranges > 0 && path != paths[1]) {
+        EXPECT_GT(r[0].timing.stars_in_window, corners * 9 / 10);
+      } else {
+        EXPECT_LT(r[0].timing.stars_in_window, corners / 10);
+      }
       ASSERT_EQ(streamed[0].size(), streamed[1].size());
       EXPECT_TRUE(streamed[0].empty() ||
                   std::memcmp(streamed[0].data(), streamed[1].data(), streamed[0].size() * sizeof(Triangle)) == 0);

@@ -50,11 +50,14 @@ public:
   // `consuming`: the window is the vertex file's last reader (vertex_window.h).
   // With `ranges` (vertex_ranges.h), the corners outside the window come from there
   // instead of the sort.
+  // Renumbered ranges give every corner, with its vertex's new number; the positions of
+  // the vertices, met in the order of those numbers at their first reference, then go to
+  // `renumbered_vertices` (the vertex file of the new numbers).
   FaceCorners(Spool<FaceRec>* spool, const std::string& vertex_path, std::size_t window, std::uint64_t vertices,
               ExternalSorter<DerefRec<T>>& sorted, const Vec3* positions = nullptr, bool consuming = true,
-              VertexRanges<T>* ranges = nullptr)
-      : spool_(spool), sorted_(sorted), positions_(positions), ranges_(ranges) {
-    if (!spool_ || positions_) return;
+              VertexRanges<T>* ranges = nullptr, RecordWriter<Vec3>* renumbered_vertices = nullptr)
+      : spool_(spool), sorted_(sorted), positions_(positions), ranges_(ranges), renumbered_(renumbered_vertices) {
+    if (!spool_ || positions_ || (ranges_ && ranges_->renumbered())) return;
     window_ = std::make_unique<VertexWindow>(vertex_path, window, consuming);
     window_->set_available(vertices);
   }
@@ -67,9 +70,20 @@ public:
     const int k = k_++;
     const std::uint64_t fc = 3 * f_ + static_cast<std::uint64_t>(k);
     if (k_ == 3) ++f_;
+    if (ranges_ && ranges_->renumbered()) {
+      std::uint32_t id;
+      const Vec3 p = ranges_->next(face_.v[k], id);
+      if (first_reference(face_, k)) {
+        if (id != numbered_++) throw InternalError("a vertex renumbered out of order");
+        if (renumbered_) renumbered_->push(p);
+      }
+      out = deref_record<T>(fc, id, p);
+      return true;
+    }
     if (!(face_.in_window >> k & 1)) {
       if (!ranges_) return sorted_.next(out);
-      out = deref_record<T>(fc, face_.v[k], ranges_->next(face_.v[k]));
+      std::uint32_t id;
+      out = deref_record<T>(fc, face_.v[k], ranges_->next(face_.v[k], id));
       return true;
     }
     Vec3 p;
@@ -84,6 +98,8 @@ private:
   ExternalSorter<DerefRec<T>>& sorted_;
   const Vec3* positions_;
   VertexRanges<T>* ranges_;
+  RecordWriter<Vec3>* renumbered_;
+  std::uint64_t numbered_ = 0;
   std::unique_ptr<VertexWindow> window_;
   FaceRec face_{};
   int k_ = 3;

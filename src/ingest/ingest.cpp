@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <type_traits>
 
 #include "metro/accumulate/exact_sum.h"
@@ -21,10 +22,12 @@
 #include "ingest/face_corners.h"
 #include "ingest/ingest_records.h"
 #include "ingest/ingest_shares.h"
+#include "ingest/soup_weld.h"
 #include "ingest/sphere_fit.h"
 #include "ingest/star_window.h"
 #include "ingest/store_impl.h"
 #include "ingest/topology.h"
+#include "ingest/vertex_ranges.h"
 #include "ingest/vertex_window.h"
 
 namespace metro {
@@ -118,10 +121,12 @@ private:
         window->set_available(flushed);
         referenced_.resize((flushed + 63) / 64, 0);
         nonlocal_.resize(referenced_.size(), 0);
+        firsts_.grow(flushed);
       }
       for (const Face& f : chunk.faces) {
         std::uint64_t id = next_face();
         FaceRec r{{f[0], f[1], f[2]}, 0};
+        firsts_.mark(r, flushed);
         for (int k = 0; k < 3; ++k) {
           Vec3 p;
           // (a vertex the file has not given yet, as when faces come first: sorted)
@@ -222,9 +227,12 @@ private:
     // The first pass's window is kept for the stars in memory, whose positions it may hold.
     if (!stars_fit()) read_window_.reset();
     auto deref = sorter<DerefRec<T>>(by_ranges() ? 0.0 : Shares::deref_sort, "deref");
+    renumbered_ = by_ranges() && firsts_.complete() && !opt_.no_renumbering && !stars_fit();
     join_pass<T>(*deref);
+    firsts_.release();
     stars_in_memory_ = stars_fit();  // else sorted
     sphere_pass();
+    if (renumbered_) remove_tree(vertex_path_), vertex_path_ = tmp_.unique("vertices");  // (the faces' pass's)
     timing_.dereference = lap();
     face_pass<T>(*deref);
     deref.reset();
@@ -263,15 +271,19 @@ private:
       referenced_.resize((stats_.vertices + 63) / 64, 0);
       nonlocal_.resize(referenced_.size(), 0);
       if (!corners_) {
-        auto& r = ranges<T>() = std::make_unique<VertexRanges<T>>(stats_.vertices, range_bytes(), tmp_, vertex_path_);
+        if (renumbered_) std::fill(nonlocal_.begin(), nonlocal_.end(), 0), lag_max_ = 0;  // (found again)
+        renumbering_ = {star_window_, &nonlocal_, 0, {}};
+        auto& r = ranges<T>() = std::make_unique<VertexRanges<T>>(stats_.vertices, range_bytes(), tmp_, vertex_path_,
+                                                                  renumbered_ ? &renumbering_ : nullptr);
         timing_.vertex_ranges = r->count();
         r->dereference(
             *faces_spool_, share(Shares::deref_merge),
             [&](std::uint32_t v, const Vec3& q) {
               reference(v, q);
-              mark_nonlocal(v);
+              if (!renumbered_) mark_nonlocal(v);
             },
             [&](std::uint64_t corners) { tick(done += corners); });
+        lag_max_ = std::max(lag_max_, renumbering_.lag_max);
       } else {
         corners_->finish(share(Shares::join_merge));
       }
@@ -295,28 +307,8 @@ private:
     } else {
       weld_->finish(share(Shares::join_merge));
       // Welded vertices replace the (empty) vertex file, in position order.
-      RecordWriter<Vec3> vw(vertex_path_, std::size_t(1) << 20);
-      WeldRec w;
-      std::uint64_t id = 0;
-      bool have = false;
-      Vec3 last;
-      while (weld_->next(w)) {
-        Vec3 p{w.p[0], w.p[1], w.p[2]};
-        if (!have || p != last) {
-          if (have) ++id;
-          if (id > std::numeric_limits<std::uint32_t>::max()) throw InputError(path_ + ": more than 4294967295 vertices");
-          have = true;
-          last = p;
-          vw.push(p);
-          ref_box_.add(p);
-          sphere_.extremes(p, id);
-        }
-        deref.push(deref_record<T>(w.fc, static_cast<std::uint32_t>(id), p));
-        if ((++done & 0xfffff) == 0) tick(done);
-      }
-      vw.close();
+      stats_.vertices = weld_soup<T>(*weld_, deref, path_, vertex_path_, ref_box_, sphere_, progress());
       weld_.reset();
-      stats_.vertices = have ? id + 1 : 0;
       stats_.unreferenced_vertices = 0;
     }
     ctl_.end();
@@ -382,8 +374,11 @@ private:
   void face_pass_pipeline(ExternalSorter<DerefRec<T>>& deref, const Vec3& origin, ExternalSorter<SoupRec<T>>* soup,
                           tbb::enumerable_thread_specific<FaceSums>& sums) {
     // (the sorted stars' feature lengths read the vertex file after this pass: star_pass)
+    std::optional<RecordWriter<Vec3>> renumbered;
+    if (renumbered_) renumbered.emplace(vertex_path_, std::size_t(1) << 20);
     FaceCorners<T> source(faces_spool_.get(), vertex_path_, window_vertices(), stats_.vertices, deref,
-                          stars_in_memory_ ? positions_ : nullptr, stars_in_memory_, ranges<T>().get());
+                          stars_in_memory_ ? positions_ : nullptr, stars_in_memory_, ranges<T>().get(),
+                          renumbered ? &*renumbered : nullptr);
     // A pipeline of blocks: one block's corners gathered while another's records are made
     // and a third's pushed (the first and last stages in face order, one block at a time).
     struct Block {
@@ -435,6 +430,7 @@ private:
     tbb::parallel_pipeline(kFaceTokens, tbb::make_filter<void, Block*>(tbb::filter_mode::serial_in_order, gather) &
                                             tbb::make_filter<Block*, Block*>(tbb::filter_mode::parallel, make) &
                                             tbb::make_filter<Block*, void>(tbb::filter_mode::serial_in_order, push));
+    if (renumbered) renumbered->close();
     ctl_.end();
   }
 
@@ -531,8 +527,10 @@ private:
     return [this](std::uint64_t done) { tick(done); };
   }
   void star_totals(const StarSums& total, const StarCensus& census) {
-    stats_.max_vertex_faces = census.max_faces;
-    stats_.busiest_vertex = census.busiest;
+    // (renumbered, the stars' numbers are not the file's: the ranges' census)
+    const StarCensus& c = renumbered_ ? renumbering_.census : census;
+    stats_.max_vertex_faces = c.max_faces;
+    stats_.busiest_vertex = c.busiest;
     stats_.edges += total.edges;
     stats_.misoriented_edges += total.misoriented;
     stats_.boundary_edges += total.boundary;
@@ -659,6 +657,10 @@ private:
   // the nonlocal vertices (a bit each), and the window itself, its figures kept.
   std::uint64_t star_window_ = 0, lag_max_ = 0;
   std::vector<std::uint64_t> nonlocal_;
+  // First references, and whether the ranges number the vertices so (vertex_ranges.h).
+  FirstReferences firsts_;
+  bool renumbered_ = false;
+  Renumbering renumbering_;
   std::unique_ptr<StarWindow> star_window_obj_;
   // The store's sort, of the coordinates' type (float when every one is a float).
   std::unique_ptr<ExternalSorter<SoupRec<float>>> soup_float_;

@@ -15,8 +15,11 @@ struct CornerRec {  // a face corner, by vertex
 
 struct FaceRec {  // a face of an indexed mesh in file order (the faces' spool)
   std::uint32_t v[3];
-  std::uint8_t in_window;  // bit k: corner k dereferenced in the window (vertex_window.h)
+  // bit k: corner k dereferenced in the window (vertex_window.h); bit 3 + k: corner k is
+  // its vertex's first reference in the file (the vertices renumbered, vertex_ranges.h)
+  std::uint8_t in_window;
 };
+inline bool first_reference(const FaceRec& f, int k) { return f.in_window >> (3 + k) & 1; }
 
 struct WeldRec {  // a soup corner, by position
   double p[3];

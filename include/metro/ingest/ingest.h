@@ -54,6 +54,9 @@ struct IngestOptions {
   // the budget; tests).
   bool no_vertex_ranges = false;
   std::size_t vertex_range_bytes = 0;
+  // By vertex ranges with the stars not in memory, the vertices keep their file's numbers
+  // instead of being numbered in the order of their first reference (tests).
+  bool no_renumbering = false;
 };
 
 // Seconds of each stage of an ingest (the JSON's timing.ingest): reading the file into the
