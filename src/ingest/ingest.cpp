@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <optional>
 #include <type_traits>
 
@@ -123,7 +122,9 @@ private:
         nonlocal_.resize(referenced_.size(), 0);
         firsts_.grow(flushed);
       }
-      for (const Face& f : chunk.faces) {
+      for (std::size_t i = 0; i < chunk.faces.size(); ++i) {
+        const Face& f = chunk.faces[i];
+        firsts_.prefetch(chunk.faces, i, flushed);
         std::uint64_t id = next_face();
         FaceRec r{{f[0], f[1], f[2]}, 0};
         firsts_.mark(r, flushed);
@@ -229,7 +230,6 @@ private:
     auto deref = sorter<DerefRec<T>>(by_ranges() ? 0.0 : Shares::deref_sort, "deref");
     renumbered_ = by_ranges() && firsts_.complete() && !opt_.no_renumbering && !stars_fit();
     join_pass<T>(*deref);
-    firsts_.release();
     stars_in_memory_ = stars_fit();  // else sorted
     sphere_pass();
     if (renumbered_) remove_tree(vertex_path_), vertex_path_ = tmp_.unique("vertices");  // (the faces' pass's)
@@ -265,6 +265,7 @@ private:
   // vertex_ranges.h; soup: corners with equal positions become one vertex).
   template <class T>
   void join_pass(ExternalSorter<DerefRec<T>>& deref) {
+    firsts_.release();
     ctl_.begin("joining corners with vertices", soup_input_ ? 3 * faces_ : outside_, "corners");
     std::uint64_t done = 0;
     if (!soup_input_) {
@@ -657,8 +658,7 @@ private:
   // the nonlocal vertices (a bit each), and the window itself, its figures kept.
   std::uint64_t star_window_ = 0, lag_max_ = 0;
   std::vector<std::uint64_t> nonlocal_;
-  // First references, and whether the ranges number the vertices so (vertex_ranges.h).
-  FirstReferences firsts_;
+  FirstReferences firsts_;  // and whether the ranges number the vertices by them (vertex_ranges.h)
   bool renumbered_ = false;
   Renumbering renumbering_;
   std::unique_ptr<StarWindow> star_window_obj_;

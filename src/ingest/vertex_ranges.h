@@ -23,6 +23,7 @@
 #include <oneapi/tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -91,6 +92,14 @@ public:
       if (!(w & bit)) f.in_window |= static_cast<std::uint8_t>(8u << k);
       w |= bit;
     }
+  }
+  // A face's words loaded ahead of its mark (a shuffled file's vertices are all over the
+  // bits: a cache miss a corner otherwise).
+  static constexpr std::size_t kAhead = 16;
+  void prefetch(const std::vector<std::array<std::uint32_t, 3>>& faces, std::size_t i, std::uint64_t available) const {
+    if (i + kAhead >= faces.size()) return;
+    for (std::uint32_t v : faces[i + kAhead])
+      if (v < available) __builtin_prefetch(&seen_[v >> 6], 1);
   }
   bool complete() const { return complete_; }
   void release() { std::vector<std::uint64_t>().swap(seen_); }
