@@ -181,8 +181,12 @@ private:
   // range's positions are touched at random, a cache miss a corner that the prefetches
   // overlap); progress(corners) after each block; then
   // corner(v, position) once for each vertex of the range that such a corner refers to, in
-  // vertex order, with its coordinates as the vertex file has them.
-  // (Slot: RangePosition<T>, or renumbered RangeVertex<T>.)
+  // vertex order, with its coordinates as the vertex file has them. Renumbered (Slot
+  // RangeVertex<T>, else RangePosition<T>): every corner of the range's vertices goes to
+  // the stream with its vertex's new number (the first references counted as the passes
+  // go: each part of a block starts at the count of the parts before it), the window's
+  // rule is applied to the new numbers (Renumbering), and each vertex's faces of three
+  // distinct vertices are counted, for the census after the pass.
   template <class Slot, class Corner, class Progress>
   void pass(std::size_t p, Spool<FaceRec>& spool, std::vector<Slot>& pos, Corner&& corner, Progress&& progress) {
     const std::uint64_t lo = p * per_, hi = std::min(vertices_, lo + per_);
