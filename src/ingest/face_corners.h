@@ -72,7 +72,7 @@ public:
     if (k_ == 3) ++f_;
     if (ranges_ && ranges_->renumbered()) {
       std::uint32_t id;
-      const Vec3 p = ranges_->next(face_.v[k], id);
+      const Vec3 p = ranges_->next_numbered(face_.v[k], id);
       if (first_reference(face_, k)) {
         if (id != numbered_++) throw InternalError("a vertex renumbered out of order");
         if (renumbered_) renumbered_->push(p);
@@ -82,8 +82,7 @@ public:
     }
     if (!(face_.in_window >> k & 1)) {
       if (!ranges_) return sorted_.next(out);
-      std::uint32_t id;
-      out = deref_record<T>(fc, face_.v[k], ranges_->next(face_.v[k], id));
+      out = deref_record<T>(fc, face_.v[k], ranges_->next(face_.v[k]));
       return true;
     }
     Vec3 p;

@@ -1,9 +1,5 @@
 // TriangleStore's free functions (triangle_store.h).
 
-#include <algorithm>
-#include <cmath>
-
-#include "metro/core/morton.h"
 #include "metro/ingest/ingest.h"
 #include "ingest/store_impl.h"
 
@@ -24,6 +20,5 @@ std::unique_ptr<TriangleStore> open_store(const std::string& path, bool float_co
   if (frame) s->set_order_frame(*frame);
   return s;
 }
-
 
 }  // namespace metro

@@ -16,9 +16,9 @@
 // order as the sort by face gave, so nothing after the dereference changes. Cost: a read
 // of the spool (13 bytes a face) and of a range of the vertex file a range, a random
 // access a corner into a range held in memory (on all threads, fetched ahead), and one
-// write and read of a corner's vertex number and coordinates (16 bytes, float).
-// Renumbered (Renumbering, below), every corner takes that way, the window's too, so that
-// each has its vertex's new number.
+// write and read of a corner's coordinates (12 bytes, float). Renumbered (Renumbering,
+// below), every corner takes that way, the window's too, with its vertex's new number
+// (16 bytes).
 
 #include <oneapi/tbb/parallel_for.h>
 
@@ -51,7 +51,7 @@ struct RangeVertex {  // renumbered: a vertex's position, new number and faces' 
 };
 #pragma pack(push, 1)
 template <class T>
-struct RangeCorner {  // a corner's record in its range's stream: its vertex's number and coordinates
+struct RangeCorner {  // renumbered: a corner's record in its range's stream, its vertex's new number and coordinates
   std::uint32_t id;
   T p[3];
 };
@@ -138,6 +138,7 @@ public:
   }
   ~VertexRanges() {
     readers_.clear();
+    numbered_readers_.clear();
     for (const std::string& p : paths_)
       if (!p.empty()) remove_tree(p);
   }
@@ -162,15 +163,18 @@ public:
     open(buffer_bytes);
   }
 
-  // The coordinates of the next corner outside the window (renumbered: the next corner),
-  // whose vertex is v, and its vertex's number (renumbered: its new one).
-  Vec3 next(std::uint32_t v, std::uint32_t& id) {
-    if (v >= vertices_) throw IoError(vertex_path_ + ": vertex file shorter than expected");
+  // The coordinates of the next corner outside the window, whose vertex is v.
+  Vec3 next(std::uint32_t v) {
+    RangePosition<T> r;
+    if (!readers_[range_of(v)].next(r)) throw InternalError("a vertex range's corners ended early");
+    return position(r);
+  }
+  // Renumbered: the coordinates of the next corner whose vertex is v, and its new number.
+  Vec3 next_numbered(std::uint32_t v, std::uint32_t& id) {
     RangeCorner<T> r;
-    if (!readers_[static_cast<std::size_t>(v / per_)].next(r))
-      throw InternalError("a vertex range's corners ended early");
+    if (!numbered_readers_[range_of(v)].next(r)) throw InternalError("a vertex range's corners ended early");
     id = r.id;
-    return {static_cast<double>(r.p[0]), static_cast<double>(r.p[1]), static_cast<double>(r.p[2])};
+    return position(r);
   }
 
 private:
@@ -187,6 +191,10 @@ private:
   // go: each part of a block starts at the count of the parts before it), the window's
   // rule is applied to the new numbers (Renumbering), and each vertex's faces of three
   // distinct vertices are counted, for the census after the pass.
+  std::size_t range_of(std::uint32_t v) const {
+    if (v >= vertices_) throw IoError(vertex_path_ + ": vertex file shorter than expected");
+    return static_cast<std::size_t>(v / per_);
+  }
   template <class Slot, class Corner, class Progress>
   void pass(std::size_t p, Spool<FaceRec>& spool, std::vector<Slot>& pos, Corner&& corner, Progress&& progress) {
     const std::uint64_t lo = p * per_, hi = std::min(vertices_, lo + per_);
@@ -203,14 +211,15 @@ private:
     }
     std::vector<std::uint64_t> seen((pos.size() + 63) / 64, 0);  // a bit a vertex of the range
     constexpr bool renumbered = std::is_same_v<Slot, RangeVertex<T>>;
+    using Out = std::conditional_t<renumbered, RangeCorner<T>, RangePosition<T>>;
     paths_[p] = tmp_.unique("range");
-    RecordWriter<RangeCorner<T>> out(paths_[p], std::size_t(1) << 20);
+    RecordWriter<Out> out(paths_[p], std::size_t(1) << 20);
     spool.finish(false);
     constexpr std::size_t kBlock = std::size_t(1) << 15, kPart = 1024, kAhead = 8;  // faces
     std::vector<FaceRec> block(kBlock);
     std::vector<std::size_t> at(kBlock / kPart + 1);
     std::vector<std::uint64_t> front(kBlock / kPart + 1), lag(kBlock / kPart);  // renumbered
-    std::vector<RangeCorner<T>> gathered;
+    std::vector<Out> gathered;
     std::uint64_t numbered = 0;  // renumbered: the vertices referred to before the block
     auto in_range = [&](std::uint32_t v) { return v >= lo && v < hi; };
     auto outside = [&](const FaceRec& f, int k) { return !(f.in_window >> k & 1) && in_range(f.v[k]); };
@@ -225,7 +234,7 @@ private:
         for (std::size_t i = q * kPart; i < std::min(n, (q + 1) * kPart); ++i)
           for (int k = 0; k < 3; ++k) {
             c += wanted(block[i], k);
-            firsts += first_reference(block[i], k);
+            if constexpr (renumbered) firsts += first_reference(block[i], k);
           }
         at[q + 1] = c;
         front[q + 1] = firsts;
@@ -260,12 +269,11 @@ private:
           const FaceRec& f = block[i];
           const bool distinct = f.v[0] != f.v[1] && f.v[1] != f.v[2] && f.v[0] != f.v[2];
           for (int k = 0; k < 3; ++k) {
-            c += first_reference(f, k);
+            if constexpr (renumbered) c += first_reference(f, k);
             if (!wanted(f, k)) continue;
             const std::uint64_t x = f.v[k] - lo;
-            RangeCorner<T>& g = gathered[w++];
+            Out& g = gathered[w++];
             std::memcpy(g.p, pos[x].p, sizeof g.p);
-            g.id = f.v[k];
             if constexpr (renumbered) {
               g.id = pos[x].id;
               const std::uint64_t behind = c - 1 - g.id;  // (c: the front, past this corner)
@@ -282,7 +290,7 @@ private:
       });
       if constexpr (renumbered)
         for (std::size_t q = 0; q < parts; ++q) rn_->lag_max = std::max(rn_->lag_max, lag[q]);
-      for (const RangeCorner<T>& r : gathered) out.push(r);
+      for (const Out& r : gathered) out.push(r);
       progress(gathered.size());
     }
     out.close();
@@ -296,9 +304,10 @@ private:
   // After the passes: the streams opened for the faces' pass, in `buffer_bytes` in all.
   void open(std::size_t buffer_bytes) {
     const std::size_t each = std::max<std::size_t>(buffer_bytes / std::max<std::size_t>(1, count()), 1 << 17);
-    readers_.clear();
-    readers_.reserve(count());
-    for (const std::string& p : paths_) readers_.push_back(RecordReader<RangeCorner<T>>::consuming(p, each));
+    for (const std::string& p : paths_) {
+      if (rn_) numbered_readers_.push_back(RecordReader<RangeCorner<T>>::consuming(p, each));
+      else readers_.push_back(RecordReader<RangePosition<T>>::consuming(p, each));
+    }
   }
   template <class Slot>
   static Vec3 position(const Slot& r) {
@@ -309,7 +318,8 @@ private:
   TempDir& tmp_;
   std::string vertex_path_;
   std::vector<std::string> paths_;
-  std::vector<RecordReader<RangeCorner<T>>> readers_;
+  std::vector<RecordReader<RangePosition<T>>> readers_;
+  std::vector<RecordReader<RangeCorner<T>>> numbered_readers_;  // renumbered
   Renumbering* rn_;
 };
 
